@@ -1,0 +1,37 @@
+# Set-up and everyday commands. `make demo` and `make test` work on a fresh machine:
+# they create .venv and install the project (pinned in pyproject.toml) themselves.
+PYTHON ?= python3.11
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed
+MODEL  ?= models/4t50mex_pack4.toml
+
+.PHONY: venv demo test fmus check bench clean
+
+$(STAMP): pyproject.toml
+	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "error: $(PYTHON) not found (Python 3.11 is required)"; exit 1; }
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e ".[test]"
+	$(PY) -m ringpack.warmup
+	touch $(STAMP)
+
+venv: $(STAMP)
+
+demo: $(STAMP)
+	$(PY) -m ringpack.demo
+
+test: $(STAMP)
+	$(PY) -m pytest -q
+
+fmus: $(STAMP)
+	$(PY) -m twin build --model $(MODEL)
+
+check: fmus
+	$(PY) -m twin check
+
+bench: $(STAMP)
+	$(PY) -m ringpack.bench
+
+clean:
+	rm -rf build runs .pytest_cache

@@ -1,0 +1,318 @@
+"""Base class of the project's pythonfmu slaves: interface, guards, state.
+
+Contract for subclasses (``RingPack``, ``Engine``, ``Lubricator``):
+
+* :meth:`SupportSlave.build_interface` returns the interface listing (a tuple of
+  :class:`~fmi_support.interface.Variable`); value reference = position.
+* :meth:`SupportSlave.initialize` builds the solver from the parameter values;
+  it raises on bad parameters (the message names the parameter and its range).
+* :meth:`SupportSlave.step` advances the solver over one communication step,
+  reading inputs from and writing outputs to :attr:`values` (a list indexed by
+  value reference).
+* :meth:`SupportSlave.solver_state` / :meth:`SupportSlave.restore_solver_state`
+  copy the solver's full state out and in.
+
+Every FMI callback is guarded (:mod:`fmi_support.guard`): no exception ever
+reaches pythonfmu, because pythonfmu turns it into ``fmi2Fatal`` and frees the
+Python instance while the importer still holds it (a later call, or even
+``fmi2FreeInstance``, can then crash the host).  Failures are logged through
+the FMU logger with a message naming the quantity, its value and where it
+happened.  pythonfmu 0.7.0 can only report ``fmi2OK`` or ``fmi2Discard``
+(``do_step`` returning False) without going fatal, so:
+
+* bad inputs, solver failures: ``fmi2Discard`` from ``fmi2DoStep``, state rolled
+  back to the start of the step, message with status ``fmi2Discard``;
+* bad parameters at initialisation: message with status ``fmi2Error`` from
+  ``fmi2ExitInitializationMode``, and every later ``fmi2DoStep`` returns
+  ``fmi2Discard`` with the same message; the instance can still be freed.
+"""
+from __future__ import annotations
+
+import math
+from abc import abstractmethod
+
+from pythonfmu import Fmi2Slave
+from pythonfmu.enums import Fmi2Causality, Fmi2Status, Fmi2Variability
+from pythonfmu.variables import Boolean, Integer, Real, String
+
+from .guard import describe_exception
+from .interface import Variable, validate_interface
+from .state import FmuState, StateError, state_from_bytes, state_to_bytes
+from .xmldesc import complete, interface_guid
+
+__all__ = ["SupportSlave"]
+
+_PY_TYPES = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
+_PF_CLASSES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
+_ZERO = {"Real": 0.0, "Integer": 0, "Boolean": False, "String": ""}
+
+
+class SupportSlave(Fmi2Slave):
+    """pythonfmu slave driven by an interface listing, never raising into the host."""
+
+    #: Roll the solver back to the start of a step that fails (needs solver_state()).
+    rollback_failed_steps = True
+
+    def __init__(self, **kwargs):
+        self.log_queue = []
+        self.variables: tuple[Variable, ...] = ()
+        self.values: list = []
+        self.broken: str | None = None
+        self.init_error: str | None = None
+        self.mode = "instantiated"
+        self.initialized = False
+        self.set_by_host: set[int] = set()
+        self.step_count = 0
+        self._dirty = True
+        self._input_vars = ()
+        try:
+            super().__init__(**kwargs)
+            self.modelName = type(self).__name__
+            self.variables = validate_interface(self.build_interface())
+            self.values = [_ZERO[v.type] if v.start is None else v.start for v in self.variables]
+            self._by_type = {t: frozenset(i for i, v in enumerate(self.variables) if v.type == t)
+                             for t in _PY_TYPES}
+            self._input_vars = tuple((vr, v) for vr, v in enumerate(self.variables)
+                                     if v.causality == "input")
+            self.guid = interface_guid(self.modelName, self.variables)
+            for vr, v in enumerate(self.variables):
+                self._register(vr, v)
+        except BaseException as exc:  # noqa: BLE001 -- an escaping exception is fmi2Fatal
+            self.broken = f"{type(self).__name__} could not be instantiated: {describe_exception(exc)}"
+            self.log(self.broken, Fmi2Status.error)
+
+    # ------------------------------------------------------------ subclass API
+    @abstractmethod
+    def build_interface(self) -> tuple[Variable, ...]:
+        """The interface listing of this FMU (called once, at instantiation)."""
+
+    @abstractmethod
+    def initialize(self, parameters: dict, set_by_host: frozenset) -> None:
+        """Build the solver from ``parameters`` (name -> value); raise on bad values."""
+
+    @abstractmethod
+    def step(self, current_time: float, step_size: float) -> None:
+        """Advance over one communication step; write outputs into :attr:`values`."""
+
+    def solver_state(self):
+        """Deep copy of the solver's full state (None if there is no solver)."""
+        return None
+
+    def restore_solver_state(self, state) -> None:
+        """Restore a copy taken by :meth:`solver_state`."""
+
+    def failure_context(self) -> str:
+        """Where a failure happened (e.g. the crank angle), appended to messages."""
+        return ""
+
+    # ------------------------------------------------------------ registration
+    def _register(self, vr: int, v: Variable) -> None:
+        values = self.values
+        cls = _PF_CLASSES[v.type]
+        var = cls(v.name, causality=Fmi2Causality[v.causality], description=v.text,
+                  variability=Fmi2Variability[v.fmi_variability],
+                  getter=lambda: values[vr], setter=lambda x: values.__setitem__(vr, x))
+        self.register_variable(var, nested=False)
+        if var.value_reference != vr:
+            raise RuntimeError(f"value reference of {v.name} is {var.value_reference}, expected {vr}")
+
+    def to_xml(self, model_options=None):
+        """pythonfmu's modelDescription completed from the interface listing."""
+        if self.broken:
+            raise RuntimeError(self.broken)
+        root = super().to_xml(model_options or {})
+        return complete(root, self.variables, self.guid)
+
+    # ------------------------------------------------------------ logging
+    def log(self, msg, status=Fmi2Status.ok, category=None, debug=None):
+        """Queue a message for the FMU logger; never raises."""
+        try:
+            super().log(str(msg), status, category)
+        except BaseException:  # noqa: BLE001
+            pass
+
+    def _fail(self, what: str, exc: BaseException, status=Fmi2Status.discard) -> bool:
+        context = ""
+        try:
+            context = self.failure_context()
+        except BaseException:  # noqa: BLE001
+            pass
+        self.log(f"{what}: {describe_exception(exc)}{context}", status)
+        return False
+
+    # ------------------------------------------------------------ getters
+    def _get(self, kind: str, vrs):
+        try:
+            if self.mode == "initialization" and self._dirty and not self.broken:
+                self._try_initialize()
+            if not self._by_type[kind].issuperset(vrs):
+                bad = [vr for vr in vrs if vr not in self._by_type[kind]]
+                raise ValueError(f"value references {bad} are not {kind} variables of {self.modelName}")
+            values = self.values
+            return [values[vr] for vr in vrs]
+        except BaseException as exc:  # noqa: BLE001
+            self._fail(f"fmi2Get{kind}", exc, Fmi2Status.error)
+            return [_ZERO[kind]] * len(vrs)
+
+    def get_real(self, vrs):
+        return self._get("Real", vrs)
+
+    def get_integer(self, vrs):
+        return self._get("Integer", vrs)
+
+    def get_boolean(self, vrs):
+        return self._get("Boolean", vrs)
+
+    def get_string(self, vrs):
+        return self._get("String", vrs)
+
+    # ------------------------------------------------------------ setters
+    def _set(self, kind: str, vrs, values) -> None:
+        for vr, value in zip(vrs, values):
+            try:
+                v = self.variables[vr]
+                if v.type != kind:
+                    raise ValueError(f"{v.name} is a {v.type} variable, not {kind}")
+                if v.causality == "input":
+                    self.values[vr] = _PY_TYPES[kind]("" if value is None else value)
+                elif v.causality == "parameter":
+                    if self.initialized:
+                        raise ValueError(f"parameter {v.name} is fixed after initialisation; "
+                                         f"the new value {value!r} is ignored")
+                    self.values[vr] = _PY_TYPES[kind]("" if value is None else value)
+                    self.set_by_host.add(vr)
+                    self._dirty = True
+                else:
+                    raise ValueError(f"{v.name} is an {v.causality} and cannot be set")
+            except BaseException as exc:  # noqa: BLE001
+                self._fail(f"fmi2Set{kind}", exc, Fmi2Status.error)
+
+    def set_real(self, vrs, values):
+        self._set("Real", vrs, values)
+
+    def set_integer(self, vrs, values):
+        self._set("Integer", vrs, values)
+
+    def set_boolean(self, vrs, values):
+        self._set("Boolean", vrs, values)
+
+    def set_string(self, vrs, values):
+        self._set("String", vrs, values)
+
+    # ------------------------------------------------------------ life cycle
+    def setup_experiment(self, start_time=0.0, stop_time=None, tolerance=None):
+        self.start_time = start_time
+
+    def enter_initialization_mode(self):
+        self.mode = "initialization"
+
+    def exit_initialization_mode(self):
+        if self._dirty or not self.initialized:
+            self._try_initialize()
+        self.mode = "step"
+        self.initialized = True
+        if self.init_error:
+            self.log(self.init_error, Fmi2Status.error)
+
+    def _try_initialize(self) -> None:
+        self._dirty = False
+        self.init_error = None
+        try:
+            if self.broken:
+                raise RuntimeError(self.broken)
+            params = {v.name: self.values[vr] for vr, v in enumerate(self.variables)
+                      if v.causality == "parameter"}
+            names = frozenset(self.variables[vr].name for vr in self.set_by_host)
+            self.initialize(params, names)
+        except BaseException as exc:  # noqa: BLE001
+            self.init_error = f"initialisation failed: {describe_exception(exc)}"
+
+    def terminate(self):
+        self.mode = "terminated"
+
+    def do_step(self, current_time, step_size):
+        try:
+            if self.broken or self.init_error or self.mode != "step":
+                reason = self.broken or self.init_error or f"doStep called in mode {self.mode!r}"
+                self.log(f"doStep at t = {current_time:.9g} s refused: {reason}", Fmi2Status.error)
+                return False
+            if not (math.isfinite(step_size) and step_size > 0.0):
+                raise ValueError(f"communication step size must be finite and > 0, got {step_size!r} s")
+            for vr, v in self._input_vars:
+                why = v.out_of_range(self.values[vr])
+                if why:
+                    raise ValueError(why)
+        except BaseException as exc:  # noqa: BLE001
+            return self._fail(f"doStep at t = {current_time:.9g} s rejected", exc)
+        snapshot = None
+        try:
+            if self.rollback_failed_steps:
+                snapshot = (list(self.values), self.solver_state())
+            self.step(current_time, step_size)
+            self.step_count += 1
+            return True
+        except BaseException as exc:  # noqa: BLE001
+            failed = self._fail(f"doStep at t = {current_time:.9g} s failed", exc)
+            self._rollback(snapshot)
+            return failed
+
+    def _rollback(self, snapshot) -> None:
+        if snapshot is None:
+            return
+        try:
+            self.values[:] = snapshot[0]
+            self.restore_solver_state(snapshot[1])
+        except BaseException as exc:  # noqa: BLE001
+            self.broken = f"state could not be rolled back after a failed step: {describe_exception(exc)}"
+            self.log(self.broken, Fmi2Status.error)
+
+    # ------------------------------------------------------------ FMU state
+    def _get_fmu_state(self):
+        try:
+            extra = {"mode": self.mode, "initialized": self.initialized, "init_error": self.init_error,
+                     "set_by_host": sorted(self.set_by_host), "step_count": self.step_count,
+                     "dirty": self._dirty}
+            return FmuState(self.modelName, self.guid, list(self.values), self.solver_state(), extra)
+        except BaseException as exc:  # noqa: BLE001
+            self._fail("fmi2GetFMUstate", exc, Fmi2Status.error)
+            return FmuState(self.modelName, self.guid, [], None, {"error": describe_exception(exc)})
+
+    def _set_fmu_state(self, state):
+        try:
+            if not isinstance(state, FmuState):
+                raise StateError(f"not an FMU state of this FMU: {type(state).__name__}")
+            if "error" in state.extra:
+                raise StateError(f"the FMU state is unusable: {state.extra['error']}")
+            if state.model_identifier != self.modelName or state.guid != self.guid:
+                raise StateError(f"FMU state of {state.model_identifier} {state.guid} cannot be set "
+                                 f"on {self.modelName} {self.guid}")
+            if len(state.values) != len(self.values):
+                raise StateError(f"FMU state has {len(state.values)} values, expected {len(self.values)}")
+            if state.solver is not None:
+                self.restore_solver_state(state.solver)
+            self.values[:] = state.values
+            extra = state.extra
+            self.mode, self.initialized = extra["mode"], extra["initialized"]
+            self.init_error, self.step_count = extra["init_error"], extra["step_count"]
+            self.set_by_host, self._dirty = set(extra["set_by_host"]), extra["dirty"]
+        except BaseException as exc:  # noqa: BLE001
+            self._fail("fmi2SetFMUstate", exc, Fmi2Status.error)
+
+    @staticmethod
+    def _fmu_state_to_bytes(state) -> bytes:
+        try:
+            cached = getattr(state, "_cached_bytes", None)
+            if cached is None:
+                cached = state_to_bytes(state)
+                state.__dict__["_cached_bytes"] = cached
+            return cached
+        except BaseException as exc:  # noqa: BLE001
+            broken = FmuState("", "", [], None, {"error": f"serialization failed: {describe_exception(exc)}"})
+            return state_to_bytes(broken)
+
+    @staticmethod
+    def _fmu_state_from_bytes(data):
+        try:
+            return state_from_bytes(data)
+        except BaseException as exc:  # noqa: BLE001
+            return FmuState("", "", [], None, {"error": f"deserialization failed: {describe_exception(exc)}"})

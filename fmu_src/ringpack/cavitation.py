@@ -1,0 +1,226 @@
+"""Boundary conditions and cavitation at the trailing side of the film (physics.md §4).
+
+The inlet meniscus ``a`` is at the leading gas pressure ``p_lead``. Three
+trailing conditions, selected by ``par[BC]``:
+
+``HALF_SOMMERFELD`` (0)
+    Full film to the trailing edge, ``p(l0) = p_trail``; pressures below
+    ``p_cav`` are clipped afterwards (done where the load is integrated).
+    Cheap; violates continuity.
+``REYNOLDS`` (1, default)
+    If the full-film pressure, after its maximum, falls below ``p_cav``
+    (having exceeded it), the film ruptures at ``b`` with ``p(b) = p_cav`` and
+    ``dp/ds = 0``. In the discrete model ``dp/ds(b) = 0`` is "the flux leaving
+    the last cell equals the Couette flux at b": ``q_a - E(a,b) = c(b)``
+    (:func:`rupture_residual`); b is found by a bracketed Illinois search.
+    Otherwise the film is full with ``p(l0) = p_trail``.
+``OPEN_END`` (2)
+    After Han & Lee (1998) as the thesis's Fig. 1.6 draws it: the film may go
+    below ``p_trail`` down to the saturation pressure ``p_sat``. If the
+    full-film pressure never falls below ``p_sat`` the film is full to the
+    trailing edge (sub-ambient loop allowed). Otherwise it ruptures at b where
+    ``p = p_sat`` and ``dp/ds = 0`` (same search as Reynolds with ``p_sat``);
+    between b and the trailing edge the cavity is at ``p_sat``, and the return
+    to ``p_trail`` happens at the trailing edge itself (the open end). Compared
+    with Reynolds (rupture at ``p_trail``) the film runs further, the load is
+    lower by the sub-ambient loop and the outlet film differs — see
+    tests/physics/test_film.py.
+
+Rupture is only sought when the full-film pressure, at or after its maximum
+(the inlet counts), falls below the rupture pressure having been at or above
+it; a film whose pressure rises monotonically
+(adverse gradient on a downstroke under combustion load, ``p_trail > p_lead``)
+is full, with reverse Poiseuille flow.
+
+References
+----------
+Han, D.-C., Lee, J.-S. (1998). Analysis of the piston ring lubrication with a
+new boundary condition. Tribology International 31(12), 753-760.
+Overgaard (2018), §1.3, Figs. 1.6, A1.6.
+"""
+from __future__ import annotations
+
+from ._jit import njit
+from .reynolds import (BC, C_A, C_B, C_E, L0, NX, P_CAV, P_LEAD, P_SAT, P_TRAIL, couette_flux,
+                       face_cell_of, film_shape, span_sums)
+
+HALF_SOMMERFELD, REYNOLDS, OPEN_END = 0, 1, 2
+CAVITATION_CODES = {"half-sommerfeld": HALF_SOMMERFELD, "reynolds": REYNOLDS, "open-end": OPEN_END}
+
+REGIME_FULL, REGIME_RUPTURE, REGIME_EMPTY = 0, 1, 2
+_MAX_BISECT = 200
+
+
+@njit
+def rupture_pressure(par):
+    """Pressure at which the film ruptures: p_cav (Reynolds) or p_sat (open-end). [Pa]"""
+    return par[P_SAT] if int(par[BC]) == OPEN_END else par[P_CAV]
+
+
+@njit
+def inlet_flux(a, b, p_b, h0, par, tx, tf, cum):
+    """Flux entering at a for the wetted interval [a, b] with p(a)=p_lead, p(b)=p_b. [m²/s]"""
+    A, B, E = span_sums(a, b, h0, par, tx, tf, cum)
+    return (par[P_LEAD] - p_b + A) / B, E
+
+
+@njit
+def rupture_residual(b, a, h0, par, tx, tf, cum):
+    """c(b) - q(b): Couette flux at b minus the flux leaving the film [m²/s].
+
+    Zero at the Reynolds rupture point; negative where dp/ds(b) < 0.
+    """
+    q_a, E = inlet_flux(a, b, rupture_pressure(par), h0, par, tx, tf, cum)
+    return couette_flux(h0 + film_shape(b, par, tx, tf), par) - (q_a - E)
+
+
+@njit
+def _full_film_scan(a, q_a, par, cum, face_first):
+    """Position and value of the full-film pressure maximum and the minimum after it.
+
+    Evaluates the full-film pressure at the interior face nodes inside (a, l0)
+    in O(1) each from the cumulative sums (first partial cell passed in
+    ``face_first`` as (A1, B1, E1)); the inlet (p_lead) takes part in the
+    maximum, the trailing edge (p_trail exactly) does not. Rounding noise
+    (``tol``) does not make a new maximum. Returns (s_peak, p_peak, p_min_after).
+    """
+    nx = int(par[NX])
+    ds = par[L0] / (nx - 1)
+    ia = face_cell_of(a, par)
+    j0 = ia + 1
+    A1, B1, E1 = face_first
+    p_a = par[P_LEAD]
+    tol = 1e-9 * (abs(par[P_LEAD]) + abs(par[P_TRAIL]) + 1.0)
+    p_peak = p_a
+    s_peak = a
+    p_min_after = 1e300
+    for j in range(j0, nx - 1):
+        A = A1 + cum[C_A, j] - cum[C_A, j0] + (E1 - cum[C_E, j0]) * (cum[C_B, j] - cum[C_B, j0])
+        B = B1 + cum[C_B, j] - cum[C_B, j0]
+        p = p_a + A - q_a * B
+        if p > p_peak + tol:
+            p_peak = p
+            s_peak = j * ds
+            p_min_after = 1e300
+        elif p < p_min_after:
+            p_min_after = p
+    return s_peak, p_peak, p_min_after + tol
+
+
+@njit
+def solve_span(h0, a, par, tx, tf, cum):
+    """Wetted interval and inlet flux for film ``h0`` with the inlet at ``a``.
+
+    Returns
+    -------
+    (b, q_a, regime) : (float, float, int)
+        Trailing end of the film [m], flux entering at a [m²/s], and
+        REGIME_FULL (film to the trailing edge), REGIME_RUPTURE (cavitated at b)
+        or REGIME_EMPTY (zero wetted length).
+    """
+    l0 = par[L0]
+    if a >= l0:
+        return l0, 0.0, REGIME_EMPTY
+    q_full, E_full = inlet_flux(a, l0, par[P_TRAIL], h0, par, tx, tf, cum)
+    bc = int(par[BC])
+    if bc == HALF_SOMMERFELD:
+        return l0, q_full, REGIME_FULL
+    p_r = rupture_pressure(par)
+    nx = int(par[NX])
+    ds = l0 / (nx - 1)
+    ia = face_cell_of(a, par)
+    s_first = (ia + 1) * ds
+    first = span_sums(a, s_first, h0, par, tx, tf, cum)
+    s_peak, p_peak, p_min_after = _full_film_scan(a, q_full, par, cum, first)
+    if not (p_peak >= p_r and p_min_after < p_r):
+        return l0, q_full, REGIME_FULL
+    # one node before the discrete peak: the continuous maximum lies within ±ds of it
+    lo = max(s_peak - ds, a + 1e-9 * l0)
+    hi = l0
+    g_lo = rupture_residual(lo, a, h0, par, tx, tf, cum)
+    g_hi = rupture_residual(hi, a, h0, par, tx, tf, cum)
+    if g_lo > 0.0:
+        # the truncated film already leaves with a rising pressure: rupture at the peak
+        g_hi = g_lo
+        hi = lo
+    if g_hi < 0.0:
+        return l0, q_full, REGIME_FULL
+    b = _illinois_b(lo, hi, g_lo, g_hi, a, h0, par, tx, tf, cum)
+    q_a, E = inlet_flux(a, b, p_r, h0, par, tx, tf, cum)
+    return b, q_a, REGIME_RUPTURE
+
+
+@njit
+def _illinois_b(lo, hi, g_lo, g_hi, a, h0, par, tx, tf, cum):
+    """Bracketed Illinois (modified regula falsi) search of the rupture point."""
+    if hi <= lo:
+        return hi
+    tol = 1e-13 * par[L0]
+    side = 0
+    b = hi
+    for _ in range(_MAX_BISECT):
+        if hi - lo <= tol:
+            break
+        b = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
+        if not (lo < b < hi):
+            b = 0.5 * (lo + hi)
+        g = rupture_residual(b, a, h0, par, tx, tf, cum)
+        if g == 0.0:
+            return b
+        if g < 0.0:
+            lo, g_lo = b, g
+            if side == -1:
+                g_hi *= 0.5
+            side = -1
+        else:
+            hi, g_hi = b, g
+            if side == 1:
+                g_lo *= 0.5
+            side = 1
+    return b
+
+
+@njit
+def starved_inlet(h0, q_target, a_max, par, tx, tf, cum):
+    """Inlet position a in [0, a_max] at which the film takes exactly ``q_target``.
+
+    The ring is starved (physics.md §6): the inlet meniscus moves inward until
+    the flux entering equals the oil arriving. ``a_max`` is the position of the
+    minimum film (no pressure build-up beyond it). Returns (a, b, q_a, regime);
+    when even ``a = a_max`` passes more than ``q_target`` the film is empty
+    (REGIME_EMPTY, the arriving oil passes under the ring without carrying load);
+    when ``a = 0`` passes less, the ring is flooded (a = 0).
+    """
+    b0, q0, r0 = solve_span(h0, 0.0, par, tx, tf, cum)
+    if q0 <= q_target:
+        return 0.0, b0, q0, r0
+    b1, q1, r1 = solve_span(h0, a_max, par, tx, tf, cum)
+    if q1 >= q_target:
+        return a_max, a_max, q_target, REGIME_EMPTY
+    lo, hi = 0.0, a_max
+    f_lo, f_hi = q0 - q_target, q1 - q_target
+    tol = 1e-13 * par[L0]
+    side = 0
+    a = lo
+    b, q, r = b0, q0, r0
+    for _ in range(_MAX_BISECT):
+        if hi - lo <= tol:
+            break
+        a = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
+        if not (lo < a < hi):
+            a = 0.5 * (lo + hi)
+        b, q, r = solve_span(h0, a, par, tx, tf, cum)
+        f = q - q_target
+        if f == 0.0:
+            break
+        if f > 0.0:
+            lo, f_lo = a, f
+            if side == -1:
+                f_hi *= 0.5
+            side = -1
+        else:
+            hi, f_hi = a, f
+            if side == 1:
+                f_lo *= 0.5
+            side = 1
+    return a, b, q, r

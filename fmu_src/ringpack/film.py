@@ -1,0 +1,308 @@
+"""Film solution of one ring at a given minimum film ``h0``; the public ``solve_film``.
+
+:func:`evaluate` is the kernel the force balance iterates on: for one ``h0``
+it fills the face-grid coefficients, places the wetted interval (inlet at the
+leading edge when flooded, or moved inward until the film takes exactly the
+oil that arrives when starved, physics.md §6), integrates the pressure by the
+flux form, and returns the radial load and its stiffness.
+
+Load per unit circumference (physics.md §5, thesis [1.4.1] plus asperities)::
+
+    W = ∫_a^b p ds + p_lead a + p_dry (l0 - b) + ∫_0^l0 p_asp ds
+
+Stiffness ``dW/dh0`` by the perturbation method in its linearised form
+(thesis §1.4.1, eqs. 1.4.3-1.4.6 with Δz → 0): on the same wetted grid the
+perturbed pressure ``p_Δ = ∂p/∂h0`` solves the once-integrated equation with the
+differentiated right-hand side and homogeneous end conditions, so
+``∂(p_{m+1}-p_m) = Δ[(c' + E' - q')/G - (c + E - q) G'/G²]`` with ``q'`` fixed by
+``p_Δ(b) = 0``; ``Kz = ∫ p_Δ ds + dW_asp/dh0``. Moving a and b contributes
+nothing to first order (dry pressures equal the film pressures there).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._jit import njit
+from .cavitation import (CAVITATION_CODES, HALF_SOMMERFELD, REGIME_EMPTY, REGIME_RUPTURE,
+                         rupture_pressure, solve_span, starved_inlet)
+from .errors import InputError, check_finite
+from .friction import film_friction
+from .reynolds import (BC, E_COMP, EBS, ETA, FLOWF, KIND, L0, MU_S, NFACE, NPAR, NX, P_CAV, P_LEAD,
+                       P_SAT, P_TRAIL, RADIUS, REV, SIGMA, SOB, SV0, SV1, TAU0, USPEED, VR, XH0,
+                       face_precompute, film_shape, flux_pressure, grid_cells, wetted_nodes)
+
+MODE_FLOODED, MODE_STARVED = 0, 1
+
+# rows of the scalar result vector of ``evaluate``
+R_W, R_DW, R_A, R_B, R_QA, R_QB, R_PMAX, R_REGIME, R_WOIL, R_WASP, R_DWASP = range(11)
+NRES = 11
+
+
+@njit
+def load_pass(cells, p_lead, q_a, p_clip, clip):
+    """Pressure, load, its linearised perturbation and outlet flux on a wetted grid.
+
+    Returns (p, W_oil [N/m], dW_oil/dh0 [N/m²], q_b [m²/s]); with ``clip``
+    pressures below ``p_clip`` count as ``p_clip`` (half-Sommerfeld).
+    """
+    n = cells.shape[1]
+    p = flux_pressure(cells, p_lead, q_a)
+    # pass 1: D(b), B(b) for q' (p_Δ(a) = p_Δ(b) = 0)
+    E = 0.0
+    dE = 0.0
+    D = 0.0
+    Bs = 0.0
+    for m in range(n):
+        d, G, c, e, dG, dc, de = cells[0, m], cells[2, m], cells[3, m], cells[4, m], cells[5, m], cells[6, m], cells[7, m]
+        Em = E + 0.5 * e * d
+        dEm = dE + 0.5 * de * d
+        D += d * ((dc + dEm) / G - (c + Em - q_a) * dG / (G * G))
+        Bs += d / G
+        E += e * d
+        dE += de * d
+    dq = D / Bs if Bs > 0.0 else 0.0
+    # pass 2: p_Δ at nodes and trapezoidal integrals
+    W = 0.0
+    dW = 0.0
+    E = 0.0
+    dE = 0.0
+    pd = 0.0
+    for m in range(n):
+        d, G, c, e, dG, dc, de = cells[0, m], cells[2, m], cells[3, m], cells[4, m], cells[5, m], cells[6, m], cells[7, m]
+        Em = E + 0.5 * e * d
+        dEm = dE + 0.5 * de * d
+        pd_next = pd + d * ((dc + dEm - dq) / G - (c + Em - q_a) * dG / (G * G))
+        p0 = p[m]
+        p1 = p[m + 1]
+        if clip:
+            w0 = 1.0 if p0 > p_clip else 0.0
+            w1 = 1.0 if p1 > p_clip else 0.0
+            p0 = max(p0, p_clip)
+            p1 = max(p1, p_clip)
+            dW += 0.5 * d * (w0 * pd + w1 * pd_next)
+        else:
+            dW += 0.5 * d * (pd + pd_next)
+        W += 0.5 * d * (p0 + p1)
+        pd = pd_next
+        E += e * d
+        dE += de * d
+    return p, W, dW, q_a - E
+
+
+@njit
+def evaluate(h0, mode, q_target, a_max, par, tx, tf, face, cum, res):
+    """Film solution at ``h0`` [m]; fills ``res`` (rows R_*) and returns the wetted nodes.
+
+    ``mode`` MODE_FLOODED (inlet at the leading edge) or MODE_STARVED (inlet
+    moved inward so that the inlet flux equals ``q_target`` [m²/s]).
+    """
+    face_precompute(h0, par, tx, tf, face, cum)
+    l0 = par[L0]
+    if mode == MODE_STARVED:
+        a, b, q_a, regime = starved_inlet(h0, q_target, a_max, par, tx, tf, cum)
+    else:
+        a = 0.0
+        b, q_a, regime = solve_span(h0, a, par, tx, tf, cum)
+    clip = int(par[BC]) == HALF_SOMMERFELD
+    if regime == REGIME_EMPTY or b <= a:
+        nodes = np.empty(0)
+        w_oil, dw_oil, q_b, p_max = 0.0, 0.0, q_a, par[P_LEAD]
+    else:
+        nodes = wetted_nodes(a, b, par)
+        cells = grid_cells(nodes, h0, par, tx, tf)
+        p, w_oil, dw_oil, q_b = load_pass(cells, par[P_LEAD], q_a, par[P_CAV], clip)
+        p_max = p.max()
+        if clip and p_max < par[P_CAV]:
+            p_max = par[P_CAV]
+    p_dry = rupture_pressure(par) if regime == REGIME_RUPTURE or regime == REGIME_EMPTY else par[P_TRAIL]
+    nx = int(par[NX])
+    ds = l0 / (nx - 1)
+    w_asp = 0.0
+    dw_asp = 0.0
+    for m in range(nx - 1):
+        w_asp += face[8, m] * ds
+        dw_asp += face[9, m] * ds
+    res[R_W] = w_oil + par[P_LEAD] * a + p_dry * (l0 - b) + w_asp
+    res[R_DW] = dw_oil + dw_asp
+    res[R_A] = a
+    res[R_B] = b
+    res[R_QA] = q_a
+    res[R_QB] = q_b
+    res[R_PMAX] = p_max
+    res[R_REGIME] = regime
+    res[R_WOIL] = w_oil
+    res[R_WASP] = w_asp
+    res[R_DWASP] = dw_asp
+    return nodes
+
+
+def make_par(profile, sliding_speed, viscosity, p_lead, p_trail, p_cav, p_sat, cavitation, nx,
+             squeeze_v0=0.0, squeeze_v1=0.0, sigma=0.0, variance_ratio=0.0, flow_factors=False,
+             e_composite=0.0, eta_beta_sigma=0.05, sigma_over_beta=1e-4, mu_s=0.0, tau0=0.0):
+    """Pack the kernel parameter vector (layout in :mod:`ringpack.reynolds`). Validated."""
+    kind, width, radius, xh0, tx, tf = profile.kernel_args()
+    if isinstance(cavitation, str):
+        if cavitation not in CAVITATION_CODES:
+            raise InputError(f"cavitation = {cavitation!r} is not one of {sorted(CAVITATION_CODES)}")
+        bc = CAVITATION_CODES[cavitation]
+    else:
+        bc = int(cavitation)
+        if bc not in CAVITATION_CODES.values():
+            raise InputError(f"cavitation = {cavitation!r} is not one of 0, 1, 2")
+    if int(nx) != nx or nx < 10:
+        raise InputError(f"nx = {nx!r} must be an integer >= 10")
+    viscosity = check_finite("viscosity", viscosity, "Pa s")
+    if viscosity <= 0.0:
+        raise InputError(f"viscosity = {viscosity!r} Pa s must be > 0")
+    for name, v in (("sliding_speed", sliding_speed), ("p_lead", p_lead), ("p_trail", p_trail),
+                    ("p_cav", p_cav), ("p_sat", p_sat), ("squeeze_velocity", squeeze_v0),
+                    ("sigma", sigma)):
+        check_finite(name, v)
+    if sigma < 0.0:
+        raise InputError(f"sigma = {sigma!r} m must be >= 0")
+    par = np.zeros(NPAR)
+    par[L0], par[KIND], par[RADIUS], par[XH0] = width, kind, radius, xh0
+    par[REV] = 1.0 if sliding_speed < 0.0 else 0.0
+    par[SIGMA], par[VR], par[FLOWF] = sigma, variance_ratio, 1.0 if flow_factors else 0.0
+    par[ETA], par[USPEED] = viscosity, abs(sliding_speed)
+    par[SV0], par[SV1] = squeeze_v0, squeeze_v1
+    par[P_LEAD], par[P_TRAIL], par[P_CAV], par[P_SAT] = p_lead, p_trail, p_cav, p_sat
+    par[BC] = bc
+    par[E_COMP], par[EBS], par[SOB] = e_composite, eta_beta_sigma, sigma_over_beta
+    par[NX], par[MU_S], par[TAU0] = nx, mu_s, tau0
+    return par, np.ascontiguousarray(tx, dtype=float), np.ascontiguousarray(tf, dtype=float)
+
+
+def work_arrays(nx):
+    """Scratch arrays (face, cum, res) for the kernels at ``nx`` nodes."""
+    return np.empty((NFACE, nx - 1)), np.empty((3, nx)), np.empty(NRES)
+
+
+@dataclass(frozen=True)
+class FilmResult:
+    """Film solution of one ring (ring frame: x from the top edge).
+
+    Attributes
+    ----------
+    x : ndarray
+        Wetted-grid node positions, ascending. [m]
+    p : ndarray
+        Film pressure at ``x`` (half-Sommerfeld: before clipping). [Pa]
+    h : ndarray
+        Film thickness at ``x``. [m]
+    load : float
+        Hydrodynamic load ∫ p dx over the wetted length (clipped for
+        half-Sommerfeld). [N/m]
+    friction : float
+        Viscous shear force on the ring, in the direction the liner moves
+        relative to the ring. [N/m]
+    x_inlet, x_cav : float
+        Inlet meniscus and film end (rupture point or trailing edge). [m]
+    flow : float
+        Flux entering the film, in the direction of oil motion. [m²/s]
+    flow_out : float
+        Flux leaving the film at its trailing end. [m²/s]
+    p_max : float
+        Peak pressure. [Pa]
+    regime : str
+        "full", "rupture" or "empty".
+    converged : bool
+    """
+
+    x: np.ndarray
+    p: np.ndarray
+    h: np.ndarray
+    load: float
+    friction: float
+    x_inlet: float
+    x_cav: float
+    flow: float
+    flow_out: float
+    p_max: float
+    regime: str
+    converged: bool
+
+
+_REGIME_NAMES = {0: "full", 1: "rupture", 2: "empty"}
+
+
+def solve_film(profile, h0, sliding_speed, viscosity, p_lead=0.0, p_trail=0.0,
+               cavitation="reynolds", nx=200, squeeze_velocity=0.0, p_cav=None, p_sat=0.0,
+               method="flux", sigma=0.0, variance_ratio=0.0, flow_factors=False):
+    """Solve the average Reynolds equation under one ring at a prescribed film ``h0``.
+
+    Parameters
+    ----------
+    profile : BarrelProfile or TabulatedProfile
+        Running-face profile. [m]
+    h0 : float
+        Minimum film thickness. [m]
+    sliding_speed : float
+        U = -v; > 0 moves oil from the top edge to the bottom edge. [m/s]
+    viscosity : float
+        Dynamic viscosity. [Pa s]
+    p_lead, p_trail : float
+        Gas pressure on the leading and trailing side. [Pa]
+    cavitation : {"half-sommerfeld", "reynolds", "open-end"}
+    nx : int
+        Face-grid nodes (>= 10). [-]
+    squeeze_velocity : float
+        dh0/dt. [m/s]
+    p_cav : float, optional
+        Cavitation pressure, default ``p_trail``. [Pa]
+    p_sat : float
+        Saturation pressure for the open-end condition. [Pa]
+    method : {"flux", "fdm"}
+        ``fdm`` re-solves the converged wetted grid by the tridiagonal FDM
+        (reference) and searches the rupture point with FDM solves.
+    sigma, variance_ratio, flow_factors
+        Composite roughness [m], variance ratio [-] and whether to use the
+        Patir–Cheng factors (default smooth).
+
+    Returns
+    -------
+    FilmResult
+    """
+    h0 = check_finite("h0", h0, "m")
+    if h0 <= 0.0:
+        raise InputError(f"h0 = {h0!r} m must be > 0")
+    p_cav = p_trail if p_cav is None else p_cav
+    par, tx, tf = make_par(profile, sliding_speed, viscosity, p_lead, p_trail, p_cav, p_sat,
+                           cavitation, nx, squeeze_v0=squeeze_velocity, sigma=sigma,
+                           variance_ratio=variance_ratio, flow_factors=flow_factors)
+    face, cum, res = work_arrays(int(nx))
+    nodes = evaluate(h0, MODE_FLOODED, 0.0, 0.0, par, tx, tf, face, cum, res)
+    regime = int(res[R_REGIME])
+    if method not in ("flux", "fdm"):
+        raise InputError(f"method = {method!r} is not 'flux' or 'fdm'")
+    if method == "fdm" and nodes.size:
+        from .reference import fdm_film  # the reference imports this module
+        return fdm_film(h0, par, tx, tf, regime, res[R_B])
+    return _film_result(nodes, h0, par, tx, tf, res[R_QA], regime, res[R_B])
+
+
+def _film_result(nodes, h0, par, tx, tf, q_a, regime, b, p=None):
+    """Assemble a FilmResult (ring frame) from the flow-frame wetted grid."""
+    l0 = par[L0]
+    if nodes.size == 0:
+        x = np.empty(0)
+        return FilmResult(x, x, x, 0.0, 0.0, l0, l0, q_a, q_a, par[P_LEAD], _REGIME_NAMES[regime], True)
+    cells = grid_cells(nodes, h0, par, tx, tf)
+    clip = int(par[BC]) == HALF_SOMMERFELD
+    p_flux, w, _, q_b = load_pass(cells, par[P_LEAD], q_a, par[P_CAV], clip)
+    p = p_flux if p is None else p
+    if p is not p_flux:
+        pc = np.maximum(p, par[P_CAV]) if clip else p
+        w = float(np.sum(0.5 * cells[0] * (pc[:-1] + pc[1:])))
+    f_shear = film_friction(cells, p, par)
+    h = h0 + np.array([film_shape(s, par, tx, tf) for s in nodes])
+    a = nodes[0]
+    if par[REV] > 0.5:
+        x = (l0 - nodes)[::-1]
+        return FilmResult(x, p[::-1].copy(), h[::-1].copy(), w, f_shear, l0 - a, l0 - b, q_a, q_b,
+                          float(p.max()), _REGIME_NAMES[regime], True)
+    return FilmResult(nodes.copy(), p, h, w, f_shear, a, b, q_a, q_b, float(p.max()),
+                      _REGIME_NAMES[regime], True)
+

@@ -1,0 +1,196 @@
+"""Patir & Cheng flow and shear factors of rough surfaces (physics.md §3, §8).
+
+Every function is an ``@njit`` scalar function of the film parameter
+``H = h/sigma`` [-] (``sigma`` the composite RMS roughness), returning a
+float [-].  The published fits hold for isotropic Gaussian roughness
+(gamma = 1) and ``H`` above about 0.5; outside their range the choices below
+are stated in each docstring.
+
+References
+----------
+N. Patir and H. S. Cheng, "An average flow model for determining effects of
+three-dimensional roughness on partial hydrodynamic lubrication", ASME J.
+Lubr. Technol. 100(1):12–17 (1978) -- phi_x, phi_s.
+N. Patir and H. S. Cheng, "Application of average flow model to lubrication
+between rough sliding surfaces", ASME J. Lubr. Technol. 101(2):220–229
+(1979) -- phi_f, phi_fs, phi_fp.
+H. T. Overgaard, PhD thesis, DTU (2018), eqs. [1.6.1]–[1.6.7].
+"""
+from __future__ import annotations
+
+import math
+
+from ringpack._jit import njit
+
+__all__ = ["phi_x", "dphi_x_dH", "phi_s", "dphi_s_dH", "expected_gap", "dexpected_gap_dH",
+           "phi_f", "phi_fs", "phi_fp", "H_MIN_X", "H_SWITCH_S", "H_MIN_FS", "H_MAX_FS",
+           "H_MIN_FP", "EPS_STAR"]
+
+H_MIN_X = 0.5        # phi_x clamped below this H
+H_SWITCH_S = 5.0     # phi_s changes branch here
+H_MIN_FS = 0.5       # phi_fs held at its H = 0.5 value below this
+H_MAX_FS = 7.0       # phi_fs = 0 from here on
+H_MIN_FP = 0.75      # phi_fp clamped below this H
+EPS_STAR = 1.0 / 300.0
+_SQRT2 = math.sqrt(2.0)
+_SQRT_2_OVER_PI = math.sqrt(2.0 / math.pi)
+_H_GAP_EXACT = 8.0   # expected_gap(H) == H to machine precision above this
+_H_SERIES_F = 6.0    # phi_f uses its large-H series above this
+_N_SERIES_F = 40
+
+
+@njit
+def phi_x(H):
+    """Pressure flow factor, ``1 - 0.90 exp(-0.56 H)``, H clamped to >= 0.5. [-]"""
+    return 1.0 - 0.90 * math.exp(-0.56 * max(H, H_MIN_X))
+
+
+@njit
+def dphi_x_dH(H):
+    """d(phi_x)/dH, ``0.504 exp(-0.56 H)``; 0 where phi_x is clamped (H < 0.5). [-]"""
+    if H < H_MIN_X:
+        return 0.0
+    return 0.90 * 0.56 * math.exp(-0.56 * H)
+
+
+@njit
+def phi_s(H):
+    """Shear flow factor (moving-surface variance ratio applied by the caller). [-]
+
+    ``1.899 H^0.98 exp(-0.92 H + 0.05 H²)`` for 0 < H <= 5,
+    ``1.126 exp(-0.25 H)`` for H > 5, and 0 for H <= 0 (no film).
+
+    Notes
+    -----
+    The published fits do not meet exactly at H = 5: the lower branch gives
+    0.322574, the upper one 0.322604 (jump +3.1e-5, 0.01 %).  No clamp is
+    applied at small H (phi_s -> 0 as H -> 0, as the fit does).
+    """
+    if H <= 0.0:
+        return 0.0
+    if H <= H_SWITCH_S:
+        return 1.899 * H ** 0.98 * math.exp(-0.92 * H + 0.05 * H * H)
+    return 1.126 * math.exp(-0.25 * H)
+
+
+@njit
+def dphi_s_dH(H):
+    """d(phi_s)/dH of :func:`phi_s` branch by branch (0 for H <= 0). [-]
+
+    Notes
+    -----
+    .. math:: \\phi_s' = \\phi_s (0.98/H - 0.92 + 0.1 H)\\ (H \\le 5), \\qquad
+              \\phi_s' = -0.25\\,\\phi_s\\ (H > 5)
+
+    It grows like H^-0.02 as H -> 0 (finite for every H > 0).
+    """
+    if H <= 0.0:
+        return 0.0
+    if H <= H_SWITCH_S:
+        return 1.899 * math.exp(-0.92 * H + 0.05 * H * H) * H ** 0.98 * (0.98 / H - 0.92 + 0.1 * H)
+    return -0.25 * 1.126 * math.exp(-0.25 * H)
+
+
+@njit
+def expected_gap(H):
+    """Expected (average) gap over the roughness, hbar_T / sigma. [-]
+
+    Notes
+    -----
+    For Gaussian combined roughness (all H, also H <= 0):
+
+    .. math:: \\bar h_T/\\sigma = \\tfrac12\\left[H\\left(1 + \\mathrm{erf}(H/\\sqrt2)\\right)
+              + \\sqrt{2/\\pi}\\, e^{-H^2/2}\\right] = H\\Phi(H) + \\varphi(H)
+
+    with Phi, phi the standard normal cdf and pdf.  For H > 8 it returns H
+    exactly (the difference is below 1e-16 H).
+    """
+    if H > _H_GAP_EXACT:
+        return H
+    return 0.5 * (H * (1.0 + math.erf(H / _SQRT2)) + _SQRT_2_OVER_PI * math.exp(-0.5 * H * H))
+
+
+@njit
+def dexpected_gap_dH(H):
+    """Exact derivative of :func:`expected_gap`, ``(1 + erf(H/√2))/2 = Phi(H)``. [-]
+
+    Notes
+    -----
+    With :math:`g = H\\Phi(H) + \\varphi(H)`, :math:`\\Phi' = \\varphi` and
+    :math:`\\varphi' = -H\\varphi`:
+
+    .. math:: g' = \\Phi + H\\varphi - H\\varphi = \\Phi(H) = \\tfrac12(1 + \\mathrm{erf}(H/\\sqrt2))
+
+    Returns 1 for H > 8, consistent with ``expected_gap``.
+    """
+    if H > _H_GAP_EXACT:
+        return 1.0
+    return 0.5 * (1.0 + math.erf(H / _SQRT2))
+
+
+@njit
+def phi_f(H):
+    """Shear stress factor of the Couette term, Patir & Cheng (1979). [-]
+
+    Notes
+    -----
+    With z = H/3 and eps* = 1/300:
+
+    .. math:: \\phi_f = \\tfrac{35}{32} z \\left[(1 - z^2)^3 \\ln\\frac{z + 1}{\\varepsilon^*}
+              + \\tfrac{1}{60}\\left(-55 + z(132 + z(345 + z(-160 + z(-405 + z(60 + 147 z))))))
+              \\right)\\right], \\quad H \\le 3
+
+    .. math:: \\phi_f = \\tfrac{35}{32} z \\left[(1 - z^2)^3 \\ln\\frac{z + 1}{z - 1}
+              + \\tfrac{z}{15}\\left(66 + z^2(30 z^2 - 80)\\right)\\right], \\quad H > 3
+
+    Both branches give 7/6 with equal slope at H = 3.  The H > 3 form loses
+    digits to cancellation (terms ~ z^5 cancel to ~ 1/z); for H > 6 the exact
+    expansion in w = 1/z² is used instead,
+
+    .. math:: \\phi_f = 1 - \\tfrac{35}{16} \\sum_{n \\ge 4} c_n w^{n-3}, \\quad
+              c_n = \\tfrac{1}{2n+1} - \\tfrac{3}{2n-1} + \\tfrac{3}{2n-3} - \\tfrac{1}{2n-5}
+
+    (= 1 + w/9 + ...), so phi_f -> 1 for large H.  For H <= 0 it returns 0.
+    """
+    if H <= 0.0:
+        return 0.0
+    z = H / 3.0
+    if H <= 3.0:
+        poly = -55.0 + z * (132.0 + z * (345.0 + z * (-160.0 + z * (-405.0 + z * (60.0 + 147.0 * z)))))
+        return 35.0 / 32.0 * z * ((1.0 - z * z) ** 3 * math.log((z + 1.0) / EPS_STAR) + poly / 60.0)
+    if H <= _H_SERIES_F:
+        log_term = 0.0
+        if z > 1.0:
+            log_term = (1.0 - z * z) ** 3 * math.log((z + 1.0) / (z - 1.0))
+        return 35.0 / 32.0 * z * (log_term + z / 15.0 * (66.0 + z * z * (30.0 * z * z - 80.0)))
+    w = 1.0 / (z * z)
+    total = 0.0
+    wk = 1.0
+    for n in range(4, 4 + _N_SERIES_F):
+        wk *= w
+        c = 1.0 / (2 * n + 1) - 3.0 / (2 * n - 1) + 3.0 / (2 * n - 3) - 1.0 / (2 * n - 5)
+        total += c * wk
+    return 1.0 - 35.0 / 16.0 * total
+
+
+@njit
+def phi_fs(H):
+    """Shear stress factor of the roughness (shear flow) term, Patir & Cheng (1979). [-]
+
+    ``11.1 H^2.31 exp(-2.38 H + 0.11 H²)`` for 0.5 < H < 7, 0 for H >= 7.
+
+    Notes
+    -----
+    Choice below the fit's range: for H <= 0.5 the H = 0.5 value (0.0700) is
+    held.  At H = 7 the fit drops from 0.0127 to 0 (published cut-off).
+    """
+    if H >= H_MAX_FS:
+        return 0.0
+    Hc = max(H, H_MIN_FS)
+    return 11.1 * Hc ** 2.31 * math.exp(-2.38 * Hc + 0.11 * Hc * Hc)
+
+
+@njit
+def phi_fp(H):
+    """Shear stress factor of the Poiseuille term, ``1 - 1.40 exp(-0.66 H)``, H clamped to >= 0.75. [-]"""
+    return 1.0 - 1.40 * math.exp(-0.66 * max(H, H_MIN_FP))

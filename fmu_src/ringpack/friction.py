@@ -1,0 +1,58 @@
+"""Hydrodynamic and asperity friction on one ring (physics.md §7-8).
+
+Viscous shear on the ring's running face, per unit circumference, in the flow
+frame (s from the leading edge, liner moving at ``u = |U|`` in +s relative to
+the ring). For a smooth film the traction of the oil on the ring (at z = h,
+liner at z = 0) is ``η u/h - (h/2) dp/ds`` in +s; with Patir–Cheng shear
+factors (thesis [1.6.3]-[1.6.7])::
+
+    τ = (φf + φfs) η u / h - φfp (h/2) dp/ds,     F'_oil = Σ_cells Δ τ(h_m, Δp/Δ)
+
+evaluated on the wetted cells (cavitated and dry parts carry no shear, a stated
+simplification of physics.md §8). Asperity friction (Greenwood–Tripp, §7)::
+
+    F'_asp = μs W'_asp + τ0 A'_d,    A'_d = ∫_0^l0 π²(ηβσ)² F_2(H) ds
+
+Both act on the ring in +s (dragged along with the liner); the ring step turns
+them into the axial force positive toward TDC.
+"""
+from __future__ import annotations
+
+from ._jit import njit
+from .contact import contact_area_fraction
+from .flowfactors import phi_f, phi_fp, phi_fs
+from .reynolds import EBS, ETA, F_H, FLOWF, L0, MU_S, NX, SIGMA, TAU0, USPEED
+
+
+@njit
+def film_friction(cells, p, par):
+    """Viscous shear force on the ring in +s [N/m] from the wetted cells and node pressures."""
+    eta = par[ETA]
+    u = par[USPEED]
+    sigma = par[SIGMA]
+    rough = par[FLOWF] > 0.5 and sigma > 0.0
+    total = 0.0
+    for m in range(cells.shape[1]):
+        d = cells[0, m]
+        h = cells[1, m]
+        dpds = (p[m + 1] - p[m]) / d
+        if rough:
+            H = h / sigma
+            tau = (phi_f(H) + phi_fs(H)) * eta * u / h - phi_fp(H) * 0.5 * h * dpds
+        else:
+            tau = eta * u / h - 0.5 * h * dpds
+        total += d * tau
+    return total
+
+
+@njit
+def asperity_friction(face, w_asp, par):
+    """(F'_asp [N/m] in +s, A'_d [m/m]) from the face-grid films and the asperity load [N/m]."""
+    nx = int(par[NX])
+    ds = par[L0] / (nx - 1)
+    sigma = par[SIGMA]
+    area = 0.0
+    if sigma > 0.0:
+        for m in range(nx - 1):
+            area += contact_area_fraction(face[F_H, m] / sigma, par[EBS]) * ds
+    return par[MU_S] * w_asp + par[TAU0] * area, area

@@ -1,0 +1,151 @@
+"""Piston kinematics of a crosshead engine without pin offset (physics.md §1).
+
+Sign conventions: crank angle ``theta`` is 0 at TDC and pi at BDC; the piston
+position ``y`` is measured downward from TDC; the velocity ``v = dy/dt`` is
+positive downward.  The crank speed ``omega`` may be negative (astern running)
+and may vary in time (``alpha = d omega / dt``).
+
+The three kernels are ``@njit`` and written with ``numpy`` ufuncs, so they take
+floats (also from other compiled code) or numpy arrays of ``theta``.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ringpack._jit import njit
+from ringpack.errors import InputError, check_finite
+
+__all__ = ["piston_position", "piston_velocity", "piston_acceleration", "check_geometry"]
+
+
+def check_geometry(crank_radius: float, rod_length: float) -> None:
+    """Raise :class:`InputError` unless the crank geometry is usable.
+
+    Parameters
+    ----------
+    crank_radius : float
+        Crank radius R, half the stroke. [m]
+    rod_length : float
+        Connecting-rod length L, must exceed R. [m]
+
+    Raises
+    ------
+    InputError
+        If R or L is not finite, R <= 0 or L <= R.
+    """
+    radius = check_finite("crank_radius", crank_radius, "m")
+    length = check_finite("rod_length", rod_length, "m")
+    if radius <= 0.0:
+        raise InputError(f"crank_radius must be > 0 m, got {radius!r} m")
+    if length <= radius:
+        raise InputError(
+            f"rod_length must be > crank_radius ({radius!r} m), got {length!r} m"
+        )
+
+
+@njit
+def piston_position(theta, crank_radius, rod_length):
+    """Piston position below TDC.
+
+    Parameters
+    ----------
+    theta : float or ndarray
+        Crank angle, 0 at TDC. [rad]
+    crank_radius : float
+        Crank radius R. [m]
+    rod_length : float
+        Connecting-rod length L > R. [m]
+
+    Returns
+    -------
+    float or ndarray
+        Distance of the piston below its TDC position, 0 at TDC, 2R at BDC. [m]
+
+    Notes
+    -----
+    .. math:: y = R(1 - \\cos\\theta) + L - \\sqrt{L^2 - R^2 \\sin^2\\theta}
+
+    References
+    ----------
+    H. T. Overgaard, PhD thesis, DTU (2018), and Overgaard, Klit & Vølund,
+    Proc IMechE Part J 232 (2018), eq. (1).
+    """
+    s = np.sin(theta)
+    return crank_radius * (1.0 - np.cos(theta)) + rod_length - np.sqrt(
+        rod_length * rod_length - crank_radius * crank_radius * s * s
+    )
+
+
+@njit
+def piston_velocity(theta, omega, crank_radius, rod_length):
+    """Piston velocity, positive downward.
+
+    Parameters
+    ----------
+    theta : float or ndarray
+        Crank angle, 0 at TDC. [rad]
+    omega : float
+        Crank speed d(theta)/dt; negative for astern running. [rad/s]
+    crank_radius : float
+        Crank radius R. [m]
+    rod_length : float
+        Connecting-rod length L > R. [m]
+
+    Returns
+    -------
+    float or ndarray
+        v = dy/dt, positive when the piston moves toward BDC. [m/s]
+
+    Notes
+    -----
+    .. math:: v = \\omega\\left(R\\sin\\theta
+              + \\frac{R^2 \\sin\\theta\\cos\\theta}{\\sqrt{L^2 - R^2\\sin^2\\theta}}\\right)
+
+    References
+    ----------
+    Overgaard, Klit & Vølund, Proc IMechE Part J 232(1):85–93 (2018), eq. (1).
+    """
+    s = np.sin(theta)
+    c = np.cos(theta)
+    root = np.sqrt(rod_length * rod_length - crank_radius * crank_radius * s * s)
+    return omega * (crank_radius * s + crank_radius * crank_radius * s * c / root)
+
+
+@njit
+def piston_acceleration(theta, omega, alpha, crank_radius, rod_length):
+    """Piston acceleration, positive downward (exact time derivative of the velocity).
+
+    Parameters
+    ----------
+    theta : float or ndarray
+        Crank angle, 0 at TDC. [rad]
+    omega : float
+        Crank speed. [rad/s]
+    alpha : float
+        Crank angular acceleration d(omega)/dt (0 at constant speed). [rad/s²]
+    crank_radius : float
+        Crank radius R. [m]
+    rod_length : float
+        Connecting-rod length L > R. [m]
+
+    Returns
+    -------
+    float or ndarray
+        d²y/dt². [m/s²]
+
+    Notes
+    -----
+    With :math:`g(\\theta) = dy/d\\theta` and :math:`r = \\sqrt{L^2 - R^2\\sin^2\\theta}`:
+
+    .. math:: \\ddot y = \\alpha g + \\omega^2 g', \\quad
+              g' = R\\cos\\theta + \\frac{R^2\\cos 2\\theta}{r}
+              + \\frac{R^4 \\sin^2\\theta\\cos^2\\theta}{r^3}
+    """
+    s = np.sin(theta)
+    c = np.cos(theta)
+    r2 = crank_radius * crank_radius
+    root = np.sqrt(rod_length * rod_length - r2 * s * s)
+    g = crank_radius * s + r2 * s * c / root
+    dg = crank_radius * c + r2 * (c * c - s * s) / root + r2 * r2 * s * s * c * c / (root * root * root)
+    return alpha * g + omega * omega * dg
+

@@ -1,0 +1,147 @@
+"""Liner oil film along the stroke, with conservative sweeping and injection (physics.md §10).
+
+The film is an array of cell-average thicknesses ``h[c]`` on a uniform grid of
+cells ``[y0 + c Δy, y0 + (c+1) Δy]`` in the liner coordinate ``y`` (m below
+the piston-crown reference at TDC, the coordinate of physics.md §1). The oil
+volume per unit circumference is exactly ``Σ h Δy`` and every operation moves
+volume between the liner and a named store, so nothing appears or vanishes:
+
+* :func:`take` — a ring's leading edge sweeping ``[y_a, y_b]`` takes up all
+  the oil in the band (each cell loses the part of its volume covered by the
+  band; the cell average stays uniform);
+* :func:`put` — the film left behind the trailing edge, a volume spread
+  uniformly over the band the trailing edge swept (the conservative remap
+  between the ring's band and the grid); a zero-length band puts it into
+  the cell holding that point;
+* :func:`inject_triangle` — a lubricator volume spread as a triangle of base
+  ``w`` centred at the quill height (exact cell integrals of the triangle).
+
+Volumes outside the grid are clamped onto the end cells (the grid covers the
+whole travel of the pack with a margin, so this does not occur in use).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._jit import njit
+
+
+@njit
+def _cell_range(y_a, y_b, y0, dy, n):
+    c0 = int((y_a - y0) // dy)
+    c1 = int((y_b - y0) // dy)
+    return max(min(c0, n - 1), 0), max(min(c1, n - 1), 0)
+
+
+@njit
+def take(h, y0, dy, y_a, y_b):
+    """Remove the oil on [y_a, y_b] from the cell films ``h`` [m]; return the volume [m³/m]."""
+    if y_b < y_a:
+        y_a, y_b = y_b, y_a
+    n = h.shape[0]
+    if y_b <= y_a:
+        return 0.0
+    c0, c1 = _cell_range(y_a, y_b, y0, dy, n)
+    vol = 0.0
+    for c in range(c0, c1 + 1):
+        lo = max(y_a, y0 + c * dy)
+        hi = min(y_b, y0 + (c + 1) * dy)
+        if hi > lo:
+            frac = (hi - lo) / dy
+            dv = h[c] * (hi - lo)
+            vol += dv
+            h[c] -= h[c] * frac
+    return vol
+
+
+@njit
+def put(h, y0, dy, y_a, y_b, vol):
+    """Spread ``vol`` [m³/m] uniformly over [y_a, y_b] onto the cell films ``h``."""
+    if vol == 0.0:
+        return
+    if y_b < y_a:
+        y_a, y_b = y_b, y_a
+    n = h.shape[0]
+    if y_b - y_a <= 1e-15 * dy:
+        c, _ = _cell_range(y_a, y_a, y0, dy, n)
+        h[c] += vol / dy
+        return
+    c0, c1 = _cell_range(y_a, y_b, y0, dy, n)
+    length = y_b - y_a
+    placed = 0.0
+    for c in range(c0, c1 + 1):
+        lo = max(y_a, y0 + c * dy)
+        hi = min(y_b, y0 + (c + 1) * dy)
+        if hi > lo:
+            dv = vol * (hi - lo) / length
+            h[c] += dv / dy
+            placed += dv
+    if placed != vol:  # rounding of the overlap sum, or part of the band outside the grid
+        h[c1] += (vol - placed) / dy
+
+
+@njit
+def _triangle_cdf(y, yc, w):
+    """Cumulative fraction of a unit-area triangle of base w centred at yc, below y."""
+    u = (y - (yc - 0.5 * w)) / w
+    if u <= 0.0:
+        return 0.0
+    if u >= 1.0:
+        return 1.0
+    if u <= 0.5:
+        return 2.0 * u * u
+    return 1.0 - 2.0 * (1.0 - u) * (1.0 - u)
+
+
+@njit
+def inject_triangle(h, y0, dy, y_center, width, vol):
+    """Add ``vol`` [m³/m] as a triangle of base ``width`` [m] centred at ``y_center`` [m].
+
+    Peak thickness ``2 vol/width`` (physics.md §10 per unit circumference:
+    ``2 V_inj/(π D w)``). Exact cell integrals; rounding remainder onto the
+    centre cell so the added volume equals ``vol``.
+    """
+    if vol == 0.0:
+        return
+    n = h.shape[0]
+    c0, c1 = _cell_range(y_center - 0.5 * width, y_center + 0.5 * width, y0, dy, n)
+    placed = 0.0
+    for c in range(c0, c1 + 1):
+        f = _triangle_cdf(y0 + (c + 1) * dy, y_center, width) - _triangle_cdf(y0 + c * dy, y_center, width)
+        if f > 0.0:
+            h[c] += vol * f / dy
+            placed += vol * f
+    cc, _ = _cell_range(y_center, y_center, y0, dy, n)
+    h[cc] += (vol - placed) / dy
+
+
+@dataclass(frozen=True)
+class LinerGrid:
+    """Uniform liner grid: first cell edge ``y0`` [m], cell size ``dy`` [m], ``n`` cells."""
+
+    y0: float
+    dy: float
+    n: int
+
+    @property
+    def centers(self) -> np.ndarray:
+        """Cell centres. [m]"""
+        return self.y0 + (np.arange(self.n) + 0.5) * self.dy
+
+    def volume(self, h: np.ndarray) -> float:
+        """Oil volume per unit circumference ``Σ h Δy``. [m³/m]"""
+        return float(np.sum(h) * self.dy)
+
+    def sample(self, h: np.ndarray, heights: np.ndarray) -> np.ndarray:
+        """Cell-average film of the cells holding ``heights``. [m]"""
+        idx = np.clip(((heights - self.y0) // self.dy).astype(int), 0, self.n - 1)
+        return h[idx]
+
+
+def liner_grid(y_top: float, y_bottom: float, cell_size: float, margin: float) -> LinerGrid:
+    """Grid covering [y_top - margin, y_bottom + margin] with cells of at most ``cell_size``. [m]"""
+    length = (y_bottom - y_top) + 2.0 * margin
+    n = int(np.ceil(length / cell_size))
+    return LinerGrid(y_top - margin, length / n, n)

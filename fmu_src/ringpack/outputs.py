@@ -1,0 +1,136 @@
+"""Inputs and outputs of the pack simulator: the one list the FMU interface is built from.
+
+``RING_OUTPUTS`` and ``PACK_OUTPUTS`` are tuples of (name, unit, description);
+the FMU registers ``ring[k].<name>`` for k = 1..N, the pack names as they are,
+and ``liner.y[j]``/``liner.h[j]`` for j = 1..M. Descriptions end with the unit.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+RING_OUTPUTS = (
+    ("h_min", "m", "Minimum film thickness under the ring [m]"),
+    ("h_inlet", "m", "Film thickness at the inlet meniscus [m]"),
+    ("h_cav", "m", "Film thickness where the film ends (rupture point or trailing edge) [m]"),
+    ("h_out", "m", "Oil film left on the liner behind the ring, q_out/|U| [m]"),
+    ("x_inlet", "m", "Inlet meniscus position from the ring's top edge [m]"),
+    ("x_cav", "m", "Film end (cavitation) position from the ring's top edge [m]"),
+    ("p_max", "Pa", "Peak film pressure [Pa]"),
+    ("W_oil", "N/m", "Hydrodynamic load per unit circumference [N/m]"),
+    ("W_asp", "N/m", "Asperity contact load per unit circumference [N/m]"),
+    ("F_fric_oil", "N", "Viscous friction force on the ring, positive toward TDC [N]"),
+    ("F_fric_asp", "N", "Asperity friction force on the ring, positive toward TDC [N]"),
+    ("F_fric", "N", "Total friction force on the ring, positive toward TDC [N]"),
+    ("P_fric", "W", "Friction power loss of the ring |F v| [W]"),
+    ("V_acc", "m3", "Oil accumulated in front of the ring [m3]"),
+    ("starved", "1", "1 when the ring is starved (inlet moved inward), else 0 [1]"),
+    ("iterations", "1", "Force-balance iterations of the last step [1]"),
+)
+
+PACK_OUTPUTS = (
+    ("F_fric", "N", "Total friction force of the pack, positive toward TDC [N]"),
+    ("P_fric", "W", "Total friction power loss of the pack [W]"),
+    ("E_fric", "J", "Cumulative friction energy since the start [J]"),
+    ("V_liner", "m3", "Oil on the liner [m3]"),
+    ("V_acc_total", "m3", "Oil accumulated in front of all rings [m3]"),
+    ("V_under_rings", "m3", "Oil in the films under the rings [m3]"),
+    ("V_consumed", "m3", "Cumulative oil lost to the combustion chamber [m3]"),
+    ("V_drained", "m3", "Cumulative oil drained to the scavenge space [m3]"),
+    ("V_injected", "m3", "Cumulative oil injected by the lubricator [m3]"),
+    ("budget_error", "1", "Oil budget error relative to initial plus injected oil [1]"),
+)
+
+
+@dataclass(frozen=True)
+class PackInputs:
+    """Inputs held over one step [t, t + dt] (FMI co-simulation semantics).
+
+    Parameters
+    ----------
+    crank_angle : float
+        Crank angle at the start of the step, 0 at TDC, continuous. [rad]
+    crank_speed : float
+        ω; negative when running astern, 0 when stopped. [rad/s]
+    p_cyl, p_scav : float
+        Cylinder pressure above ring 1 and pressure below the pack (absolute). [Pa]
+    T_liner_top, T_liner_bottom : float
+        Liner temperature at the top and bottom of the stroke. [K]
+    q_inj : float
+        Lubricator flow (mean over the step). [m³/s]
+    p_land : tuple of float, optional
+        Inter-ring pressures (N - 1), used when the model says so. [Pa]
+    """
+
+    crank_angle: float
+    crank_speed: float
+    p_cyl: float
+    p_scav: float
+    T_liner_top: float
+    T_liner_bottom: float
+    q_inj: float = 0.0
+    p_land: tuple | None = None
+
+
+@dataclass(frozen=True)
+class RingOutputs:
+    """Per-ring results at the end of a step (units in RING_OUTPUTS)."""
+
+    h_min: float
+    h_inlet: float
+    h_cav: float
+    h_out: float
+    x_inlet: float
+    x_cav: float
+    p_max: float
+    W_oil: float
+    W_asp: float
+    F_fric_oil: float
+    F_fric_asp: float
+    F_fric: float
+    P_fric: float
+    V_acc: float
+    starved: float
+    iterations: float
+
+
+@dataclass(frozen=True)
+class PackOutputs:
+    """Pack results at the end of a step (units in PACK_OUTPUTS)."""
+
+    time: float
+    crank_angle: float
+    rings: tuple
+    F_fric: float
+    P_fric: float
+    E_fric: float
+    V_liner: float
+    V_acc_total: float
+    V_under_rings: float
+    V_consumed: float
+    V_drained: float
+    V_injected: float
+    budget_error: float
+    liner_y: np.ndarray
+    liner_h: np.ndarray
+
+    def as_dict(self) -> dict[str, float]:
+        """Flat {FMU variable name: value}, rings and liner samples 1-based."""
+        out: dict[str, float] = {}
+        for k, ring in enumerate(self.rings, start=1):
+            for name, _, _ in RING_OUTPUTS:
+                out[f"ring[{k}].{name}"] = float(getattr(ring, name))
+        for name, _, _ in PACK_OUTPUTS:
+            out[name] = float(getattr(self, name))
+        for j, (y, h) in enumerate(zip(self.liner_y, self.liner_h), start=1):
+            out[f"liner.y[{j}]"] = float(y)
+            out[f"liner.h[{j}]"] = float(h)
+        return out
+
+
+assert tuple(f.name for f in fields(RingOutputs)) == tuple(n for n, _, _ in RING_OUTPUTS)
+assert all(hasattr(PackOutputs, "__dataclass_fields__") and n in PackOutputs.__dataclass_fields__
+           for n, _, _ in PACK_OUTPUTS)
+NAN_RING = RingOutputs(*([math.nan] * len(RING_OUTPUTS)))

@@ -1,0 +1,275 @@
+"""A pack of N rings sharing one liner oil film: the time-stepping simulator.
+
+Each step (physics.md §6, §10, §11):
+
+1. check the inputs (finite, pressures >= 0, temperature in range, crank angle
+   not jumping backwards against the direction of rotation);
+2. advance the crank ``θ1 = θ0 + ω dt``; ring edges at ``y(θ1) + z_k``;
+3. at a reversal of the sliding direction, book the oil accumulated in front
+   of each ring by destination: top ring at TDC → consumed, bottom ring at BDC
+   → drained, other rings → deposited on the liner just outside the former
+   leading edge (``thesis_mode``: lost, booked as consumed at TDC and drained
+   at BDC);
+4. inject the lubricator volume ``q_inj dt`` as a triangle at the quill;
+5. process the rings in the order they meet the oil (top ring first when
+   oil enters at the top edges, i.e. on the upstroke): the leading edge takes
+   up the liner oil it sweeps, the ring solves its force balance with
+   flooded/starved mass conservation (:func:`ringpack.ring.solve_ring`), the
+   trailing edge leaves its outlet film on the band it swept.
+
+Every volume moves between named stores, so the budget
+``initial + injected = liner + accumulated + under rings + consumed + drained``
+closes to rounding at every step. A step that fails (bad input,
+:class:`~ringpack.errors.ConvergenceError`) changes nothing: the state is
+committed only when every ring has converged.
+"""
+from __future__ import annotations
+
+import io
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from .errors import InputError, check_finite
+from .gas import inter_ring_pressures, pressures_from_inputs
+from .kinematics import piston_position, piston_velocity
+from .liner import inject_triangle, liner_grid, put, take
+from .outputs import PackInputs, PackOutputs, RingOutputs
+from .ring import RingKernel, film_volume, solve_ring
+from .viscosity import Lubricant
+
+_BACKWARD_TOL = 1e-3  # rad: tolerated crank-angle mismatch against the direction of rotation
+
+
+@dataclass(frozen=True)
+class PackState:
+    """Everything that persists between steps (copied on get/set).
+
+    Volumes per unit circumference [m³/m]; films [m]; angles [rad]; time [s].
+    """
+
+    step: int
+    time: float
+    crank_angle: float
+    direction: float
+    started: bool
+    h0: np.ndarray
+    v_acc: np.ndarray
+    v_under: np.ndarray
+    y_top: np.ndarray
+    liner_h: np.ndarray
+    v_consumed: float
+    v_drained: float
+    v_injected: float
+    v_initial: float
+    e_fric: float
+    last_ring_outputs: tuple
+
+    def copy(self) -> "PackState":
+        """Deep copy (arrays copied)."""
+        return replace(self, h0=self.h0.copy(), v_acc=self.v_acc.copy(), v_under=self.v_under.copy(),
+                       y_top=self.y_top.copy(), liner_h=self.liner_h.copy())
+
+
+class PackSimulator:
+    """Time-stepping ring-pack simulator; see the module docstring for one step.
+
+    Parameters
+    ----------
+    model : ringpack.model.PackModel
+    """
+
+    def __init__(self, model):
+        self.model = model
+        g = model.geometry
+        self._R, self._L, self._D = g.crank_radius, g.rod_length, g.bore
+        self._circ = math.pi * g.bore
+        self._kernels = [RingKernel(r.profile, model) for r in model.rings]
+        self._widths = np.array([r.width for r in model.rings])
+        self._offsets = np.array([r.offset for r in model.rings])
+        self._p_spring = np.array([r.p_spring for r in model.rings])
+        self._drops = tuple(r.pressure_drop for r in model.rings[:-1])
+        self._lube = Lubricant(model.oil.nu40, model.oil.nu100, model.oil.density, model.oil.eta_fixed)
+        stroke = g.stroke
+        y_top = self._offsets[0]
+        y_bot = stroke + self._offsets[-1] + self._widths[-1]
+        margin = max(model.quill.width, 8 * model.liner.cell_size, 0.01 * stroke)
+        self.grid = liner_grid(y_top, y_bot, model.liner.cell_size, margin)
+        self.quill_height = y_top + model.quill.position * stroke
+        m = model.liner.n_samples
+        self.liner_sample_heights = y_top + (np.arange(m) + 0.5) * (y_bot - y_top) / m
+        self.n_rings = len(model.rings)
+        self.n_liner_samples = m
+        self.reset()
+
+    # ---------------------------------------------------------------- state
+    def reset(self) -> None:
+        """Back to the initial state: flat liner film, full films under the rings."""
+        mdl = self.model
+        h_init = mdl.liner.h_initial
+        h0 = np.full(self.n_rings, max(h_init, 3.0 * mdl.surface.sigma, 1e-6))
+        v_under = np.array([film_volume(k, h) for k, h in zip(self._kernels, h0)])
+        liner = np.full(self.grid.n, h_init)
+        v0 = self.grid.volume(liner) + float(v_under.sum())
+        self._state = PackState(0, 0.0, 0.0, 1.0, False, h0, np.zeros(self.n_rings), v_under,
+                                self._offsets.copy(), liner, 0.0, 0.0, 0.0, v0, 0.0, ())
+
+    def get_state(self) -> PackState:
+        """A deep copy of the current state."""
+        return self._state.copy()
+
+    def set_state(self, state: PackState) -> None:
+        """Restore a state obtained from :meth:`get_state` (copied)."""
+        if state.h0.shape != (self.n_rings,) or state.liner_h.shape != (self.grid.n,):
+            raise InputError("state does not belong to this model (ring count or liner grid differs)")
+        self._state = state.copy()
+
+    def serialize(self) -> bytes:
+        """The state as bytes (numpy .npz), for FMU state serialisation."""
+        s = self._state
+        buf = io.BytesIO()
+        scalars = np.array([s.step, s.time, s.crank_angle, s.direction, float(s.started), s.v_consumed,
+                            s.v_drained, s.v_injected, s.v_initial, s.e_fric])
+        rings = (np.array([[getattr(r, f) for f in RingOutputs.__dataclass_fields__] for r in s.last_ring_outputs])
+                 if s.last_ring_outputs else np.zeros((0, len(RingOutputs.__dataclass_fields__))))
+        np.savez(buf, scalars=scalars, h0=s.h0, v_acc=s.v_acc, v_under=s.v_under, y_top=s.y_top,
+                 liner_h=s.liner_h, rings=rings)
+        return buf.getvalue()
+
+    def deserialize(self, data: bytes) -> None:
+        """Restore a state written by :meth:`serialize`."""
+        try:
+            z = np.load(io.BytesIO(data))
+            sc = z["scalars"]
+            rings = tuple(RingOutputs(*map(float, row)) for row in z["rings"])
+            state = PackState(int(sc[0]), float(sc[1]), float(sc[2]), float(sc[3]), bool(sc[4]),
+                              z["h0"], z["v_acc"], z["v_under"], z["y_top"], z["liner_h"],
+                              float(sc[5]), float(sc[6]), float(sc[7]), float(sc[8]), float(sc[9]), rings)
+        except Exception as exc:  # noqa: BLE001 - any corruption is reported the same way
+            raise InputError(f"cannot read serialized pack state: {exc}") from exc
+        self.set_state(state)
+
+    # ---------------------------------------------------------------- step
+    def _check(self, inputs: PackInputs, dt: float):
+        dt = check_finite("dt", dt, "s")
+        if dt <= 0.0:
+            raise InputError(f"dt = {dt!r} s must be > 0")
+        theta = check_finite("crank_angle", inputs.crank_angle, "rad")
+        omega = check_finite("crank_speed", inputs.crank_speed, "rad/s")
+        q_inj = check_finite("q_inj", inputs.q_inj, "m3/s")
+        if q_inj < 0.0:
+            raise InputError(f"q_inj = {q_inj!r} m3/s must be >= 0")
+        for name in ("T_liner_top", "T_liner_bottom"):
+            t = check_finite(name, getattr(inputs, name), "K")
+            if not 200.0 <= t <= 800.0:
+                raise InputError(f"{name} = {t!r} K is outside the allowed range [200, 800] K")
+        s = self._state
+        if s.started:
+            jump = theta - s.crank_angle
+            sense = math.copysign(1.0, omega) if omega != 0.0 else 0.0
+            if (sense != 0.0 and jump * sense < -_BACKWARD_TOL) or (sense == 0.0 and abs(jump) > _BACKWARD_TOL):
+                raise InputError(
+                    f"crank_angle jumps backwards: {theta!r} rad after {s.crank_angle!r} rad at crank_speed "
+                    f"{omega!r} rad/s (running {'astern' if omega < 0 else 'ahead' if omega > 0 else 'stopped'})")
+        if self.model.gas.land_pressure_from_inputs and self.n_rings > 1:
+            p_above, p_below = pressures_from_inputs(inputs.p_cyl, inputs.p_scav, inputs.p_land or ())
+        else:
+            p_above, p_below = inter_ring_pressures(inputs.p_cyl, inputs.p_scav, self._drops)
+        return dt, theta, omega, q_inj, p_above, p_below
+
+    def step(self, inputs: PackInputs, dt: float) -> PackOutputs:
+        """Advance one step of ``dt`` [s] with ``inputs`` held over it; outputs at its end."""
+        dt, theta0, omega, q_inj, p_above, p_below = self._check(inputs, dt)
+        s = self._state
+        grid = self.grid
+        theta1 = theta0 + omega * dt
+        y_piston = piston_position(theta1, self._R, self._L)
+        v = piston_velocity(theta1, omega, self._R, self._L)
+        u = -v
+        direction = s.direction if u == 0.0 else math.copysign(1.0, u)
+        y_top_old = s.y_top if s.started else self._offsets + piston_position(theta0, self._R, self._L)
+        y_top_new = self._offsets + y_piston
+        liner = s.liner_h.copy()
+        v_acc = s.v_acc.copy()
+        v_cons, v_drain = s.v_consumed, s.v_drained
+        n = self.n_rings
+        thesis = self.model.numerics.thesis_mode
+        if s.started and direction != s.direction:  # dead centre: book accumulated oil
+            for k in range(n):
+                vol = v_acc[k]
+                if vol == 0.0:
+                    continue
+                if s.direction > 0:  # end of upstroke (TDC): oil sits on the top side
+                    if k == 0 or thesis:
+                        v_cons += vol
+                    else:
+                        put(liner, grid.y0, grid.dy, y_top_old[k] - grid.dy, y_top_old[k], vol)
+                else:  # end of downstroke (BDC): oil sits on the bottom side
+                    edge = y_top_old[k] + self._widths[k]
+                    if k == n - 1 or thesis:
+                        v_drain += vol
+                    else:
+                        put(liner, grid.y0, grid.dy, edge, edge + grid.dy, vol)
+                v_acc[k] = 0.0
+        v_inj = q_inj * dt / self._circ
+        inject_triangle(liner, grid.y0, grid.dy, self.quill_height, self.model.quill.width, v_inj)
+        frac = np.clip((y_top_new - self._offsets[0]) / self.model.geometry.stroke, 0.0, 1.0)
+        temps = inputs.T_liner_top + frac * (inputs.T_liner_bottom - inputs.T_liner_top)
+        h0 = s.h0.copy()
+        v_under = s.v_under.copy()
+        sols = [None] * n
+        order = range(n) if direction > 0 else range(n - 1, -1, -1)
+        for k in order:
+            top0, top1 = y_top_old[k], y_top_new[k]
+            bot0, bot1 = top0 + self._widths[k], top1 + self._widths[k]
+            lead0, lead1, trail0, trail1 = (top0, top1, bot0, bot1) if direction > 0 else (bot0, bot1, top0, top1)
+            v_arr = take(liner, grid.y0, grid.dy, lead0, lead1)
+            v_avail = v_acc[k] + v_arr
+            eta = self._lube.viscosity(float(temps[k]))
+            sol = solve_ring(self._kernels[k], h0[k], u, direction, eta, p_above[k], p_below[k],
+                             self._p_spring[k], v_avail, dt, k + 1, theta1)
+            # starved: the film takes exactly what is available (its flux equals q_target
+            # to the search tolerance); book the available volume so the budget is exact
+            v_taken = v_avail if sol.starved else sol.q_in * dt
+            v_acc[k] = v_avail - v_taken
+            v_dep = max(sol.q_out, 0.0) * dt
+            put(liner, grid.y0, grid.dy, trail0, trail1, v_dep)
+            v_under[k] += v_taken - v_dep
+            h0[k] = sol.h0
+            sols[k] = sol
+        return self._commit(s, sols, theta1, omega, dt, v, direction, h0, v_acc, v_under, y_top_new,
+                            liner, v_cons, v_drain, v_inj)
+
+    def _commit(self, s, sols, theta1, omega, dt, v, direction, h0, v_acc, v_under, y_top, liner,
+                v_cons, v_drain, v_inj) -> PackOutputs:
+        circ = self._circ
+        ring_out = []
+        f_total = 0.0
+        p_total = 0.0
+        for k, sol in enumerate(sols):
+            f_oil, f_asp = sol.F_oil * circ, sol.F_asp * circ
+            f = f_oil + f_asp
+            power = abs(f * v)
+            f_total += f
+            p_total += power
+            ring_out.append(RingOutputs(
+                h_min=sol.h0, h_inlet=sol.h_inlet, h_cav=sol.h_cav, h_out=sol.h_out, x_inlet=sol.x_inlet,
+                x_cav=sol.x_cav, p_max=sol.p_max, W_oil=sol.W_oil, W_asp=sol.W_asp, F_fric_oil=f_oil,
+                F_fric_asp=f_asp, F_fric=f, P_fric=power, V_acc=v_acc[k] * circ,
+                starved=1.0 if sol.starved else 0.0, iterations=float(sol.iterations)))
+        v_injected = s.v_injected + v_inj
+        v_liner = self.grid.volume(liner)
+        stores = v_liner + float(v_acc.sum()) + float(v_under.sum()) + v_cons + v_drain
+        source = s.v_initial + v_injected
+        budget = (stores - source) / source if source > 0.0 else 0.0
+        step = s.step + 1
+        self._state = PackState(step, s.time + dt, theta1, direction, True, h0, v_acc, v_under, y_top,
+                                liner, v_cons, v_drain, v_injected, s.v_initial, s.e_fric + p_total * dt,
+                                tuple(ring_out))
+        return PackOutputs(
+            time=s.time + dt, crank_angle=theta1, rings=tuple(ring_out), F_fric=f_total, P_fric=p_total,
+            E_fric=self._state.e_fric, V_liner=v_liner * circ, V_acc_total=float(v_acc.sum()) * circ,
+            V_under_rings=float(v_under.sum()) * circ, V_consumed=v_cons * circ, V_drained=v_drain * circ,
+            V_injected=v_injected * circ, budget_error=budget, liner_y=self.liner_sample_heights,
+            liner_h=self.grid.sample(liner, self.liner_sample_heights))

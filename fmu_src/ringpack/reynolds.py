@@ -1,0 +1,352 @@
+"""Average Reynolds equation across one ring: cell coefficients, flux form, FDM.
+
+The 1-D average Reynolds equation (physics.md §3, thesis [1.1.2], [1.6.1])
+
+    d/ds( φx h³/(12η) dp/ds ) = d/ds( U (h̄T + σ Vr φs)/2 ) + ∂h̄T/∂t
+
+is written in the *flow frame*: ``s`` runs from the leading edge (where oil
+enters) to the trailing edge and the sliding speed ``u = |U| >= 0``.  The ring
+frame of physics.md §1 (``x`` from the top edge) maps to it by ``s = x`` when
+``U > 0`` (upstroke) and ``s = l0 - x`` when ``U < 0``.
+
+Discrete model (shared by both solution paths)
+----------------------------------------------
+Nodes: the wetted interval ``[a, b]`` is split at the face-grid nodes
+``s_i = i l0/(nx-1)`` that fall strictly inside it, plus the end points ``a``
+and ``b``; each cell ``m`` has length ``Δm`` and its film ``h_m`` evaluated at
+its midpoint (the "half nodes" of [1.2.1]).  Per cell:
+
+    G_m = φx h³/(12η)         Poiseuille coefficient            [m³/(Pa s)]
+    c_m = u (h̄T + σ Vr φs)/2  Couette flux                       [m²/s]
+    e_m = ḣ0 dh̄T/dh            squeeze rate ∂h̄T/∂t, implicit in h0 [m/s]
+
+Finite-volume balance at interior node j (second-order central FDM):
+
+    G_j (p_{j+1}-p_j)/Δ_j - G_{j-1}(p_j-p_{j-1})/Δ_{j-1}
+        = c_j - c_{j-1} + (e_{j-1}Δ_{j-1} + e_jΔ_j)/2
+
+This tridiagonal system (:func:`fdm_pressure`, Thomas algorithm, O(nx)) is the
+*reference*.  It integrates once exactly: with the flux in cell m
+``q_m = q_a - E_m``, ``E_m = Σ_{k<m} e_kΔ_k + e_mΔ_m/2``,
+
+    p_{m+1} - p_m = Δ_m (c_m + E_m - q_a)/G_m
+
+so ``p_b = p_a + A - q_a B`` with ``A = Σ Δ(c+E)/G`` and ``B = Σ Δ/G``
+(:func:`span_sums`).  The flux form is the same discrete model, evaluated in
+O(1) per trial interval from cumulative sums over the face grid, and it is what
+the cavitation search and the force balance call.
+
+References
+----------
+Overgaard, H. T. (2018). Lubricant Transport across Piston Rings in Large
+Two-Stroke Diesel Engines. PhD thesis, DTU, §1.1-1.2, §1.6, App. A1.
+Patir, N., Cheng, H. S. (1978). ASME J. Lubr. Technol. 100(1), 12-17.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._jit import njit
+from .contact import asperity_pressure, dasperity_pressure_dH
+from .flowfactors import dexpected_gap_dH, dphi_s_dH, dphi_x_dH, expected_gap, phi_s, phi_x
+from .profile import profile_height
+
+# ---- layout of the parameter vector ``par`` passed to every kernel -------------------------
+L0, KIND, RADIUS, XH0, REV, SIGMA, VR, FLOWF, ETA, USPEED, SV0, SV1 = range(12)
+P_LEAD, P_TRAIL, P_CAV, P_SAT, BC, E_COMP, EBS, SOB, NX, MU_S, TAU0 = range(12, 23)
+NPAR = 23
+
+# ---- rows of the face-grid array ``face`` (one column per face cell) -------------------------
+F_S, F_H, F_G, F_C, F_E, F_DG, F_DC, F_DE, F_PASP, F_DPASP = range(10)
+NFACE = 10
+# ---- rows of the cumulative array ``cum`` (one column per face node) ------------------------
+C_B, C_E, C_A = range(3)
+
+_INV_SQRT_2PI = 1.0 / math.sqrt(2.0 * math.pi)
+
+
+@njit
+def film_shape(s, par, tx, tf):
+    """Profile height f at flow-frame position ``s`` [m] (ring frame x = s or l0 - s)."""
+    l0 = par[L0]
+    x = l0 - s if par[REV] > 0.5 else s
+    if x < 0.0:
+        x = 0.0
+    elif x > l0:
+        x = l0
+    return profile_height(x, int(par[KIND]), l0, par[RADIUS], par[XH0], tx, tf)
+
+
+@njit
+def cell_coefficients(h, hdot, par):
+    """Coefficients of one cell with film ``h`` [m] and squeeze rate ``hdot`` [m/s].
+
+    Returns
+    -------
+    (G, c, e, dG, dc, de) : tuple of float
+        Poiseuille coefficient G [m³/(Pa s)], Couette flux c [m²/s], squeeze
+        rate e = ∂h̄T/∂t [m/s], and their derivatives with respect to h0
+        (h = h0 + f, so d/dh0 = d/dh) [per m].
+
+    Notes
+    -----
+    Rough surfaces (``par[FLOWF] = 1`` and σ > 0): φx, φs of Patir & Cheng and
+    the expected gap h̄T (physics.md §3); ``dh̄T/dh = (1 + erf(H/√2))/2`` and
+    its derivative ``φ(H)/σ`` (standard normal density). Smooth: φx = 1,
+    φs = 0, h̄T = h.
+    """
+    eta = par[ETA]
+    u = par[USPEED]
+    sigma = par[SIGMA]
+    if par[FLOWF] > 0.5 and sigma > 0.0:
+        H = h / sigma
+        px = phi_x(H)
+        G = px * h * h * h / (12.0 * eta)
+        dG = (dphi_x_dH(H) / sigma * h * h * h + 3.0 * px * h * h) / (12.0 * eta)
+        gap = sigma * expected_gap(H)
+        dgap = dexpected_gap_dH(H)
+        vr = par[VR]
+        c = 0.5 * u * (gap + sigma * vr * phi_s(H))
+        dc = 0.5 * u * (dgap + vr * dphi_s_dH(H))
+        e = hdot * dgap
+        de = par[SV1] * dgap + hdot * _INV_SQRT_2PI * math.exp(-0.5 * H * H) / sigma
+    else:
+        G = h * h * h / (12.0 * eta)
+        dG = 3.0 * h * h / (12.0 * eta)
+        c = 0.5 * u * h
+        dc = 0.5 * u
+        e = hdot
+        de = par[SV1]
+    return G, c, e, dG, dc, de
+
+
+@njit
+def couette_flux(h, par):
+    """Couette flux ``u (h̄T + σ Vr φs)/2`` at film ``h`` [m²/s]."""
+    sigma = par[SIGMA]
+    u = par[USPEED]
+    if par[FLOWF] > 0.5 and sigma > 0.0:
+        H = h / sigma
+        return 0.5 * u * (sigma * expected_gap(H) + sigma * par[VR] * phi_s(H))
+    return 0.5 * u * h
+
+
+@njit
+def face_precompute(h0, par, tx, tf, face, cum):
+    """Fill the face-grid cell arrays and their cumulative sums for film ``h0``.
+
+    ``face`` has shape (NFACE, nx-1) and ``cum`` (3, nx). ``cum[C_B, j]``,
+    ``cum[C_E, j]``, ``cum[C_A, j]`` are Σ Δ/G, Σ eΔ, Σ Δ(c + E)/G over face
+    cells m < j, E measured from face node 0. Asperity pressure per cell too.
+    """
+    nx = int(par[NX])
+    ds = par[L0] / (nx - 1)
+    hdot = par[SV0] + par[SV1] * h0
+    sigma = par[SIGMA]
+    cb = 0.0
+    ce = 0.0
+    ca = 0.0
+    cum[C_B, 0] = 0.0
+    cum[C_E, 0] = 0.0
+    cum[C_A, 0] = 0.0
+    for m in range(nx - 1):
+        s = (m + 0.5) * ds
+        h = h0 + film_shape(s, par, tx, tf)
+        G, c, e, dG, dc, de = cell_coefficients(h, hdot, par)
+        face[F_S, m] = s
+        face[F_H, m] = h
+        face[F_G, m] = G
+        face[F_C, m] = c
+        face[F_E, m] = e
+        face[F_DG, m] = dG
+        face[F_DC, m] = dc
+        face[F_DE, m] = de
+        if sigma > 0.0 and par[E_COMP] > 0.0:
+            H = h / sigma
+            face[F_PASP, m] = asperity_pressure(H, par[E_COMP], par[EBS], par[SOB])
+            face[F_DPASP, m] = dasperity_pressure_dH(H, par[E_COMP], par[EBS], par[SOB]) / sigma
+        else:
+            face[F_PASP, m] = 0.0
+            face[F_DPASP, m] = 0.0
+        ca += ds * (c + ce + 0.5 * e * ds) / G
+        cb += ds / G
+        ce += e * ds
+        cum[C_B, m + 1] = cb
+        cum[C_E, m + 1] = ce
+        cum[C_A, m + 1] = ca
+
+
+@njit
+def face_cell_of(s, par):
+    """Index of the face cell containing ``s`` (the last cell for s = l0)."""
+    nx = int(par[NX])
+    ds = par[L0] / (nx - 1)
+    m = int(s / ds)
+    if m < 0:
+        m = 0
+    if m > nx - 2:
+        m = nx - 2
+    return m
+
+
+@njit
+def _partial_cell(s0, s1, h0, par, tx, tf):
+    """(Δ, G, c, e) of the partial cell [s0, s1] evaluated at its midpoint."""
+    d = s1 - s0
+    hdot = par[SV0] + par[SV1] * h0
+    h = h0 + film_shape(0.5 * (s0 + s1), par, tx, tf)
+    G, c, e, dG, dc, de = cell_coefficients(h, hdot, par)
+    return d, G, c, e
+
+
+@njit
+def span_sums(a, b, h0, par, tx, tf, cum):
+    """Flux-form sums over the wetted interval [a, b]: (A, B, E_total) in O(1).
+
+    ``p_b = p_a + A - q_a B`` and the flux leaving at b is ``q_a - E_total``.
+    Cells are: the partial cell [a, s_{ia+1}], the full face cells strictly
+    inside, and the partial cell [s_ib, b]; when a and b share a face cell the
+    single cell [a, b]. Same discrete model as :func:`fdm_pressure`.
+    """
+    nx = int(par[NX])
+    ds = par[L0] / (nx - 1)
+    if b <= a:
+        return 0.0, 0.0, 0.0
+    ia = face_cell_of(a, par)
+    ib = face_cell_of(b, par)
+    if ia == ib:
+        d, G, c, e = _partial_cell(a, b, h0, par, tx, tf)
+        A = d * (c + 0.5 * e * d) / G
+        return A, d / G, e * d
+    s_first = (ia + 1) * ds
+    s_last = ib * ds
+    A = 0.0
+    B = 0.0
+    Ea = 0.0
+    if s_first > a:
+        d1, G1, c1, e1 = _partial_cell(a, s_first, h0, par, tx, tf)
+        A = d1 * (c1 + 0.5 * e1 * d1) / G1
+        B = d1 / G1
+        Ea = e1 * d1
+    j0 = ia + 1
+    j1 = ib
+    # full cells j0 .. j1-1: E_m(rel. to a) = Ea + (CE[m] - CE[j0]) + e_m Δ/2
+    A += cum[C_A, j1] - cum[C_A, j0] + (Ea - cum[C_E, j0]) * (cum[C_B, j1] - cum[C_B, j0])
+    B += cum[C_B, j1] - cum[C_B, j0]
+    E = Ea + cum[C_E, j1] - cum[C_E, j0]
+    if b > s_last:
+        d2, G2, c2, e2 = _partial_cell(s_last, b, h0, par, tx, tf)
+        A += d2 * (c2 + E + 0.5 * e2 * d2) / G2
+        B += d2 / G2
+        E += e2 * d2
+    return A, B, E
+
+
+@njit
+def wetted_nodes(a, b, par):
+    """Node positions of the wetted grid on [a, b] (end points plus interior face nodes)."""
+    nx = int(par[NX])
+    ds = par[L0] / (nx - 1)
+    # same cell split as span_sums: face nodes strictly inside (a, b)
+    i0 = face_cell_of(a, par) + 1
+    i1 = face_cell_of(b, par)
+    if i1 * ds >= b:
+        i1 -= 1
+    n_in = max(i1 - i0 + 1, 0)
+    nodes = np.empty(n_in + 2)
+    nodes[0] = a
+    for k in range(n_in):
+        nodes[k + 1] = (i0 + k) * ds
+    nodes[n_in + 1] = b
+    return nodes
+
+
+@njit
+def grid_cells(nodes, h0, par, tx, tf):
+    """Cell arrays (Δ, h, G, c, e, dG, dc, de) on a wetted grid, films at midpoints."""
+    n = nodes.shape[0] - 1
+    out = np.empty((8, n))
+    hdot = par[SV0] + par[SV1] * h0
+    for m in range(n):
+        d = nodes[m + 1] - nodes[m]
+        h = h0 + film_shape(0.5 * (nodes[m] + nodes[m + 1]), par, tx, tf)
+        G, c, e, dG, dc, de = cell_coefficients(h, hdot, par)
+        out[0, m] = d
+        out[1, m] = h
+        out[2, m] = G
+        out[3, m] = c
+        out[4, m] = e
+        out[5, m] = dG
+        out[6, m] = dc
+        out[7, m] = de
+    return out
+
+
+@njit
+def fdm_pressure(cells, p_a, p_b):
+    """Reference FDM: solve the tridiagonal node balance for p with Dirichlet ends.
+
+    Parameters
+    ----------
+    cells : ndarray (8, n)
+        Output of :func:`grid_cells`.
+    p_a, p_b : float
+        Pressures at the first and last node. [Pa]
+
+    Returns
+    -------
+    (p, q_a) : ndarray (n+1,), float
+        Node pressures [Pa] and the flux entering the first cell [m²/s]
+        (``q_a = c_0 - G_0 (p_1 - p_0)/Δ_0 + e_0 Δ_0/2``).
+
+    Notes
+    -----
+    Thomas algorithm (no pivoting; the matrix is diagonally dominant).
+    """
+    n = cells.shape[1]
+    p = np.empty(n + 1)
+    p[0] = p_a
+    p[n] = p_b
+    m_int = n - 1
+    if m_int > 0:
+        lo = np.empty(m_int)
+        di = np.empty(m_int)
+        up = np.empty(m_int)
+        rhs = np.empty(m_int)
+        for k in range(m_int):
+            j = k + 1
+            wl = cells[2, j - 1] / cells[0, j - 1]
+            wr = cells[2, j] / cells[0, j]
+            lo[k] = wl
+            up[k] = wr
+            di[k] = -(wl + wr)
+            rhs[k] = (cells[3, j] - cells[3, j - 1]
+                      + 0.5 * (cells[4, j - 1] * cells[0, j - 1] + cells[4, j] * cells[0, j]))
+        rhs[0] -= lo[0] * p_a
+        rhs[m_int - 1] -= up[m_int - 1] * p_b
+        for k in range(1, m_int):
+            w = lo[k] / di[k - 1]
+            di[k] -= w * up[k - 1]
+            rhs[k] -= w * rhs[k - 1]
+        p[m_int] = rhs[m_int - 1] / di[m_int - 1]
+        for k in range(m_int - 2, -1, -1):
+            p[k + 1] = (rhs[k] - up[k] * p[k + 2]) / di[k]
+    q_a = cells[3, 0] - cells[2, 0] * (p[1] - p[0]) / cells[0, 0] + 0.5 * cells[4, 0] * cells[0, 0]
+    return p, q_a
+
+
+@njit
+def flux_pressure(cells, p_a, q_a):
+    """Flux form on the same grid: node pressures from the inlet flux ``q_a`` (one pass)."""
+    n = cells.shape[1]
+    p = np.empty(n + 1)
+    p[0] = p_a
+    E = 0.0
+    for m in range(n):
+        d = cells[0, m]
+        e = cells[4, m]
+        p[m + 1] = p[m] + d * (cells[3, m] + E + 0.5 * e * d - q_a) / cells[2, m]
+        E += e * d
+    return p

@@ -1,0 +1,182 @@
+"""One ring, one time step: flooded / accumulating / starved film and its friction.
+
+Mass conservation in front of the ring (physics.md §6, thesis §1.5, Fig. 1.11),
+per unit circumference and per step ``dt``:
+
+* ``V_avail = V_acc + V_arr``: the oil already accumulated in front plus the
+  liner oil swept by the leading edge during the step (taken off the liner by
+  the caller, :func:`ringpack.liner.take`);
+* solve the force balance with the inlet at the leading edge (flooded). If the
+  flooded film takes ``q* dt <= V_avail`` the ring is flooded and
+  ``V_acc ← V_avail - q* dt`` (accumulating when more arrives than passes,
+  consuming the accumulation otherwise);
+* else the ring is starved: ``V_acc ← 0`` and the force balance is solved
+  again with the inlet moved inward so that the film takes exactly
+  ``q_target = V_avail/dt`` (:func:`ringpack.cavitation.starved_inlet`); the
+  shorter wetted length lowers the load capacity and h0 falls.
+
+The film leaves ``max(q_out, 0) dt`` behind the trailing edge (the caller puts
+it on the liner); the film under the ring changes by ``(q_in - q_out) dt``. An
+outlet flux below zero (adverse pressure gradient so strong that the film would
+draw oil from behind the trailing edge, where the liner moves away from the
+ring) is not drawn from the liner: the film under the ring supplies it.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .cavitation import CAVITATION_CODES, REGIME_EMPTY
+from .errors import ConvergenceError
+from .film import (MODE_FLOODED, MODE_STARVED, R_A, R_B, R_PMAX, R_QA, R_QB, R_REGIME, R_WASP,
+                   R_WOIL, make_par, work_arrays)
+from .forcebalance import CONVERGED, equilibrium
+from .flowfactors import expected_gap
+from .friction import asperity_friction, film_friction
+from .reynolds import (ETA, FLOWF, P_CAV, P_LEAD, P_TRAIL, REV, SIGMA, SV0, SV1, USPEED, film_shape,
+                       flux_pressure, grid_cells, wetted_nodes)
+
+
+@dataclass(frozen=True)
+class RingSolution:
+    """Result of one ring step (flow frame quantities converted to the ring frame).
+
+    Lengths [m], pressures [Pa], loads [N/m], forces per unit circumference
+    positive toward TDC [N/m], fluxes [m²/s], volumes per unit circumference [m³/m].
+    """
+
+    h0: float
+    x_inlet: float
+    x_cav: float
+    h_inlet: float
+    h_cav: float
+    h_out: float
+    q_in: float
+    q_out: float
+    p_max: float
+    W_oil: float
+    W_asp: float
+    F_oil: float
+    F_asp: float
+    starved: bool
+    regime: int
+    iterations: int
+    residual: float
+
+
+class RingKernel:
+    """Parameter vector and scratch arrays of one ring (allocated once, reused every step).
+
+    Not state: everything that persists between steps lives in the simulator's
+    state arrays; this object only avoids re-allocating work arrays.
+    """
+
+    def __init__(self, profile, model):
+        numerics, surface, contact = model.numerics, model.surface, model.contact
+        self.width = profile.width
+        self.xh0 = profile.xh0
+        self.par, self.tx, self.tf = make_par(
+            profile, 1.0, 1.0, 0.0, 0.0, 0.0, numerics.p_sat,
+            CAVITATION_CODES[numerics.cavitation], numerics.nx, sigma=surface.sigma,
+            variance_ratio=surface.variance_ratio, flow_factors=surface.flow_factors,
+            e_composite=contact.E_composite if contact.eta_beta_sigma > 0 else 0.0,
+            eta_beta_sigma=contact.eta_beta_sigma, sigma_over_beta=contact.sigma_over_beta,
+            mu_s=contact.mu_s, tau0=contact.tau0)
+        self.face, self.cum, self.res = work_arrays(numerics.nx)
+        self.h_floor = max(1e-4 * surface.sigma, 1e-10)
+        self.h0_tol = numerics.h0_tol
+        self.rtol = numerics.force_rtol
+        self.max_iter = numerics.max_iterations
+
+
+def solve_ring(kern: RingKernel, h_prev: float, sliding_speed: float, direction: float, eta: float,
+               p_above: float, p_below: float, p_spring: float, v_avail: float, dt: float,
+               ring_no: int, crank_angle: float) -> RingSolution:
+    """Force balance and mass conservation of one ring over one step.
+
+    Parameters
+    ----------
+    kern : RingKernel
+    h_prev : float
+        Minimum film at the start of the step (squeeze term). [m]
+    sliding_speed : float
+        U = -v at the end of the step. [m/s]
+    direction : float
+        +1 if oil enters at the top edge, -1 at the bottom edge (used when U = 0). [-]
+    eta : float
+        Viscosity at the ring. [Pa s]
+    p_above, p_below : float
+        Gas pressure above and below the ring; the groove behind it sees p_above. [Pa]
+    p_spring : float
+        Elastic spring pressure. [Pa]
+    v_avail : float
+        Oil available in front of the ring for this step (accumulated + swept). [m³/m]
+    dt : float
+        Step. [s]
+    ring_no : int
+        Ring number (1 = top), for error messages.
+    crank_angle : float
+        End-of-step crank angle, for error messages. [rad]
+    """
+    par = kern.par
+    l0 = kern.width
+    rev = direction < 0.0
+    par[REV] = 1.0 if rev else 0.0
+    par[USPEED] = abs(sliding_speed)
+    par[ETA] = eta
+    p_lead, p_trail = (p_below, p_above) if rev else (p_above, p_below)
+    par[P_LEAD], par[P_TRAIL], par[P_CAV] = p_lead, p_trail, p_trail
+    if dt > 0.0:
+        par[SV0], par[SV1] = -h_prev / dt, 1.0 / dt
+    else:
+        par[SV0], par[SV1] = 0.0, 0.0
+    w_applied = (p_above + p_spring) * l0
+    w_ref = max(w_applied, p_spring * l0, 1e-12)
+    a_max = (1.0 - kern.xh0) * l0 if rev else kern.xh0 * l0
+    args = (kern.h_floor, kern.h0_tol, kern.rtol, kern.max_iter, par, kern.tx, kern.tf,
+            kern.face, kern.cum, kern.res)
+    h0, it, rel, status = equilibrium(h_prev, w_applied, w_ref, MODE_FLOODED, 0.0, a_max, *args)
+    starved = False
+    res = kern.res
+    if status == CONVERGED and dt > 0.0 and res[R_QA] * dt > v_avail:
+        q_target = v_avail / dt
+        h0, it2, rel, status = equilibrium(h0, w_applied, w_ref, MODE_STARVED, q_target, a_max, *args)
+        it += it2
+        starved = True
+    if status != CONVERGED:
+        raise ConvergenceError("ring force balance did not converge", ring=ring_no,
+                               crank_angle=crank_angle, residual=rel, iterations=it)
+    a, b, q_a, q_b = res[R_A], res[R_B], res[R_QA], res[R_QB]
+    regime = int(res[R_REGIME])
+    f_oil_s = 0.0
+    if regime != REGIME_EMPTY and b > a:
+        cells = grid_cells(wetted_nodes(a, b, par), h0, par, kern.tx, kern.tf)
+        p = flux_pressure(cells, p_lead, q_a)
+        f_oil_s = film_friction(cells, p, par)
+    f_asp_s, _ = asperity_friction(kern.face, res[R_WASP], par)
+    if sliding_speed == 0.0:
+        f_asp_s = 0.0  # no sliding, no boundary friction
+    # forces in +s act toward BDC when oil enters at the top edge (s = x, x downward)
+    sign = 1.0 if rev else -1.0
+    u = abs(sliding_speed)
+    h_a = h0 + film_shape(a, par, kern.tx, kern.tf)
+    h_b = h0 + film_shape(b, par, kern.tx, kern.tf)
+    x_in, x_end = (l0 - a, l0 - b) if rev else (a, b)
+    return RingSolution(
+        h0=h0, x_inlet=x_in, x_cav=x_end, h_inlet=h_a, h_cav=h_b,
+        h_out=max(q_b, 0.0) / u if u > 0.0 else 0.0, q_in=q_a, q_out=q_b, p_max=res[R_PMAX],
+        W_oil=res[R_WOIL], W_asp=res[R_WASP], F_oil=sign * f_oil_s, F_asp=sign * f_asp_s,
+        starved=starved, regime=regime, iterations=it, residual=rel)
+
+
+def film_volume(kern: RingKernel, h0: float) -> float:
+    """Oil volume of a full film of minimum ``h0`` under the ring, ∫ h̄T dx. [m³/m]"""
+    par = kern.par
+    x = np.linspace(0.0, kern.width, 201)
+    h = np.array([h0 + film_shape(s, par, kern.tx, kern.tf) for s in x])
+    sigma = par[SIGMA]
+    if sigma > 0.0 and par[FLOWF] > 0.5:
+        h = sigma * np.array([expected_gap(v / sigma) for v in h])
+    return float(np.trapezoid(h, x))
+

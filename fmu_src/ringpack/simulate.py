@@ -1,0 +1,125 @@
+"""Whole-cycle runs at constant speed: ``simulate(model, cycles, rpm, ...)``.
+
+Drives :class:`ringpack.pack.PackSimulator` with a fixed crank-angle step.
+Time and angle come from the integer step count (``θ_n = θ_start + n Δθ``),
+never from accumulated floats. The lubricator of the model (``[quill]``:
+volume per injection, every n cycles, from a timing angle over a duration) is
+turned into the flow pulse the pack integrates: the volume of each injection is
+split over the steps in proportion to their overlap with the injection window,
+so the injected total is exact.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import InputError, check_finite
+from .outputs import PACK_OUTPUTS, RING_OUTPUTS, PackInputs
+from .pack import PackSimulator
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """Time series of a run, sampled at the end of every step.
+
+    Attributes
+    ----------
+    time, crank_angle : ndarray (n,)
+        [s], [rad] (continuous).
+    ring : dict[str, ndarray (n, N)]
+        Per-ring outputs by name (RING_OUTPUTS).
+    pack : dict[str, ndarray (n,)]
+        Pack outputs by name (PACK_OUTPUTS).
+    liner_y : ndarray (M,)
+        Liner sample heights. [m]
+    liner_h : ndarray (n, M)
+        Liner film at the sample heights. [m]
+    """
+
+    time: np.ndarray
+    crank_angle: np.ndarray
+    ring: dict
+    pack: dict
+    liner_y: np.ndarray
+    liner_h: np.ndarray
+
+
+def injection_volumes(theta0: np.ndarray, theta1: np.ndarray, quill) -> np.ndarray:
+    """Volume injected during each step [θ0, θ1] (ahead running, θ increasing). [m³]
+
+    Injection j starts at ``timing + 2π n_cyc j`` and lasts ``duration``;
+    its volume ``quill.volume_per_injection`` is shared by overlap.
+    """
+    vol = np.zeros(theta0.shape)
+    if quill.volume_per_injection <= 0.0 or quill.duration <= 0.0:
+        return vol
+    period = 2.0 * math.pi * quill.cycles_per_injection
+    j0 = math.floor((theta0[0] - quill.timing) / period)
+    j1 = math.ceil((theta1[-1] - quill.timing) / period)
+    for j in range(j0, j1 + 1):
+        start = quill.timing + j * period
+        end = start + quill.duration
+        overlap = np.clip(np.minimum(theta1, end) - np.maximum(theta0, start), 0.0, None)
+        vol += quill.volume_per_injection * overlap / quill.duration
+    return vol
+
+
+def simulate(model, cycles, rpm, pressure=None, step_deg=0.5, p_scav=None, T_liner=None,
+             inject=True) -> SimulationResult:
+    """Run ``cycles`` revolutions at ``rpm`` with a step of ``step_deg`` crank degrees.
+
+    Parameters
+    ----------
+    model : PackModel
+    cycles : float
+        Number of revolutions (one two-stroke cycle each). [-]
+    rpm : float
+        Constant crank speed, > 0. [1/min]
+    pressure : callable, optional
+        ``pressure(theta) -> p_cyl`` [Pa] with theta the crank angle [rad];
+        None: no gas load (p_cyl = p_scav).
+    step_deg : float
+        Crank-angle step. [deg]
+    p_scav : float, optional
+        Pressure below the pack; default the model's ``gas.p_scav``. [Pa]
+    T_liner : (float, float), optional
+        Liner temperature at the top and bottom of the stroke; default the
+        model's ``liner.T_top``, ``liner.T_bottom``. [K]
+    inject : bool
+        Apply the model's quill injections.
+    """
+    rpm = check_finite("rpm", rpm, "1/min")
+    step_deg = check_finite("step_deg", step_deg, "deg")
+    if rpm <= 0.0:
+        raise InputError(f"rpm = {rpm!r} must be > 0 (use PackSimulator for astern or stopped runs)")
+    if not 0.0 < step_deg <= 10.0:
+        raise InputError(f"step_deg = {step_deg!r} deg is outside (0, 10]")
+    n = int(round(check_finite("cycles", cycles) * 360.0 / step_deg))
+    if n < 1:
+        raise InputError(f"cycles = {cycles!r} gives no step at step_deg = {step_deg}")
+    omega = rpm * 2.0 * math.pi / 60.0
+    dtheta = math.radians(step_deg)
+    dt = dtheta / omega
+    p_scav = model.gas.p_scav if p_scav is None else p_scav
+    t_top, t_bot = (model.liner.T_top, model.liner.T_bottom) if T_liner is None else T_liner
+    steps = np.arange(n)
+    theta0 = steps * dtheta
+    theta1 = (steps + 1) * dtheta
+    v_inj = injection_volumes(theta0, theta1, model.quill) if inject else np.zeros(n)
+    sim = PackSimulator(model)
+    nr, m = sim.n_rings, sim.n_liner_samples
+    ring = {name: np.empty((n, nr)) for name, _, _ in RING_OUTPUTS}
+    pack = {name: np.empty(n) for name, _, _ in PACK_OUTPUTS}
+    liner_h = np.empty((n, m))
+    for i in range(n):
+        p_cyl = p_scav if pressure is None else float(pressure(theta0[i]))
+        out = sim.step(PackInputs(theta0[i], omega, p_cyl, p_scav, t_top, t_bot, v_inj[i] / dt), dt)
+        for k, r in enumerate(out.rings):
+            for name in ring:
+                ring[name][i, k] = getattr(r, name)
+        for name in pack:
+            pack[name][i] = getattr(out, name)
+        liner_h[i] = out.liner_h
+    return SimulationResult(theta1 / omega, theta1, ring, pack, sim.liner_sample_heights.copy(), liner_h)

@@ -1,0 +1,171 @@
+"""Per-cycle summary of a run (the ``/cycle`` channel and the summary table).
+
+Bookkeeping only, from the FMUs' own outputs: differences of the ring pack's
+cumulative counters (friction energy, oil consumed/drained/injected) over a
+cycle, extremes of the minimum film, and sums of step values times the
+communication step for the shaft energy and the asperity share. No physics is
+recomputed.
+
+A cycle is the stretch over which the Engine's ``cycle`` output keeps one
+value; each communication step is booked to the cycle its end belongs to, so
+the cycles partition the run exactly.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable, Iterable
+
+from .observers import Outcome, RunInfo
+from .scenario import RunSpec, SummarySpec, VarRef
+from .system import System
+
+__all__ = ["CYCLE_FIELDS", "CycleObserver", "summary_variables"]
+
+#: (field, unit, description) of one ``/cycle`` message.
+CYCLE_FIELDS = (
+    ("cycle", "-", "engine cycle counter (the Engine's `cycle` output)"),
+    ("complete", "-", "true when the whole cycle lies inside the run"),
+    ("t_start", "s", "simulation time at the start of the cycle"),
+    ("t_end", "s", "simulation time at the end of the cycle"),
+    ("load_mean", "-", "mean engine load set point"),
+    ("speed_mean_rpm", "rpm", "mean crank speed"),
+    ("E_fric", "J", "ring-pack friction energy"),
+    ("P_fric_mean", "W", "mean ring-pack friction power"),
+    ("h_min", "m", "smallest minimum film of any ring"),
+    ("h_min_ring", "-", "ring with that smallest film (1 = top ring)"),
+    ("asperity_share", "-", "asperity share of the friction energy, sum_k |F_asp,k v| / sum_k P_fric,k"),
+    ("E_shaft", "J", "shaft work of the cylinder"),
+    ("V_injected", "m3", "oil injected into the ring pack"),
+    ("V_consumed", "m3", "oil consumed (lost to the combustion chamber)"),
+    ("V_drained", "m3", "oil drained (scraped to the scavenge space)"),
+    ("consumption", "g/kWh", "cylinder-oil consumption, rho V_consumed / E_shaft"),
+    ("feed_rate", "g/kWh", "oil delivered per shaft energy, rho V_injected / E_shaft"),
+    ("budget_error_max", "-", "largest |budget_error| the ring pack reported in the cycle"),
+)
+
+_ENGINE = ("cycle", "shaft_power", "piston_velocity")
+_PACK = ("E_fric", "V_consumed", "V_drained", "V_injected", "budget_error")
+_RING = ("h_min", "F_fric_asp", "P_fric")
+
+
+def summary_variables(summary: SummarySpec, run: RunSpec, rings: Iterable[int]) -> list[tuple[str, VarRef]]:
+    """(scenario key, variable) pairs the per-cycle summary reads every step."""
+    refs = [(f"summary.engine ({name})", VarRef(summary.engine, name)) for name in _ENGINE]
+    refs += [(f"summary.ringpack ({name})", VarRef(summary.ringpack, name)) for name in _PACK]
+    refs += [(f"summary.ringpack (ring[{k}].{name})", VarRef(summary.ringpack, f"ring[{k}].{name}"))
+             for k in rings for name in _RING]
+    refs.append(("run.crank_speed", run.crank_speed))
+    return refs
+
+
+@dataclass
+class _Acc:
+    cycle: float
+    complete: bool
+    t_start_ns: int
+    base: dict[str, float]
+    t_end_ns: int = 0
+    last: dict[str, float] = field(default_factory=dict)
+    n: int = 0
+    load: float = 0.0
+    speed: float = 0.0
+    h_min: float = math.inf
+    h_min_ring: int = 0
+    e_asp: float = 0.0
+    e_fric_rings: float = 0.0
+    e_shaft: float = 0.0
+    budget: float = 0.0
+
+
+class CycleObserver:
+    """Builds one summary row per engine cycle; calls ``on_cycle`` with each finished row.
+
+    Rows are dicts with the keys of :data:`CYCLE_FIELDS`; ``rows`` keeps them all.
+    """
+
+    def __init__(self, on_cycle: Iterable[Callable[[dict], None]] = ()):
+        self.on_cycle = list(on_cycle)
+        self.rows: list[dict] = []
+        self._acc: _Acc | None = None
+
+    def wants(self, system: System):
+        s = system.scenario
+        self._s = s.summary
+        self._rings = system.rings
+        self._k = {name: str(VarRef(self._s.engine, name)) for name in _ENGINE}
+        self._k.update({name: str(VarRef(self._s.ringpack, name)) for name in _PACK})
+        self._ring_keys = [(k, *(f"{self._s.ringpack}.ring[{k}].{n}" for n in _RING)) for k in self._rings]
+        self._speed = str(s.run.crank_speed)
+        return [(ref, 1) for _, ref in summary_variables(self._s, s.run, self._rings)]
+
+    def start(self, info: RunInfo) -> None:
+        if self._s.oil_density is not None:
+            self.density = self._s.oil_density
+        else:
+            self.density = float(info.parameters[str(self._s.oil_density_from)])
+        self._h = info.step_ns * 1e-9
+        self._acc = None
+
+    def _open(self, t_ns: int, values: dict[str, float], complete: bool) -> _Acc:
+        base = {name: values[self._k[name]] for name in ("E_fric", "V_consumed", "V_drained", "V_injected")}
+        return _Acc(cycle=values[self._k["cycle"]], complete=complete, t_start_ns=t_ns, base=base,
+                    t_end_ns=t_ns, last=dict(base))
+
+    def step(self, n: int, t_ns: int, values: dict[str, float]) -> None:
+        k = self._k
+        if n == 0:
+            self._acc = self._open(t_ns, values, complete=False)
+            return
+        acc = self._acc
+        if values[k["cycle"]] != acc.cycle:
+            self._close(acc)
+            acc = self._acc = _Acc(cycle=values[k["cycle"]], complete=True, t_start_ns=acc.t_end_ns,
+                                   base=dict(acc.last), t_end_ns=acc.t_end_ns, last=dict(acc.last))
+        h = self._h
+        v = values[k["piston_velocity"]]
+        acc.n += 1
+        acc.t_end_ns = t_ns
+        acc.load += values["load"]
+        acc.speed += values[self._speed]
+        acc.e_shaft += values[k["shaft_power"]] * h
+        acc.budget = max(acc.budget, abs(values[k["budget_error"]]))
+        for ring, kh, kasp, kp in self._ring_keys:
+            hm = values[kh]
+            if hm < acc.h_min:
+                acc.h_min, acc.h_min_ring = hm, ring
+            acc.e_asp += abs(values[kasp] * v) * h
+            acc.e_fric_rings += values[kp] * h
+        for name in acc.last:
+            acc.last[name] = values[k[name]]
+
+    def _close(self, acc: _Acc) -> None:
+        if acc.n == 0:
+            return
+        duration = (acc.t_end_ns - acc.t_start_ns) * 1e-9
+        d = {name: acc.last[name] - acc.base[name] for name in acc.base}
+        kwh = acc.e_shaft / 3.6e6
+        row = {
+            "cycle": acc.cycle, "complete": acc.complete,
+            "t_start": acc.t_start_ns * 1e-9, "t_end": acc.t_end_ns * 1e-9,
+            "load_mean": acc.load / acc.n,
+            "speed_mean_rpm": acc.speed / acc.n * 30.0 / math.pi,
+            "E_fric": d["E_fric"], "P_fric_mean": d["E_fric"] / duration if duration > 0 else math.nan,
+            "h_min": acc.h_min, "h_min_ring": acc.h_min_ring,
+            "asperity_share": acc.e_asp / acc.e_fric_rings if acc.e_fric_rings > 0 else math.nan,
+            "E_shaft": acc.e_shaft,
+            "V_injected": d["V_injected"], "V_consumed": d["V_consumed"], "V_drained": d["V_drained"],
+            "consumption": self.density * d["V_consumed"] * 1e3 / kwh if kwh > 0 else math.nan,
+            "feed_rate": self.density * d["V_injected"] * 1e3 / kwh if kwh > 0 else math.nan,
+            "budget_error_max": acc.budget,
+        }
+        self.rows.append(row)
+        for callback in self.on_cycle:
+            callback(row)
+
+    def finish(self, outcome: Outcome) -> None:
+        """Close the last, partial cycle (``complete = False``)."""
+        if self._acc is not None:
+            self._acc.complete = False
+            self._close(self._acc)
+            self._acc = None
