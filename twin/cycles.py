@@ -97,7 +97,8 @@ class CycleObserver:
         self._k.update({name: str(VarRef(self._s.ringpack, name)) for name in _PACK})
         self._ring_keys = [(k, *(f"{self._s.ringpack}.ring[{k}].{n}" for n in _RING)) for k in self._rings]
         self._speed = str(s.run.crank_speed)
-        return [(ref, 1) for _, ref in summary_variables(self._s, s.run, self._rings)]
+        self._angle = str(s.run.crank_angle)
+        return [(ref, 1) for _, ref in summary_variables(self._s, s.run, self._rings)] + [(s.run.crank_angle, 1)]
 
     def start(self, info: RunInfo) -> None:
         if self._s.oil_density is not None:
@@ -114,8 +115,9 @@ class CycleObserver:
 
     def step(self, n: int, t_ns: int, values: dict[str, float]) -> None:
         k = self._k
-        if n == 0:
-            self._acc = self._open(t_ns, values, complete=False)
+        if n == 0:   # the first cycle is whole only if the run starts at a cycle boundary (TDC)
+            at_tdc = abs(math.remainder(values[self._angle], 2.0 * math.pi)) < 1e-9
+            self._acc = self._open(t_ns, values, complete=at_tdc)
             return
         acc = self._acc
         if values[k["cycle"]] != acc.cycle:

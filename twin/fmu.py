@@ -10,7 +10,7 @@ from __future__ import annotations
 import shutil
 import tempfile
 import time
-from ctypes import byref, c_double, c_int, c_uint
+from ctypes import c_double, c_int, c_uint
 from typing import Sequence
 
 from .errors import FMUError
@@ -101,11 +101,8 @@ class FmuInstance:
         callbacks.logger = fmi2CallbackLoggerTYPE(logger)
         callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
         callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
-        try:
-            from fmpy.logging import addLoggerProxy
-            addLoggerProxy(byref(callbacks))
-        except Exception:   # the proxy only formats variadic C messages; Python FMUs do not need it
-            pass
+        # No fmpy.logging.addLoggerProxy: it keeps one logger per process (the last FMU's),
+        # so messages would be booked to the wrong instance. pythonfmu passes formatted text.
         self._callbacks = callbacks
         self.slave = FMU2Slave(guid=info.guid, unzipDirectory=unzip,
                                modelIdentifier=info.model_identifier, instanceName=self.name)

@@ -237,7 +237,7 @@ class McapRecorder:
                      (f": {outcome.message}" if outcome.message else ""))
             self._writer.add_metadata("outcome", {
                 "status": outcome.status, "message": outcome.message, "steps": str(outcome.steps),
-                "end_ns": str(outcome.end_ns), "wall_s": repr(outcome.wall_s),
+                "end_log_time_ns": str(outcome.end_ns - self._t0), "wall_s": repr(outcome.wall_s),
                 "dostep_s": json.dumps(outcome.dostep_s)})
             self._writer.finish()
         finally:

@@ -162,10 +162,14 @@ def _check_connections(scenario: Scenario, fmus: dict[str, FmuInfo]) -> None:
 
 
 def _check_parameters(scenario: Scenario, fmus: dict[str, FmuInfo]) -> None:
+    connected = {c.target for c in scenario.connections}
     for spec in scenario.fmus:
         for name, value in spec.parameters:
             key = f"{spec.key}.parameters.{name}"
             var = _lookup(scenario, fmus, key, VarRef(spec.name, name), ("parameter", "input"))
+            if VarRef(spec.name, name) in connected:
+                raise ScenarioError(f"{scenario.file}: key '{key}': {spec.name}.{name} is a connected "
+                                    "input; its value comes from the connection")
             ok = {"Real": isinstance(value, (int, float)) and not isinstance(value, bool),
                   "Integer": isinstance(value, int) and not isinstance(value, bool),
                   "Boolean": isinstance(value, bool),

@@ -156,8 +156,9 @@ def check_value(field: Field, value: Any, where: str, in_file_units: bool = Fals
     if not integer and not math.isfinite(si):
         raise ModelFileError(f"{where}: {label} must be finite, got {value!r}")
     if (field.minimum is not None and si < field.minimum) or (field.maximum is not None and si > field.maximum):
+        unit = field.file_unit if in_file_units else ("" if field.unit == "-" else field.unit)
         raise ModelFileError(
-            f"{where}: {label} = {_fmt(value)} is outside the allowed range "
+            f"{where}: {label} = {_fmt(value)}{(' ' + unit) if unit else ''} is outside the allowed range "
             f"{_range_text(field, in_file_units)}"
         )
     return si

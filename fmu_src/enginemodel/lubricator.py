@@ -22,8 +22,11 @@ Definitions (all hold exactly, up to rounding)
   ``Σ q_inj dt = V_injected`` and ``V_injected + V_pending = V_owed``.
 
 Step contract: ``step(crank_angle, shaft_power, load, dt)`` processes the crank
-motion from the previous call's angle to this one over [t, t + dt] (the first
-call, or the first after ``reset()``, only records the angle).  Stopped engine
+motion from the previous call's angle to this one over [t, t + dt]; the start
+angle is given by ``reset(crank_angle)`` (else the first call only records its
+angle).  In the twin's Gauss-Seidel order the input is the Engine's angle at
+the end of its step; in Jacobi order the angle one step earlier: either way
+every crank motion is processed once, in order, so no volume is lost.  Stopped engine
 (no motion): no crossing, no injection; the owed volume keeps accumulating if
 power is reported and nothing is lost.  An angle more than 1e-3 rad behind the
 progress already made is an ``InputError``; smaller jitter is ignored.
@@ -131,9 +134,19 @@ class LubricatorSimulator:
         self.params = params if params is not None else LubricatorParams()
         self.reset()
 
-    def reset(self) -> None:
-        """Forget the crank angle and all accumulated energy and volumes."""
+    def reset(self, crank_angle: float | None = None) -> None:
+        """Forget all accumulated energy and volumes.
+
+        Parameters
+        ----------
+        crank_angle : float, optional
+            Crank angle at the start (e.g. the engine's initial output), so the
+            first step already processes motion; None: the first step only
+            records its angle. [rad]
+        """
         self._zeta: float | None = None  # progress ±θ reached so far [rad]
+        if crank_angle is not None:
+            self._zeta = self.params.direction * check_finite("crank_angle", crank_angle, "rad")
         self._energy = 0.0
         self._owed = 0.0
         self._scheduled = 0.0  # owed volume at the last injection start [m3]

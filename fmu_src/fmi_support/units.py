@@ -54,9 +54,9 @@ class UnitDef:
         """Non-default attributes of the ``<BaseUnit>`` element."""
         attrib = {b: str(getattr(self, b)) for b in _BASE if getattr(self, b) != 0}
         if self.factor != 1.0:
-            attrib["factor"] = f"{self.factor:.17g}"
+            attrib["factor"] = repr(self.factor)
         if self.offset != 0.0:
-            attrib["offset"] = f"{self.offset:.17g}"
+            attrib["offset"] = repr(self.offset)
         return attrib
 
 

@@ -59,7 +59,7 @@ def interface_guid(model_identifier: str, variables: tuple[Variable, ...]) -> st
 
 
 def _fmt(x: float) -> str:
-    return f"{x:.17g}"
+    return repr(float(x))
 
 
 def _complete_variable(node: Element, v: Variable) -> None:

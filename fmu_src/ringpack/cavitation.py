@@ -8,8 +8,9 @@ trailing conditions, selected by ``par[BC]``:
     ``p_cav`` are clipped afterwards (done where the load is integrated).
     Cheap; violates continuity.
 ``REYNOLDS`` (1, default)
-    If the full-film pressure, after its maximum, falls below ``p_cav``
-    (having exceeded it), the film ruptures at ``b`` with ``p(b) = p_cav`` and
+    If the full-film pressure, after its maximum, falls below the rupture
+    pressure ``p_r = min(p_cav, p_lead)`` (:func:`rupture_pressure`), the film
+    ruptures at ``b`` with ``p(b) = p_r`` and
     ``dp/ds = 0``. In the discrete model ``dp/ds(b) = 0`` is "the flux leaving
     the last cell equals the Couette flux at b": ``q_a - E(a,b) = c(b)``
     (:func:`rupture_residual`); b is found by a bracketed Illinois search.
@@ -53,7 +54,27 @@ _MAX_BISECT = 200
 
 @njit
 def rupture_pressure(par):
-    """Pressure at which the film ruptures: p_cav (Reynolds) or p_sat (open-end). [Pa]"""
+    """Pressure at which the film ruptures [Pa].
+
+    Reynolds: ``min(p_cav, p_lead)`` — with an adverse gas-pressure difference
+    (``p_trail > p_lead``, downstroke under combustion load) a film that falls
+    below the leading-side pressure ruptures there rather than running on at
+    pressures below both gas pressures (down to negative absolute pressure in
+    a divergent gap); a film whose pressure rises toward the trailing edge stays
+    full. Open-end: the saturation pressure ``p_sat``.
+    """
+    if int(par[BC]) == OPEN_END:
+        return par[P_SAT]
+    return min(par[P_CAV], par[P_LEAD])
+
+
+@njit
+def dry_trailing_pressure(par):
+    """Pressure on the face between the rupture point and the trailing edge [Pa].
+
+    Reynolds: p_cav (vented to the trailing-side gas). Open-end: p_sat (the
+    cavity reaches the trailing edge, where the pressure returns to p_trail).
+    """
     return par[P_SAT] if int(par[BC]) == OPEN_END else par[P_CAV]
 
 
@@ -82,7 +103,9 @@ def _full_film_scan(a, q_a, par, cum, face_first):
     in O(1) each from the cumulative sums (first partial cell passed in
     ``face_first`` as (A1, B1, E1)); the inlet (p_lead) takes part in the
     maximum, the trailing edge (p_trail exactly) does not. Rounding noise
-    (``tol``) does not make a new maximum. Returns (s_peak, p_peak, p_min_after).
+    (``tol``) does not make a new maximum, and both values returned are shifted
+    by ``tol`` so that the callers' comparisons with the rupture pressure are
+    tolerant of it. Returns (s_peak, p_peak + tol, p_min_after + tol).
     """
     nx = int(par[NX])
     ds = par[L0] / (nx - 1)
@@ -104,7 +127,7 @@ def _full_film_scan(a, q_a, par, cum, face_first):
             p_min_after = 1e300
         elif p < p_min_after:
             p_min_after = p
-    return s_peak, p_peak, p_min_after + tol
+    return s_peak, p_peak + tol, p_min_after + tol
 
 
 @njit

@@ -26,14 +26,14 @@ import numpy as np
 
 from ._jit import njit
 from .cavitation import (CAVITATION_CODES, HALF_SOMMERFELD, REGIME_EMPTY, REGIME_RUPTURE,
-                         rupture_pressure, solve_span, starved_inlet)
+                         dry_trailing_pressure, solve_span, starved_inlet)
 from .errors import InputError, check_finite
 from .friction import film_friction
 from .reynolds import (BC, E_COMP, EBS, ETA, FLOWF, KIND, L0, MU_S, NFACE, NPAR, NX, P_CAV, P_LEAD,
                        P_SAT, P_TRAIL, RADIUS, REV, SIGMA, SOB, SV0, SV1, TAU0, USPEED, VR, XH0,
                        face_precompute, film_shape, flux_pressure, grid_cells, wetted_nodes)
 
-MODE_FLOODED, MODE_STARVED = 0, 1
+MODE_FLOODED, MODE_STARVED, MODE_INLET = 0, 1, 2
 
 # rows of the scalar result vector of ``evaluate``
 R_W, R_DW, R_A, R_B, R_QA, R_QB, R_PMAX, R_REGIME, R_WOIL, R_WASP, R_DWASP = range(11)
@@ -95,13 +95,18 @@ def load_pass(cells, p_lead, q_a, p_clip, clip):
 def evaluate(h0, mode, q_target, a_max, par, tx, tf, face, cum, res):
     """Film solution at ``h0`` [m]; fills ``res`` (rows R_*) and returns the wetted nodes.
 
-    ``mode`` MODE_FLOODED (inlet at the leading edge) or MODE_STARVED (inlet
-    moved inward so that the inlet flux equals ``q_target`` [m²/s]).
+    ``mode`` MODE_FLOODED (inlet at the leading edge), MODE_STARVED (inlet
+    moved inward so that the inlet flux equals ``q_target`` [m²/s]; the
+    ``REGIME_EMPTY`` branch is what the pack uses when even an inlet at the
+    minimum film passes too much), or MODE_INLET (inlet fixed at ``a_max``).
     """
     face_precompute(h0, par, tx, tf, face, cum)
     l0 = par[L0]
     if mode == MODE_STARVED:
         a, b, q_a, regime = starved_inlet(h0, q_target, a_max, par, tx, tf, cum)
+    elif mode == MODE_INLET:
+        a = a_max
+        b, q_a, regime = solve_span(h0, a, par, tx, tf, cum)
     else:
         a = 0.0
         b, q_a, regime = solve_span(h0, a, par, tx, tf, cum)
@@ -116,7 +121,7 @@ def evaluate(h0, mode, q_target, a_max, par, tx, tf, face, cum, res):
         p_max = p.max()
         if clip and p_max < par[P_CAV]:
             p_max = par[P_CAV]
-    p_dry = rupture_pressure(par) if regime == REGIME_RUPTURE or regime == REGIME_EMPTY else par[P_TRAIL]
+    p_dry = dry_trailing_pressure(par) if regime == REGIME_RUPTURE or regime == REGIME_EMPTY else par[P_TRAIL]
     nx = int(par[NX])
     ds = l0 / (nx - 1)
     w_asp = 0.0

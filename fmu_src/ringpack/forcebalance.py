@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 
 from ._jit import njit
-from .film import R_DW, R_W, evaluate
+from .film import MODE_INLET, MODE_STARVED, R_DW, R_QA, R_W, evaluate
 
 CONVERGED, MAX_ITER, NO_BRACKET = 0, 1, 2
 
@@ -76,7 +76,7 @@ def equilibrium(h_guess, w_applied, w_ref, mode, q_target, a_max, h_floor, h0_to
             return h, n_eval, rel, CONVERGED
         if n_eval >= max_iter:
             return h, n_eval, rel, MAX_ITER
-        if mode == 0 or not (h_prev == h_prev):
+        if mode != MODE_STARVED or not (h_prev == h_prev):
             k = res[R_DW]
         else:
             k = (r - r_prev) / (h - h_prev) if h != h_prev else res[R_DW]
@@ -104,3 +104,70 @@ def equilibrium(h_guess, w_applied, w_ref, mode, q_target, a_max, h_floor, h0_to
         if step < h0_tol or (hi < math.inf and hi - lo < 1e-13 * hi):
             rel = abs(r) / w_ref
             return h, n_eval, rel, CONVERGED if (rel <= max(rtol, 1e-6) or step < h0_tol) else MAX_ITER
+
+
+@njit
+def starved_equilibrium(h_guess, w_applied, w_ref, q_target, a_max, h_floor, h0_tol, rtol, max_iter,
+                        par, tx, tf, face, cum, res):
+    """Starved ring: inlet position and film at which the ring takes exactly ``q_target``.
+
+    Thesis Fig. 1.11: for a trial inlet ``a`` the force balance is solved with
+    the inlet fixed there (Newton, :func:`equilibrium` in MODE_INLET), giving the
+    flux ``q(a)`` the balanced ring takes; ``a`` is moved by Illinois on
+    [0, a_max] until ``q(a) = q_target``. ``q`` falls as the inlet moves inward
+    (less load capacity, thinner film). If even ``a = a_max`` (inlet at the
+    minimum film) takes more than the oil available, the film is empty: the
+    ring rides on its asperities and the oil passes under it (MODE_STARVED,
+    REGIME_EMPTY).
+
+    Returns (h0, iterations, relative residual, status) like :func:`equilibrium`.
+    """
+    h, it, rel, st = equilibrium(h_guess, w_applied, w_ref, MODE_INLET, 0.0, a_max, h_floor,
+                                 h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
+    n_total = it
+    if st != CONVERGED:
+        return h, n_total, rel, st
+    f_hi = res[R_QA] - q_target
+    if f_hi >= 0.0:
+        h, it, rel, st = equilibrium(h, w_applied, w_ref, MODE_STARVED, q_target, a_max, h_floor,
+                                     h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
+        return h, n_total + it, rel, st
+    h_hi = h
+    h, it, rel, st = equilibrium(h_guess, w_applied, w_ref, MODE_INLET, 0.0, 0.0, h_floor,
+                                 h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
+    n_total += it
+    if st != CONVERGED:
+        return h, n_total, rel, st
+    f_lo = res[R_QA] - q_target
+    lo, hi = 0.0, a_max
+    h_lo = h
+    side = 0
+    tol_q = 1e-10 * abs(q_target) + 1e-30
+    for _ in range(200):
+        if f_lo <= tol_q:
+            break
+        if hi - lo <= 1e-13 * a_max:
+            break
+        a = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
+        if not (lo < a < hi):
+            a = 0.5 * (lo + hi)
+        guess = h_lo + (h_hi - h_lo) * (a - lo) / (hi - lo)
+        h, it, rel, st = equilibrium(guess, w_applied, w_ref, MODE_INLET, 0.0, a, h_floor,
+                                     h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
+        n_total += it
+        if st != CONVERGED:
+            return h, n_total, rel, st
+        f = res[R_QA] - q_target
+        if abs(f) <= tol_q:
+            break
+        if f > 0.0:
+            lo, f_lo, h_lo = a, f, h
+            if side == -1:
+                f_hi *= 0.5
+            side = -1
+        else:
+            hi, f_hi, h_hi = a, f, h
+            if side == 1:
+                f_lo *= 0.5
+            side = 1
+    return h, n_total, rel, st

@@ -29,9 +29,9 @@ import numpy as np
 
 from .cavitation import CAVITATION_CODES, REGIME_EMPTY
 from .errors import ConvergenceError
-from .film import (MODE_FLOODED, MODE_STARVED, R_A, R_B, R_PMAX, R_QA, R_QB, R_REGIME, R_WASP,
+from .film import (MODE_FLOODED, R_A, R_B, R_PMAX, R_QA, R_QB, R_REGIME, R_WASP,
                    R_WOIL, make_par, work_arrays)
-from .forcebalance import CONVERGED, equilibrium
+from .forcebalance import CONVERGED, equilibrium, starved_equilibrium
 from .flowfactors import expected_gap
 from .friction import asperity_friction, film_friction
 from .reynolds import (ETA, FLOWF, P_CAV, P_LEAD, P_TRAIL, REV, SIGMA, SV0, SV1, USPEED, film_shape,
@@ -141,7 +141,7 @@ def solve_ring(kern: RingKernel, h_prev: float, sliding_speed: float, direction:
     res = kern.res
     if status == CONVERGED and dt > 0.0 and res[R_QA] * dt > v_avail:
         q_target = v_avail / dt
-        h0, it2, rel, status = equilibrium(h0, w_applied, w_ref, MODE_STARVED, q_target, a_max, *args)
+        h0, it2, rel, status = starved_equilibrium(h0, w_applied, w_ref, q_target, a_max, *args)
         it += it2
         starved = True
     if status != CONVERGED:

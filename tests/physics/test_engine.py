@@ -51,7 +51,6 @@ def test_crank_angle_is_the_exact_integral_of_the_speed():
     rng = np.random.default_rng(4)
     sim = make(initial_load=0.3, initial_crank_angle=0.7)
     w0, ws = W_MCR * 0.3 ** (1 / 3), W_MCR * 0.9 ** (1 / 3)
-    t = 0.0
     dts = rng.uniform(1e-4, 0.05, 2000)
     for dt in dts:
         out = sim.step(0.9, dt)

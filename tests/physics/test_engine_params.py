@@ -39,13 +39,13 @@ def test_out_of_range_value_names_file_key_and_range(tmp_path):
     with pytest.raises(ModelFileError) as err:
         load_engine_params(path)
     message = str(err.value)
-    assert str(path) in message and "[geometry] bore_m = 3" in message and "[0.05, 1.2] m" in message
+    assert str(path) in message and "[geometry] bore_m = 3 m is outside" in message and "[0.05, 1.2] m" in message
 
 
 def test_range_is_reported_in_file_units(tmp_path):
-    with pytest.raises(ModelFileError, match=r"\[rating\] N_MCR_rpm = 5000 .*\[4\.77465, 3819\.72\] rpm"):
+    with pytest.raises(ModelFileError, match=r"\[rating\] N_MCR_rpm = 5000 rpm is outside .*\[4\.77465, 3819\.72\] rpm"):
         load_engine_params(_write(tmp_path, "[rating]\nN_MCR_rpm = 5000\n"))
-    with pytest.raises(ModelFileError, match=r"T_top_MCR_C = 600 .*\[-23\.15, 526\.85\] C"):
+    with pytest.raises(ModelFileError, match=r"T_top_MCR_C = 600 C is outside .*\[-23\.15, 526\.85\] C"):
         load_engine_params(_write(tmp_path, "[liner]\nT_top_MCR_C = 600\n"))
 
 
@@ -81,7 +81,7 @@ def test_flat_overrides_for_fmu_parameters():
     assert params.bore == 0.6 and params.n_cylinders == 6 and isinstance(params.n_cylinders, int)
     lub = LubricatorParams().replace({"cpi_cycles[2]": 4, "cpi_load_max[1]": 0.3})
     assert lub.cpi_cycles == (3, 4, 1) and lub.cpi_load_max == (0.3, 0.7, 1.1)
-    with pytest.raises(ModelFileError, match=r"EngineParams: bore = 2.0 is outside .*\[0.05, 1.2\] m"):
+    with pytest.raises(ModelFileError, match=r"EngineParams: bore = 2 m is outside the allowed range \[0.05, 1.2\] m"):
         EngineParams().replace({"bore": 2.0})
     with pytest.raises(ModelFileError, match="unknown parameter 'bore_m'"):
         EngineParams().replace({"bore_m": 0.5})

@@ -1,0 +1,201 @@
+"""RingPack: the ring-pack solver as an FMI 2.0 co-simulation slave (pythonfmu).
+
+A thin adapter over :class:`ringpack.pack.PackSimulator`: it lists the
+interface once (:func:`ringpack_interface`, built from the bundled model, the
+solver's ``RING_OUTPUTS``/``PACK_OUTPUTS`` and ``override_names``), maps FMI
+variables to :class:`~ringpack.outputs.PackInputs`, sub-steps every
+communication step to at most ``max_step_angle`` (and the model's
+``max_step_time``), and lets :class:`fmi_support.slave.SupportSlave` turn
+failures into logged ``fmi2Discard``.
+
+The module name ``ringpack_fmu`` is unique among the project's FMUs: pythonfmu
+imports the slave module by name, and two FMUs whose modules share a name run
+one module's code in one process.
+"""
+import os
+
+from fmi_support import embed
+
+embed.activate(os.path.dirname(os.path.abspath(__file__)))
+
+import json  # noqa: E402  (numpy & co. become importable only after embed.activate)
+from dataclasses import replace  # noqa: E402
+from operator import attrgetter  # noqa: E402
+
+from fmi_support.interface import (Variable, parameter, real_input, real_output,  # noqa: E402
+                                   string_parameter)
+from fmi_support.slave import SupportSlave  # noqa: E402
+from fmi_support.substep import substep_angles, substep_count  # noqa: E402
+from ringpack.errors import ModelFileError  # noqa: E402
+from ringpack.model_io import load_model  # noqa: E402
+from ringpack.model_overrides import apply_overrides, override_names  # noqa: E402
+from ringpack.outputs import PACK_OUTPUTS, RING_OUTPUTS, PackInputs  # noqa: E402
+from ringpack.pack import PackSimulator  # noqa: E402
+
+P_MAX = 5e7          # highest accepted pressure input [Pa]
+OMEGA_MAX = 400.0    # highest accepted |crank speed| [rad/s] (~3800 rpm)
+Q_INJ_MAX = 1e-3     # highest accepted lubricator flow [m3/s]
+T_RANGE = (200.0, 800.0)  # accepted liner temperatures [K] (the solver's validity range)
+INTEGER_PARAMETERS = ("nx", "cavitation")
+BOOLEAN_PARAMETERS = ("thesis_mode",)
+
+
+def _override_variable(o) -> Variable:
+    """FMI parameter for one ``override_names`` entry (SI; '-' written as '1' on Reals)."""
+    text = o.description.rsplit(" [", 1)[0]
+    if o.name in BOOLEAN_PARAMETERS:
+        return parameter(o.name, "-", text, bool(o.value))
+    if o.name in INTEGER_PARAMETERS:
+        return parameter(o.name, "-", text, int(round(o.value)), o.min, o.max)
+    unit = "1" if o.unit == "-" else o.unit
+    var = parameter(o.name, unit, text, float(o.value), o.min, o.max)
+    return replace(var, nominal=abs(var.start) or None)
+
+
+def ringpack_interface(model) -> tuple[Variable, ...]:
+    """The RingPack interface for a model: inputs, parameters, outputs (value-reference order).
+
+    Parameters
+    ----------
+    model : ringpack.model.PackModel
+        The bundled model; fixes N (rings) and M (liner samples) and the start values.
+    """
+    n, m = model.n_rings, model.liner.n_samples
+    p0 = model.gas.p_scav
+    v = [
+        real_input("crank_angle", "rad", "Crank angle at the start of the communication step, "
+                   "0 = TDC, continuous (not wrapped)", 0.0, nominal=1.0),
+        real_input("crank_speed", "rad/s", "Crank speed, negative astern, 0 = stopped", 0.0,
+                   -OMEGA_MAX, OMEGA_MAX, nominal=10.0),
+        real_input("p_cyl", "Pa", "Cylinder gas pressure above ring 1, absolute", p0, 0.0, P_MAX, 1e6),
+        real_input("p_scav", "Pa", "Pressure below the ring pack (scavenge air), absolute", p0,
+                   0.0, P_MAX, 1e5),
+        real_input("T_liner_top", "K", "Liner temperature at the top of the stroke", model.liner.T_top,
+                   *T_RANGE, 400.0),
+        real_input("T_liner_bottom", "K", "Liner temperature at the bottom of the stroke",
+                   model.liner.T_bottom, *T_RANGE, 400.0),
+        real_input("q_inj", "m3/s", "Lubricator oil flow, mean over the communication step", 0.0,
+                   0.0, Q_INJ_MAX, 1e-6),
+    ]
+    v += [real_input(f"p_land[{k}]", "Pa", f"Pressure between ring {k} and ring {k + 1}, absolute "
+                     "(used when land_pressure_from_inputs is true)", p0, 0.0, P_MAX, 1e6)
+          for k in range(1, n)]
+    v.append(string_parameter("model_file", "Ring-pack model file (TOML) read at initialisation; "
+                              "empty = the model bundled at build time"))
+    v.append(parameter("land_pressure_from_inputs", "-", "True: inter-ring pressures are the p_land[k] "
+                       "inputs; false: pressure-drop model of the model file",
+                       bool(model.gas.land_pressure_from_inputs)))
+    v += [_override_variable(o) for o in override_names(model)]
+    for k in range(1, n + 1):
+        v += [real_output(f"ring[{k}].{name}", unit, f"Ring {k}: {text.rsplit(' [', 1)[0]}")
+              for name, unit, text in RING_OUTPUTS]
+    v += [real_output(name, unit, text.rsplit(" [", 1)[0]) for name, unit, text in PACK_OUTPUTS]
+    v += [real_output(f"liner.y[{j}]", "m", f"Height of liner sample {j} below the top ring's "
+                      "position at TDC (fixed)") for j in range(1, m + 1)]
+    v += [real_output(f"liner.h[{j}]", "m", f"Liner oil film thickness at liner.y[{j}]")
+          for j in range(1, m + 1)]
+    return tuple(v)
+
+
+class RingPack(SupportSlave):
+    """Piston ring pack of N rings sharing one liner oil film (FMI 2.0 co-simulation)."""
+
+    author = "ringpack-twin"
+    description = ("Piston ring-pack lubrication: N rings sharing one liner oil film, mixed "
+                   "lubrication, mass-conserving cavitation, lubricator injection")
+    rollback_failed_steps = False  # step() restores the solver itself when a sub-step fails
+
+    def build_interface(self):
+        with open(os.path.join(self.resources, embed.MANIFEST), encoding="utf-8") as fh:
+            self.manifest = json.load(fh)
+        self.bundled = load_model(os.path.join(self.resources, self.manifest["model_file"]))
+        variables = ringpack_interface(self.bundled)
+        vr = {var.name: i for i, var in enumerate(variables)}
+        n = self.bundled.n_rings
+        self._vr_in = tuple(vr[k] for k in ("crank_angle", "crank_speed", "p_cyl", "p_scav",
+                                            "T_liner_top", "T_liner_bottom", "q_inj"))
+        self._vr_land = tuple(vr[f"p_land[{k}]"] for k in range(1, n))
+        self._overrides = {o.name: vr[o.name] for o in override_names(self.bundled)}
+        self._vr_out = vr["ring[1].h_min"]
+        self._ring_fields = attrgetter(*(name for name, _, _ in RING_OUTPUTS))
+        self._pack_fields = attrgetter(*(name for name, _, _ in PACK_OUTPUTS))
+        self.sim = None
+        self._where = None
+        return variables
+
+    def initialize(self, parameters, set_by_host):
+        path = parameters["model_file"].strip()
+        model = self.bundled if not path else load_model(path)
+        if (model.n_rings, model.liner.n_samples) != (self.bundled.n_rings, self.bundled.liner.n_samples):
+            raise ModelFileError(
+                f"model_file {path}: {model.n_rings} rings and {model.liner.n_samples} liner samples, "
+                f"but this RingPack.fmu was built for {self.bundled.n_rings} rings and "
+                f"{self.bundled.liner.n_samples} samples (rebuild: twin build --model {path})")
+        overrides = {}
+        for name in set_by_host & self._overrides.keys():
+            value = parameters[name]
+            if path and value == self.variables[self._overrides[name]].start:
+                continue  # a host writing back the bundled start value does not override another file
+            overrides[name] = float(value)
+        if overrides:
+            model = apply_overrides(model, overrides)
+        if "land_pressure_from_inputs" in set_by_host:
+            model = replace(model, gas=replace(model.gas, land_pressure_from_inputs=bool(
+                parameters["land_pressure_from_inputs"])))
+        self.model = model
+        self.sim = PackSimulator(model)
+        self.max_step_angle = model.numerics.max_step_angle
+        self.max_step_time = model.numerics.max_step_time
+        m = self.sim.n_liner_samples
+        start = len(self.values) - 2 * m
+        self.values[self._vr_out:start] = [0.0] * (start - self._vr_out)
+        self.values[start:start + m] = [float(y) for y in self.sim.liner_sample_heights]
+        state = self.sim.get_state()
+        self.values[start + m:] = [float(h) for h in
+                                   self.sim.grid.sample(state.liner_h, self.sim.liner_sample_heights)]
+
+    def step(self, current_time, step_size):
+        v = self.values
+        theta, omega, p_cyl, p_scav, t_top, t_bottom, q_inj = (v[i] for i in self._vr_in)
+        p_land = tuple(v[i] for i in self._vr_land)
+        n = substep_count(omega, step_size, self.max_step_angle, self.max_step_time)
+        angles, dt = substep_angles(theta, omega, step_size, n)
+        sim = self.sim
+        snapshot = sim.get_state() if n > 1 else None
+        try:
+            for k, angle in enumerate(angles):
+                self._where = (current_time + k * dt, angle, k, n)
+                out = sim.step(PackInputs(angle, omega, p_cyl, p_scav, t_top, t_bottom, q_inj, p_land), dt)
+        except BaseException:
+            if snapshot is not None:
+                sim.set_state(snapshot)
+            raise
+        i = self._vr_out
+        for ring in out.rings:
+            fields = self._ring_fields(ring)
+            v[i:i + len(fields)] = fields
+            i += len(fields)
+        fields = self._pack_fields(out)
+        v[i:i + len(fields)] = fields
+        i += len(fields)
+        m = len(out.liner_h)
+        v[i:i + m] = out.liner_y.tolist()
+        v[i + m:i + 2 * m] = out.liner_h.tolist()
+        self._where = None
+
+    def solver_state(self):
+        return None if self.sim is None else self.sim.get_state()
+
+    def restore_solver_state(self, state):
+        if self.sim is None:
+            raise RuntimeError("the FMU state holds a solver state but this instance is not initialised")
+        self.sim.set_state(state)
+
+    def failure_context(self):
+        if self._where is None:
+            angle = self.values[self._vr_in[0]]
+            return f" [crank angle input {angle:.9g} rad = {angle * 57.29577951308232:.4f} deg]"
+        t, angle, k, n = self._where
+        self._where = None
+        return (f" [at t = {t:.9g} s, crank angle {angle:.9g} rad = {angle * 57.29577951308232:.4f} deg, "
+                f"sub-step {k + 1} of {n}]")

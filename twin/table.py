@@ -1,0 +1,49 @@
+"""Plain-text tables for the terminal (run and replay summaries)."""
+from __future__ import annotations
+
+import math
+from typing import Iterable, Sequence
+
+__all__ = ["format_table", "cycle_table", "CYCLE_COLUMNS"]
+
+#: (header, row key, scale to the shown unit, format)
+CYCLE_COLUMNS = (
+    ("cycle", "cycle", 1.0, "{:.0f}"),
+    ("whole", "complete", None, "{}"),
+    ("load [%]", "load_mean", 100.0, "{:.1f}"),
+    ("speed [rpm]", "speed_mean_rpm", 1.0, "{:.2f}"),
+    ("E_fric [J]", "E_fric", 1.0, "{:.1f}"),
+    ("P_fric [kW]", "P_fric_mean", 1e-3, "{:.3f}"),
+    ("h_min [um]", "h_min", 1e6, "{:.3f}"),
+    ("ring", "h_min_ring", 1.0, "{:.0f}"),
+    ("asperity [%]", "asperity_share", 100.0, "{:.2f}"),
+    ("injected [mm3]", "V_injected", 1e9, "{:.2f}"),
+    ("consumed [mm3]", "V_consumed", 1e9, "{:.3f}"),
+    ("drained [mm3]", "V_drained", 1e9, "{:.3f}"),
+    ("consumption [g/kWh]", "consumption", 1.0, "{:.4f}"),
+    ("feed [g/kWh]", "feed_rate", 1.0, "{:.3f}"),
+)
+
+
+def format_table(headers: Sequence[str], rows: Iterable[Sequence[str]]) -> str:
+    """Right-aligned columns separated by two spaces, with a rule under the header."""
+    rows = [list(map(str, r)) for r in rows]
+    widths = [max([len(h)] + [len(r[i]) for r in rows]) for i, h in enumerate(headers)]
+    line = "  ".join(h.rjust(w) for h, w in zip(headers, widths))
+    out = [line, "  ".join("-" * w for w in widths)]
+    out += ["  ".join(c.rjust(w) for c, w in zip(r, widths)) for r in rows]
+    return "\n".join(out)
+
+
+def _cell(value, scale, fmt) -> str:
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "-"
+    return fmt.format(value * scale if scale is not None else value)
+
+
+def cycle_table(rows: Iterable[dict]) -> str:
+    """The per-cycle summary (rows of :class:`twin.cycles.CycleObserver`) as text."""
+    return format_table([c[0] for c in CYCLE_COLUMNS],
+                        [[_cell(r.get(key), scale, fmt) for _, key, scale, fmt in CYCLE_COLUMNS] for r in rows])
