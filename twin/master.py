@@ -3,7 +3,8 @@
 Contract
 --------
 - Time is an integer number of nanoseconds, ``t_n = t_0 + n h`` (never a
-  running float sum); the FMUs get ``t_n * 1e-9`` and ``h * 1e-9``.
+  running float sum); the FMUs get ``t_n / 1e9`` and ``t_n+1 / 1e9 - t_n / 1e9`` (as libcosim computes
+  them, so the sum of the steps an FMU sees telescopes to the elapsed time).
 - The step ``h`` is fixed for the run. Given in crank degrees it is converted
   once, with the crank speed after initialisation: ``h = step / |omega_0|``
   rounded to whole nanoseconds (so after a load change the step in degrees
@@ -58,6 +59,7 @@ class RunResult:
     steps: int
     wall_s: float
     dostep_s: dict[str, float]
+    revolutions: float   # engine revolutions simulated, |theta_end - theta_0| / (2 pi)
 
 
 class _StopFlag:
@@ -140,7 +142,7 @@ class Master:
 
     def _abscissa(self, t_ns: int, values: dict) -> float:
         if self.scenario.load.basis == "time":
-            return (t_ns - self.scenario.run.start_ns) * 1e-9
+            return (t_ns - self.scenario.run.start_ns) / 1e9
         return self._cycles(values)
 
     # -- run --------------------------------------------------------------------
@@ -175,7 +177,6 @@ class Master:
             for obs in self.observers:
                 obs.step(0, t_ns, values)
             max_steps = self._max_steps(step_ns, values)
-            h = step_ns * 1e-9
             jacobi = run.algorithm == "jacobi"
             while not self._done(n, max_steps, values):
                 if stop.reason:
@@ -183,7 +184,9 @@ class Master:
                 if n >= max_steps:
                     raise ScenarioError(f"{scenario.file}: key 'run.cycles': only {self._cycles(values):.3f} "
                                         f"revolutions after {n} steps; is the engine turning?")
-                t = t_ns * 1e-9
+                # as libcosim: t = ns / 1e9 and h = t_next - t in doubles, so that Jacobi runs agree bit for bit
+                t = t_ns / 1e9
+                h = (run.start_ns + (n + 1) * step_ns) / 1e9 - t
                 load = scenario.load.value(self._abscissa(t_ns, values))
                 self._set_load(load)
                 new = {"load": load}
@@ -203,7 +206,7 @@ class Master:
                         merged.update(new)
                 n += 1
                 t_ns = run.start_ns + n * step_ns
-                new["time"] = t_ns * 1e-9
+                new["time"] = t_ns / 1e9
                 values = new
                 for obs in self.observers:
                     obs.step(n, t_ns, values)
@@ -232,7 +235,21 @@ class Master:
         if error is not None:
             raise error
         return RunResult(outcome=outcome, step_ns=step_ns, steps=n, wall_s=outcome.wall_s,
-                         dostep_s=outcome.dostep_s)
+                         dostep_s=outcome.dostep_s, revolutions=self._cycles(values))
+
+    def initial_state(self) -> tuple[dict, int]:
+        """Instantiate and initialise the FMUs; return (values at the start, step [ns]); free them."""
+        try:
+            for spec in self.scenario.fmus:
+                self.fmus[spec.name] = FmuInstance(self.system.fmus[spec.name])
+            self._build_plans()
+            self._angle_key = str(self.scenario.run.crank_angle)
+            values = self._initialise()
+            return values, self._step_ns(values)
+        finally:
+            for inst in self.fmus.values():
+                inst.close()
+            self.fmus = {}
 
     def _forward_messages(self, t_ns: int, observers: Sequence[Observer] | None = None) -> None:
         """Pass what the FMUs logged since the last call to observers that take it."""
@@ -246,7 +263,7 @@ class Master:
 
     def _initialise(self) -> dict:
         scenario = self.scenario
-        t0 = scenario.run.start_ns * 1e-9
+        t0 = scenario.run.start_ns / 1e9
         load = scenario.load.value(0.0)
         values: dict = {"load": load, "time": t0}
         for spec in scenario.fmus:

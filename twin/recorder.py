@@ -91,6 +91,8 @@ def package_versions() -> dict[str, str]:
 
 
 def _sha256(path: Path) -> str:
+    if not Path(path).is_file():
+        return ""
     h = hashlib.sha256()
     with open(path, "rb") as fh:
         for block in iter(lambda: fh.read(1 << 20), b""):

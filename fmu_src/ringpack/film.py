@@ -31,7 +31,8 @@ from .errors import InputError, check_finite
 from .friction import film_friction
 from .reynolds import (BC, E_COMP, EBS, ETA, FLOWF, KIND, L0, MU_S, NFACE, NPAR, NX, P_CAV, P_LEAD,
                        P_SAT, P_TRAIL, RADIUS, REV, SIGMA, SOB, SV0, SV1, TAU0, USPEED, VR, XH0,
-                       face_precompute, film_shape, flux_pressure, grid_cells, wetted_nodes)
+                       face_precompute, film_shape, flux_pressure, grid_cells, wetted_cells,
+                       wetted_nodes)
 
 MODE_FLOODED, MODE_STARVED, MODE_INLET = 0, 1, 2
 
@@ -116,7 +117,7 @@ def evaluate(h0, mode, q_target, a_max, par, tx, tf, face, cum, res):
         w_oil, dw_oil, q_b, p_max = 0.0, 0.0, q_a, par[P_LEAD]
     else:
         nodes = wetted_nodes(a, b, par)
-        cells = grid_cells(nodes, h0, par, tx, tf)
+        cells = wetted_cells(a, b, h0, par, tx, tf, face)
         p, w_oil, dw_oil, q_b = load_pass(cells, par[P_LEAD], q_a, par[P_CAV], clip)
         p_max = p.max()
         if clip and p_max < par[P_CAV]:

@@ -4,8 +4,10 @@ Per unit circumference (physics.md §5, thesis eq. [1.4.1] plus asperity load)::
 
     R(h0) = ∫_a^b p ds + p_lead a + p_dry (l0 - b) + W_asp(h0) - (p_back + p_sp) l0 = 0
 
-Newton iteration ``h0 ← h0 - R/Kz`` with the stiffness ``Kz = dR/dh0`` of the
-linearised perturbation method (see :mod:`ringpack.film`), thesis §1.4.1,
+Newton iteration with the stiffness ``Kz = dR/dh0`` of the linearised
+perturbation method, taken in ``ln h0`` (``ln h0 ← ln h0 - R/(h0 Kz)``: the
+load varies roughly as a power of h0, so this converges in fewer steps from far
+away than ``h0 ← h0 - R/Kz`` and can never step to h0 <= 0) (see :mod:`ringpack.film`), thesis §1.4.1,
 eqs. [1.4.3]-[1.4.6], stopping when ``|Δh0| < h0_tol`` or
 ``|R| < rtol·(p_back + p_sp) l0``.
 
@@ -80,7 +82,8 @@ def equilibrium(h_guess, w_applied, w_ref, mode, q_target, a_max, h_floor, h0_to
             k = res[R_DW]
         else:
             k = (r - r_prev) / (h - h_prev) if h != h_prev else res[R_DW]
-        h_new = h - r / k if k < 0.0 else math.nan
+        # Newton in ln h0 (W ~ h0^-n is far closer to linear in ln h0 than in h0)
+        h_new = h * math.exp(min(max(-r / (k * h), -2.3), 2.3)) if k < 0.0 else math.nan
         if not (h_new > lo and h_new < hi):
             if hi == math.inf:
                 h_new = 4.0 * h
@@ -107,60 +110,49 @@ def equilibrium(h_guess, w_applied, w_ref, mode, q_target, a_max, h_floor, h0_to
 
 
 @njit
-def starved_equilibrium(h_guess, w_applied, w_ref, q_target, a_max, h_floor, h0_tol, rtol, max_iter,
-                        par, tx, tf, face, cum, res):
+def starved_equilibrium(h_flooded, q_flooded, a_guess, h_guess, w_applied, w_ref, q_target, a_max, h_floor,
+                        h0_tol, rtol, max_iter, par, tx, tf, face, cum, res):
     """Starved ring: inlet position and film at which the ring takes exactly ``q_target``.
 
     Thesis Fig. 1.11: for a trial inlet ``a`` the force balance is solved with
     the inlet fixed there (Newton, :func:`equilibrium` in MODE_INLET), giving the
-    flux ``q(a)`` the balanced ring takes; ``a`` is moved by Illinois on
-    [0, a_max] until ``q(a) = q_target``. ``q`` falls as the inlet moves inward
-    (less load capacity, thinner film). If even ``a = a_max`` (inlet at the
-    minimum film) takes more than the oil available, the film is empty: the
-    ring rides on its asperities and the oil passes under it (MODE_STARVED,
-    REGIME_EMPTY).
+    flux ``q(a)`` the balanced ring takes; ``a`` is moved until
+    ``q(a) = q_target`` (``q`` falls as the inlet moves inward: less load
+    capacity, thinner film). The flooded solution (``h_flooded``,
+    ``q_flooded > q_target``) is the a = 0 end of the bracket; ``a_guess``
+    (last step's inlet) is tried first, from the film ``h_guess``; then secant
+    steps through the last two trials, falling back to Illinois on the bracket
+    [lo, hi] (``hi = a_max`` until evaluated). If even ``a = a_max`` (inlet at
+    the minimum film) takes more than the oil available, the film is empty:
+    the ring rides on its asperities and the oil passes under it
+    (MODE_STARVED, REGIME_EMPTY).
 
-    Returns (h0, iterations, relative residual, status) like :func:`equilibrium`.
+    Returns (h0, iterations, relative residual, status, a).
     """
-    h, it, rel, st = equilibrium(h_guess, w_applied, w_ref, MODE_INLET, 0.0, a_max, h_floor,
-                                 h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
-    n_total = it
-    if st != CONVERGED:
-        return h, n_total, rel, st
-    f_hi = res[R_QA] - q_target
-    if f_hi >= 0.0:
-        h, it, rel, st = equilibrium(h, w_applied, w_ref, MODE_STARVED, q_target, a_max, h_floor,
-                                     h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
-        return h, n_total + it, rel, st
-    h_hi = h
-    h, it, rel, st = equilibrium(h_guess, w_applied, w_ref, MODE_INLET, 0.0, 0.0, h_floor,
-                                 h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
-    n_total += it
-    if st != CONVERGED:
-        return h, n_total, rel, st
-    f_lo = res[R_QA] - q_target
-    lo, hi = 0.0, a_max
-    h_lo = h
+    n_total = 0
+    lo, f_lo, h_lo = 0.0, q_flooded - q_target, h_flooded
+    hi, f_hi, h_hi = a_max, math.nan, math.nan
+    tol_q = 1e-9 * abs(q_target) + 1e-30
+    a = a_guess if 0.0 < a_guess < a_max else 0.5 * a_max
+    h = h_guess
+    a_last, f_last = 0.0, f_lo
+    rel = 0.0
+    st = CONVERGED
     side = 0
-    tol_q = 1e-10 * abs(q_target) + 1e-30
     for _ in range(200):
-        if f_lo <= tol_q:
-            break
-        if hi - lo <= 1e-13 * a_max:
-            break
-        a = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
-        if not (lo < a < hi):
-            a = 0.5 * (lo + hi)
-        guess = h_lo + (h_hi - h_lo) * (a - lo) / (hi - lo)
-        h, it, rel, st = equilibrium(guess, w_applied, w_ref, MODE_INLET, 0.0, a, h_floor,
+        h, it, rel, st = equilibrium(h, w_applied, w_ref, MODE_INLET, 0.0, a, h_floor,
                                      h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
         n_total += it
         if st != CONVERGED:
-            return h, n_total, rel, st
+            return h, n_total, rel, st, a
         f = res[R_QA] - q_target
         if abs(f) <= tol_q:
-            break
+            return h, n_total, rel, st, a
         if f > 0.0:
+            if a >= a_max:  # even the innermost inlet takes too much: empty film
+                h, it, rel, st = equilibrium(h, w_applied, w_ref, MODE_STARVED, q_target, a_max, h_floor,
+                                             h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
+                return h, n_total + it, rel, st, a_max
             lo, f_lo, h_lo = a, f, h
             if side == -1:
                 f_hi *= 0.5
@@ -170,4 +162,19 @@ def starved_equilibrium(h_guess, w_applied, w_ref, q_target, a_max, h_floor, h0_
             if side == 1:
                 f_lo *= 0.5
             side = 1
-    return h, n_total, rel, st
+        if hi - lo <= 1e-13 * a_max:
+            return h, n_total, rel, st, a
+        a_new = a - f * (a - a_last) / (f - f_last) if f != f_last else math.nan
+        a_last, f_last = a, f
+        if not (lo < a_new < hi):
+            if f_hi == f_hi:
+                a_new = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
+                if not (lo < a_new < hi):
+                    a_new = 0.5 * (lo + hi)
+            else:
+                a_new = a_max
+        # film guess: interpolate between the bracket ends' films
+        if f_hi == f_hi and hi > lo:
+            h = h_lo + (h_hi - h_lo) * (a_new - lo) / (hi - lo)
+        a = a_new
+    return h, n_total, rel, st, a

@@ -57,6 +57,8 @@ class PackState:
     h0: np.ndarray
     v_acc: np.ndarray
     v_under: np.ndarray
+    a_frac: np.ndarray
+    h_flood: np.ndarray
     y_top: np.ndarray
     liner_h: np.ndarray
     v_consumed: float
@@ -69,7 +71,15 @@ class PackState:
     def copy(self) -> "PackState":
         """Deep copy (arrays copied)."""
         return replace(self, h0=self.h0.copy(), v_acc=self.v_acc.copy(), v_under=self.v_under.copy(),
-                       y_top=self.y_top.copy(), liner_h=self.liner_h.copy())
+                       a_frac=self.a_frac.copy(), h_flood=self.h_flood.copy(), y_top=self.y_top.copy(),
+                       liner_h=self.liner_h.copy())
+
+
+def _extrapolate(h1: float, h2: float) -> float:
+    """Log-linear extrapolation h1²/h2 of the last two flooded films, within [h1/2, 2 h1]; 0 if unknown."""
+    if h1 <= 0.0 or h2 <= 0.0:
+        return h1 if h1 > 0.0 else 0.0
+    return min(max(h1 * h1 / h2, 0.5 * h1), 2.0 * h1)
 
 
 class PackSimulator:
@@ -113,7 +123,8 @@ class PackSimulator:
         liner = np.full(self.grid.n, h_init)
         v0 = self.grid.volume(liner) + float(v_under.sum())
         self._state = PackState(0, 0.0, 0.0, 1.0, False, h0, np.zeros(self.n_rings), v_under,
-                                self._offsets.copy(), liner, 0.0, 0.0, 0.0, v0, 0.0, ())
+                                np.zeros(self.n_rings), np.zeros((2, self.n_rings)), self._offsets.copy(),
+                                liner, 0.0, 0.0, 0.0, v0, 0.0, ())
 
     def get_state(self) -> PackState:
         """A deep copy of the current state."""
@@ -133,7 +144,8 @@ class PackSimulator:
                             s.v_drained, s.v_injected, s.v_initial, s.e_fric])
         rings = (np.array([[getattr(r, f) for f in RingOutputs.__dataclass_fields__] for r in s.last_ring_outputs])
                  if s.last_ring_outputs else np.zeros((0, len(RingOutputs.__dataclass_fields__))))
-        np.savez(buf, scalars=scalars, h0=s.h0, v_acc=s.v_acc, v_under=s.v_under, y_top=s.y_top,
+        np.savez(buf, scalars=scalars, h0=s.h0, v_acc=s.v_acc, v_under=s.v_under, a_frac=s.a_frac, h_flood=s.h_flood,
+                 y_top=s.y_top,
                  liner_h=s.liner_h, rings=rings)
         return buf.getvalue()
 
@@ -144,7 +156,8 @@ class PackSimulator:
             sc = z["scalars"]
             rings = tuple(RingOutputs(*map(float, row)) for row in z["rings"])
             state = PackState(int(sc[0]), float(sc[1]), float(sc[2]), float(sc[3]), bool(sc[4]),
-                              z["h0"], z["v_acc"], z["v_under"], z["y_top"], z["liner_h"],
+                              z["h0"], z["v_acc"], z["v_under"], z["a_frac"], z["h_flood"],
+                              z["y_top"], z["liner_h"],
                               float(sc[5]), float(sc[6]), float(sc[7]), float(sc[8]), float(sc[9]), rings)
         except Exception as exc:  # noqa: BLE001 - any corruption is reported the same way
             raise InputError(f"cannot read serialized pack state: {exc}") from exc
@@ -218,6 +231,8 @@ class PackSimulator:
         temps = inputs.T_liner_top + frac * (inputs.T_liner_bottom - inputs.T_liner_top)
         h0 = s.h0.copy()
         v_under = s.v_under.copy()
+        a_frac = s.a_frac.copy()
+        h_flood = s.h_flood.copy()  # last two flooded solutions, for the Newton start
         sols = [None] * n
         order = range(n) if direction > 0 else range(n - 1, -1, -1)
         for k in order:
@@ -228,7 +243,8 @@ class PackSimulator:
             v_avail = v_acc[k] + v_arr
             eta = self._lube.viscosity(float(temps[k]))
             sol = solve_ring(self._kernels[k], h0[k], u, direction, eta, p_above[k], p_below[k],
-                             self._p_spring[k], v_avail, dt, k + 1, theta1)
+                             self._p_spring[k], v_avail, dt, k + 1, theta1, a_frac[k],
+                             _extrapolate(h_flood[0, k], h_flood[1, k]))
             # starved: the film takes exactly what is available (its flux equals q_target
             # to the search tolerance); book the available volume so the budget is exact
             v_taken = v_avail if sol.starved else sol.q_in * dt
@@ -237,12 +253,14 @@ class PackSimulator:
             put(liner, grid.y0, grid.dy, trail0, trail1, v_dep)
             v_under[k] += v_taken - v_dep
             h0[k] = sol.h0
+            a_frac[k] = sol.a_frac
+            h_flood[1, k], h_flood[0, k] = h_flood[0, k], sol.h_flooded
             sols[k] = sol
-        return self._commit(s, sols, theta1, omega, dt, v, direction, h0, v_acc, v_under, y_top_new,
-                            liner, v_cons, v_drain, v_inj)
+        return self._commit(s, sols, theta1, omega, dt, v, direction, h0, v_acc, v_under, a_frac,
+                            h_flood, y_top_new, liner, v_cons, v_drain, v_inj)
 
-    def _commit(self, s, sols, theta1, omega, dt, v, direction, h0, v_acc, v_under, y_top, liner,
-                v_cons, v_drain, v_inj) -> PackOutputs:
+    def _commit(self, s, sols, theta1, omega, dt, v, direction, h0, v_acc, v_under, a_frac, h_flood,
+                y_top, liner, v_cons, v_drain, v_inj) -> PackOutputs:
         circ = self._circ
         ring_out = []
         f_total = 0.0
@@ -264,8 +282,8 @@ class PackSimulator:
         source = s.v_initial + v_injected
         budget = (stores - source) / source if source > 0.0 else 0.0
         step = s.step + 1
-        self._state = PackState(step, s.time + dt, theta1, direction, True, h0, v_acc, v_under, y_top,
-                                liner, v_cons, v_drain, v_injected, s.v_initial, s.e_fric + p_total * dt,
+        self._state = PackState(step, s.time + dt, theta1, direction, True, h0, v_acc, v_under, a_frac,
+                                h_flood, y_top, liner, v_cons, v_drain, v_injected, s.v_initial, s.e_fric + p_total * dt,
                                 tuple(ring_out))
         return PackOutputs(
             time=s.time + dt, crank_angle=theta1, rings=tuple(ring_out), F_fric=f_total, P_fric=p_total,

@@ -50,7 +50,7 @@ import numpy as np
 
 from ._jit import njit
 from .contact import asperity_pressure, dasperity_pressure_dH
-from .flowfactors import dexpected_gap_dH, dphi_s_dH, dphi_x_dH, expected_gap, phi_s, phi_x
+from .flowfactors import H_MIN_X, dphi_s_dH, expected_gap, phi_s
 from .profile import profile_height
 
 # ---- layout of the parameter vector ``par`` passed to every kernel -------------------------
@@ -65,6 +65,10 @@ NFACE = 10
 C_B, C_E, C_A = range(3)
 
 _INV_SQRT_2PI = 1.0 / math.sqrt(2.0 * math.pi)
+_SQRT2 = math.sqrt(2.0)
+_SQRT_2_OVER_PI = math.sqrt(2.0 / math.pi)
+_H_GAP_EXACT = 8.0     # flowfactors.expected_gap returns H exactly above this
+_H_CONTACT_ZERO = 10.0  # contact.F52 is 0 above this
 
 
 @njit
@@ -101,17 +105,32 @@ def cell_coefficients(h, hdot, par):
     u = par[USPEED]
     sigma = par[SIGMA]
     if par[FLOWF] > 0.5 and sigma > 0.0:
+        # the flowfactors formulas with their exponentials shared (same expressions)
         H = h / sigma
-        px = phi_x(H)
+        ex = math.exp(-0.56 * max(H, H_MIN_X))
+        px = 1.0 - 0.90 * ex
+        dpx = 0.90 * 0.56 * ex if H >= H_MIN_X else 0.0
         G = px * h * h * h / (12.0 * eta)
-        dG = (dphi_x_dH(H) / sigma * h * h * h + 3.0 * px * h * h) / (12.0 * eta)
-        gap = sigma * expected_gap(H)
-        dgap = dexpected_gap_dH(H)
+        dG = (dpx / sigma * h * h * h + 3.0 * px * h * h) / (12.0 * eta)
+        if H > _H_GAP_EXACT:
+            gap = h
+            dgap = 1.0
+            d2gap = 0.0
+        else:
+            er = math.erf(H / _SQRT2)
+            ph = math.exp(-0.5 * H * H)
+            gap = sigma * 0.5 * (H * (1.0 + er) + _SQRT_2_OVER_PI * ph)
+            dgap = 0.5 * (1.0 + er)
+            d2gap = _INV_SQRT_2PI * ph / sigma
         vr = par[VR]
-        c = 0.5 * u * (gap + sigma * vr * phi_s(H))
-        dc = 0.5 * u * (dgap + vr * dphi_s_dH(H))
+        if vr != 0.0:
+            c = 0.5 * u * (gap + sigma * vr * phi_s(H))
+            dc = 0.5 * u * (dgap + vr * dphi_s_dH(H))
+        else:
+            c = 0.5 * u * gap
+            dc = 0.5 * u * dgap
         e = hdot * dgap
-        de = par[SV1] * dgap + hdot * _INV_SQRT_2PI * math.exp(-0.5 * H * H) / sigma
+        de = par[SV1] * dgap + hdot * d2gap
     else:
         G = h * h * h / (12.0 * eta)
         dG = 3.0 * h * h / (12.0 * eta)
@@ -163,7 +182,7 @@ def face_precompute(h0, par, tx, tf, face, cum):
         face[F_DG, m] = dG
         face[F_DC, m] = dc
         face[F_DE, m] = de
-        if sigma > 0.0 and par[E_COMP] > 0.0:
+        if sigma > 0.0 and par[E_COMP] > 0.0 and h < _H_CONTACT_ZERO * sigma:
             H = h / sigma
             face[F_PASP, m] = asperity_pressure(H, par[E_COMP], par[EBS], par[SOB])
             face[F_DPASP, m] = dasperity_pressure_dH(H, par[E_COMP], par[EBS], par[SOB]) / sigma
@@ -350,3 +369,55 @@ def flux_pressure(cells, p_a, q_a):
         p[m + 1] = p[m] + d * (cells[3, m] + E + 0.5 * e * d - q_a) / cells[2, m]
         E += e * d
     return p
+
+
+@njit
+def wetted_cells(a, b, h0, par, tx, tf, face):
+    """Cell arrays (rows as :func:`grid_cells`) on [a, b], interior cells copied from ``face``.
+
+    Same cells and values as ``grid_cells(wetted_nodes(a, b))`` (the face cells
+    strictly inside are the face grid's own); only the two partial end cells
+    are evaluated. Must follow :func:`face_precompute` at the same ``h0``.
+    """
+    nx = int(par[NX])
+    ds = par[L0] / (nx - 1)
+    ia = face_cell_of(a, par)
+    ib = face_cell_of(b, par)
+    hdot = par[SV0] + par[SV1] * h0
+    if ia == ib:
+        n = 1
+    else:
+        n = (ib - ia - 1) + 1 + (1 if b > ib * ds else 0)
+    out = np.empty((8, n))
+    if ia == ib:
+        _fill_partial(out, 0, a, b, h0, hdot, par, tx, tf)
+        return out
+    _fill_partial(out, 0, a, (ia + 1) * ds, h0, hdot, par, tx, tf)
+    m = 1
+    for j in range(ia + 1, ib):
+        out[0, m] = ds
+        out[1, m] = face[F_H, j]
+        out[2, m] = face[F_G, j]
+        out[3, m] = face[F_C, j]
+        out[4, m] = face[F_E, j]
+        out[5, m] = face[F_DG, j]
+        out[6, m] = face[F_DC, j]
+        out[7, m] = face[F_DE, j]
+        m += 1
+    if b > ib * ds:
+        _fill_partial(out, m, ib * ds, b, h0, hdot, par, tx, tf)
+    return out
+
+
+@njit
+def _fill_partial(out, m, s0, s1, h0, hdot, par, tx, tf):
+    h = h0 + film_shape(0.5 * (s0 + s1), par, tx, tf)
+    G, c, e, dG, dc, de = cell_coefficients(h, hdot, par)
+    out[0, m] = s1 - s0
+    out[1, m] = h
+    out[2, m] = G
+    out[3, m] = c
+    out[4, m] = e
+    out[5, m] = dG
+    out[6, m] = dc
+    out[7, m] = de

@@ -63,6 +63,8 @@ class RingSolution:
     regime: int
     iterations: int
     residual: float
+    h_flooded: float
+    a_frac: float
 
 
 class RingKernel:
@@ -92,7 +94,8 @@ class RingKernel:
 
 def solve_ring(kern: RingKernel, h_prev: float, sliding_speed: float, direction: float, eta: float,
                p_above: float, p_below: float, p_spring: float, v_avail: float, dt: float,
-               ring_no: int, crank_angle: float) -> RingSolution:
+               ring_no: int, crank_angle: float, a_guess: float = 0.0,
+               h_flooded_guess: float = 0.0) -> RingSolution:
     """Force balance and mass conservation of one ring over one step.
 
     Parameters
@@ -118,6 +121,12 @@ def solve_ring(kern: RingKernel, h_prev: float, sliding_speed: float, direction:
         Ring number (1 = top), for error messages.
     crank_angle : float
         End-of-step crank angle, for error messages. [rad]
+    a_guess : float
+        Inlet position of the last starved step as a fraction of the distance
+        from the leading edge to the minimum film; 0 if none. [-]
+    h_flooded_guess : float
+        Starting film for the flooded force balance (e.g. extrapolated from the
+        last flooded solutions); 0 uses ``h_prev``. [m]
     """
     par = kern.par
     l0 = kern.width
@@ -136,12 +145,15 @@ def solve_ring(kern: RingKernel, h_prev: float, sliding_speed: float, direction:
     a_max = (1.0 - kern.xh0) * l0 if rev else kern.xh0 * l0
     args = (kern.h_floor, kern.h0_tol, kern.rtol, kern.max_iter, par, kern.tx, kern.tf,
             kern.face, kern.cum, kern.res)
-    h0, it, rel, status = equilibrium(h_prev, w_applied, w_ref, MODE_FLOODED, 0.0, a_max, *args)
+    h_start = h_flooded_guess if h_flooded_guess > 0.0 else h_prev
+    h0, it, rel, status = equilibrium(h_start, w_applied, w_ref, MODE_FLOODED, 0.0, a_max, *args)
+    h_flooded = h0
     starved = False
     res = kern.res
     if status == CONVERGED and dt > 0.0 and res[R_QA] * dt > v_avail:
         q_target = v_avail / dt
-        h0, it2, rel, status = starved_equilibrium(h0, w_applied, w_ref, q_target, a_max, *args)
+        h0, it2, rel, status, _ = starved_equilibrium(h0, res[R_QA], a_guess * a_max, h_prev, w_applied, w_ref,
+                                                      q_target, a_max, *args)
         it += it2
         starved = True
     if status != CONVERGED:
@@ -167,7 +179,8 @@ def solve_ring(kern: RingKernel, h_prev: float, sliding_speed: float, direction:
         h0=h0, x_inlet=x_in, x_cav=x_end, h_inlet=h_a, h_cav=h_b,
         h_out=max(q_b, 0.0) / u if u > 0.0 else 0.0, q_in=q_a, q_out=q_b, p_max=res[R_PMAX],
         W_oil=res[R_WOIL], W_asp=res[R_WASP], F_oil=sign * f_oil_s, F_asp=sign * f_asp_s,
-        starved=starved, regime=regime, iterations=it, residual=rel)
+        starved=starved, regime=regime, iterations=it, residual=rel, h_flooded=h_flooded,
+        a_frac=a / a_max if (starved and a_max > 0.0) else 0.0)
 
 
 def film_volume(kern: RingKernel, h0: float) -> float:

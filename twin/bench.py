@@ -1,0 +1,82 @@
+"""``twin bench``: speed of the twin on the default scenario with recording on.
+
+Figures (median over ``--runs`` runs, after one warm-up run that fills the
+numba cache and the OS file cache):
+
+- real-time factor = simulated time / wall time of the run (instantiation,
+  initialisation, stepping, recording, finishing the file);
+- share of the wall time outside the ring-pack solver = 1 - (wall time
+  inside ``RingPack.fmi2DoStep``) / wall time: the FMU calls of the other
+  FMUs, getting and setting values, the master and the recording;
+- MCAP bytes per simulated engine cycle.
+
+Timing is reported, never asserted (tests do not time anything).
+"""
+from __future__ import annotations
+
+import statistics
+import tempfile
+from pathlib import Path
+
+__all__ = ["bench", "add_arguments", "run"]
+
+
+def bench(scenario_path: Path, runs: int = 3, cycles: float | None = None, fmu_dir: Path | None = None,
+          warmup: bool = True, ringpack: str = "RingPack") -> dict:
+    """Run the scenario ``runs`` times (plus a warm-up) with recording; return the figures per run and medians."""
+    from .runner import run_scenario
+    from .scenario import load_scenario, with_overrides
+
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="twin-bench-") as tmp:
+        for i in range(runs + (1 if warmup else 0)):
+            scenario = with_overrides(load_scenario(scenario_path), fmu_dir=fmu_dir, cycles=cycles,
+                                      record_path=Path(tmp) / f"bench{i}.mcap")
+            report = run_scenario(scenario, record=True)
+            if warmup and i == 0:
+                continue
+            r = report.result
+            sim = r.steps * r.step_ns / 1e9
+            rows.append({
+                "wall_s": r.wall_s, "simulated_s": sim, "steps": r.steps,
+                "real_time_factor": sim / r.wall_s,
+                "outside_ringpack_share": 1.0 - r.dostep_s.get(ringpack, 0.0) / r.wall_s,
+                "dostep_share": {k: v / r.wall_s for k, v in r.dostep_s.items()},
+                "mcap_bytes": report.bytes_written,
+                "revolutions": r.revolutions,
+                "mcap_bytes_per_cycle": report.bytes_written / r.revolutions,
+            })
+    med = {k: statistics.median(row[k] for row in rows)
+           for k in ("wall_s", "simulated_s", "real_time_factor", "outside_ringpack_share", "mcap_bytes_per_cycle")}
+    return {"runs": rows, "median": med}
+
+
+def add_arguments(parser):
+    from .runner import DEFAULT_SCENARIO
+
+    parser.add_argument("scenario", nargs="?", type=Path, default=DEFAULT_SCENARIO,
+                        help="scenario TOML (default: the default scenario)")
+    parser.add_argument("--runs", type=int, default=3, help="timed runs (median reported), default 3")
+    parser.add_argument("--cycles", type=float, default=None, help="run length [revolutions] (default: scenario's)")
+    parser.add_argument("--fmu-dir", type=Path, default=None, help="folder with the built FMUs")
+    parser.add_argument("--no-warmup", action="store_true", help="time the first run too")
+    return parser
+
+
+def run(args) -> int:
+    from .table import format_table
+
+    out = bench(args.scenario, runs=args.runs, cycles=args.cycles, fmu_dir=args.fmu_dir, warmup=not args.no_warmup)
+    rows = out["runs"]
+    names = sorted(rows[0]["dostep_share"])
+    print(format_table(
+        ["run", "wall [s]", "simulated [s]", "steps", "real-time factor", "outside RingPack [%]"]
+        + [f"{n} doStep [%]" for n in names] + ["MCAP [KiB/cycle]"],
+        [[i + 1, f"{r['wall_s']:.2f}", f"{r['simulated_s']:.3f}", r["steps"], f"{r['real_time_factor']:.2f}",
+          f"{100 * r['outside_ringpack_share']:.1f}"] + [f"{100 * r['dostep_share'][n]:.1f}" for n in names]
+         + [f"{r['mcap_bytes_per_cycle'] / 1024:.1f}"] for i, r in enumerate(rows)]))
+    m = out["median"]
+    print(f"\nmedian of {len(rows)}: real-time factor {m['real_time_factor']:.2f}, "
+          f"{100 * m['outside_ringpack_share']:.1f} % of the wall time outside the ring-pack solver's doStep, "
+          f"{m['mcap_bytes_per_cycle'] / 1024:.1f} KiB of MCAP per simulated cycle")
+    return 0

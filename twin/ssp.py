@@ -1,0 +1,210 @@
+"""``twin export SCENARIO --ssp OUT.ssp``: the twin as an SSP 1.0 system other tools can load.
+
+The archive holds ``SystemStructure.ssd`` (the three FMUs as components, their
+inputs and outputs as connectors, the scenario's parameter values and the
+initial load as inline parameter sets, the connections, and a
+``DefaultExperiment`` with the Open Simulation Platform's fixed-step
+annotation) and the FMUs under ``resources/``. SSP has no signal source, so
+the load profile travels as data (``resources/twin_load_profile.json``) and the
+importer drives the ``load`` inputs itself; :func:`run_libcosim` does that for
+libcosim with an override manipulator, evaluating the same profile at the
+start of every step from the Engine's crank angle, as the fmpy master does.
+
+libcosim couples Jacobi-style (all FMUs step from inputs set after the
+previous step). With ``run.algorithm = "jacobi"`` the fmpy master makes the
+same calls with the same values in the same order, so the two agree to
+round-off (the tests ask 1e-12 relative); with Gauss-Seidel they differ by
+the coupling lag of one communication step.
+"""
+from __future__ import annotations
+
+import json
+import math
+import zipfile
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+from .errors import ScenarioError
+from .scenario import LOAD_SOURCE
+from .system import System
+
+__all__ = ["ssd_xml", "write_ssp", "run_libcosim", "add_arguments", "run"]
+
+_NS = ('xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
+       'xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
+       'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" '
+       'xmlns:osp="http://opensimulationplatform.com/SSP/OSPAnnotations"')
+
+
+def _value(typ: str, value) -> str:
+    if typ == "Real":
+        return f'<ssv:Real value="{float(value)!r}"/>'
+    if typ == "Integer":
+        return f'<ssv:Integer value="{int(value)}"/>'
+    if typ == "Boolean":
+        return f'<ssv:Boolean value="{"true" if value else "false"}"/>'
+    return f"<ssv:String value={quoteattr(str(value))}/>"
+
+
+def ssd_xml(system: System, step_ns: int, stop_s: float | None = None) -> str:
+    """The ``SystemStructure.ssd`` text of ``system``.
+
+    Parameters
+    ----------
+    system : System
+        The resolved scenario.
+    step_ns : int
+        Communication step for the OSP fixed-step annotation. [ns]
+    stop_s : float, optional
+        ``DefaultExperiment`` stop time. [s]
+    """
+    s = system.scenario
+    load0 = s.load.value(0.0)
+    lines = ['<?xml version="1.0" encoding="UTF-8"?>',
+             f'<ssd:SystemStructureDescription {_NS} version="1.0" name={quoteattr(s.name)}>',
+             f'  <ssd:System name="twin" description={quoteattr(s.description or s.name)}>',
+             "    <ssd:Elements>"]
+    for spec in s.fmus:
+        info = system.fmus[spec.name]
+        lines.append(f'      <ssd:Component name="{spec.name}" type="application/x-fmu-sharedlibrary" '
+                     f'source="resources/{spec.name}.fmu">')
+        lines.append("        <ssd:Connectors>")
+        for v in info.variables.values():
+            if v.causality in ("input", "output") and v.type in ("Real", "Integer", "Boolean", "String"):
+                unit = f' unit={quoteattr(v.unit)}' if v.unit and v.type == "Real" else ""
+                lines.append(f'          <ssd:Connector name={quoteattr(v.name)} kind="{v.causality}">'
+                             f"<ssc:{v.type}{unit}/></ssd:Connector>")
+        lines.append("        </ssd:Connectors>")
+        params = [(name, value) for name, value in spec.parameters]
+        params += [(c.target.variable, load0) for c in s.connections
+                   if c.source is None and c.target.instance == spec.name]
+        if params:
+            lines += ["        <ssd:ParameterBindings>", "          <ssd:ParameterBinding>",
+                      "            <ssd:ParameterValues>",
+                      f'              <ssv:ParameterSet version="1.0" name="{spec.name}">',
+                      "                <ssv:Parameters>"]
+            for name, value in params:
+                lines.append(f"                  <ssv:Parameter name={quoteattr(name)}>"
+                             f"{_value(info.variables[name].type, value)}</ssv:Parameter>")
+            lines += ["                </ssv:Parameters>", "              </ssv:ParameterSet>",
+                      "            </ssd:ParameterValues>", "          </ssd:ParameterBinding>",
+                      "        </ssd:ParameterBindings>"]
+        lines.append("      </ssd:Component>")
+    lines += ["    </ssd:Elements>", "    <ssd:Connections>"]
+    for c in s.connections:
+        if c.source is None:
+            continue
+        lines.append(f'      <ssd:Connection startElement="{c.source.instance}" '
+                     f'startConnector={quoteattr(c.source.variable)} endElement="{c.target.instance}" '
+                     f'endConnector={quoteattr(c.target.variable)}/>')
+    lines += ["    </ssd:Connections>", "  </ssd:System>"]
+    stop = f' stopTime="{stop_s!r}"' if stop_s is not None else ""
+    lines += [f'  <ssd:DefaultExperiment startTime="{s.run.start_ns / 1e9!r}"{stop}>',
+              "    <ssd:Annotations>",
+              '      <ssc:Annotation type="com.opensimulationplatform">',
+              f'        <osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="{step_ns / 1e9!r}"/></osp:Algorithm>',
+              "      </ssc:Annotation>", "    </ssd:Annotations>", "  </ssd:DefaultExperiment>",
+              "</ssd:SystemStructureDescription>", ""]
+    return "\n".join(lines)
+
+
+def _profile_json(system: System) -> str:
+    s = system.scenario
+    return json.dumps({
+        "description": "Engine load set point of the twin scenario; drive these inputs with it, evaluated at "
+                       "the start of each communication step and held over the step.",
+        "inputs": [str(c.target) for c in s.connections if c.source is None],
+        "basis": s.load.basis, "basis_unit": "revolutions since the start" if s.load.basis == "cycles" else "s",
+        "crank_angle": str(s.run.crank_angle), "initial": s.load.initial,
+        "changes": [{"at": c.at, "to": c.to, "ramp": c.ramp} for c in s.load.changes]}, indent=2)
+
+
+def write_ssp(system: System, out: str | Path, step_ns: int, stop_s: float | None = None) -> Path:
+    """Write the SSP archive ``out`` (a zip: SystemStructure.ssd + resources/*.fmu)."""
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with zipfile.ZipFile(out, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        zf.writestr("SystemStructure.ssd", ssd_xml(system, step_ns, stop_s))
+        for spec in system.scenario.fmus:
+            zf.write(system.fmus[spec.name].path, f"resources/{spec.name}.fmu")
+        zf.writestr("resources/twin_load_profile.json", _profile_json(system))
+    return out
+
+
+def run_libcosim(system: System, ssp_path: str | Path, step_ns: int, steps: int,
+                 record: dict[str, list[str]], theta0: float = 0.0) -> dict[str, list[list[float]]]:
+    """Run the archive in libcosim for ``steps`` steps, driving the load like the master.
+
+    Parameters
+    ----------
+    theta0 : float
+        Engine crank angle at the start (origin of a cycle-based profile). [rad]
+    record : dict
+        ``{instance: [variable, ...]}`` Real variables to return.
+
+    Returns
+    -------
+    dict
+        ``{instance: [[values at t_1], [values at t_2], ...]}`` (after every step).
+    """
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimManipulator import CosimManipulator
+    from libcosimpy.CosimObserver import CosimObserver
+
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+
+    log_output_level(CosimLogLevel.WARNING)
+    s = system.scenario
+    execution = CosimExecution.from_ssp_file(str(Path(ssp_path).resolve()), step_size=step_ns)
+    index = {name: execution.slave_index_from_instance_name(name) for name in system.fmus}
+    observer = CosimObserver.create_last_value()
+    manipulator = CosimManipulator.create_override()
+    execution.add_observer(observer)
+    execution.add_manipulator(manipulator)
+    load_inputs = [(index[c.target.instance], system.variable(c.target).vr) for c in s.connections
+                   if c.source is None]
+    angle = (index[s.run.crank_angle.instance], system.variable(s.run.crank_angle).vr)
+    out = {name: [] for name in record}
+    for n in range(steps):
+        if n == 0 or s.load.basis == "time":
+            x = n * step_ns / 1e9
+        else:
+            x = abs(observer.last_real_values(angle[0], [angle[1]])[0] - theta0) / (2 * math.pi)
+        load = s.load.value(x)
+        for slave, vr in load_inputs:
+            manipulator.slave_real_values(slave, [vr], [load])
+        if not execution.step():
+            raise ScenarioError(f"{ssp_path}: libcosim failed at step {n + 1}")
+        for name, variables in record.items():
+            vrs = [system.fmus[name].variables[v].vr for v in variables]
+            out[name].append(observer.last_real_values(index[name], vrs))
+    return out
+
+
+def add_arguments(parser):
+    from .cli import _scenario_args
+
+    _scenario_args(parser, optional=False)
+    parser.add_argument("--ssp", type=Path, required=True, metavar="OUT.ssp", help="the archive to write")
+    return parser
+
+
+def run(args) -> int:
+    from .cli import load_with_overrides
+    from .master import Master
+    from .system import resolve
+
+    scenario = load_with_overrides(args)
+    system = resolve(scenario)
+    values, step_ns = Master(system).initial_state()
+    omega0 = values[str(scenario.run.crank_speed)]
+    if scenario.run.duration_ns is not None:
+        stop = (scenario.run.start_ns + scenario.run.duration_ns) / 1e9
+    else:   # cycles at the initial speed: an estimate, the importer decides when to stop
+        stop = scenario.run.start_ns / 1e9 + scenario.run.cycles * 2 * math.pi / abs(omega0)
+    path = write_ssp(system, args.ssp, step_ns, stop)
+    print(f"wrote {path}: {len(scenario.fmus)} FMUs, {sum(c.source is not None for c in scenario.connections)} "
+          f"connections, step {step_ns / 1e6:.6g} ms, stop {stop:.6g} s; the load profile "
+          f"({LOAD_SOURCE} -> {', '.join(str(c.target) for c in scenario.connections if c.source is None)}) "
+          "is in resources/twin_load_profile.json")
+    return 0
