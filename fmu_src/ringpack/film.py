@@ -34,7 +34,7 @@ from .reynolds import (BC, E_COMP, EBS, ETA, FLOWF, KIND, L0, MU_S, NFACE, NPAR,
                        face_precompute, film_shape, flux_pressure, grid_cells, wetted_cells,
                        wetted_nodes)
 
-MODE_FLOODED, MODE_STARVED, MODE_INLET = 0, 1, 2
+MODE_FLOODED, MODE_STARVED, MODE_INLET, MODE_EMPTY = 0, 1, 2, 3
 
 # rows of the scalar result vector of ``evaluate``
 R_W, R_DW, R_A, R_B, R_QA, R_QB, R_PMAX, R_REGIME, R_WOIL, R_WASP, R_DWASP = range(11)
@@ -99,7 +99,10 @@ def evaluate(h0, mode, q_target, a_max, par, tx, tf, face, cum, res):
     ``mode`` MODE_FLOODED (inlet at the leading edge), MODE_STARVED (inlet
     moved inward so that the inlet flux equals ``q_target`` [m²/s]; the
     ``REGIME_EMPTY`` branch is what the pack uses when even an inlet at the
-    minimum film passes too much), or MODE_INLET (inlet fixed at ``a_max``).
+    minimum film passes too much), MODE_INLET (inlet fixed at ``a_max``) or
+    MODE_EMPTY (no film carries load: the ring rides on its asperities and dry
+    gas pressures, the oil ``q_target`` passes under it; inlet and film end at
+    ``a_max``).
     """
     face_precompute(h0, par, tx, tf, face, cum)
     l0 = par[L0]
@@ -108,6 +111,8 @@ def evaluate(h0, mode, q_target, a_max, par, tx, tf, face, cum, res):
     elif mode == MODE_INLET:
         a = a_max
         b, q_a, regime = solve_span(h0, a, par, tx, tf, cum)
+    elif mode == MODE_EMPTY:
+        a, b, q_a, regime = a_max, a_max, q_target, REGIME_EMPTY
     else:
         a = 0.0
         b, q_a, regime = solve_span(h0, a, par, tx, tf, cum)

@@ -8,8 +8,9 @@ Newton iteration with the stiffness ``Kz = dR/dh0`` of the linearised
 perturbation method, taken in ``ln h0`` (``ln h0 ← ln h0 - R/(h0 Kz)``: the
 load varies roughly as a power of h0, so this converges in fewer steps from far
 away than ``h0 ← h0 - R/Kz`` and can never step to h0 <= 0) (see :mod:`ringpack.film`), thesis §1.4.1,
-eqs. [1.4.3]-[1.4.6], stopping when ``|Δh0| < h0_tol`` or
-``|R| < rtol·(p_back + p_sp) l0``.
+eqs. [1.4.3]-[1.4.6], stopping when ``|R| < rtol·(p_back + p_sp) l0``. (The thesis stops at
+``|Δz| < 1e-9 m``; with quadratic convergence the residual test is the
+stricter one, and |Δh0| is then far below ``h0_tol``.)
 
 Safeguards (the thesis's plain iteration can fail at starvation switching and
 in contact):
@@ -29,7 +30,7 @@ from __future__ import annotations
 import math
 
 from ._jit import njit
-from .film import MODE_INLET, MODE_STARVED, R_DW, R_QA, R_W, evaluate
+from .film import MODE_EMPTY, MODE_INLET, MODE_STARVED, R_DW, R_QA, R_W, evaluate
 
 CONVERGED, MAX_ITER, NO_BRACKET = 0, 1, 2
 
@@ -104,9 +105,15 @@ def equilibrium(h_guess, w_applied, w_ref, mode, q_target, a_max, h_floor, h0_to
         evaluate(h, mode, q_target, a_max, par, tx, tf, face, cum, res)
         n_eval += 1
         r = res[R_W] - w_applied
-        if step < h0_tol or (hi < math.inf and hi - lo < 1e-13 * hi):
-            rel = abs(r) / w_ref
-            return h, n_eval, rel, CONVERGED if (rel <= max(rtol, 1e-6) or step < h0_tol) else MAX_ITER
+        rel = abs(r) / w_ref
+        if rel <= rtol:
+            return h, n_eval, rel, CONVERGED
+        if step < 1e-15 * h:
+            # no representable progress: the residual is at its rounding floor
+            return h, n_eval, rel, CONVERGED if rel <= 1e-6 else MAX_ITER
+        if hi < math.inf and hi - lo < 1e-13 * hi:
+            # bracket collapsed onto a jump of R(h0): not a solution
+            return h, n_eval, rel, CONVERGED if rel <= 1e-6 else MAX_ITER
 
 
 @njit
@@ -123,9 +130,10 @@ def starved_equilibrium(h_flooded, q_flooded, a_guess, h_guess, w_applied, w_ref
     (last step's inlet) is tried first, from the film ``h_guess``; then secant
     steps through the last two trials, falling back to Illinois on the bracket
     [lo, hi] (``hi = a_max`` until evaluated). If even ``a = a_max`` (inlet at
-    the minimum film) takes more than the oil available, the film is empty:
-    the ring rides on its asperities and the oil passes under it
-    (MODE_STARVED, REGIME_EMPTY).
+    the minimum film) takes more than the oil available, the film is treated
+    as empty (a stated simplification: the squeeze film that an inlet at the
+    minimum film would still carry is dropped): the ring rides on its
+    asperities and the dry gas pressures, the oil passes under it (MODE_EMPTY).
 
     Returns (h0, iterations, relative residual, status, a).
     """
@@ -150,7 +158,7 @@ def starved_equilibrium(h_flooded, q_flooded, a_guess, h_guess, w_applied, w_ref
             return h, n_total, rel, st, a
         if f > 0.0:
             if a >= a_max:  # even the innermost inlet takes too much: empty film
-                h, it, rel, st = equilibrium(h, w_applied, w_ref, MODE_STARVED, q_target, a_max, h_floor,
+                h, it, rel, st = equilibrium(h, w_applied, w_ref, MODE_EMPTY, q_target, a_max, h_floor,
                                              h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
                 return h, n_total + it, rel, st, a_max
             lo, f_lo, h_lo = a, f, h

@@ -6,9 +6,9 @@ the piston-crown reference at TDC, the coordinate of physics.md §1). The oil
 volume per unit circumference is exactly ``Σ h Δy`` and every operation moves
 volume between the liner and a named store, so nothing appears or vanishes:
 
-* :func:`take` — a ring's leading edge sweeping ``[y_a, y_b]`` takes up all
-  the oil in the band (each cell loses the part of its volume covered by the
-  band; the cell average stays uniform);
+* :func:`take` — a ring's leading edge sweeping from ``y_from`` to ``y_to``
+  takes up all the oil in the band (each cell loses the fraction of its
+  volume lying on the swept part of what the edge had not swept yet);
 * :func:`put` — the film left behind the trailing edge, a volume spread
   uniformly over the band the trailing edge swept (the conservative remap
   between the ring's band and the grid); a zero-length band puts it into
@@ -36,23 +36,37 @@ def _cell_range(y_a, y_b, y0, dy, n):
 
 
 @njit
-def take(h, y0, dy, y_a, y_b):
-    """Remove the oil on [y_a, y_b] from the cell films ``h`` [m]; return the volume [m³/m]."""
-    if y_b < y_a:
-        y_a, y_b = y_b, y_a
+def take(h, y0, dy, y_from, y_to):
+    """Remove the oil a leading edge sweeps moving from ``y_from`` to ``y_to``; return it [m³/m].
+
+    Within the cell holding ``y_from`` the oil is taken to lie on the part the
+    edge has not swept yet (the edge came from behind), so consecutive small
+    sweeps through one cell take exactly what a single large sweep would —
+    no smearing of the film back behind the edge. Every other cell the band
+    touches is entered fresh. Each cell loses a fraction of its volume.
+    """
     n = h.shape[0]
-    if y_b <= y_a:
+    if y_to == y_from:
         return 0.0
-    c0, c1 = _cell_range(y_a, y_b, y0, dy, n)
+    forward = y_to > y_from
+    lo_b, hi_b = (y_from, y_to) if forward else (y_to, y_from)
+    c0, c1 = _cell_range(lo_b, hi_b, y0, dy, n)
     vol = 0.0
     for c in range(c0, c1 + 1):
-        lo = max(y_a, y0 + c * dy)
-        hi = min(y_b, y0 + (c + 1) * dy)
-        if hi > lo:
-            frac = (hi - lo) / dy
-            dv = h[c] * (hi - lo)
-            vol += dv
-            h[c] -= h[c] * frac
+        cs = y0 + c * dy
+        ce = cs + dy
+        lo = max(lo_b, cs)
+        hi = min(hi_b, ce)
+        if hi <= lo:
+            continue
+        if forward:
+            unswept = ce - max(y_from, cs)
+        else:
+            unswept = min(y_from, ce) - cs
+        frac = min((hi - lo) / unswept, 1.0) if unswept > 0.0 else 1.0
+        dv = h[c] * dy * frac
+        vol += dv
+        h[c] -= h[c] * frac
     return vol
 
 

@@ -28,6 +28,7 @@ RING_OUTPUTS = (
     ("V_acc", "m3", "Oil accumulated in front of the ring [m3]"),
     ("starved", "1", "1 when the ring is starved (inlet moved inward), else 0 [1]"),
     ("iterations", "1", "Force-balance iterations of the last step [1]"),
+    ("residual", "1", "Relative force-balance residual of the last step [1]"),
 )
 
 PACK_OUTPUTS = (
@@ -94,6 +95,7 @@ class RingOutputs:
     V_acc: float
     starved: float
     iterations: float
+    residual: float
 
 
 @dataclass(frozen=True)

@@ -275,7 +275,8 @@ class PackSimulator:
                 h_min=sol.h0, h_inlet=sol.h_inlet, h_cav=sol.h_cav, h_out=sol.h_out, x_inlet=sol.x_inlet,
                 x_cav=sol.x_cav, p_max=sol.p_max, W_oil=sol.W_oil, W_asp=sol.W_asp, F_fric_oil=f_oil,
                 F_fric_asp=f_asp, F_fric=f, P_fric=power, V_acc=v_acc[k] * circ,
-                starved=1.0 if sol.starved else 0.0, iterations=float(sol.iterations)))
+                starved=1.0 if sol.starved else 0.0, iterations=float(sol.iterations),
+                residual=sol.residual))
         v_injected = s.v_injected + v_inj
         v_liner = self.grid.volume(liner)
         stores = v_liner + float(v_acc.sum()) + float(v_under.sum()) + v_cons + v_drain
