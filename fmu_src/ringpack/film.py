@@ -37,16 +37,16 @@ from .reynolds import (BC, E_COMP, EBS, ETA, FLOWF, KIND, L0, MU_S, NFACE, NPAR,
 MODE_FLOODED, MODE_STARVED, MODE_INLET, MODE_EMPTY = 0, 1, 2, 3
 
 # rows of the scalar result vector of ``evaluate``
-R_W, R_DW, R_A, R_B, R_QA, R_QB, R_PMAX, R_REGIME, R_WOIL, R_WASP, R_DWASP = range(11)
-NRES = 11
+R_W, R_DW, R_A, R_B, R_QA, R_QB, R_PMAX, R_REGIME, R_WOIL, R_WASP, R_DWASP, R_DQ = range(12)
+NRES = 12
 
 
 @njit
 def load_pass(cells, p_lead, q_a, p_clip, clip):
     """Pressure, load, its linearised perturbation and outlet flux on a wetted grid.
 
-    Returns (p, W_oil [N/m], dW_oil/dh0 [N/m²], q_b [m²/s]); with ``clip``
-    pressures below ``p_clip`` count as ``p_clip`` (half-Sommerfeld).
+    Returns (p, W_oil [N/m], dW_oil/dh0 [N/m²], q_b [m²/s], dq_a/dh0 [m/s]); with
+    ``clip`` pressures below ``p_clip`` count as ``p_clip`` (half-Sommerfeld).
     """
     n = cells.shape[1]
     p = flux_pressure(cells, p_lead, q_a)
@@ -89,11 +89,18 @@ def load_pass(cells, p_lead, q_a, p_clip, clip):
         pd = pd_next
         E += e * d
         dE += de * d
-    return p, W, dW, q_a - E
+    return p, W, dW, q_a - E, dq
 
 
 @njit
 def evaluate(h0, mode, q_target, a_max, par, tx, tf, face, cum, res):
+    """Film solution at ``h0`` [m]: :func:`face_precompute` then :func:`evaluate_span`."""
+    face_precompute(h0, par, tx, tf, face, cum)
+    return evaluate_span(h0, mode, q_target, a_max, par, tx, tf, face, cum, res)
+
+
+@njit
+def evaluate_span(h0, mode, q_target, a_max, par, tx, tf, face, cum, res):
     """Film solution at ``h0`` [m]; fills ``res`` (rows R_*) and returns the wetted nodes.
 
     ``mode`` MODE_FLOODED (inlet at the leading edge), MODE_STARVED (inlet
@@ -102,9 +109,9 @@ def evaluate(h0, mode, q_target, a_max, par, tx, tf, face, cum, res):
     minimum film passes too much), MODE_INLET (inlet fixed at ``a_max``) or
     MODE_EMPTY (no film carries load: the ring rides on its asperities and dry
     gas pressures, the oil ``q_target`` passes under it; inlet and film end at
-    ``a_max``).
+    ``a_max``). ``face``/``cum`` must hold :func:`face_precompute` at ``h0``
+    (so several inlet positions can be tried at one film for the price of one).
     """
-    face_precompute(h0, par, tx, tf, face, cum)
     l0 = par[L0]
     if mode == MODE_STARVED:
         a, b, q_a, regime = starved_inlet(h0, q_target, a_max, par, tx, tf, cum)
@@ -119,11 +126,11 @@ def evaluate(h0, mode, q_target, a_max, par, tx, tf, face, cum, res):
     clip = int(par[BC]) == HALF_SOMMERFELD
     if regime == REGIME_EMPTY or b <= a:
         nodes = np.empty(0)
-        w_oil, dw_oil, q_b, p_max = 0.0, 0.0, q_a, par[P_LEAD]
+        w_oil, dw_oil, q_b, p_max, dq = 0.0, 0.0, q_a, par[P_LEAD], 0.0
     else:
         nodes = wetted_nodes(a, b, par)
         cells = wetted_cells(a, b, h0, par, tx, tf, face)
-        p, w_oil, dw_oil, q_b = load_pass(cells, par[P_LEAD], q_a, par[P_CAV], clip)
+        p, w_oil, dw_oil, q_b, dq = load_pass(cells, par[P_LEAD], q_a, par[P_CAV], clip)
         p_max = p.max()
         if clip and p_max < par[P_CAV]:
             p_max = par[P_CAV]
@@ -146,6 +153,7 @@ def evaluate(h0, mode, q_target, a_max, par, tx, tf, face, cum, res):
     res[R_WOIL] = w_oil
     res[R_WASP] = w_asp
     res[R_DWASP] = dw_asp
+    res[R_DQ] = dq
     return nodes
 
 
@@ -302,7 +310,7 @@ def _film_result(nodes, h0, par, tx, tf, q_a, regime, b, p=None):
         return FilmResult(x, x, x, 0.0, 0.0, l0, l0, q_a, q_a, par[P_LEAD], _REGIME_NAMES[regime], True)
     cells = grid_cells(nodes, h0, par, tx, tf)
     clip = int(par[BC]) == HALF_SOMMERFELD
-    p_flux, w, _, q_b = load_pass(cells, par[P_LEAD], q_a, par[P_CAV], clip)
+    p_flux, w, _, q_b, _ = load_pass(cells, par[P_LEAD], q_a, par[P_CAV], clip)
     p = p_flux if p is None else p
     if p is not p_flux:
         pc = np.maximum(p, par[P_CAV]) if clip else p

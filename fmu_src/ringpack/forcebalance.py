@@ -30,7 +30,7 @@ from __future__ import annotations
 import math
 
 from ._jit import njit
-from .film import MODE_EMPTY, MODE_INLET, MODE_STARVED, R_DW, R_QA, R_W, evaluate
+from .film import MODE_EMPTY, MODE_INLET, MODE_STARVED, R_DQ, R_DW, R_QA, R_W, evaluate, evaluate_span
 
 CONVERGED, MAX_ITER, NO_BRACKET = 0, 1, 2
 
@@ -186,3 +186,69 @@ def starved_equilibrium(h_flooded, q_flooded, a_guess, h_guess, w_applied, w_ref
             h = h_lo + (h_hi - h_lo) * (a_new - lo) / (hi - lo)
         a = a_new
     return h, n_total, rel, st, a
+
+
+@njit
+def starved_newton(h_guess, a_guess, w_applied, w_ref, q_target, a_max, h_floor, rtol, max_iter,
+                   par, tx, tf, face, cum, res):
+    """Starved ring by Newton on (ln h0, a) together: load and inlet flux both balanced.
+
+    Residuals ``R1 = W - W_applied`` and ``R2 = q_a - q_target``. Jacobian:
+    ``∂R1/∂h0`` and ``∂R2/∂h0`` from the linearised perturbation at a fixed
+    inlet (exact: the rupture point moves at zero first-order cost), ``∂/∂a``
+    by a difference in ``a`` at the same film (re-using the face coefficients,
+    so it costs a fraction of an evaluation). Steps are halved (up to 6 times)
+    until the scaled residual falls. ``a`` stays in [0, a_max].
+
+    Returns (h0, a, evaluations, relative load residual, status); status
+    CONVERGED when ``|R1| <= rtol w_ref`` and ``|R2| <= 1e-9 q_target``, with
+    ``a`` then possibly pinned at 0 (the ring is flooded) or ``a_max`` (the
+    film is empty) — the caller decides; otherwise MAX_ITER, and the caller falls
+    back to the bracketed :func:`starved_equilibrium`.
+    """
+    h = max(h_guess, h_floor)
+    a = min(max(a_guess, 0.0), a_max)
+    tol_q = 1e-9 * abs(q_target) + 1e-30
+    da = 1e-7 * a_max
+    n = 0
+    evaluate(h, MODE_INLET, 0.0, a, par, tx, tf, face, cum, res)
+    n += 1
+    r1 = res[R_W] - w_applied
+    r2 = res[R_QA] - q_target
+    norm = abs(r1) / w_ref + abs(r2) / (abs(q_target) + 1e-30)
+    while n < max_iter:
+        if abs(r1) <= rtol * w_ref and abs(r2) <= tol_q:
+            return h, a, n, abs(r1) / w_ref, CONVERGED
+        j11 = res[R_DW] * h
+        j21 = res[R_DQ] * h
+        a2 = a + da if a + da <= a_max else a - da
+        w0, q0 = res[R_W], res[R_QA]
+        evaluate_span(h, MODE_INLET, 0.0, a2, par, tx, tf, face, cum, res)
+        j12 = (res[R_W] - w0) / (a2 - a)
+        j22 = (res[R_QA] - q0) / (a2 - a)
+        det = j11 * j22 - j12 * j21
+        if det == 0.0 or not math.isfinite(det):
+            return h, a, n, abs(r1) / w_ref, MAX_ITER
+        du = -(r1 * j22 - r2 * j12) / det
+        dA = -(j11 * r2 - j21 * r1) / det
+        du = min(max(du, -2.3), 2.3)
+        lam = 1.0
+        accepted = False
+        for _ in range(7):
+            h_new = max(h * math.exp(lam * du), h_floor)
+            a_new = min(max(a + lam * dA, 0.0), a_max)
+            evaluate(h_new, MODE_INLET, 0.0, a_new, par, tx, tf, face, cum, res)
+            n += 1
+            r1n = res[R_W] - w_applied
+            r2n = res[R_QA] - q_target
+            norm_new = abs(r1n) / w_ref + abs(r2n) / (abs(q_target) + 1e-30)
+            if norm_new < norm or (abs(r1n) <= rtol * w_ref and abs(r2n) <= tol_q):
+                accepted = True
+                break
+            lam *= 0.5
+        if not accepted:
+            return h_new, a_new, n, abs(r1n) / w_ref, MAX_ITER
+        if (a_new == 0.0 and a == 0.0 and dA < 0.0) or (a_new == a_max and a == a_max and dA > 0.0):
+            return h_new, a_new, n, abs(r1n) / w_ref, MAX_ITER  # pinned at an end: caller decides
+        h, a, r1, r2, norm = h_new, a_new, r1n, r2n, norm_new
+    return h, a, n, abs(r1) / w_ref, MAX_ITER

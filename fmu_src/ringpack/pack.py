@@ -254,7 +254,8 @@ class PackSimulator:
             v_under[k] += v_taken - v_dep
             h0[k] = sol.h0
             a_frac[k] = sol.a_frac
-            h_flood[1, k], h_flood[0, k] = h_flood[0, k], sol.h_flooded
+            if sol.h_flooded > 0.0:  # a flooded solve was made this step
+                h_flood[1, k], h_flood[0, k] = h_flood[0, k], sol.h_flooded
             sols[k] = sol
         return self._commit(s, sols, theta1, omega, dt, v, direction, h0, v_acc, v_under, a_frac,
                             h_flood, y_top_new, liner, v_cons, v_drain, v_inj)

@@ -31,7 +31,7 @@ from .cavitation import CAVITATION_CODES, REGIME_EMPTY
 from .errors import ConvergenceError
 from .film import (MODE_FLOODED, R_A, R_B, R_PMAX, R_QA, R_QB, R_REGIME, R_WASP,
                    R_WOIL, make_par, work_arrays)
-from .forcebalance import CONVERGED, equilibrium, starved_equilibrium
+from .forcebalance import CONVERGED, MAX_ITER, equilibrium, starved_equilibrium, starved_newton
 from .flowfactors import expected_gap
 from .friction import asperity_friction, film_friction
 from .reynolds import (ETA, FLOWF, P_CAV, P_LEAD, P_TRAIL, REV, SIGMA, SV0, SV1, USPEED, film_shape,
@@ -145,17 +145,39 @@ def solve_ring(kern: RingKernel, h_prev: float, sliding_speed: float, direction:
     a_max = (1.0 - kern.xh0) * l0 if rev else kern.xh0 * l0
     args = (kern.h_floor, kern.h0_tol, kern.rtol, kern.max_iter, par, kern.tx, kern.tf,
             kern.face, kern.cum, kern.res)
-    h_start = h_flooded_guess if h_flooded_guess > 0.0 else h_prev
-    h0, it, rel, status = equilibrium(h_start, w_applied, w_ref, MODE_FLOODED, 0.0, a_max, *args)
-    h_flooded = h0
     starved = False
     res = kern.res
-    if status == CONVERGED and dt > 0.0 and res[R_QA] * dt > v_avail:
+    h0, it, rel, status = 0.0, 0, 0.0, MAX_ITER
+    if a_guess > 0.0 and dt > 0.0 and v_avail > 0.0:
+        # starved last step: try the joint (h0, a) Newton first; the flooded solve is only
+        # needed if the inlet wants to return to the leading edge
         q_target = v_avail / dt
-        h0, it2, rel, status, _ = starved_equilibrium(h0, res[R_QA], a_guess * a_max, h_prev, w_applied, w_ref,
-                                                      q_target, a_max, *args)
+        h0, a_new, it, rel, status = starved_newton(h_prev, a_guess * a_max, w_applied, w_ref, q_target,
+                                                     a_max, kern.h_floor, kern.rtol, kern.max_iter,
+                                                     par, kern.tx, kern.tf, kern.face, kern.cum, res)
+        if status == CONVERGED and 0.0 < a_new < a_max:
+            starved = True
+        else:
+            status = MAX_ITER
+    h_flooded = 0.0
+    if not starved:
+        h_start = h_flooded_guess if h_flooded_guess > 0.0 else h_prev
+        h0, it2, rel, status = equilibrium(h_start, w_applied, w_ref, MODE_FLOODED, 0.0, a_max, *args)
         it += it2
-        starved = True
+        h_flooded = h0
+        if status == CONVERGED and dt > 0.0 and res[R_QA] * dt > v_avail:
+            q_target = v_avail / dt
+            q_flooded = res[R_QA]
+            h0, a_new, it2, rel, status = starved_newton(h_prev, a_guess * a_max if a_guess > 0 else 0.5 * a_max,
+                                                          w_applied, w_ref, q_target, a_max, kern.h_floor,
+                                                          kern.rtol, kern.max_iter, par, kern.tx, kern.tf,
+                                                          kern.face, kern.cum, res)
+            it += it2
+            if not (status == CONVERGED and 0.0 < a_new < a_max):
+                h0, it2, rel, status, _ = starved_equilibrium(h_flooded, q_flooded, a_guess * a_max, h_prev,
+                                                              w_applied, w_ref, q_target, a_max, *args)
+                it += it2
+            starved = True
     if status != CONVERGED:
         raise ConvergenceError("ring force balance did not converge", ring=ring_no,
                                crank_angle=crank_angle, residual=rel, iterations=it)
