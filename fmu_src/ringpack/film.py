@@ -31,7 +31,7 @@ from .errors import InputError, check_finite
 from .friction import film_friction
 from .reynolds import (BC, E_COMP, EBS, ETA, FLOWF, KIND, L0, MU_S, NFACE, NPAR, NX, P_CAV, P_LEAD,
                        P_SAT, P_TRAIL, RADIUS, REV, SIGMA, SOB, SV0, SV1, TAU0, USPEED, VR, XH0,
-                       face_precompute, film_shape, flux_pressure, grid_cells, wetted_cells,
+                       face_precompute, face_profile, film_shape, flux_pressure, grid_cells, wetted_cells,
                        wetted_nodes)
 
 MODE_FLOODED, MODE_STARVED, MODE_INLET, MODE_EMPTY = 0, 1, 2, 3
@@ -194,9 +194,11 @@ def make_par(profile, sliding_speed, viscosity, p_lead, p_trail, p_cav, p_sat, c
     return par, np.ascontiguousarray(tx, dtype=float), np.ascontiguousarray(tf, dtype=float)
 
 
-def work_arrays(nx):
-    """Scratch arrays (face, cum, res) for the kernels at ``nx`` nodes."""
-    return np.empty((NFACE, nx - 1)), np.empty((3, nx)), np.empty(NRES)
+def work_arrays(nx, par, tx, tf):
+    """Scratch arrays (face, cum, res) for the kernels at ``nx`` nodes, profile rows filled."""
+    face = np.empty((NFACE, nx - 1))
+    face_profile(par, tx, tf, face)
+    return face, np.empty((3, nx)), np.empty(NRES)
 
 
 @dataclass(frozen=True)
@@ -291,7 +293,7 @@ def solve_film(profile, h0, sliding_speed, viscosity, p_lead=0.0, p_trail=0.0,
     par, tx, tf = make_par(profile, sliding_speed, viscosity, p_lead, p_trail, p_cav, p_sat,
                            cavitation, nx, squeeze_v0=squeeze_velocity, sigma=sigma,
                            variance_ratio=variance_ratio, flow_factors=flow_factors)
-    face, cum, res = work_arrays(int(nx))
+    face, cum, res = work_arrays(int(nx), par, tx, tf)
     nodes = evaluate(h0, MODE_FLOODED, 0.0, 0.0, par, tx, tf, face, cum, res)
     regime = int(res[R_REGIME])
     if method not in ("flux", "fdm"):

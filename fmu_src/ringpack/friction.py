@@ -21,7 +21,7 @@ from __future__ import annotations
 from ._jit import njit
 from .contact import contact_area_fraction
 from .flowfactors import phi_f, phi_fp, phi_fs
-from .reynolds import EBS, ETA, F_H, FLOWF, L0, MU_S, NX, SIGMA, TAU0, USPEED
+from .reynolds import EBS, ETA, F_H, FLOWF, L0, MU_S, NX, SIGMA, TAU0, USPEED, flux_pressure, wetted_cells
 
 
 @njit
@@ -56,3 +56,20 @@ def asperity_friction(face, w_asp, par):
         for m in range(nx - 1):
             area += contact_area_fraction(face[F_H, m] / sigma, par[EBS]) * ds
     return par[MU_S] * w_asp + par[TAU0] * area, area
+
+
+@njit
+def ring_friction(h0, a, b, q_a, p_lead, w_asp, sliding, par, tx, tf, face):
+    """(F'_oil, F'_asp) on the ring in +s [N/m] for the converged film (one call per step).
+
+    ``face`` must hold the face coefficients at ``h0``. No asperity friction
+    without sliding (``sliding`` False).
+    """
+    f_oil = 0.0
+    if b > a:
+        cells = wetted_cells(a, b, h0, par, tx, tf, face)
+        f_oil = film_friction(cells, flux_pressure(cells, p_lead, q_a), par)
+    f_asp = 0.0
+    if sliding:
+        f_asp, _ = asperity_friction(face, w_asp, par)
+    return f_oil, f_asp

@@ -59,8 +59,8 @@ P_LEAD, P_TRAIL, P_CAV, P_SAT, BC, E_COMP, EBS, SOB, NX, MU_S, TAU0 = range(12, 
 NPAR = 23
 
 # ---- rows of the face-grid array ``face`` (one column per face cell) -------------------------
-F_S, F_H, F_G, F_C, F_E, F_DG, F_DC, F_DE, F_PASP, F_DPASP = range(10)
-NFACE = 10
+F_S, F_H, F_G, F_C, F_E, F_DG, F_DC, F_DE, F_PASP, F_DPASP, F_FFWD, F_FREV = range(12)
+NFACE = 12  # F_FFWD/F_FREV: profile at the cell midpoints for each flow direction (set once)
 # ---- rows of the cumulative array ``cum`` (one column per face node) ------------------------
 C_B, C_E, C_A = range(3)
 
@@ -153,6 +153,25 @@ def couette_flux(h, par):
 
 
 @njit
+def face_profile(par, tx, tf, face):
+    """Profile heights at the face-cell midpoints for both flow directions (once per ring).
+
+    Rows F_FFWD (s = x) and F_FREV (s = l0 - x) of ``face``; :func:`face_precompute`
+    reads them instead of evaluating the profile for every cell and every h0.
+    """
+    nx = int(par[NX])
+    ds = par[L0] / (nx - 1)
+    rev = par[REV]
+    for m in range(nx - 1):
+        s = (m + 0.5) * ds
+        par[REV] = 0.0
+        face[F_FFWD, m] = film_shape(s, par, tx, tf)
+        par[REV] = 1.0
+        face[F_FREV, m] = film_shape(s, par, tx, tf)
+    par[REV] = rev
+
+
+@njit
 def face_precompute(h0, par, tx, tf, face, cum):
     """Fill the face-grid cell arrays and their cumulative sums for film ``h0``.
 
@@ -170,9 +189,10 @@ def face_precompute(h0, par, tx, tf, face, cum):
     cum[C_B, 0] = 0.0
     cum[C_E, 0] = 0.0
     cum[C_A, 0] = 0.0
+    frow = F_FREV if par[REV] > 0.5 else F_FFWD
     for m in range(nx - 1):
         s = (m + 0.5) * ds
-        h = h0 + film_shape(s, par, tx, tf)
+        h = h0 + face[frow, m]
         G, c, e, dG, dc, de = cell_coefficients(h, hdot, par)
         face[F_S, m] = s
         face[F_H, m] = h

@@ -33,9 +33,8 @@ from .film import (MODE_FLOODED, R_A, R_B, R_PMAX, R_QA, R_QB, R_REGIME, R_WASP,
                    R_WOIL, make_par, work_arrays)
 from .forcebalance import CONVERGED, MAX_ITER, equilibrium, starved_equilibrium, starved_newton
 from .flowfactors import expected_gap
-from .friction import asperity_friction, film_friction
-from .reynolds import (ETA, FLOWF, P_CAV, P_LEAD, P_TRAIL, REV, SIGMA, SV0, SV1, USPEED, film_shape,
-                       flux_pressure, grid_cells, wetted_nodes)
+from .friction import ring_friction
+from .reynolds import ETA, FLOWF, P_CAV, P_LEAD, P_TRAIL, REV, SIGMA, SV0, SV1, USPEED, film_shape
 
 
 @dataclass(frozen=True)
@@ -85,7 +84,7 @@ class RingKernel:
             e_composite=contact.E_composite if contact.eta_beta_sigma > 0 else 0.0,
             eta_beta_sigma=contact.eta_beta_sigma, sigma_over_beta=contact.sigma_over_beta,
             mu_s=contact.mu_s, tau0=contact.tau0)
-        self.face, self.cum, self.res = work_arrays(numerics.nx)
+        self.face, self.cum, self.res = work_arrays(numerics.nx, self.par, self.tx, self.tf)
         self.h_floor = max(1e-4 * surface.sigma, 1e-10)
         self.h0_tol = numerics.h0_tol
         self.rtol = numerics.force_rtol
@@ -183,14 +182,8 @@ def solve_ring(kern: RingKernel, h_prev: float, sliding_speed: float, direction:
                                crank_angle=crank_angle, residual=rel, iterations=it)
     a, b, q_a, q_b = res[R_A], res[R_B], res[R_QA], res[R_QB]
     regime = int(res[R_REGIME])
-    f_oil_s = 0.0
-    if regime != REGIME_EMPTY and b > a:
-        cells = grid_cells(wetted_nodes(a, b, par), h0, par, kern.tx, kern.tf)
-        p = flux_pressure(cells, p_lead, q_a)
-        f_oil_s = film_friction(cells, p, par)
-    f_asp_s, _ = asperity_friction(kern.face, res[R_WASP], par)
-    if sliding_speed == 0.0:
-        f_asp_s = 0.0  # no sliding, no boundary friction
+    f_oil_s, f_asp_s = ring_friction(h0, a, b if regime != REGIME_EMPTY else a, q_a, p_lead, res[R_WASP],
+                                     sliding_speed != 0.0, par, kern.tx, kern.tf, kern.face)
     # forces in +s act toward BDC when oil enters at the top edge (s = x, x downward)
     sign = 1.0 if rev else -1.0
     u = abs(sliding_speed)

@@ -69,7 +69,7 @@ def test_half_sommerfeld_clips_below_p_cav():
 def test_perturbation_stiffness_matches_finite_difference():
     par, tx, tf = make_par(ASYM, 3.0, 0.035, 5e5, 2.5e5, 2.5e5, 0.0, 1, 200, squeeze_v0=-2e-3,
                            squeeze_v1=1e3, sigma=0.78e-6, flow_factors=True, e_composite=1.3e11)
-    face, cum, res = work_arrays(200)
+    face, cum, res = work_arrays(200, par, tx, tf)
     h, d = 2e-6, 1e-12
     evaluate(h, MODE_FLOODED, 0.0, 0.0, par, tx, tf, face, cum, res)
     k = res[R_DW]
