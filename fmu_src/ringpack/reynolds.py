@@ -68,7 +68,7 @@ _INV_SQRT_2PI = 1.0 / math.sqrt(2.0 * math.pi)
 _SQRT2 = math.sqrt(2.0)
 _SQRT_2_OVER_PI = math.sqrt(2.0 / math.pi)
 _H_GAP_EXACT = 8.0     # flowfactors.expected_gap returns H exactly above this
-_H_CONTACT_ZERO = 10.0  # contact.F52 is 0 above this
+_H_CONTACT_ZERO = 6.0   # p_asp(H > 6) < 1e-3 Pa (F52(6) ~ 4e-11): below any force tolerance
 
 
 @njit
