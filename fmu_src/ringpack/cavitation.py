@@ -14,7 +14,11 @@ trailing conditions, selected by ``par[BC]``:
     ``dp/ds = 0``. In the discrete model ``dp/ds(b) = 0`` is "the flux leaving
     the last cell equals the Couette flux at b": ``q_a - E(a,b) = c(b)``
     (:func:`rupture_residual`); b is found by a bracketed Illinois search.
-    Otherwise the film is full with ``p(l0) = p_trail``.
+    Otherwise the film is full with ``p(l0) = p_trail``. If the pressure of a
+    film ending at p_r still falls where it ends, for every end point up to the
+    trailing edge (no zero-slope point), the film runs to the trailing edge and
+    leaves at p_r there, returning to p_trail at the edge (the limit b → l0 of
+    the Reynolds solution).
 ``OPEN_END`` (2)
     After Han & Lee (1998) as the thesis's Fig. 1.6 draws it: the film may go
     below ``p_trail`` down to the saturation pressure ``p_sat``. If the
@@ -27,9 +31,9 @@ trailing conditions, selected by ``par[BC]``:
     lower by the sub-ambient loop and the outlet film differs — see
     tests/physics/test_film.py.
 
-Rupture is only sought when the full-film pressure, at or after its maximum
-(the inlet counts), falls below the rupture pressure having been at or above
-it; a film whose pressure rises monotonically
+Rupture is sought when the full-film pressure, scanned from the inlet, falls
+below the rupture pressure after having been at or above it (the inlet
+counts); a film whose pressure rises monotonically
 (adverse gradient on a downstroke under combustion load, ``p_trail > p_lead``)
 is full, with reverse Poiseuille flow.
 
@@ -96,16 +100,16 @@ def rupture_residual(b, a, h0, par, tx, tf, cum):
 
 
 @njit
-def _full_film_scan(a, q_a, par, cum, face_first):
-    """Position and value of the full-film pressure maximum and the minimum after it.
+def _full_film_scan(a, q_a, p_r, par, cum, face_first):
+    """Where the full-film pressure first falls below the rupture pressure ``p_r``.
 
     Evaluates the full-film pressure at the interior face nodes inside (a, l0)
     in O(1) each from the cumulative sums (first partial cell passed in
-    ``face_first`` as (A1, B1, E1)); the inlet (p_lead) takes part in the
-    maximum, the trailing edge (p_trail exactly) does not. Rounding noise
-    (``tol``) does not make a new maximum, and both values returned are shifted
-    by ``tol`` so that the callers' comparisons with the rupture pressure are
-    tolerant of it. Returns (s_peak, p_peak + tol, p_min_after + tol).
+    ``face_first`` as (A1, B1, E1)), from the inlet on, and stops at the first
+    node below ``p_r - tol`` after the pressure has been at or above ``p_r``
+    (the inlet counts). Rounding noise (``tol``) is ignored. Returns
+    (s_peak, p_peak, p_dip): the position and value of the maximum before the
+    dip, and the pressure at the dip node (1e300 if the film never dips).
     """
     nx = int(par[NX])
     ds = par[L0] / (nx - 1)
@@ -116,7 +120,7 @@ def _full_film_scan(a, q_a, par, cum, face_first):
     tol = 1e-9 * (abs(par[P_LEAD]) + abs(par[P_TRAIL]) + 1.0)
     p_peak = p_a
     s_peak = a
-    p_min_after = 1e300
+    seen_above = p_a >= p_r - tol
     for j in range(j0, nx - 1):
         A = A1 + cum[C_A, j] - cum[C_A, j0] + (E1 - cum[C_E, j0]) * (cum[C_B, j] - cum[C_B, j0])
         B = B1 + cum[C_B, j] - cum[C_B, j0]
@@ -124,10 +128,11 @@ def _full_film_scan(a, q_a, par, cum, face_first):
         if p > p_peak + tol:
             p_peak = p
             s_peak = j * ds
-            p_min_after = 1e300
-        elif p < p_min_after:
-            p_min_after = p
-    return s_peak, p_peak + tol, p_min_after + tol
+        if p >= p_r - tol:
+            seen_above = True
+        elif seen_above:
+            return s_peak, p_peak, p
+    return s_peak, p_peak, 1e300
 
 
 @njit
@@ -154,8 +159,8 @@ def solve_span(h0, a, par, tx, tf, cum):
     ia = face_cell_of(a, par)
     s_first = (ia + 1) * ds
     first = span_sums(a, s_first, h0, par, tx, tf, cum)
-    s_peak, p_peak, p_min_after = _full_film_scan(a, q_full, par, cum, first)
-    if not (p_peak >= p_r and p_min_after < p_r):
+    s_peak, p_peak, p_dip = _full_film_scan(a, q_full, p_r, par, cum, first)
+    if p_dip >= p_r:
         return l0, q_full, REGIME_FULL
     # one node before the discrete peak: the continuous maximum lies within ±ds of it
     lo = max(s_peak - ds, a + 1e-9 * l0)
@@ -167,7 +172,12 @@ def solve_span(h0, a, par, tx, tf, cum):
         g_hi = g_lo
         hi = lo
     if g_hi < 0.0:
-        return l0, q_full, REGIME_FULL
+        # no zero-slope point: the pressure still falls at the trailing edge (e.g. a
+        # separating squeeze film under an adverse gas-pressure difference). The film runs
+        # to the edge and leaves at p_r there (the limit of the Reynolds root b -> l0);
+        # the pressure returns to p_trail at the edge itself.
+        q_a, E = inlet_flux(a, l0, p_r, h0, par, tx, tf, cum)
+        return l0, q_a, REGIME_RUPTURE
     b = _illinois_b(lo, hi, g_lo, g_hi, a, h0, par, tx, tf, cum)
     q_a, E = inlet_flux(a, b, p_r, h0, par, tx, tf, cum)
     return b, q_a, REGIME_RUPTURE

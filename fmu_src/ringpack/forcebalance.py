@@ -134,6 +134,10 @@ def starved_equilibrium(h_flooded, q_flooded, a_guess, h_guess, w_applied, w_ref
     as empty (a stated simplification: the squeeze film that an inlet at the
     minimum film would still carry is dropped): the ring rides on its
     asperities and the dry gas pressures, the oil passes under it (MODE_EMPTY).
+    Where those cannot carry the ring (the back pressure exceeds what the
+    saturating Greenwood–Tripp contact and the face pressures give), the film
+    from the innermost inlet is kept instead: it carries the ring by squeeze
+    while the pack books only the oil that arrived.
 
     Returns (h0, iterations, relative residual, status, a).
     """
@@ -158,9 +162,17 @@ def starved_equilibrium(h_flooded, q_flooded, a_guess, h_guess, w_applied, w_ref
             return h, n_total, rel, st, a
         if f > 0.0:
             if a >= a_max:  # even the innermost inlet takes too much: empty film
+                h_in = h
                 h, it, rel, st = equilibrium(h, w_applied, w_ref, MODE_EMPTY, q_target, a_max, h_floor,
                                              h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
-                return h, n_total + it, rel, st, a_max
+                n_total += it
+                if st != CONVERGED:
+                    # asperities and dry gas pressures cannot carry the ring: keep the
+                    # (squeeze) film from the innermost inlet, which does
+                    h, it, rel, st = equilibrium(h_in, w_applied, w_ref, MODE_INLET, 0.0, a_max, h_floor,
+                                                 h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
+                    n_total += it
+                return h, n_total, rel, st, a_max
             lo, f_lo, h_lo = a, f, h
             if side == -1:
                 f_hi *= 0.5

@@ -249,7 +249,8 @@ class PackSimulator:
             # to the search tolerance); book the available volume so the budget is exact
             v_taken = v_avail if sol.starved else sol.q_in * dt
             v_acc[k] = v_avail - v_taken
-            v_dep = max(sol.q_out, 0.0) * dt
+            # the film under the ring never goes below empty: it cannot leave more than it holds
+            v_dep = min(max(sol.q_out, 0.0) * dt, max(v_under[k] + v_taken, 0.0))
             put(liner, grid.y0, grid.dy, trail0, trail1, v_dep)
             v_under[k] += v_taken - v_dep
             h0[k] = sol.h0

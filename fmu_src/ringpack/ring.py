@@ -20,6 +20,13 @@ it on the liner); the film under the ring changes by ``(q_in - q_out) dt``. An
 outlet flux below zero (adverse pressure gradient so strong that the film would
 draw oil from behind the trailing edge, where the liner moves away from the
 ring) is not drawn from the liner: the film under the ring supplies it.
+
+Contact limit: if no film h0 above the floor (1e-4 σ) balances the ring — the
+Greenwood–Tripp pressure saturates as H → 0, so a back pressure larger than
+asperities, film and face gas pressures can give has no equilibrium — the ring
+rests on its asperities at the floor film and the unbalanced load is the step's
+``residual`` (above the force tolerance). With asperity contact switched off this
+is a :class:`~ringpack.errors.ConvergenceError`.
 """
 from __future__ import annotations
 
@@ -31,10 +38,11 @@ from .cavitation import CAVITATION_CODES, REGIME_EMPTY
 from .errors import ConvergenceError
 from .film import (MODE_FLOODED, R_A, R_B, R_PMAX, R_QA, R_QB, R_REGIME, R_WASP,
                    R_WOIL, make_par, work_arrays)
-from .forcebalance import CONVERGED, MAX_ITER, equilibrium, starved_equilibrium, starved_newton
+from .forcebalance import CONVERGED, MAX_ITER, NO_BRACKET, equilibrium, starved_equilibrium, starved_newton
 from .flowfactors import expected_gap
 from .friction import ring_friction
-from .reynolds import ETA, FLOWF, P_CAV, P_LEAD, P_TRAIL, REV, SIGMA, SV0, SV1, USPEED, film_shape
+from .reynolds import (E_COMP, EBS, ETA, FLOWF, P_CAV, P_LEAD, P_TRAIL, REV, SIGMA, SV0, SV1, USPEED,
+                       film_shape)
 
 
 @dataclass(frozen=True)
@@ -177,6 +185,12 @@ def solve_ring(kern: RingKernel, h_prev: float, sliding_speed: float, direction:
                                                               w_applied, w_ref, q_target, a_max, *args)
                 it += it2
             starved = True
+    if status == NO_BRACKET and par[E_COMP] > 0.0 and par[EBS] > 0.0:
+        # contact limit: no film h0 > h_floor balances the ring (the Greenwood–Tripp
+        # pressure saturates as H -> 0 and the back pressure exceeds what asperities,
+        # film and face gas pressures give). The ring rests on its asperities at the
+        # floor film; the unbalanced load is reported as the step's residual.
+        status = CONVERGED
     if status != CONVERGED:
         raise ConvergenceError("ring force balance did not converge", ring=ring_no,
                                crank_angle=crank_angle, residual=rel, iterations=it)
