@@ -21,7 +21,7 @@ outlet flux below zero (adverse pressure gradient so strong that the film would
 draw oil from behind the trailing edge, where the liner moves away from the
 ring) is not drawn from the liner: the film under the ring supplies it.
 
-Contact limit: if no film h0 above the floor (1e-4 σ) balances the ring — the
+Contact limit: if no film h0 above the floor (:func:`film_floor`) balances the ring — the
 Greenwood–Tripp pressure saturates as H → 0, so a back pressure larger than
 asperities, film and face gas pressures can give has no equilibrium — the ring
 rests on its asperities at the floor film and the unbalanced load is the step's
@@ -74,6 +74,11 @@ class RingSolution:
     a_frac: float
 
 
+def film_floor(sigma: float) -> float:
+    """Smallest film the force balance may return, ``max(1e-4 σ, 1e-10 m)``. [m]"""
+    return max(1e-4 * sigma, 1e-10)
+
+
 class RingKernel:
     """Parameter vector and scratch arrays of one ring (allocated once, reused every step).
 
@@ -93,7 +98,7 @@ class RingKernel:
             eta_beta_sigma=contact.eta_beta_sigma, sigma_over_beta=contact.sigma_over_beta,
             mu_s=contact.mu_s, tau0=contact.tau0)
         self.face, self.cum, self.res = work_arrays(numerics.nx, self.par, self.tx, self.tf)
-        self.h_floor = max(1e-4 * surface.sigma, 1e-10)
+        self.h_floor = film_floor(surface.sigma)
         self.h0_tol = numerics.h0_tol
         self.rtol = numerics.force_rtol
         self.max_iter = numerics.max_iterations
@@ -155,7 +160,9 @@ def solve_ring(kern: RingKernel, h_prev: float, sliding_speed: float, direction:
     starved = False
     res = kern.res
     h0, it, rel, status = 0.0, 0, 0.0, MAX_ITER
+    tried_newton = False
     if a_guess > 0.0 and dt > 0.0 and v_avail > 0.0:
+        tried_newton = True
         # starved last step: try the joint (h0, a) Newton first; the flooded solve is only
         # needed if the inlet wants to return to the leading edge
         q_target = v_avail / dt
@@ -175,12 +182,13 @@ def solve_ring(kern: RingKernel, h_prev: float, sliding_speed: float, direction:
         if status == CONVERGED and dt > 0.0 and res[R_QA] * dt > v_avail:
             q_target = v_avail / dt
             q_flooded = res[R_QA]
-            h0, a_new, it2, rel, status = starved_newton(h_prev, a_guess * a_max if a_guess > 0 else 0.5 * a_max,
-                                                          w_applied, w_ref, q_target, a_max, kern.h_floor,
-                                                          kern.rtol, kern.max_iter, par, kern.tx, kern.tf,
-                                                          kern.face, kern.cum, res)
-            it += it2
-            if not (status == CONVERGED and 0.0 < a_new < a_max):
+            a_new = 0.0
+            if not tried_newton:  # (the same attempt already failed above)
+                h0, a_new, it2, rel, status = starved_newton(h_prev, 0.5 * a_max, w_applied, w_ref, q_target,
+                                                              a_max, kern.h_floor, kern.rtol, kern.max_iter,
+                                                              par, kern.tx, kern.tf, kern.face, kern.cum, res)
+                it += it2
+            if tried_newton or not (status == CONVERGED and 0.0 < a_new < a_max):
                 h0, it2, rel, status, _ = starved_equilibrium(h_flooded, q_flooded, a_guess * a_max, h_prev,
                                                               w_applied, w_ref, q_target, a_max, *args)
                 it += it2
