@@ -46,6 +46,7 @@ Overgaard (2018), §1.3, Figs. 1.6, A1.6.
 from __future__ import annotations
 
 from ._jit import njit
+from ._roots import illinois_point, illinois_update
 from .reynolds import (BC, C_A, C_B, C_E, L0, NX, P_CAV, P_LEAD, P_SAT, P_TRAIL, couette_flux,
                        face_cell_of, film_shape, span_sums)
 
@@ -194,22 +195,11 @@ def _illinois_b(lo, hi, g_lo, g_hi, a, h0, par, tx, tf, cum):
     for _ in range(_MAX_BISECT):
         if hi - lo <= tol:
             break
-        b = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
-        if not (lo < b < hi):
-            b = 0.5 * (lo + hi)
+        b = illinois_point(lo, hi, g_lo, g_hi)
         g = rupture_residual(b, a, h0, par, tx, tf, cum)
         if g == 0.0:
             return b
-        if g < 0.0:
-            lo, g_lo = b, g
-            if side == -1:
-                g_hi *= 0.5
-            side = -1
-        else:
-            hi, g_hi = b, g
-            if side == 1:
-                g_lo *= 0.5
-            side = 1
+        lo, hi, g_lo, g_hi, side = illinois_update(b, g, lo, hi, g_lo, g_hi, side)
     return b
 
 
@@ -239,21 +229,10 @@ def starved_inlet(h0, q_target, a_max, par, tx, tf, cum):
     for _ in range(_MAX_BISECT):
         if hi - lo <= tol:
             break
-        a = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
-        if not (lo < a < hi):
-            a = 0.5 * (lo + hi)
+        a = illinois_point(lo, hi, f_lo, f_hi)
         b, q, r = solve_span(h0, a, par, tx, tf, cum)
         f = q - q_target
         if f == 0.0:
             break
-        if f > 0.0:
-            lo, f_lo = a, f
-            if side == -1:
-                f_hi *= 0.5
-            side = -1
-        else:
-            hi, f_hi = a, f
-            if side == 1:
-                f_lo *= 0.5
-            side = 1
+        lo, hi, f_lo, f_hi, side = illinois_update(a, f, lo, hi, f_lo, f_hi, side)
     return a, b, q, r

@@ -30,6 +30,7 @@ from __future__ import annotations
 import math
 
 from ._jit import njit
+from ._roots import illinois_point, illinois_update
 from .film import MODE_EMPTY, MODE_INLET, MODE_STARVED, R_DQ, R_DW, R_QA, R_W, evaluate, evaluate_span
 
 CONVERGED, MAX_ITER, NO_BRACKET = 0, 1, 2
@@ -65,16 +66,13 @@ def equilibrium(h_guess, w_applied, w_ref, mode, q_target, a_max, h_floor, h0_to
     r_prev = math.nan
     while True:
         rel = abs(r) / w_ref
-        if r > 0.0:
-            lo, r_lo = h, r
-            if side == 1:
-                r_hi *= 0.5
-            side = 1
+        if lo == 0.0 or hi == math.inf:  # bracket still open: the sign says which end
+            if r > 0.0:
+                lo, r_lo = h, r
+            else:
+                hi, r_hi = h, r
         else:
-            hi, r_hi = h, r
-            if side == -1:
-                r_lo *= 0.5
-            side = -1
+            lo, hi, r_lo, r_hi, side = illinois_update(h, r, lo, hi, r_lo, r_hi, side)
         if rel <= rtol:
             return h, n_eval, rel, CONVERGED
         if n_eval >= max_iter:
@@ -91,9 +89,7 @@ def equilibrium(h_guess, w_applied, w_ref, mode, q_target, a_max, h_floor, h0_to
             elif lo == 0.0:
                 h_new = 0.25 * h
             else:
-                h_new = (lo * r_hi - hi * r_lo) / (r_hi - r_lo)
-                if not (h_new > lo and h_new < hi):
-                    h_new = math.sqrt(lo * hi)
+                h_new = illinois_point(lo, hi, r_lo, r_hi)
         h_new = min(max(h_new, 0.1 * h), 10.0 * h)
         if h_new < h_floor:
             if h <= h_floor:
@@ -160,37 +156,30 @@ def starved_equilibrium(h_flooded, q_flooded, a_guess, h_guess, w_applied, w_ref
         f = res[R_QA] - q_target
         if abs(f) <= tol_q:
             return h, n_total, rel, st, a
-        if f > 0.0:
-            if a >= a_max:  # even the innermost inlet takes too much: empty film
-                h_in = h
-                h, it, rel, st = equilibrium(h, w_applied, w_ref, MODE_EMPTY, q_target, a_max, h_floor,
+        if f > 0.0 and a >= a_max:  # even the innermost inlet takes too much: empty film
+            h_in = h
+            h, it, rel, st = equilibrium(h, w_applied, w_ref, MODE_EMPTY, q_target, a_max, h_floor,
+                                         h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
+            n_total += it
+            if st != CONVERGED:
+                # asperities and dry gas pressures cannot carry the ring: keep the
+                # (squeeze) film from the innermost inlet, which does
+                h, it, rel, st = equilibrium(h_in, w_applied, w_ref, MODE_INLET, 0.0, a_max, h_floor,
                                              h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
                 n_total += it
-                if st != CONVERGED:
-                    # asperities and dry gas pressures cannot carry the ring: keep the
-                    # (squeeze) film from the innermost inlet, which does
-                    h, it, rel, st = equilibrium(h_in, w_applied, w_ref, MODE_INLET, 0.0, a_max, h_floor,
-                                                 h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
-                    n_total += it
-                return h, n_total, rel, st, a_max
-            lo, f_lo, h_lo = a, f, h
-            if side == -1:
-                f_hi *= 0.5
-            side = -1
+            return h, n_total, rel, st, a_max
+        if f > 0.0:
+            h_lo = h
         else:
-            hi, f_hi, h_hi = a, f, h
-            if side == 1:
-                f_lo *= 0.5
-            side = 1
+            h_hi = h
+        lo, hi, f_lo, f_hi, side = illinois_update(a, f, lo, hi, f_lo, f_hi, side)
         if hi - lo <= 1e-13 * a_max:
             return h, n_total, rel, st, a
         a_new = a - f * (a - a_last) / (f - f_last) if f != f_last else math.nan
         a_last, f_last = a, f
         if not (lo < a_new < hi):
             if f_hi == f_hi:
-                a_new = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
-                if not (lo < a_new < hi):
-                    a_new = 0.5 * (lo + hi)
+                a_new = illinois_point(lo, hi, f_lo, f_hi)
             else:
                 a_new = a_max
         # film guess: interpolate between the bracket ends' films

@@ -309,17 +309,7 @@ def grid_cells(nodes, h0, par, tx, tf):
     out = np.empty((8, n))
     hdot = par[SV0] + par[SV1] * h0
     for m in range(n):
-        d = nodes[m + 1] - nodes[m]
-        h = h0 + film_shape(0.5 * (nodes[m] + nodes[m + 1]), par, tx, tf)
-        G, c, e, dG, dc, de = cell_coefficients(h, hdot, par)
-        out[0, m] = d
-        out[1, m] = h
-        out[2, m] = G
-        out[3, m] = c
-        out[4, m] = e
-        out[5, m] = dG
-        out[6, m] = dc
-        out[7, m] = de
+        _fill_partial(out, m, nodes[m], nodes[m + 1], h0, hdot, par, tx, tf)
     return out
 
 
