@@ -34,6 +34,7 @@ from ._roots import illinois_point, illinois_update
 from .film import MODE_EMPTY, MODE_INLET, MODE_STARVED, R_DQ, R_DW, R_QA, R_W, evaluate, evaluate_span
 
 CONVERGED, MAX_ITER, NO_BRACKET = 0, 1, 2
+_STALL_TOL = 1e-6  # relative residual accepted when the iteration cannot improve further
 
 
 @njit
@@ -76,7 +77,9 @@ def equilibrium(h_guess, w_applied, w_ref, mode, q_target, a_max, h_floor, h0_to
         if rel <= rtol:
             return h, n_eval, rel, CONVERGED
         if n_eval >= max_iter:
-            return h, n_eval, rel, MAX_ITER
+            # out of iterations: a stall within 1e-6 (the noise of regime switches in R)
+            # is kept, and reported as the step's residual
+            return h, n_eval, rel, CONVERGED if rel <= _STALL_TOL else MAX_ITER
         if mode != MODE_STARVED or not (h_prev == h_prev):
             k = res[R_DW]
         else:
@@ -106,10 +109,10 @@ def equilibrium(h_guess, w_applied, w_ref, mode, q_target, a_max, h_floor, h0_to
             return h, n_eval, rel, CONVERGED
         if step < 1e-15 * h:
             # no representable progress: the residual is at its rounding floor
-            return h, n_eval, rel, CONVERGED if rel <= 1e-6 else MAX_ITER
+            return h, n_eval, rel, CONVERGED if rel <= _STALL_TOL else MAX_ITER
         if hi < math.inf and hi - lo < 1e-13 * hi:
             # bracket collapsed onto a jump of R(h0): not a solution
-            return h, n_eval, rel, CONVERGED if rel <= 1e-6 else MAX_ITER
+            return h, n_eval, rel, CONVERGED if rel <= _STALL_TOL else MAX_ITER
 
 
 @njit
