@@ -19,6 +19,7 @@ from fmi_support import embed
 embed.activate(os.path.dirname(os.path.abspath(__file__)))
 
 import json  # noqa: E402  (numpy & co. become importable only after embed.activate)
+import math  # noqa: E402
 from dataclasses import replace  # noqa: E402
 from operator import attrgetter  # noqa: E402
 
@@ -194,8 +195,8 @@ class RingPack(SupportSlave):
     def failure_context(self):
         if self._where is None:
             angle = self.values[self._vr_in[0]]
-            return f" [crank angle input {angle:.9g} rad = {angle * 57.29577951308232:.4f} deg]"
+            return f" [crank angle input {angle:.9g} rad = {math.degrees(angle):.4f} deg]"
         t, angle, k, n = self._where
         self._where = None
-        return (f" [at t = {t:.9g} s, crank angle {angle:.9g} rad = {angle * 57.29577951308232:.4f} deg, "
+        return (f" [at t = {t:.9g} s, crank angle {angle:.9g} rad = {math.degrees(angle):.4f} deg, "
                 f"sub-step {k + 1} of {n}]")

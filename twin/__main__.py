@@ -3,4 +3,5 @@ import sys
 
 from twin.cli import main
 
-sys.exit(main())
+if __name__ == "__main__":   # guard: the MCAP writer process (spawn) imports this module again
+    sys.exit(main())

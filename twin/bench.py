@@ -3,11 +3,14 @@
 Figures (median over ``--runs`` runs, after one warm-up run that fills the
 numba cache and the OS file cache):
 
-- real-time factor = simulated time / wall time of the run (instantiation,
-  initialisation, stepping, recording, finishing the file);
+- real-time factor = simulated time / wall time of stepping (everything after
+  the FMUs are loaded and initialised: stepping, reading and setting values,
+  observers, recording, finishing the file); also given over the whole run,
+  start-up included (loading the FMUs imports the solver and its numba
+  kernels: a fixed cost of about a second, reported on its own);
 - share of the wall time outside the ring-pack solver = 1 - (wall time
-  inside ``RingPack.fmi2DoStep``) / wall time: the FMU calls of the other
-  FMUs, getting and setting values, the master and the recording;
+  inside ``RingPack.fmi2DoStep``) / stepping wall time: the FMU calls of the
+  other FMUs, getting and setting values, the master and the recording;
 - MCAP bytes per simulated engine cycle.
 
 Timing is reported, never asserted (tests do not time anything).
@@ -22,7 +25,7 @@ __all__ = ["bench", "add_arguments", "run"]
 
 
 def bench(scenario_path: Path, runs: int = 3, cycles: float | None = None, fmu_dir: Path | None = None,
-          warmup: bool = True, ringpack: str = "RingPack") -> dict:
+          warmup: bool = True, ringpack: str = "RingPack", parameters: dict | None = None) -> dict:
     """Run the scenario ``runs`` times (plus a warm-up) with recording; return the figures per run and medians."""
     from .runner import run_scenario
     from .scenario import load_scenario, with_overrides
@@ -31,23 +34,26 @@ def bench(scenario_path: Path, runs: int = 3, cycles: float | None = None, fmu_d
     with tempfile.TemporaryDirectory(prefix="twin-bench-") as tmp:
         for i in range(runs + (1 if warmup else 0)):
             scenario = with_overrides(load_scenario(scenario_path), fmu_dir=fmu_dir, cycles=cycles,
-                                      record_path=Path(tmp) / f"bench{i}.mcap")
+                                      record_path=Path(tmp) / f"bench{i}.mcap", parameters=parameters)
             report = run_scenario(scenario, record=True)
             if warmup and i == 0:
                 continue
             r = report.result
             sim = r.steps * r.step_ns / 1e9
+            stepping = r.wall_s - r.init_s
             rows.append({
-                "wall_s": r.wall_s, "simulated_s": sim, "steps": r.steps,
-                "real_time_factor": sim / r.wall_s,
-                "outside_ringpack_share": 1.0 - r.dostep_s.get(ringpack, 0.0) / r.wall_s,
-                "dostep_share": {k: v / r.wall_s for k, v in r.dostep_s.items()},
+                "wall_s": r.wall_s, "init_s": r.init_s, "simulated_s": sim, "steps": r.steps,
+                "real_time_factor": sim / stepping,
+                "real_time_factor_whole": sim / r.wall_s,
+                "outside_ringpack_share": 1.0 - r.dostep_s.get(ringpack, 0.0) / stepping,
+                "dostep_share": {k: v / stepping for k, v in r.dostep_s.items()},
                 "mcap_bytes": report.bytes_written,
                 "revolutions": r.revolutions,
                 "mcap_bytes_per_cycle": report.bytes_written / r.revolutions,
             })
     med = {k: statistics.median(row[k] for row in rows)
-           for k in ("wall_s", "simulated_s", "real_time_factor", "outside_ringpack_share", "mcap_bytes_per_cycle")}
+           for k in ("wall_s", "init_s", "simulated_s", "real_time_factor", "real_time_factor_whole",
+                     "outside_ringpack_share", "mcap_bytes_per_cycle")}
     return {"runs": rows, "median": med}
 
 
@@ -60,23 +66,30 @@ def add_arguments(parser):
     parser.add_argument("--cycles", type=float, default=None, help="run length [revolutions] (default: scenario's)")
     parser.add_argument("--fmu-dir", type=Path, default=None, help="folder with the built FMUs")
     parser.add_argument("--no-warmup", action="store_true", help="time the first run too")
+    parser.add_argument("--set", action="append", metavar="INSTANCE.PARAM=VALUE", default=[],
+                        help="override an FMU parameter (repeatable)")
     return parser
 
 
 def run(args) -> int:
     from .table import format_table
 
-    out = bench(args.scenario, runs=args.runs, cycles=args.cycles, fmu_dir=args.fmu_dir, warmup=not args.no_warmup)
+    from .cli import parse_sets
+
+    out = bench(args.scenario, runs=args.runs, cycles=args.cycles, fmu_dir=args.fmu_dir, warmup=not args.no_warmup,
+                parameters=parse_sets(args.set))
     rows = out["runs"]
     names = sorted(rows[0]["dostep_share"])
     print(format_table(
-        ["run", "wall [s]", "simulated [s]", "steps", "real-time factor", "outside RingPack [%]"]
-        + [f"{n} doStep [%]" for n in names] + ["MCAP [KiB/cycle]"],
-        [[i + 1, f"{r['wall_s']:.2f}", f"{r['simulated_s']:.3f}", r["steps"], f"{r['real_time_factor']:.2f}",
+        ["run", "wall [s]", "start-up [s]", "simulated [s]", "steps", "RTF stepping", "RTF whole",
+         "outside RingPack [%]"] + [f"{n} doStep [%]" for n in names] + ["MCAP [KiB/cycle]"],
+        [[i + 1, f"{r['wall_s']:.2f}", f"{r['init_s']:.2f}", f"{r['simulated_s']:.3f}", r["steps"],
+          f"{r['real_time_factor']:.2f}", f"{r['real_time_factor_whole']:.2f}",
           f"{100 * r['outside_ringpack_share']:.1f}"] + [f"{100 * r['dostep_share'][n]:.1f}" for n in names]
          + [f"{r['mcap_bytes_per_cycle'] / 1024:.1f}"] for i, r in enumerate(rows)]))
     m = out["median"]
-    print(f"\nmedian of {len(rows)}: real-time factor {m['real_time_factor']:.2f}, "
+    print(f"\nmedian of {len(rows)}: real-time factor {m['real_time_factor']:.2f} while stepping "
+          f"({m['real_time_factor_whole']:.2f} with the {m['init_s']:.2f} s start-up), "
           f"{100 * m['outside_ringpack_share']:.1f} % of the wall time outside the ring-pack solver's doStep, "
           f"{m['mcap_bytes_per_cycle'] / 1024:.1f} KiB of MCAP per simulated cycle")
     return 0

@@ -8,7 +8,8 @@ liner samples of RingPack are fixed by it) and a build manifest
 build environment that non-Python hosts fall back to, see
 :mod:`fmi_support.embed`).  The modelDescription is completed by the slave's
 ``to_xml`` (:mod:`fmi_support.xmldesc`).  After packing, the pythonfmu binary
-is made safe for non-Python hosts (:mod:`twin.fmubinary`).
+is patched so that non-Python hosts exit cleanly (:mod:`fmi_support.binary`),
+and each FMU is run once in a fresh process (which also fills the numba cache).
 
 Usage: ``python -m twin build [--model models/4t50mex_pack4.toml] [--out build/fmus]``.
 """
@@ -19,14 +20,16 @@ import json
 import os
 import platform
 import shutil
+import subprocess
 import sys
 import tempfile
 import tomllib
+import zipfile
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
 
-__all__ = ["FmuSpec", "FMUS", "build_fmus", "build_fmu", "add_arguments", "run", "REPO",
+__all__ = ["FmuSpec", "FMUS", "build_fmus", "build_fmu", "smoke_test", "add_arguments", "run", "REPO",
            "DEFAULT_OUT", "host_environment"]
 
 REPO = Path(__file__).resolve().parents[1]
@@ -137,11 +140,58 @@ def build_fmu(spec: FmuSpec, out_dir: Path, model_path: Path | None = None) -> P
 
 
 def _harden(fmu: Path) -> None:
-    """Post-process the packed FMU for non-Python hosts (see below)."""
+    """Patch the Linux binary inside ``fmu`` so non-Python hosts exit cleanly.
+
+    See :mod:`fmi_support.binary` for the use-after-free in pythonfmu 0.7.0's
+    library destructor that aborts ecos at exit once numpy/scipy are loaded.
+    """
+    from fmi_support.binary import patch_export_library
+
+    with zipfile.ZipFile(fmu) as zf:
+        entries = [(info, zf.read(info)) for info in zf.infolist()]
+    target = "binaries/linux64/"
+    with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as zf:
+        for info, data in entries:
+            if info.filename.startswith(target) and info.filename.endswith(".so"):
+                data = patch_export_library(data)
+            zf.writestr(info, data, compress_type=zipfile.ZIP_DEFLATED)
+
+
+_SMOKE = """
+import math, sys, tempfile
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+path = sys.argv[1]
+md = read_model_description(path)
+vr = {v.name: v.valueReference for v in md.modelVariables}
+with tempfile.TemporaryDirectory() as tmp:
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path, tmp),
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="smoke")
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    if "crank_speed" in vr and "p_cyl" in vr:
+        fmu.setReal([vr["crank_speed"]], [12.0])
+    fmu.doStep(0.0, 1e-3)
+    fmu.terminate()
+    fmu.freeInstance()
+"""
+
+
+def smoke_test(fmu: Path) -> None:
+    """Instantiate, initialise and step the FMU once in a fresh process.
+
+    Checks that the FMU runs and fills the numba cache, so that later instances
+    start without compiling (seconds instead of tens of seconds).
+    """
+    proc = subprocess.run([sys.executable, "-c", _SMOKE, str(fmu)], capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise RuntimeError(f"{fmu.name} does not run: {proc.stderr.strip()[-2000:]}")
 
 
 def build_fmus(out_dir=DEFAULT_OUT, model_path=None, engine_model=None,
-               lubricator_model=None) -> dict[str, Path]:
+               lubricator_model=None, smoke: bool = True) -> dict[str, Path]:
     """Build RingPack.fmu, Engine.fmu and Lubricator.fmu.
 
     Parameters
@@ -152,6 +202,8 @@ def build_fmus(out_dir=DEFAULT_OUT, model_path=None, engine_model=None,
         Ring-pack model for RingPack (default ``models/4t50mex_pack4.toml``).
     engine_model, lubricator_model : path-like, optional
         Models bundled into Engine and Lubricator (defaults: the 4T50ME-X files).
+    smoke : bool
+        Run each FMU once after building (:func:`smoke_test`; also warms the numba cache).
 
     Returns
     -------
@@ -159,7 +211,11 @@ def build_fmus(out_dir=DEFAULT_OUT, model_path=None, engine_model=None,
         Model identifier -> FMU file.
     """
     models = {"RingPack": model_path, "Engine": engine_model, "Lubricator": lubricator_model}
-    return {spec.identifier: build_fmu(spec, Path(out_dir), models[spec.identifier]) for spec in FMUS}
+    built = {spec.identifier: build_fmu(spec, Path(out_dir), models[spec.identifier]) for spec in FMUS}
+    if smoke:
+        for fmu in built.values():
+            smoke_test(fmu)
+    return built
 
 
 def host_environment(base: dict | None = None) -> dict[str, str]:
@@ -191,13 +247,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
                              "(default models/lubricator_4t50mex.toml)")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT,
                         help="output directory (default build/fmus)")
+    parser.add_argument("--no-smoke", dest="smoke", action="store_false",
+                        help="skip running each FMU once after building (that run also warms the "
+                             "numba cache)")
     return parser
 
 
 def run(args: argparse.Namespace) -> int:
     """Build the FMUs; print one line per FMU; 0 on success, 1 on failure."""
     try:
-        built = build_fmus(args.out, args.model, args.engine_model, args.lubricator_model)
+        built = build_fmus(args.out, args.model, args.engine_model, args.lubricator_model,
+                           getattr(args, "smoke", True))
     except (OSError, ValueError, RuntimeError) as exc:
         print(f"twin build: error: {exc}", file=sys.stderr)
         return 1

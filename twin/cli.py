@@ -1,4 +1,4 @@
-"""``twin``: the command line of the engine-lubricator-ring-pack digital twin.
+"""twin: the command line of the engine-lubricator-ring-pack digital twin.
 
 Subcommands: build, run, replay, check, bench, export, sweep (each with --help).
 Errors print one line on stderr and set the exit status: 1 for a failed run or
@@ -181,11 +181,11 @@ def main(argv: list[str] | None = None) -> int:
     if getattr(args, "_missing", None):
         print(args._missing, file=sys.stderr)
         return 2
-    from .errors import RecordingError, ScenarioError
+    from .errors import FMUError, RecordingError, ScenarioError
 
     try:
         return int(args._func(args) or 0)
-    except (ScenarioError, RecordingError, ValueError, FileNotFoundError) as exc:
+    except (ScenarioError, RecordingError, FMUError, ValueError, FileNotFoundError) as exc:
         print(f"twin {args.command}: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:

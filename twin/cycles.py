@@ -25,7 +25,7 @@ __all__ = ["CYCLE_FIELDS", "CycleObserver", "summary_variables"]
 #: (field, unit, description) of one ``/cycle`` message.
 CYCLE_FIELDS = (
     ("cycle", "-", "engine cycle counter (the Engine's `cycle` output)"),
-    ("complete", "-", "true when the whole cycle lies inside the run"),
+    ("complete", "-", "true when the whole cycle lies inside the run (to half a step at its ends)"),
     ("t_start", "s", "simulation time at the start of the cycle"),
     ("t_end", "s", "simulation time at the end of the cycle"),
     ("load_mean", "-", "mean engine load set point"),
@@ -76,6 +76,9 @@ class _Acc:
     e_fric_rings: float = 0.0
     e_shaft: float = 0.0
     budget: float = 0.0
+    theta_start: float = 0.0
+    theta: float = 0.0
+    omega: float = 0.0
 
 
 class CycleObserver:
@@ -110,8 +113,9 @@ class CycleObserver:
 
     def _open(self, t_ns: int, values: dict[str, float], complete: bool) -> _Acc:
         base = {name: values[self._k[name]] for name in ("E_fric", "V_consumed", "V_drained", "V_injected")}
+        theta = values[self._angle]
         return _Acc(cycle=values[self._k["cycle"]], complete=complete, t_start_ns=t_ns, base=base,
-                    t_end_ns=t_ns, last=dict(base))
+                    t_end_ns=t_ns, last=dict(base), theta_start=theta, theta=theta)
 
     def step(self, n: int, t_ns: int, values: dict[str, float]) -> None:
         k = self._k
@@ -123,11 +127,14 @@ class CycleObserver:
         if values[k["cycle"]] != acc.cycle:
             self._close(acc)
             acc = self._acc = _Acc(cycle=values[k["cycle"]], complete=True, t_start_ns=acc.t_end_ns,
-                                   base=dict(acc.last), t_end_ns=acc.t_end_ns, last=dict(acc.last))
+                                   base=dict(acc.last), t_end_ns=acc.t_end_ns, last=dict(acc.last),
+                                   theta_start=acc.theta, theta=acc.theta)
         h = self._h
         v = values[k["piston_velocity"]]
         acc.n += 1
         acc.t_end_ns = t_ns
+        acc.theta = values[self._angle]
+        acc.omega = values[self._speed]
         acc.load += values["load"]
         acc.speed += values[self._speed]
         acc.e_shaft += values[k["shaft_power"]] * h
@@ -166,8 +173,10 @@ class CycleObserver:
             callback(row)
 
     def finish(self, outcome: Outcome) -> None:
-        """Close the last, partial cycle (``complete = False``)."""
-        if self._acc is not None:
-            self._acc.complete = False
-            self._close(self._acc)
+        """Close the last cycle: whole only if the run ended within half a step of its end."""
+        acc = self._acc
+        if acc is not None:
+            short = 2.0 * math.pi - abs(acc.theta - acc.theta_start)
+            acc.complete = acc.complete and short < 0.5 * abs(acc.omega) * self._h
+            self._close(acc)
             self._acc = None

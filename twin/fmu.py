@@ -106,6 +106,10 @@ class FmuInstance:
         self._callbacks = callbacks
         self.slave = FMU2Slave(guid=info.guid, unzipDirectory=unzip,
                                modelIdentifier=info.model_identifier, instanceName=self.name)
+        # the hot path (doStep, get/set) calls the C functions directly, without fmpy's wrapper
+        self._c = {name: self.slave._functions[name] for name in (
+            "fmi2DoStep", "fmi2GetReal", "fmi2GetInteger", "fmi2GetBoolean",
+            "fmi2SetReal", "fmi2SetInteger", "fmi2SetBoolean")}
         self._instantiated = False
         self._call("fmi2Instantiate", self.slave.instantiate, callbacks=callbacks, loggingOn=logging)
         self._instantiated = True
@@ -118,6 +122,17 @@ class FmuInstance:
         out = self.messages[self._cursor:]
         self._cursor = len(self.messages)
         return out
+
+    def _fast(self, function: str, *args) -> None:
+        """Call the C function ``function``; a status above fmi2Warning raises :class:`FMUError`."""
+        status = self._c[function](*args)
+        if status > 1:
+            label = STATUS[status] if 0 <= status < len(STATUS) else str(status)
+            told = tuple(text for _, level, text in self.messages[self._cursor:] if level != "ok")
+            raise FMUError(self.name, function, label, self.time, told)
+
+    def has_new_messages(self) -> bool:
+        return len(self.messages) > self._cursor
 
     def _call(self, function: str, fn, *args, **kwargs):
         from fmpy.fmi1 import FMICallException
@@ -147,7 +162,7 @@ class FmuInstance:
         self.time = t
         start = time.perf_counter()
         try:
-            self._call("fmi2DoStep", self.slave.fmi2DoStep, self.slave.component, t, h, 1)
+            self._fast("fmi2DoStep", self.slave.component, t, h, 1)
         finally:
             self.dostep_s += time.perf_counter() - start
 
@@ -200,11 +215,9 @@ class FmuInstance:
 
     def read(self, plan: ReadPlan, into: dict[str, float]) -> None:
         """Read ``plan`` and store its values in ``into`` under the plan's keys."""
-        s = self.slave
-        comp = s.component
+        comp = self.slave.component
         for typ, vrs, buf, n, keys in plan._parts:
-            fn = s.fmi2GetReal if typ == "Real" else (s.fmi2GetInteger if typ == "Integer" else s.fmi2GetBoolean)
-            self._call(f"fmi2Get{typ}", fn, comp, vrs, n, buf)
+            self._fast(f"fmi2Get{typ}", comp, vrs, n, buf)
             if typ == "Boolean":
                 into.update(zip(keys, map(bool, buf)))
             else:
@@ -212,13 +225,10 @@ class FmuInstance:
 
     def write(self, plan: WritePlan, values: Sequence[float]) -> None:
         """Set the inputs of ``plan`` to ``values`` (in the plan's variable order)."""
-        s = self.slave
-        comp = s.component
+        comp = self.slave.component
         for typ, vrs, buf, n, idx in plan._parts:
             if typ == "Real":
                 buf[:] = [float(values[i]) for i in idx]
-                self._call("fmi2SetReal", s.fmi2SetReal, comp, vrs, n, buf)
             else:
                 buf[:] = [int(values[i]) for i in idx]
-                fn = s.fmi2SetInteger if typ == "Integer" else s.fmi2SetBoolean
-                self._call(f"fmi2Set{typ}", fn, comp, vrs, n, buf)
+            self._fast(f"fmi2Set{typ}", comp, vrs, n, buf)

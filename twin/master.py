@@ -58,6 +58,7 @@ class RunResult:
     step_ns: int
     steps: int
     wall_s: float
+    init_s: float        # part of wall_s spent loading and initialising the FMUs and starting the observers
     dostep_s: dict[str, float]
     revolutions: float   # engine revolutions simulated, |theta_end - theta_0| / (2 pi)
 
@@ -157,6 +158,7 @@ class Master:
             for sig in (signal.SIGINT, signal.SIGTERM):
                 handlers[sig] = signal.signal(sig, stop)
         wall0 = time.perf_counter()
+        init_s = 0.0
         n, t_ns, step_ns = 0, run.start_ns, 0
         started: list[Observer] = []
         error: BaseException | None = None
@@ -174,9 +176,11 @@ class Master:
             for obs in self.observers:
                 obs.start(info)
                 started.append(obs)
+            init_s = time.perf_counter() - wall0
             for obs in self.observers:
                 obs.step(0, t_ns, values)
             max_steps = self._max_steps(step_ns, values)
+            self._h = step_ns / 1e9
             jacobi = run.algorithm == "jacobi"
             while not self._done(n, max_steps, values):
                 if stop.reason:
@@ -223,6 +227,7 @@ class Master:
                 signal.signal(sig, old)
             outcome.steps, outcome.end_ns = n, t_ns
             outcome.wall_s = time.perf_counter() - wall0
+            outcome.init_s = init_s
             outcome.dostep_s = {k: f.dostep_s for k, f in self.fmus.items()}
             self._forward_messages(t_ns, started)
             for obs in started:
@@ -234,7 +239,7 @@ class Master:
                 inst.close()
         if error is not None:
             raise error
-        return RunResult(outcome=outcome, step_ns=step_ns, steps=n, wall_s=outcome.wall_s,
+        return RunResult(outcome=outcome, step_ns=step_ns, steps=n, wall_s=outcome.wall_s, init_s=init_s,
                          dostep_s=outcome.dostep_s, revolutions=self._cycles(values))
 
     def initial_state(self) -> tuple[dict, int]:
@@ -254,7 +259,7 @@ class Master:
     def _forward_messages(self, t_ns: int, observers: Sequence[Observer] | None = None) -> None:
         """Pass what the FMUs logged since the last call to observers that take it."""
         for name, inst in self.fmus.items():
-            if len(inst.messages) > inst._cursor:
+            if inst.has_new_messages():
                 messages = inst.new_messages()
                 for obs in (self.observers if observers is None else observers):
                     take = getattr(obs, "fmu_messages", None)
@@ -308,7 +313,9 @@ class Master:
         run = self.scenario.run
         if run.duration_ns is not None:
             return n >= max_steps
-        return self._cycles(values) >= run.cycles - 1e-9
+        # stop at the communication point nearest to the requested number of revolutions
+        half_step = 0.5 * abs(values[str(run.crank_speed)]) * self._h / (2.0 * math.pi)
+        return self._cycles(values) + half_step >= run.cycles
 
     def _parameters(self) -> dict[str, object]:
         out = {}

@@ -47,6 +47,7 @@ class Outcome:
     steps: int = 0
     end_ns: int = 0
     wall_s: float = 0.0
+    init_s: float = 0.0     # of wall_s: loading and initialising the FMUs, starting the observers
     dostep_s: dict[str, float] = field(default_factory=dict)
 
 

@@ -191,6 +191,7 @@ def _consumption(run: RunFile, plt, out: Path) -> Path | None:
             if not r["complete"]:
                 ax2.annotate("partial", (r["cycle"], r["consumption"]), fontsize=7)
         ax2.set_xlabel("cycle")
+        ax2.xaxis.set_major_locator(plt.MaxNLocator(integer=True))
         ax2.set_ylabel("[g/kWh]")
         ax2.set_title("Cylinder oil per shaft energy, per cycle")
         ax2.legend(fontsize=8)

@@ -15,68 +15,36 @@
   readable; :func:`twin.mcapio.recover` makes such a file whole again.
   ``finish`` writes the summary section and is called by the master whatever
   way the run ends.
+- By default the encoding and writing run in a writer process
+  (:func:`twin.mcapsink.writer_process`), fed in batches of steps through a
+  pipe, so the recording costs the simulation little more than handing the
+  values over. If the simulation process is killed, the writer finishes the
+  file itself (outcome ``lost``); the last batch (at most ``batch`` steps)
+  and anything after the last flushed chunk are lost only if the writer is
+  killed too.
 """
 from __future__ import annotations
 
 import hashlib
 import json
-import os
 import platform
 import sys
 from importlib import metadata as importlib_metadata
 from pathlib import Path
 
-from mcap.writer import CompressionType, Writer
-
 from .cycles import CycleObserver
+from .errors import RecordingError
+from .mcapsink import ChannelSetup, McapSink, SinkSetup, writer_process
 from .observers import Outcome, RunInfo
 from .scenario import VarRef
-from .schemas import LOG_SCHEMA, channel_schema, cycle_schema, encode, schema_name
+from .schemas import LOG_SCHEMA, channel_schema, cycle_schema
 from .system import System
 
-__all__ = ["McapRecorder", "UnbufferedFile", "package_versions", "PROFILE"]
+__all__ = ["McapRecorder", "package_versions"]
 
-PROFILE = ""          # no MCAP profile: plain JSON channels
-LIBRARY = "ringpack-twin"
 _LEVEL = {"ok": 2, "warning": 3, "discard": 4, "error": 4, "fatal": 5, "pending": 2}
-_COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
 _PACKAGES = ("ringpack-twin", "fmpy", "pythonfmu", "mcap", "numpy", "scipy", "numba", "jsonschema",
              "libcosimpy", "dask", "distributed", "matplotlib", "tqdm")
-
-
-class UnbufferedFile:
-    """A write-only file whose every ``write`` goes straight to the OS.
-
-    mcap's writer wraps raw files in a ``BufferedWriter``; this class is not a
-    ``RawIOBase``, so it is used as it is, and nothing waits in a user-space
-    buffer when the process is killed.
-    """
-
-    def __init__(self, path: Path):
-        self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
-        self._pos = 0
-
-    def write(self, data) -> int:
-        view = memoryview(data)
-        while view:
-            n = os.write(self._fd, view)
-            view = view[n:]
-            self._pos += n
-        return len(data)
-
-    def tell(self) -> int:
-        return self._pos
-
-    def flush(self) -> None:
-        pass
-
-    def fsync(self) -> None:
-        os.fsync(self._fd)
-
-    def close(self) -> None:
-        if self._fd >= 0:
-            os.close(self._fd)
-            self._fd = -1
 
 
 def package_versions() -> dict[str, str]:
@@ -110,19 +78,27 @@ class McapRecorder:
     cycles : CycleObserver
         The per-cycle summary whose rows go to ``/cycle``; it must come before
         this recorder in the master's observer list.
+    background : bool
+        Encode and write in a writer process (default), beside the simulation;
+        False writes in this process.
+    batch : int
+        Steps sent to the writer process at once.
     """
 
-    def __init__(self, path: Path, cycles: CycleObserver):
+    def __init__(self, path: Path, cycles: CycleObserver, background: bool = True, batch: int = 16):
         self.path = Path(path)
         self.cycles = cycles
         cycles.on_cycle.append(self._write_cycle)
+        self.background = background
+        self.batch = batch
         self.bytes_written = 0
-        self._writer = None
-        self._file = None
+        self._sink = None      # McapSink in this process, or
+        self._conn = None      # the pipe to the writer process
+        self._proc = None
+        self._pending: list = []
 
     def wants(self, system: System):
         self.system = system
-        self._plan = []   # (channel id, every, [(field, key or [keys], is_array)])
         wanted = []
         for ch in system.channels:
             for f in ch.fields:
@@ -130,44 +106,52 @@ class McapRecorder:
         return wanted
 
     # -- lifecycle ----------------------------------------------------------------
-    def start(self, info: RunInfo) -> None:
+    def _setup(self, info: RunInfo) -> SinkSetup:
         s = self.system.scenario
-        rec = s.record
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._file = UnbufferedFile(self.path)
-        self._writer = w = Writer(self._file, chunk_size=rec.chunk_bytes, compression=_COMPRESSION[rec.compression])
-        w.start(profile=PROFILE, library=LIBRARY)
-        self._t0 = info.start_ns
-        self._flush_each_cycle = rec.flush_each_cycle
-        schema_ids: dict[str, int] = {}
-
-        def schema_id(schema: dict) -> int:
-            key = json.dumps(schema, sort_keys=True)
-            if key not in schema_ids:
-                schema_ids[key] = w.register_schema(name=schema["title"], encoding="jsonschema",
-                                                    data=json.dumps(schema, indent=1).encode())
-            return schema_ids[key]
-
-        for ch in self.system.channels:
+        channels = []
+        self._plan = []   # (channel index, every, [key or [keys]], [is_array])
+        for i, ch in enumerate(self.system.channels):
             meta = {"fmu": ch.instance, "every": str(ch.every),
                     "variables": json.dumps({f.name: list(f.variables) if f.is_array else f.variables[0]
                                              for f in ch.fields}),
                     "units": json.dumps({f.name: f.unit for f in ch.fields})}
-            cid = w.register_channel(topic=ch.topic, message_encoding="json",
-                                     schema_id=schema_id(channel_schema(ch)), metadata=meta)
-            fields = [(f.name, [f"{ch.instance}.{v}" for v in f.variables] if f.is_array
-                       else f"{ch.instance}.{f.variables[0]}", f.is_array) for f in ch.fields]
-            self._plan.append((cid, ch.every, fields))
-        self._cycle_id = w.register_channel(topic="/cycle", message_encoding="json",
-                                            schema_id=schema_id(cycle_schema()), metadata={})
-        self._log_id = w.register_channel(topic="/log", message_encoding="json",
-                                          schema_id=schema_id(LOG_SCHEMA), metadata={})
-        self._write_metadata(info)
-        self._last_ns = info.start_ns
+            channels.append(ChannelSetup(ch.topic, channel_schema(ch), meta,
+                                         tuple((f.name, f.is_array) for f in ch.fields)))
+            keys = [[f"{ch.instance}.{v}" for v in f.variables] if f.is_array else f"{ch.instance}.{f.variables[0]}"
+                    for f in ch.fields]
+            self._plan.append((i, ch.every, keys, [f.is_array for f in ch.fields]))
+        self._cycle_index, self._log_index = len(channels), len(channels) + 1
+        channels.append(ChannelSetup("/cycle", cycle_schema(), {}, ()))
+        channels.append(ChannelSetup("/log", LOG_SCHEMA, {}, ()))
+        return SinkSetup(path=str(self.path), chunk_bytes=s.record.chunk_bytes, compression=s.record.compression,
+                         flush_each_cycle=s.record.flush_each_cycle, channels=tuple(channels),
+                         metadata=tuple(self._metadata(info)), attachments=tuple(self._attachments()))
 
-    def _write_metadata(self, info: RunInfo) -> None:
-        s, w = self.system.scenario, self._writer
-        w.add_metadata("scenario", {
+    def start(self, info: RunInfo) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._t0 = info.start_ns
+        self._last_ns = info.start_ns
+        self._flush_each_cycle = self.system.scenario.record.flush_each_cycle
+        setup = self._setup(info)
+        import multiprocessing
+
+        if not self.background or multiprocessing.current_process().daemon:   # daemons have no children
+            self._sink = McapSink(setup)
+            return
+
+        ctx = multiprocessing.get_context("spawn")
+        self._conn, child = ctx.Pipe()
+        self._proc = ctx.Process(target=writer_process, args=(child, setup), name="twin-mcap-writer")
+        self._proc.start()
+        child.close()
+        status, detail = self._conn.recv()
+        if status != "ready":
+            self._proc.join()
+            raise RecordingError(f"{self.path}: cannot start the recording: {detail}")
+
+    def _metadata(self, info: RunInfo) -> list[tuple[str, dict]]:
+        s = self.system.scenario
+        out = [("scenario", {
             "name": s.name, "description": s.description, "file": str(s.file),
             "algorithm": info.algorithm, "order": json.dumps(list(info.order)),
             "start_ns": str(info.start_ns), "step_ns": str(info.step_ns),
@@ -178,52 +162,68 @@ class McapRecorder:
             "connections": json.dumps([["load" if c.source is None else str(c.source), str(c.target)]
                                        for c in s.connections]),
             "rings": json.dumps(list(self.system.rings)),
-        })
-        w.add_metadata("parameters", {k: repr(v) for k, v in info.parameters.items()})
+        })]
+        out.append(("parameters", {k: repr(v) for k, v in info.parameters.items()}))
         fmus = {}
         for name, f in self.system.fmus.items():
             fmus.update({f"{name}.guid": f.guid, f"{name}.file": str(f.path), f"{name}.sha256": _sha256(f.path),
                          f"{name}.model_name": f.model_name, f"{name}.generation_tool": f.generation_tool,
                          f"{name}.generation_date": f.generation_date})
-        w.add_metadata("fmus", fmus)
-        w.add_metadata("versions", package_versions())
-        w.add_attachment(create_time=0, log_time=0, name=s.file.name, media_type="application/toml",
-                         data=s.text.encode("utf-8"))
+        out.append(("fmus", fmus))
+        out.append(("versions", package_versions()))
+        return out
+
+    def _attachments(self) -> list[tuple[str, str, bytes]]:
+        s = self.system.scenario
+        out = [(s.file.name, "application/toml", s.text.encode("utf-8"))]
         for spec in s.fmus:
             for pname, value in spec.parameters:
                 p = Path(value) if isinstance(value, str) else None
                 if p is not None and p.is_absolute() and p.is_file() and p.stat().st_size < (1 << 22):
-                    w.add_attachment(create_time=0, log_time=0, name=f"{spec.name}.{pname}/{p.name}",
-                                     media_type="application/toml" if p.suffix == ".toml" else "application/octet-stream",
-                                     data=p.read_bytes())
+                    media = "application/toml" if p.suffix == ".toml" else "application/octet-stream"
+                    out.append((f"{spec.name}.{pname}/{p.name}", media, p.read_bytes()))
+        return out
+
+    # -- transport ----------------------------------------------------------------
+    def _send(self, command: str, args) -> None:
+        if self._sink is not None:
+            {"steps": self._sink.steps, "flush": lambda _: self._sink.flush(),
+             "message": lambda a: self._sink.message(*a)}[command](args)
+        elif self._conn is not None:
+            self._conn.send((command, args))
+
+    def _drain(self) -> None:
+        if self._pending:
+            batch, self._pending = self._pending, []
+            self._send("steps", batch)
 
     def step(self, n: int, t_ns: int, values: dict[str, float]) -> None:
-        w = self._writer
         log_ns = t_ns - self._t0
         self._last_ns = t_ns
-        for cid, every, fields in self._plan:
-            if n % every:
-                continue
-            msg = {name: ([values[k] for k in key] if is_array else values[key]) for name, key, is_array in fields}
-            w.add_message(channel_id=cid, log_time=log_ns, data=encode(msg), publish_time=log_ns, sequence=n)
+        entries = [(index, [[values[k] for k in key] if is_array else values[key]
+                            for key, is_array in zip(keys, arrays)])
+                   for index, every, keys, arrays in self._plan if n % every == 0]
+        self._pending.append((n, log_ns, entries))
+        if self._sink is not None or len(self._pending) >= self.batch:
+            self._drain()
 
     def log(self, t_ns: int, level: int, name: str, message: str) -> None:
         """Write one ``/log`` message (simulation time ``t_ns``)."""
-        if self._writer is None:
+        if self._sink is None and self._conn is None:
             return
         log_ns = max(0, t_ns - self._t0)
         data = {"timestamp": {"sec": log_ns // 1_000_000_000, "nsec": log_ns % 1_000_000_000},
                 "level": level, "message": message, "name": name, "file": "", "line": 0}
-        self._writer.add_message(channel_id=self._log_id, log_time=log_ns, data=encode(data), publish_time=log_ns)
+        self._drain()
+        self._send("message", (self._log_index, log_ns, data))
 
     def _write_cycle(self, row: dict) -> None:
-        if self._writer is None:
+        if self._sink is None and self._conn is None:
             return
-        log_ns = round(row["t_end"] * 1e9) - self._t0
-        self._writer.add_message(channel_id=self._cycle_id, log_time=log_ns, data=encode(row),
-                                 publish_time=log_ns)
+        self._drain()
+        self._send("message", (self._cycle_index, round(row["t_end"] * 1e9) - self._t0, row))
         if self._flush_each_cycle:
-            self._writer.flush()
+            self._send("flush", None)
 
     def fmu_messages(self, t_ns: int, instance: str, messages) -> None:
         """Record FMU log messages (``(wall time, status, text)`` tuples) on ``/log``."""
@@ -231,18 +231,26 @@ class McapRecorder:
             self.log(t_ns, _LEVEL.get(status, 2), instance, text)
 
     def finish(self, outcome: Outcome) -> None:
-        if self._writer is None:
+        if self._sink is None and self._conn is None:
             return
-        try:
-            level = 2 if outcome.status == "completed" else (3 if outcome.status == "interrupted" else 4)
-            self.log(self._last_ns, level, "twin", f"run {outcome.status}" +
-                     (f": {outcome.message}" if outcome.message else ""))
-            self._writer.add_metadata("outcome", {
-                "status": outcome.status, "message": outcome.message, "steps": str(outcome.steps),
+        level = 2 if outcome.status == "completed" else (3 if outcome.status == "interrupted" else 4)
+        self.log(self._last_ns, level, "twin", f"run {outcome.status}" +
+                 (f": {outcome.message}" if outcome.message else ""))
+        self._drain()
+        meta = {"status": outcome.status, "message": outcome.message, "steps": str(outcome.steps),
                 "end_log_time_ns": str(outcome.end_ns - self._t0), "wall_s": repr(outcome.wall_s),
-                "dostep_s": json.dumps(outcome.dostep_s)})
-            self._writer.finish()
+                "dostep_s": json.dumps(outcome.dostep_s)}
+        if self._sink is not None:
+            sink, self._sink = self._sink, None
+            self.bytes_written = sink.finish(meta)
+            return
+        conn, self._conn = self._conn, None
+        try:
+            conn.send(("finish", meta))
+            status, size = conn.recv()
+            self.bytes_written = int(size)
         finally:
-            self.bytes_written = self._file.tell()
-            self._file.close()
-            self._writer = None
+            conn.close()
+            self._proc.join(timeout=60)
+            if self._proc.is_alive():
+                self._proc.kill()

@@ -14,7 +14,6 @@ FMU as absolute paths.
 """
 from __future__ import annotations
 
-import math
 import re
 import tomllib
 from dataclasses import dataclass
@@ -32,7 +31,6 @@ ALGORITHMS = ("gauss-seidel", "jacobi")
 #: Name of the load-profile signal as a connection source.
 LOAD_SOURCE = "load"
 COMPRESSIONS = ("zstd", "lz4", "none")
-_INSTANCE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
 
 @dataclass(frozen=True)
@@ -149,164 +147,6 @@ class Scenario:
         raise KeyError(name)
 
 
-def _varref(table: Table, key: str, text: str, instances: set[str]) -> VarRef:
-    instance, dot, variable = text.partition(".")
-    if not dot or not variable:
-        raise table.error(key, f"must be 'Instance.variable', got {text!r}")
-    if instance not in instances:
-        raise table.error(key, f"unknown FMU instance {instance!r} in {text!r} "
-                               f"(instances: {', '.join(sorted(instances))})")
-    return VarRef(instance, variable)
-
-
-def _seconds_to_ns(table: Table, key: str, seconds: float) -> int:
-    ns = round(seconds * 1e9)
-    if seconds > 0 and ns <= 0:
-        raise table.error(key, f"must be at least 1 ns, got {seconds:g} s")
-    return ns
-
-
-def _parse_fmus(root: Table, base: Path) -> tuple[FmuSpec, ...]:
-    fmu_table = root.table("fmu")
-    specs = []
-    for name in fmu_table.data:
-        if not _INSTANCE.match(name) or name == LOAD_SOURCE:
-            raise fmu_table.error(name, "instance names are identifiers (letters, digits, _) "
-                                        f"other than {LOAD_SOURCE!r}")
-        entry = fmu_table.table(name)
-        path = (base / entry.str("file")).resolve()
-        params = []
-        if entry.has("parameters"):
-            ptable = entry.table("parameters")
-            for pname, value in ptable.data.items():
-                ptable.raw(pname)
-                if isinstance(value, dict):
-                    sub = ptable.table(pname)
-                    value = str((base / sub.str("path")).resolve())
-                    sub.finish()
-                elif isinstance(value, float) and not math.isfinite(value):
-                    raise ptable.error(pname, f"must be finite, got {value!r}")
-                elif not isinstance(value, (bool, int, float, str)):
-                    raise ptable.error(pname, f"must be a number, boolean, string or "
-                                              f"{{ path = ... }}, got {value!r}")
-                params.append((pname, value))
-        entry.finish()
-        specs.append(FmuSpec(name=name, path=path, parameters=tuple(params), key=entry.path))
-    if not specs:
-        raise root.error("fmu", "must name at least one FMU ([fmu.<Instance>] with file = ...)")
-    return tuple(specs)
-
-
-def _parse_run(root: Table, instances: set[str]) -> RunSpec:
-    run = root.table("run")
-    has_deg, has_s = run.has("step_deg"), run.has("step_s")
-    if has_deg == has_s:
-        raise run.error("step_deg", "give exactly one of step_deg (crank angle [deg]) or step_s [s]")
-    step_angle = math.radians(run.float("step_deg", exclusive_minimum=True, minimum=0.0,
-                                        maximum=90.0)) if has_deg else None
-    step_ns = _seconds_to_ns(run, "step_s", run.float("step_s", minimum=0.0, exclusive_minimum=True,
-                                                      maximum=10.0)) if has_s else None
-    has_cycles, has_duration = run.has("cycles"), run.has("duration_s")
-    if has_cycles == has_duration:
-        raise run.error("cycles", "give exactly one of cycles (engine revolutions) or duration_s [s]")
-    cycles = run.float("cycles", minimum=0.0, exclusive_minimum=True) if has_cycles else None
-    duration_ns = (_seconds_to_ns(run, "duration_s", run.float("duration_s", minimum=0.0,
-                                                               exclusive_minimum=True))
-                   if has_duration else None)
-    start_ns = _seconds_to_ns(run, "start_s", run.float("start_s", 0.0, minimum=0.0))
-    algorithm = run.str("algorithm", "gauss-seidel", choices=ALGORITHMS)
-    order = run.str_list("order", tuple(sorted(instances)))
-    if sorted(order) != sorted(instances):
-        raise run.error("order", f"must list every FMU instance exactly once "
-                                 f"({', '.join(sorted(instances))}), got {list(order)}")
-    crank_angle = _varref(run, "crank_angle", run.str("crank_angle", "Engine.crank_angle"), instances)
-    crank_speed = _varref(run, "crank_speed", run.str("crank_speed", "Engine.crank_speed"), instances)
-    run.finish()
-    return RunSpec(start_ns=start_ns, step_ns=step_ns, step_angle=step_angle, cycles=cycles,
-                   duration_ns=duration_ns, algorithm=algorithm, order=order,
-                   crank_angle=crank_angle, crank_speed=crank_speed)
-
-
-def _parse_connections(root: Table, instances: set[str]) -> tuple[Connection, ...]:
-    connections = []
-    seen: dict[VarRef, str] = {}
-    for entry in root.tables("connection", required=True):
-        source_text = entry.str("from")
-        source = None if source_text == LOAD_SOURCE else _varref(entry, "from", source_text, instances)
-        for target_text in entry.str_list("to"):
-            target = _varref(entry, "to", target_text, instances)
-            if target in seen:
-                raise entry.error("to", f"input {target} is already connected at {seen[target]}")
-            seen[target] = entry.key("to")
-            connections.append(Connection(source=source, target=target, key=entry.key("to")))
-        entry.finish()
-    return tuple(connections)
-
-
-def _parse_channels(root: Table, instances: set[str]) -> tuple[ChannelSpec, ...]:
-    channels = []
-    topics: set[str] = set()
-    for entry in root.tables("channel", required=True):
-        topic = entry.str("topic")
-        if not topic.startswith("/") or topic in topics:
-            raise entry.error("topic", f"must start with '/' and be unique, got {topic!r}")
-        topics.add(topic)
-        instance = entry.str("fmu")
-        if instance not in instances:
-            raise entry.error("fmu", f"unknown FMU instance {instance!r} "
-                                     f"(instances: {', '.join(sorted(instances))})")
-        variables = entry.str_list("variables", ())
-        arrays: tuple[tuple[str, str], ...] = ()
-        if entry.has("arrays"):
-            atable = entry.table("arrays")
-            arrays = tuple((field, atable.str(field)) for field in list(atable.data))
-            for field, template in arrays:
-                if template.count("[*]") != 1:
-                    raise atable.error(field, f"must contain one '[*]', got {template!r}")
-            atable.finish()
-        if not variables and not arrays:
-            raise entry.error("variables", "a channel needs variables or arrays")
-        per_ring = "{k}" in topic
-        for name in variables + tuple(t for _, t in arrays):
-            if ("{k}" in name) != per_ring:
-                raise entry.error("variables", f"'{{k}}' must appear in the topic and in every "
-                                               f"variable or in neither, got {name!r} on {topic!r}")
-        every = entry.int("every", 1, minimum=1)
-        entry.finish()
-        channels.append(ChannelSpec(topic=topic, instance=instance, variables=variables,
-                                    arrays=arrays, every=every, key=entry.path))
-    return tuple(channels)
-
-
-def _parse_record(root: Table, name: str) -> RecordSpec:
-    record = root.table("record", {}) if root.has("record") else Table({}, root.file, "record")
-    path = Path(record.str("file", f"runs/{name}.mcap").replace("{name}", name))
-    chunk_kib = record.int("chunk_kib", 1024, minimum=1, maximum=1 << 20)
-    compression = record.str("compression", "zstd", choices=COMPRESSIONS)
-    flush_each_cycle = record.bool("flush_each_cycle", True)
-    record.finish()
-    return RecordSpec(path=path, chunk_bytes=chunk_kib * 1024, compression=compression,
-                      flush_each_cycle=flush_each_cycle)
-
-
-def _parse_summary(root: Table, instances: set[str]) -> SummarySpec:
-    table = root.table("summary")
-    roles = {}
-    for role, default in (("engine", "Engine"), ("lubricator", "Lubricator"), ("ringpack", "RingPack")):
-        roles[role] = table.str(role, default)
-        if roles[role] not in instances:
-            raise table.error(role, f"unknown FMU instance {roles[role]!r}")
-    density = table.float("oil_density_kg_m3", None, minimum=100.0, maximum=3000.0)
-    density_from = None
-    if table.has("oil_density_from"):
-        density_from = _varref(table, "oil_density_from", table.str("oil_density_from"), instances)
-    if (density is None) == (density_from is None):
-        raise table.error("oil_density_kg_m3", "give exactly one of oil_density_kg_m3 [kg/m3] or "
-                                               "oil_density_from = 'Instance.parameter'")
-    table.finish()
-    return SummarySpec(oil_density=density, oil_density_from=density_from, **roles)
-
-
 def load_scenario(path: str | Path) -> Scenario:
     """Read and check a scenario file.
 
@@ -325,6 +165,9 @@ def load_scenario(path: str | Path) -> Scenario:
         Missing/unknown keys, wrong types or values out of range; the message
         names the file and the key.
     """
+    from .scenario_parse import (parse_channels, parse_connections, parse_fmus, parse_record, parse_run,
+                                 parse_summary)
+
     file = Path(path)
     try:
         text = file.read_text(encoding="utf-8")
@@ -342,16 +185,16 @@ def load_scenario(path: str | Path) -> Scenario:
     description = head.str("description", "")
     head.finish()
     base = file.resolve().parent
-    fmus = _parse_fmus(root, base)
+    fmus = parse_fmus(root, base)
     instances = {spec.name for spec in fmus}
     scenario = Scenario(
         name=name, description=description, file=file.resolve(), text=text, fmus=fmus,
-        connections=_parse_connections(root, instances),
-        channels=_parse_channels(root, instances),
-        run=_parse_run(root, instances),
+        connections=parse_connections(root, instances),
+        channels=parse_channels(root, instances),
+        run=parse_run(root, instances),
         load=parse_load(root.table("load")),
-        record=_parse_record(root, name),
-        summary=_parse_summary(root, instances),
+        record=parse_record(root, name),
+        summary=parse_summary(root, instances),
     )
     root.finish()
     return scenario

@@ -79,10 +79,13 @@ def _clean(value):
     return value
 
 
+_ENCODER = json.JSONEncoder(allow_nan=False, separators=(",", ":"))
+
+
 def encode(message: dict) -> bytes:
     """JSON bytes of ``message``; NaN and infinities become ``null``."""
     try:
-        return json.dumps(message, allow_nan=False, separators=(",", ":")).encode()
+        return _ENCODER.encode(message).encode()
     except ValueError:
         return json.dumps({k: _clean(v) for k, v in message.items()}, separators=(",", ":")).encode()
 

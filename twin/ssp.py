@@ -36,6 +36,25 @@ _NS = ('xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
        'xmlns:osp="http://opensimulationplatform.com/SSP/OSPAnnotations"')
 
 
+#: SI base-unit exponents (and factor) of the units the FMUs use, for ``ssd:Units``.
+_UNITS = {
+    "1": {}, "-": {}, "%": {"factor": 0.01}, "rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1}, "s": {"s": 1},
+    "m": {"m": 1}, "m/s": {"m": 1, "s": -1}, "m/s2": {"m": 1, "s": -2}, "m2/s": {"m": 2, "s": -1},
+    "m3": {"m": 3}, "m3/s": {"m": 3, "s": -1}, "K": {"K": 1}, "N": {"kg": 1, "m": 1, "s": -2},
+    "N/m": {"kg": 1, "s": -2}, "Pa": {"kg": 1, "m": -1, "s": -2}, "Pa.s": {"kg": 1, "m": -1, "s": -1},
+    "J": {"kg": 1, "m": 2, "s": -2}, "W": {"kg": 1, "m": 2, "s": -3}, "kg/m3": {"kg": 1, "m": -3},
+    "g/kWh": {"m": -2, "s": 2, "factor": 1e-3 / 3.6e6},
+}
+
+
+def _units_xml(units: set[str]) -> list[str]:
+    lines = ["  <ssd:Units>"]
+    for unit in sorted(units):
+        attrs = " ".join(f'{k}="{v!r}"' if k == "factor" else f'{k}="{v}"' for k, v in _UNITS[unit].items())
+        lines.append(f"    <ssc:Unit name={quoteattr(unit)}><ssc:BaseUnit {attrs}/></ssc:Unit>")
+    return lines + ["  </ssd:Units>"]
+
+
 def _value(typ: str, value) -> str:
     if typ == "Real":
         return f'<ssv:Real value="{float(value)!r}"/>'
@@ -60,6 +79,7 @@ def ssd_xml(system: System, step_ns: int, stop_s: float | None = None) -> str:
     """
     s = system.scenario
     load0 = s.load.value(0.0)
+    used: set[str] = set()
     lines = ['<?xml version="1.0" encoding="UTF-8"?>',
              f'<ssd:SystemStructureDescription {_NS} version="1.0" name={quoteattr(s.name)}>',
              f'  <ssd:System name="twin" description={quoteattr(s.description or s.name)}>',
@@ -71,7 +91,10 @@ def ssd_xml(system: System, step_ns: int, stop_s: float | None = None) -> str:
         lines.append("        <ssd:Connectors>")
         for v in info.variables.values():
             if v.causality in ("input", "output") and v.type in ("Real", "Integer", "Boolean", "String"):
-                unit = f' unit={quoteattr(v.unit)}' if v.unit and v.type == "Real" else ""
+                unit = ""
+                if v.type == "Real" and v.unit in _UNITS:   # units SSP can define; others stay unnamed
+                    unit = f" unit={quoteattr(v.unit)}"
+                    used.add(v.unit)
                 lines.append(f'          <ssd:Connector name={quoteattr(v.name)} kind="{v.causality}">'
                              f"<ssc:{v.type}{unit}/></ssd:Connector>")
         lines.append("        </ssd:Connectors>")
@@ -98,6 +121,8 @@ def ssd_xml(system: System, step_ns: int, stop_s: float | None = None) -> str:
                      f'startConnector={quoteattr(c.source.variable)} endElement="{c.target.instance}" '
                      f'endConnector={quoteattr(c.target.variable)}/>')
     lines += ["    </ssd:Connections>", "  </ssd:System>"]
+    if used:
+        lines += _units_xml(used)
     stop = f' stopTime="{stop_s!r}"' if stop_s is not None else ""
     lines += [f'  <ssd:DefaultExperiment startTime="{s.run.start_ns / 1e9!r}"{stop}>',
               "    <ssd:Annotations>",

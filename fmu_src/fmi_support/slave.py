@@ -37,7 +37,7 @@ from pythonfmu.variables import Boolean, Integer, Real, String
 
 from .guard import describe_exception
 from .interface import Variable, validate_interface
-from .state import FmuState, StateError, state_from_bytes, state_to_bytes
+from .statecalls import FmuStateCalls
 from .xmldesc import complete, interface_guid
 
 __all__ = ["SupportSlave"]
@@ -47,7 +47,7 @@ _PF_CLASSES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": S
 _ZERO = {"Real": 0.0, "Integer": 0, "Boolean": False, "String": ""}
 
 
-class SupportSlave(Fmi2Slave):
+class SupportSlave(FmuStateCalls, Fmi2Slave):
     """pythonfmu slave driven by an interface listing, never raising into the host."""
 
     #: Roll the solver back to the start of a step that fails (needs solver_state()).
@@ -125,9 +125,13 @@ class SupportSlave(Fmi2Slave):
 
     # ------------------------------------------------------------ logging
     def log(self, msg, status=Fmi2Status.ok, category=None, debug=None):
-        """Queue a message for the FMU logger; never raises."""
+        """Queue a message for the FMU logger; never raises.
+
+        pythonfmu passes the text to the host's logger as its printf format, so
+        ``%`` is doubled (a bare ``%s`` in a message would crash a C host).
+        """
         try:
-            super().log(str(msg), status, category)
+            super().log(str(msg).replace("%", "%%"), status, category)
         except BaseException:  # noqa: BLE001
             pass
 
@@ -265,54 +269,3 @@ class SupportSlave(Fmi2Slave):
         except BaseException as exc:  # noqa: BLE001
             self.broken = f"state could not be rolled back after a failed step: {describe_exception(exc)}"
             self.log(self.broken, Fmi2Status.error)
-
-    # ------------------------------------------------------------ FMU state
-    def _get_fmu_state(self):
-        try:
-            extra = {"mode": self.mode, "initialized": self.initialized, "init_error": self.init_error,
-                     "set_by_host": sorted(self.set_by_host), "step_count": self.step_count,
-                     "dirty": self._dirty}
-            return FmuState(self.modelName, self.guid, list(self.values), self.solver_state(), extra)
-        except BaseException as exc:  # noqa: BLE001
-            self._fail("fmi2GetFMUstate", exc, Fmi2Status.error)
-            return FmuState(self.modelName, self.guid, [], None, {"error": describe_exception(exc)})
-
-    def _set_fmu_state(self, state):
-        try:
-            if not isinstance(state, FmuState):
-                raise StateError(f"not an FMU state of this FMU: {type(state).__name__}")
-            if "error" in state.extra:
-                raise StateError(f"the FMU state is unusable: {state.extra['error']}")
-            if state.model_identifier != self.modelName or state.guid != self.guid:
-                raise StateError(f"FMU state of {state.model_identifier} {state.guid} cannot be set "
-                                 f"on {self.modelName} {self.guid}")
-            if len(state.values) != len(self.values):
-                raise StateError(f"FMU state has {len(state.values)} values, expected {len(self.values)}")
-            if state.solver is not None:
-                self.restore_solver_state(state.solver)
-            self.values[:] = state.values
-            extra = state.extra
-            self.mode, self.initialized = extra["mode"], extra["initialized"]
-            self.init_error, self.step_count = extra["init_error"], extra["step_count"]
-            self.set_by_host, self._dirty = set(extra["set_by_host"]), extra["dirty"]
-        except BaseException as exc:  # noqa: BLE001
-            self._fail("fmi2SetFMUstate", exc, Fmi2Status.error)
-
-    @staticmethod
-    def _fmu_state_to_bytes(state) -> bytes:
-        try:
-            cached = getattr(state, "_cached_bytes", None)
-            if cached is None:
-                cached = state_to_bytes(state)
-                state.__dict__["_cached_bytes"] = cached
-            return cached
-        except BaseException as exc:  # noqa: BLE001
-            broken = FmuState("", "", [], None, {"error": f"serialization failed: {describe_exception(exc)}"})
-            return state_to_bytes(broken)
-
-    @staticmethod
-    def _fmu_state_from_bytes(data):
-        try:
-            return state_from_bytes(data)
-        except BaseException as exc:  # noqa: BLE001
-            return FmuState("", "", [], None, {"error": f"deserialization failed: {describe_exception(exc)}"})

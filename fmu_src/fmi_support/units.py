@@ -91,6 +91,8 @@ UNITS: dict[str, UnitDef] = {
     "kg/m3": UnitDef("density", kg=1, m=-3),
     "kg/J": UnitDef("specific consumption", m=-2, s=2),
     "g/kWh": UnitDef("specific consumption", m=-2, s=2, factor=1e-3 / 3.6e6),
+    "g/kWh/%": UnitDef("specific consumption per mass fraction", m=-2, s=2, factor=1e-3 / 3.6e6 / 1e-2),
+    "%": UnitDef("fraction", factor=1e-2),
     "m3/s": UnitDef("volume flow rate", m=3, s=-1),
     "m3/J": UnitDef("volume per energy", kg=-1, m=1, s=2),
     "Pa.s": UnitDef("dynamic viscosity", kg=1, m=-1, s=-1),

@@ -148,10 +148,13 @@ class LinerGrid:
         """Oil volume per unit circumference ``Σ h Δy``. [m³/m]"""
         return float(np.sum(h) * self.dy)
 
+    def cells_of(self, heights: np.ndarray) -> np.ndarray:
+        """Indices of the cells holding ``heights`` (clipped to the grid). [-]"""
+        return np.clip(((np.asarray(heights) - self.y0) // self.dy).astype(int), 0, self.n - 1)
+
     def sample(self, h: np.ndarray, heights: np.ndarray) -> np.ndarray:
         """Cell-average film of the cells holding ``heights``. [m]"""
-        idx = np.clip(((heights - self.y0) // self.dy).astype(int), 0, self.n - 1)
-        return h[idx]
+        return h[self.cells_of(heights)]
 
 
 def liner_grid(y_top: float, y_bottom: float, cell_size: float, margin: float) -> LinerGrid:

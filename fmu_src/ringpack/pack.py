@@ -109,6 +109,7 @@ class PackSimulator:
         self.quill_height = y_top + model.quill.position * stroke
         m = model.liner.n_samples
         self.liner_sample_heights = y_top + (np.arange(m) + 0.5) * (y_bot - y_top) / m
+        self._sample_cells = self.grid.cells_of(self.liner_sample_heights)
         self.n_rings = len(model.rings)
         self.n_liner_samples = m
         self.reset()
@@ -227,8 +228,8 @@ class PackSimulator:
                 v_acc[k] = 0.0
         v_inj = q_inj * dt / self._circ
         inject_triangle(liner, grid.y0, grid.dy, self.quill_height, self.model.quill.width, v_inj)
-        frac = np.clip((y_top_new - self._offsets[0]) / self.model.geometry.stroke, 0.0, 1.0)
-        temps = inputs.T_liner_top + frac * (inputs.T_liner_bottom - inputs.T_liner_top)
+        t_top, dt_liner = inputs.T_liner_top, inputs.T_liner_bottom - inputs.T_liner_top
+        stroke, z1 = self.model.geometry.stroke, self._offsets[0]
         h0 = s.h0.copy()
         v_under = s.v_under.copy()
         a_frac = s.a_frac.copy()
@@ -241,7 +242,8 @@ class PackSimulator:
             lead0, lead1, trail0, trail1 = (top0, top1, bot0, bot1) if direction > 0 else (bot0, bot1, top0, top1)
             v_arr = take(liner, grid.y0, grid.dy, lead0, lead1)
             v_avail = v_acc[k] + v_arr
-            eta = self._lube.viscosity(float(temps[k]))
+            frac = min(max((float(y_top_new[k]) - z1) / stroke, 0.0), 1.0)
+            eta = self._lube.viscosity(t_top + frac * dt_liner)
             sol = solve_ring(self._kernels[k], h0[k], u, direction, eta, p_above[k], p_below[k],
                              self._p_spring[k], v_avail, dt, k + 1, theta1, a_frac[k],
                              _extrapolate(h_flood[0, k], h_flood[1, k]))
@@ -293,4 +295,4 @@ class PackSimulator:
             E_fric=self._state.e_fric, V_liner=v_liner * circ, V_acc_total=float(v_acc.sum()) * circ,
             V_under_rings=float(v_under.sum()) * circ, V_consumed=v_cons * circ, V_drained=v_drain * circ,
             V_injected=v_injected * circ, budget_error=budget, liner_y=self.liner_sample_heights,
-            liner_h=self.grid.sample(liner, self.liner_sample_heights))
+            liner_h=liner[self._sample_cells])

@@ -149,3 +149,13 @@ def test_load_changes_must_not_overlap(tmp_path):
     path = _variant(tmp_path, "ramp = 0.0 ", "ramp = 2.0\n[[load.change]]\nat = 5.0\nto = 0.6\n#")
     message = _error(path)
     assert "'load.change[2].at'" in message and "ends at 6" in message
+
+
+def test_unknown_variable_against_the_built_fmus(tmp_path, fmu_dir):
+    from conftest import write_scenario
+
+    path = write_scenario(tmp_path, fmu_dir, name="typo", replace={'to = "RingPack.q_inj"': 'to = "RingPack.q_inject"'})
+    message = _error(path)
+    assert "scenario_typo.toml" in message and "'connection[9].to'" in message
+    assert "RingPack.fmu has no variable 'q_inject'" in message and "q_inj" in message
+    resolve(load_scenario(write_scenario(tmp_path, fmu_dir, name="fine")))   # the unchanged file resolves

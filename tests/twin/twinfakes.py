@@ -37,19 +37,25 @@ def interfaces(rings: int = 2, liner: int = 3) -> dict[str, list[tuple[str, str,
     return {"Engine": eng, "Lubricator": lub, "RingPack": rp}
 
 
+UNITS = {"crank_angle": "rad", "crank_speed": "rad/s", "p_cyl": "Pa", "p_scav": "Pa", "q_inj": "m3/s"}
+
+
 def model_description_xml(model: str, variables: list[tuple[str, str, str, object]]) -> str:
     lines = ['<?xml version="1.0" encoding="UTF-8"?>',
              f'<fmiModelDescription fmiVersion="2.0" modelName="{model}" guid="{{fake-{model}}}" '
              'generationTool="tests" variableNamingConvention="structured">',
-             f'  <CoSimulation modelIdentifier="{model}"/>', "  <ModelVariables>"]
+             f'  <CoSimulation modelIdentifier="{model}"/>', "  <UnitDefinitions>"]
+    lines += [f'    <Unit name="{u}"/>' for u in sorted(set(UNITS.values()))]
+    lines += ["  </UnitDefinitions>", "  <ModelVariables>"]
     outputs = []
     for i, (name, causality, typ, start) in enumerate(variables, start=1):
         variability = ' variability="fixed"' if causality == "parameter" else ""
+        unit = f' unit="{UNITS[name]}"' if name in UNITS else ""
         if start is None:
-            body = f"<{typ}/>"
+            body = f"<{typ}{unit}/>"
         else:
             value = str(start).lower() if typ == "Boolean" else start
-            body = f'<{typ} start="{value}"/>'
+            body = f'<{typ}{unit} start="{value}"/>'
         lines.append(f'    <ScalarVariable name="{name}" valueReference="{i}" causality="{causality}"'
                      f'{variability}>{body}</ScalarVariable>')
         if causality == "output":

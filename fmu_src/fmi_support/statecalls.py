@@ -1,0 +1,70 @@
+"""The FMU-state callbacks of :class:`fmi_support.slave.SupportSlave` (a mixin).
+
+pythonfmu calls ``_get_fmu_state``/``_set_fmu_state`` on the instance and
+``_fmu_state_to_bytes``/``_fmu_state_from_bytes`` on the class; none of them
+may raise (an escaping exception is ``fmi2Fatal``).  The state holds the
+variable values, the slave's bookkeeping and the solver's full state
+(:meth:`solver_state`); see :mod:`fmi_support.state` for the byte format.
+"""
+from __future__ import annotations
+
+from pythonfmu.enums import Fmi2Status
+
+from .guard import describe_exception
+from .state import FmuState, StateError, state_from_bytes, state_to_bytes
+
+__all__ = ["FmuStateCalls"]
+
+
+class FmuStateCalls:
+    """Mixin: FMU state get/set/serialize of a SupportSlave."""
+
+    def _get_fmu_state(self):
+        try:
+            extra = {"mode": self.mode, "initialized": self.initialized, "init_error": self.init_error,
+                     "set_by_host": sorted(self.set_by_host), "step_count": self.step_count,
+                     "dirty": self._dirty}
+            return FmuState(self.modelName, self.guid, list(self.values), self.solver_state(), extra)
+        except BaseException as exc:  # noqa: BLE001
+            self._fail("fmi2GetFMUstate", exc, Fmi2Status.error)
+            return FmuState(self.modelName, self.guid, [], None, {"error": describe_exception(exc)})
+
+    def _set_fmu_state(self, state):
+        try:
+            if not isinstance(state, FmuState):
+                raise StateError(f"not an FMU state of this FMU: {type(state).__name__}")
+            if "error" in state.extra:
+                raise StateError(f"the FMU state is unusable: {state.extra['error']}")
+            if state.model_identifier != self.modelName or state.guid != self.guid:
+                raise StateError(f"FMU state of {state.model_identifier} {state.guid} cannot be set "
+                                 f"on {self.modelName} {self.guid}")
+            if len(state.values) != len(self.values):
+                raise StateError(f"FMU state has {len(state.values)} values, expected {len(self.values)}")
+            if state.solver is not None:
+                self.restore_solver_state(state.solver)
+            self.values[:] = state.values
+            extra = state.extra
+            self.mode, self.initialized = extra["mode"], extra["initialized"]
+            self.init_error, self.step_count = extra["init_error"], extra["step_count"]
+            self.set_by_host, self._dirty = set(extra["set_by_host"]), extra["dirty"]
+        except BaseException as exc:  # noqa: BLE001
+            self._fail("fmi2SetFMUstate", exc, Fmi2Status.error)
+
+    @staticmethod
+    def _fmu_state_to_bytes(state) -> bytes:
+        try:
+            cached = getattr(state, "_cached_bytes", None)
+            if cached is None:
+                cached = state_to_bytes(state)
+                state.__dict__["_cached_bytes"] = cached
+            return cached
+        except BaseException as exc:  # noqa: BLE001
+            broken = FmuState("", "", [], None, {"error": f"serialization failed: {describe_exception(exc)}"})
+            return state_to_bytes(broken)
+
+    @staticmethod
+    def _fmu_state_from_bytes(data):
+        try:
+            return state_from_bytes(data)
+        except BaseException as exc:  # noqa: BLE001
+            return FmuState("", "", [], None, {"error": f"deserialization failed: {describe_exception(exc)}"})

@@ -1,0 +1,55 @@
+"""RingPack.fmu driven through fmpy gives exactly what PackSimulator gives when called directly.
+
+The communication step equals the model's max_step_angle, so the FMU makes one
+solver step per doStep and the direct loop below is the plain use of the
+solver API, not a copy of the FMU's sub-stepping.  Assertion: every output of
+every step identical (tolerance 0) over one full revolution (a two-stroke cycle).
+"""
+from __future__ import annotations
+
+import math
+
+from fmuhelp import OMEGA, Slave, ring_inputs, run_ringpack
+
+from ringpack import PackInputs, PackSimulator, load_model
+from twin.build import REPO
+
+
+def test_fmu_equals_direct_solver_over_a_cycle(ringpack_fmu):
+    model = load_model(REPO / "models" / "4t50mex_pack4.toml")
+    h = model.numerics.max_step_angle / OMEGA
+    n = round(2.0 * math.pi / model.numerics.max_step_angle)
+    slave = Slave(ringpack_fmu)
+    try:
+        fmu_rows = run_ringpack(slave, n, h)
+    finally:
+        slave.free()
+    sim = PackSimulator(model)
+    for k in range(n):
+        u = ring_inputs(k, h)
+        out = sim.step(PackInputs(u["crank_angle"], u["crank_speed"], u["p_cyl"], u["p_scav"],
+                                  u["T_liner_top"], u["T_liner_bottom"], u["q_inj"]), h).as_dict()
+        mismatch = {name: (value, fmu_rows[k][name]) for name, value in out.items()
+                    if fmu_rows[k][name] != value}
+        assert not mismatch, f"step {k}: {mismatch}"
+    assert set(out) == set(fmu_rows[-1])  # the FMU exposes exactly the solver's outputs
+
+
+def test_land_pressures_from_inputs_reach_the_solver(ringpack_fmu):
+    from dataclasses import replace
+
+    model = load_model(REPO / "models" / "4t50mex_pack4.toml")
+    model = replace(model, gas=replace(model.gas, land_pressure_from_inputs=True))
+    h = model.numerics.max_step_angle / OMEGA
+    lands = {"p_land[1]": 6e5, "p_land[2]": 4e5, "p_land[3]": 3e5}
+    slave = Slave(ringpack_fmu)
+    sim = PackSimulator(model)
+    try:
+        assert slave.initialize({"land_pressure_from_inputs": True}) == 0
+        for k in range(10):
+            u = ring_inputs(k, h, constant_pressure=True)
+            assert slave.step(k * h, h, {**u, **lands}) == 0, slave.messages[-2:]
+            out = sim.step(PackInputs(*u.values(), p_land=tuple(lands.values())), h)
+            assert slave.get(["ring[2].W_oil", "ring[3].h_min"]) == [out.rings[1].W_oil, out.rings[2].h_min]
+    finally:
+        slave.free()
