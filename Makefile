@@ -5,8 +5,9 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 MODEL  ?= models/4t50mex_pack4.toml
+SCENARIO ?= models/scenario_default.toml
 
-.PHONY: venv demo test fmus check bench clean
+.PHONY: venv demo demo-solver test fmus check bench bench-twin clean
 
 $(STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "error: $(PYTHON) not found (Python 3.11 is required)"; exit 1; }
@@ -18,7 +19,14 @@ $(STAMP): pyproject.toml
 
 venv: $(STAMP)
 
+# build the three FMUs, run the default twin scenario (-> runs/default.mcap), replay it as PNGs and CSV
 demo: $(STAMP)
+	$(PY) -m twin build --model $(MODEL)
+	$(PY) -m twin run $(SCENARIO)
+	$(PY) -m twin replay runs/default.mcap --plot runs/default_plots --csv runs/default_csv
+
+# the solver alone: a few cycles of the 4-ring pack, summary and build/demo/ringpack_demo.png
+demo-solver: $(STAMP)
 	$(PY) -m ringpack.demo
 
 test: $(STAMP)
@@ -32,6 +40,9 @@ check: fmus
 
 bench: $(STAMP)
 	$(PY) -m ringpack.bench
+
+bench-twin: fmus
+	$(PY) -m twin bench
 
 clean:
 	rm -rf build runs .pytest_cache
