@@ -33,7 +33,7 @@ from ._jit import njit
 from ._roots import illinois_point, illinois_update
 from .film import MODE_EMPTY, MODE_INLET, MODE_STARVED, R_DQ, R_DW, R_QA, R_W, evaluate, evaluate_span
 
-CONVERGED, MAX_ITER, NO_BRACKET = 0, 1, 2
+CONVERGED, MAX_ITER, NO_BRACKET, PINNED_INNER = 0, 1, 2, 3
 _STALL_TOL = 1e-6  # relative residual accepted when the iteration cannot improve further
 
 
@@ -116,6 +116,28 @@ def equilibrium(h_guess, w_applied, w_ref, mode, q_target, a_max, h_floor, h0_to
 
 
 @njit
+def empty_film_equilibrium(h_guess, w_applied, w_ref, q_target, a_max, h_floor, h0_tol, rtol, max_iter,
+                           par, tx, tf, face, cum, res):
+    """Ring whose innermost inlet (at the minimum film) still takes more oil than arrives.
+
+    The film is treated as empty (a stated simplification: the squeeze film such
+    an inlet would still carry is dropped): asperities and dry gas pressures
+    carry the ring, the oil ``q_target`` passes under it (MODE_EMPTY). Where they
+    cannot (the back pressure exceeds the saturating Greenwood–Tripp contact
+    plus the face pressures), the film from the innermost inlet is kept instead:
+    it carries the ring by squeeze while the pack books only the oil that
+    arrived (MODE_INLET at ``a_max``). Returns (h0, iterations, residual, status).
+    """
+    h, it, rel, st = equilibrium(h_guess, w_applied, w_ref, MODE_EMPTY, q_target, a_max, h_floor,
+                                 h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
+    if st == CONVERGED:
+        return h, it, rel, st
+    h, it2, rel, st = equilibrium(h_guess, w_applied, w_ref, MODE_INLET, 0.0, a_max, h_floor,
+                                  h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
+    return h, it + it2, rel, st
+
+
+@njit
 def starved_equilibrium(h_flooded, q_flooded, a_guess, h_guess, w_applied, w_ref, q_target, a_max, h_floor,
                         h0_tol, rtol, max_iter, par, tx, tf, face, cum, res):
     """Starved ring: inlet position and film at which the ring takes exactly ``q_target``.
@@ -160,17 +182,9 @@ def starved_equilibrium(h_flooded, q_flooded, a_guess, h_guess, w_applied, w_ref
         if abs(f) <= tol_q:
             return h, n_total, rel, st, a
         if f > 0.0 and a >= a_max:  # even the innermost inlet takes too much: empty film
-            h_in = h
-            h, it, rel, st = equilibrium(h, w_applied, w_ref, MODE_EMPTY, q_target, a_max, h_floor,
-                                         h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
-            n_total += it
-            if st != CONVERGED:
-                # asperities and dry gas pressures cannot carry the ring: keep the
-                # (squeeze) film from the innermost inlet, which does
-                h, it, rel, st = equilibrium(h_in, w_applied, w_ref, MODE_INLET, 0.0, a_max, h_floor,
-                                             h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
-                n_total += it
-            return h, n_total, rel, st, a_max
+            h, it, rel, st = empty_film_equilibrium(h, w_applied, w_ref, q_target, a_max, h_floor, h0_tol,
+                                                    rtol, max_iter, par, tx, tf, face, cum, res)
+            return h, n_total + it, rel, st, a_max
         if f > 0.0:
             h_lo = h
         else:
@@ -205,7 +219,8 @@ def starved_newton(h_guess, a_guess, w_applied, w_ref, q_target, a_max, h_floor,
     until the scaled residual falls. ``a`` stays in [0, a_max].
 
     Returns (h0, a, evaluations, relative load residual, status); status
-    CONVERGED when ``|R1| <= rtol w_ref`` and ``|R2| <= 1e-9 q_target``, with
+    PINNED_INNER when the inlet runs into ``a_max`` with the flux still above
+    ``q_target`` (the caller goes to :func:`empty_film_equilibrium`), CONVERGED when ``|R1| <= rtol w_ref`` and ``|R2| <= 1e-9 q_target``, with
     ``a`` then possibly pinned at 0 (the ring is flooded) or ``a_max`` (the
     film is empty) — the caller decides; otherwise MAX_ITER, and the caller falls
     back to the bracketed :func:`starved_equilibrium`.
@@ -252,6 +267,8 @@ def starved_newton(h_guess, a_guess, w_applied, w_ref, q_target, a_max, h_floor,
             lam *= 0.5
         if not accepted:
             return h_new, a_new, n, abs(r1n) / w_ref, MAX_ITER
+        if a_new == a_max and a == a_max and dA > 0.0 and r2n > 0.0:
+            return h_new, a_new, n, abs(r1n) / w_ref, PINNED_INNER  # innermost inlet takes too much
         if (a_new == 0.0 and a == 0.0 and dA < 0.0) or (a_new == a_max and a == a_max and dA > 0.0):
             return h_new, a_new, n, abs(r1n) / w_ref, MAX_ITER  # pinned at an end: caller decides
         h, a, r1, r2, norm = h_new, a_new, r1n, r2n, norm_new

@@ -54,7 +54,9 @@ def asperity_friction(face, w_asp, par):
     area = 0.0
     if sigma > 0.0:
         for m in range(nx - 1):
-            area += contact_area_fraction(face[F_H, m] / sigma, par[EBS]) * ds
+            H = face[F_H, m] / sigma
+            if H < 6.0:  # F_2(6) ~ 1e-10: no contact beyond (as for the asperity load)
+                area += contact_area_fraction(H, par[EBS]) * ds
     return par[MU_S] * w_asp + par[TAU0] * area, area
 
 

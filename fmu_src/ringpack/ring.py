@@ -38,7 +38,8 @@ from .cavitation import CAVITATION_CODES, REGIME_EMPTY
 from .errors import ConvergenceError
 from .film import (MODE_FLOODED, R_A, R_B, R_PMAX, R_QA, R_QB, R_REGIME, R_WASP,
                    R_WOIL, make_par, work_arrays)
-from .forcebalance import CONVERGED, MAX_ITER, NO_BRACKET, equilibrium, starved_equilibrium, starved_newton
+from .forcebalance import (CONVERGED, MAX_ITER, NO_BRACKET, PINNED_INNER, empty_film_equilibrium, equilibrium,
+                           starved_equilibrium, starved_newton)
 from .flowfactors import expected_gap
 from .friction import ring_friction
 from .reynolds import (E_COMP, EBS, ETA, FLOWF, P_CAV, P_LEAD, P_TRAIL, REV, SIGMA, SV0, SV1, USPEED,
@@ -171,6 +172,10 @@ def solve_ring(kern: RingKernel, h_prev: float, sliding_speed: float, direction:
                                                      par, kern.tx, kern.tf, kern.face, kern.cum, res)
         if status == CONVERGED and 0.0 < a_new < a_max:
             starved = True
+        elif status == PINNED_INNER:
+            h0, it2, rel, status = empty_film_equilibrium(h0, w_applied, w_ref, q_target, a_max, *args)
+            it += it2
+            starved = True
         else:
             status = MAX_ITER
     h_flooded = 0.0
@@ -188,7 +193,10 @@ def solve_ring(kern: RingKernel, h_prev: float, sliding_speed: float, direction:
                                                               a_max, kern.h_floor, kern.rtol, kern.max_iter,
                                                               par, kern.tx, kern.tf, kern.face, kern.cum, res)
                 it += it2
-            if tried_newton or not (status == CONVERGED and 0.0 < a_new < a_max):
+            if status == PINNED_INNER and not tried_newton:
+                h0, it2, rel, status = empty_film_equilibrium(h0, w_applied, w_ref, q_target, a_max, *args)
+                it += it2
+            elif tried_newton or not (status == CONVERGED and 0.0 < a_new < a_max):
                 h0, it2, rel, status, _ = starved_equilibrium(h_flooded, q_flooded, a_guess * a_max, h_prev,
                                                               w_applied, w_ref, q_target, a_max, *args)
                 it += it2
