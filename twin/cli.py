@@ -80,8 +80,9 @@ def _run(args) -> int:
     r = report.result
     print(cycle_table(report.cycles))
     sim = r.steps * r.step_ns * 1e-9
+    stepping = max(r.wall_s - r.init_s, 1e-9)
     print(f"\n{r.steps} steps of {r.step_ns * 1e-6:.4f} ms, {sim:.3f} s simulated in {r.wall_s:.2f} s "
-          f"(real-time factor {sim / r.wall_s:.2f})")
+          f"({r.init_s:.2f} s start-up); real-time factor {sim / stepping:.2f} while stepping")
     if report.path is not None:
         print(f"recording: {report.path} ({report.bytes_written / 1024:.0f} KiB)")
     return 0
@@ -191,6 +192,11 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"twin {args.command}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:          # `twin replay ... | head`: stop quietly
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
 
 
 if __name__ == "__main__":

@@ -14,7 +14,7 @@ CYCLE_COLUMNS = (
     ("speed [rpm]", "speed_mean_rpm", 1.0, "{:.2f}"),
     ("E_fric [J]", "E_fric", 1.0, "{:.1f}"),
     ("P_fric [kW]", "P_fric_mean", 1e-3, "{:.3f}"),
-    ("h_min [um]", "h_min", 1e6, "{:.3f}"),
+    ("h_min [um]", "h_min", 1e6, "{:.3g}"),
     ("ring", "h_min_ring", 1.0, "{:.0f}"),
     ("asperity [%]", "asperity_share", 100.0, "{:.2f}"),
     ("injected [mm3]", "V_injected", 1e9, "{:.2f}"),

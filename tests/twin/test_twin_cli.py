@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from conftest import REPO
+from twinscenarios import REPO
 from twin.cli import build_parser, main
 
 COMMANDS = ("build", "run", "replay", "check", "bench", "export", "sweep")

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
-from conftest import DEFAULT
+from twinscenarios import DEFAULT
 from twinfakes import fake_descriptions
 from twin.cycles import CycleObserver
 from twin.errors import RecordingError

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
-from conftest import REPO, write_scenario
+from twinscenarios import REPO, write_scenario
 from twin.cycles import CycleObserver
 from twin.errors import FMUError
 from twin.master import Master

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import DEFAULT
+from twinscenarios import DEFAULT
 from twinfakes import fake_descriptions
 from twin.cli import parse_sets
 from twin.errors import ScenarioError
@@ -152,7 +152,7 @@ def test_load_changes_must_not_overlap(tmp_path):
 
 
 def test_unknown_variable_against_the_built_fmus(tmp_path, fmu_dir):
-    from conftest import write_scenario
+    from twinscenarios import write_scenario
 
     path = write_scenario(tmp_path, fmu_dir, name="typo", replace={'to = "RingPack.q_inj"': 'to = "RingPack.q_inject"'})
     message = _error(path)

@@ -7,7 +7,7 @@ from xml.etree import ElementTree
 import numpy as np
 from fmpy.ssp.ssd import read_ssd
 
-from conftest import DEFAULT, write_scenario
+from twinscenarios import DEFAULT, write_scenario
 from twinfakes import fake_descriptions
 from twin.master import Master
 from twin.observers import MemoryObserver

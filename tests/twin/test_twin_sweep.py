@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import pytest
 
-from conftest import write_scenario
+from twinscenarios import write_scenario
 from twin.sweep import grid, heat_maps, parse_values, run_sweep, write_csv
 
 
