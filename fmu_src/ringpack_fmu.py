@@ -147,13 +147,7 @@ class RingPack(SupportSlave):
         self.sim = PackSimulator(model)
         self.max_step_angle = model.numerics.max_step_angle
         self.max_step_time = model.numerics.max_step_time
-        m = self.sim.n_liner_samples
-        start = len(self.values) - 2 * m
-        self.values[self._vr_out:start] = [0.0] * (start - self._vr_out)
-        self.values[start:start + m] = [float(y) for y in self.sim.liner_sample_heights]
-        state = self.sim.get_state()
-        self.values[start + m:] = [float(h) for h in
-                                   self.sim.grid.sample(state.liner_h, self.sim.liner_sample_heights)]
+        self._write_outputs(self.sim.outputs())  # the initial state, before the first step
 
     def step(self, current_time, step_size):
         v = self.values
@@ -171,6 +165,12 @@ class RingPack(SupportSlave):
             if snapshot is not None:
                 sim.set_state(snapshot)
             raise
+        self._write_outputs(out)
+        self._where = None
+
+    def _write_outputs(self, out):
+        """Copy a PackOutputs into the output variables (value-reference order)."""
+        v = self.values
         i = self._vr_out
         for ring in out.rings:
             fields = self._ring_fields(ring)
@@ -182,7 +182,6 @@ class RingPack(SupportSlave):
         m = len(out.liner_h)
         v[i:i + m] = out.liner_y.tolist()
         v[i + m:i + 2 * m] = out.liner_h.tolist()
-        self._where = None
 
     def solver_state(self):
         return None if self.sim is None else self.sim.get_state()

@@ -281,18 +281,38 @@ class PackSimulator:
                 F_fric_asp=f_asp, F_fric=f, P_fric=power, V_acc=v_acc[k] * circ,
                 starved=1.0 if sol.starved else 0.0, iterations=float(sol.iterations),
                 residual=sol.residual))
-        v_injected = s.v_injected + v_inj
-        v_liner = self.grid.volume(liner)
-        stores = v_liner + float(v_acc.sum()) + float(v_under.sum()) + v_cons + v_drain
-        source = s.v_initial + v_injected
+        self._state = PackState(s.step + 1, s.time + dt, theta1, direction, True, h0, v_acc, v_under, a_frac,
+                                h_flood, y_top, liner, v_cons, v_drain, s.v_injected + v_inj, s.v_initial,
+                                s.e_fric + p_total * dt, tuple(ring_out))
+        return self._outputs(self._state, f_total, p_total)
+
+    def _outputs(self, s: PackState, f_total: float, p_total: float) -> PackOutputs:
+        """Pack outputs of state ``s`` (its ring outputs, the totals given, budget from the stores)."""
+        circ = self._circ
+        v_liner = self.grid.volume(s.liner_h)
+        v_acc, v_under = float(s.v_acc.sum()), float(s.v_under.sum())
+        stores = v_liner + v_acc + v_under + s.v_consumed + s.v_drained
+        source = s.v_initial + s.v_injected
         budget = (stores - source) / source if source > 0.0 else 0.0
-        step = s.step + 1
-        self._state = PackState(step, s.time + dt, theta1, direction, True, h0, v_acc, v_under, a_frac,
-                                h_flood, y_top, liner, v_cons, v_drain, v_injected, s.v_initial, s.e_fric + p_total * dt,
-                                tuple(ring_out))
         return PackOutputs(
-            time=s.time + dt, crank_angle=theta1, rings=tuple(ring_out), F_fric=f_total, P_fric=p_total,
-            E_fric=self._state.e_fric, V_liner=v_liner * circ, V_acc_total=float(v_acc.sum()) * circ,
-            V_under_rings=float(v_under.sum()) * circ, V_consumed=v_cons * circ, V_drained=v_drain * circ,
-            V_injected=v_injected * circ, budget_error=budget, liner_y=self.liner_sample_heights,
-            liner_h=liner[self._sample_cells])
+            time=s.time, crank_angle=s.crank_angle, rings=s.last_ring_outputs, F_fric=f_total, P_fric=p_total,
+            E_fric=s.e_fric, V_liner=v_liner * circ, V_acc_total=v_acc * circ, V_under_rings=v_under * circ,
+            V_consumed=s.v_consumed * circ, V_drained=s.v_drained * circ, V_injected=s.v_injected * circ,
+            budget_error=budget, liner_y=self.liner_sample_heights, liner_h=s.liner_h[self._sample_cells])
+
+    def outputs(self) -> PackOutputs:
+        """Outputs of the current state without stepping.
+
+        After a step they equal what the step returned. Before the first step
+        they describe the initial state: the liner and under-ring oil, and
+        each ring at its initial film with no load, flow or friction yet
+        (``h_min = h_inlet = h_cav`` = the initial film, everything else 0).
+        """
+        s = self._state
+        if s.last_ring_outputs:
+            return self._outputs(s, sum(r.F_fric for r in s.last_ring_outputs),
+                                 sum(r.P_fric for r in s.last_ring_outputs))
+        zero = dict.fromkeys(RingOutputs.__dataclass_fields__, 0.0)
+        rings = tuple(RingOutputs(**{**zero, "h_min": h, "h_inlet": h, "h_cav": h,
+                                     "x_cav": float(w)}) for h, w in zip(s.h0, self._widths))
+        return self._outputs(replace(s, last_ring_outputs=rings), 0.0, 0.0)

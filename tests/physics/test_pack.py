@@ -166,3 +166,12 @@ def test_first_order_or_better_in_crank_step(two_ring):
     assert np.all(d[1:] < d[:-1])
     order = np.log2(d[0] / d[-1]) / (len(d) - 1)
     assert np.all(order > 0.85), order
+
+
+def test_outputs_before_the_first_step_describe_the_initial_state(two_ring):
+    sim = PackSimulator(two_ring)
+    out = sim.outputs()
+    assert out.V_liner > 0 and out.V_injected == 0 and out.budget_error == 0.0
+    assert all(r.h_min > 0 and r.F_fric == 0 for r in out.rings)
+    stepped = run(sim, np.arange(3) * math.radians(0.5), OMEGA)[-1]
+    assert sim.outputs().as_dict() == stepped.as_dict()

@@ -107,10 +107,11 @@ def test_oil_budget_over_the_run(short_run):
     held = sum(budget.series(f"RingPack.{n}")[1] for n in BUDGET)
     assert lub[-1] > 0.0, "the run must contain an injection"
     np.testing.assert_allclose(inj, lub, rtol=0, atol=1e-12 * lub[-1])
-    # reference: the state after the first step (the outputs at t0, before any doStep, need not
-    # describe the initial film); every later step must conserve the oil from there on
-    total = held[1] + inj[-1]
-    np.testing.assert_allclose(held[1:] - held[1], inj[1:] - inj[1], rtol=0, atol=1e-9 * total)
+    # reference: the outputs at t0 (the initial film, before any doStep); every step must
+    # conserve the oil from there on
+    assert held[0] > 0.0
+    total = held[0] + inj[-1]
+    np.testing.assert_allclose(held - held[0], inj - inj[0], rtol=0, atol=1e-9 * total)
 
 
 def test_cycle_summary_has_the_consumption(short_run):
