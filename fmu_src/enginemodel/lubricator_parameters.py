@@ -15,8 +15,8 @@ Defaults (4T50ME-X, Overgaard thesis Table 5.1 / Fig. 5.1, physics.md §12)
   load corresponds to ≈ 1.26 g/kWh.
 - timing 310° (start of injection on the upstroke; the piston crown passes
   the quill at I = 0.2, y = 0.44 m, at 314.6°), duration 10°.
-- quill height I = 0.2 (thesis range 0.05-0.40): not used by the lubricator's
-  own equations, carried so the twin can hand it to the ring pack.
+- the quill height is not a lubricator parameter: where the oil lands on the
+  liner is the ring pack's ``quill.position`` (RingPack.fmu), its one source.
 """
 from __future__ import annotations
 
@@ -58,8 +58,6 @@ LUBRICATOR_FIELDS: tuple[Field, ...] = (
           310.0 * _D, 0.0, 359.9 * _D, "deg"),
     Field("injection_duration", "injection", "duration_deg", "rad", "Crank-angle duration of an injection [rad]",
           10.0 * _D, 0.01 * _D, 180.0 * _D, "deg"),
-    Field("quill_height_fraction", "quill", "height_fraction", "-",
-          "Quill height I = y_I/S below TDC (passed on to the ring pack) [-]", 0.2, 0.0, 1.0),
 )
 
 
@@ -97,7 +95,6 @@ class LubricatorParams:
     cpi_cycles: tuple[int, ...] = _DEFAULT["cpi_cycles"]
     injection_timing: float = _DEFAULT["injection_timing"]
     injection_duration: float = _DEFAULT["injection_duration"]
-    quill_height_fraction: float = _DEFAULT["quill_height_fraction"]
     name: str = "4T50ME-X Alpha lubricator"
 
     def __post_init__(self):
@@ -120,7 +117,7 @@ class LubricatorParams:
 
 
 def load_lubricator_params(path: str | Path) -> LubricatorParams:
-    """Read a lubricator model file (tables ``[feed] [injection] [quill]``, top-level ``name``, ``astern``).
+    """Read a lubricator model file (tables ``[feed] [injection]``, top-level ``name``, ``astern``).
 
     Raises
     ------
