@@ -168,6 +168,8 @@ def phi_f(H):
     wk = 1.0
     for n in range(4, 4 + _N_SERIES_F):
         wk *= w
+        if wk < 1e-18:  # |c_n| < 1: the remaining terms are below double precision of phi_f ~ 1
+            break
         c = 1.0 / (2 * n + 1) - 3.0 / (2 * n - 1) + 3.0 / (2 * n - 3) - 1.0 / (2 * n - 5)
         total += c * wk
     return 1.0 - 35.0 / 16.0 * total

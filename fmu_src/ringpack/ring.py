@@ -34,6 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._jit import njit
 from .cavitation import CAVITATION_CODES, REGIME_EMPTY
 from .errors import ConvergenceError
 from .film import (MODE_FLOODED, R_A, R_B, R_PMAX, R_QA, R_QB, R_REGIME, R_WASP,
@@ -103,6 +104,7 @@ class RingKernel:
         self.h0_tol = numerics.h0_tol
         self.rtol = numerics.force_rtol
         self.max_iter = numerics.max_iterations
+        self.out = np.empty(N_OUT)
 
 
 def solve_ring(kern: RingKernel, h_prev: float, sliding_speed: float, direction: float, eta: float,
@@ -141,25 +143,54 @@ def solve_ring(kern: RingKernel, h_prev: float, sliding_speed: float, direction:
         Starting film for the flooded force balance (e.g. extrapolated from the
         last flooded solutions); 0 uses ``h_prev``. [m]
     """
-    par = kern.par
-    l0 = kern.width
+    out = kern.out
+    status = _solve_kernel(h_prev, sliding_speed, direction, eta, p_above, p_below, p_spring, v_avail, dt,
+                           a_guess, h_flooded_guess, kern.width, kern.xh0, kern.h_floor, kern.h0_tol, kern.rtol,
+                           kern.max_iter, kern.par, kern.tx, kern.tf, kern.face, kern.cum, kern.res, out)
+    if status != CONVERGED:
+        raise ConvergenceError("ring force balance did not converge", ring=ring_no,
+                               crank_angle=crank_angle, residual=out[O_REL], iterations=int(out[O_IT]))
+    return RingSolution(
+        h0=out[O_H0], x_inlet=out[O_XIN], x_cav=out[O_XEND], h_inlet=out[O_HA], h_cav=out[O_HB],
+        h_out=out[O_HOUT], q_in=out[O_QA], q_out=out[O_QB], p_max=out[O_PMAX], W_oil=out[O_WOIL],
+        W_asp=out[O_WASP], F_oil=out[O_FOIL], F_asp=out[O_FASP], starved=out[O_STARVED] > 0.5,
+        regime=int(out[O_REGIME]), iterations=int(out[O_IT]), residual=out[O_REL], h_flooded=out[O_HFLOOD],
+        a_frac=out[O_AFRAC])
+
+
+(O_H0, O_XIN, O_XEND, O_HA, O_HB, O_HOUT, O_QA, O_QB, O_PMAX, O_WOIL, O_WASP, O_FOIL, O_FASP, O_STARVED,
+ O_REGIME, O_IT, O_REL, O_HFLOOD, O_AFRAC) = range(19)
+N_OUT = 19
+
+
+@njit
+def _solve_kernel(h_prev, sliding_speed, direction, eta, p_above, p_below, p_spring, v_avail, dt, a_guess,
+                  h_flooded_guess, l0, xh0, h_floor, h0_tol, rtol, max_iter, par, tx, tf, face, cum, res, out):
+    """The body of :func:`solve_ring` (one compiled call per ring step); fills ``out`` (rows O_*).
+
+    Returns the force-balance status (CONVERGED, or the failure the caller raises).
+    """
     rev = direction < 0.0
     par[REV] = 1.0 if rev else 0.0
     par[USPEED] = abs(sliding_speed)
     par[ETA] = eta
-    p_lead, p_trail = (p_below, p_above) if rev else (p_above, p_below)
-    par[P_LEAD], par[P_TRAIL], par[P_CAV] = p_lead, p_trail, p_trail
-    if dt > 0.0:
-        par[SV0], par[SV1] = -h_prev / dt, 1.0 / dt
+    if rev:
+        p_lead, p_trail = p_below, p_above
     else:
-        par[SV0], par[SV1] = 0.0, 0.0
+        p_lead, p_trail = p_above, p_below
+    par[P_LEAD] = p_lead
+    par[P_TRAIL] = p_trail
+    par[P_CAV] = p_trail
+    if dt > 0.0:
+        par[SV0] = -h_prev / dt
+        par[SV1] = 1.0 / dt
+    else:
+        par[SV0] = 0.0
+        par[SV1] = 0.0
     w_applied = (p_above + p_spring) * l0
     w_ref = max(w_applied, p_spring * l0, 1e-12)
-    a_max = (1.0 - kern.xh0) * l0 if rev else kern.xh0 * l0
-    args = (kern.h_floor, kern.h0_tol, kern.rtol, kern.max_iter, par, kern.tx, kern.tf,
-            kern.face, kern.cum, kern.res)
+    a_max = (1.0 - xh0) * l0 if rev else xh0 * l0
     starved = False
-    res = kern.res
     h0, it, rel, status = 0.0, 0, 0.0, MAX_ITER
     tried_newton = False
     if a_guess > 0.0 and dt > 0.0 and v_avail > 0.0:
@@ -168,12 +199,12 @@ def solve_ring(kern: RingKernel, h_prev: float, sliding_speed: float, direction:
         # needed if the inlet wants to return to the leading edge
         q_target = v_avail / dt
         h0, a_new, it, rel, status = starved_newton(h_prev, a_guess * a_max, w_applied, w_ref, q_target,
-                                                     a_max, kern.h_floor, kern.rtol, kern.max_iter,
-                                                     par, kern.tx, kern.tf, kern.face, kern.cum, res)
+                                                     a_max, h_floor, rtol, max_iter, par, tx, tf, face, cum, res)
         if status == CONVERGED and 0.0 < a_new < a_max:
             starved = True
         elif status == PINNED_INNER:
-            h0, it2, rel, status = empty_film_equilibrium(h0, w_applied, w_ref, q_target, a_max, *args)
+            h0, it2, rel, status = empty_film_equilibrium(h0, w_applied, w_ref, q_target, a_max, h_floor,
+                                                          h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
             it += it2
             starved = True
         else:
@@ -181,7 +212,8 @@ def solve_ring(kern: RingKernel, h_prev: float, sliding_speed: float, direction:
     h_flooded = 0.0
     if not starved:
         h_start = h_flooded_guess if h_flooded_guess > 0.0 else h_prev
-        h0, it2, rel, status = equilibrium(h_start, w_applied, w_ref, MODE_FLOODED, 0.0, a_max, *args)
+        h0, it2, rel, status = equilibrium(h_start, w_applied, w_ref, MODE_FLOODED, 0.0, a_max, h_floor,
+                                           h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
         it += it2
         h_flooded = h0
         if status == CONVERGED and dt > 0.0 and res[R_QA] * dt > v_avail:
@@ -190,15 +222,17 @@ def solve_ring(kern: RingKernel, h_prev: float, sliding_speed: float, direction:
             a_new = 0.0
             if not tried_newton:  # (the same attempt already failed above)
                 h0, a_new, it2, rel, status = starved_newton(h_prev, 0.5 * a_max, w_applied, w_ref, q_target,
-                                                              a_max, kern.h_floor, kern.rtol, kern.max_iter,
-                                                              par, kern.tx, kern.tf, kern.face, kern.cum, res)
+                                                              a_max, h_floor, rtol, max_iter, par, tx, tf,
+                                                              face, cum, res)
                 it += it2
             if status == PINNED_INNER and not tried_newton:
-                h0, it2, rel, status = empty_film_equilibrium(h0, w_applied, w_ref, q_target, a_max, *args)
+                h0, it2, rel, status = empty_film_equilibrium(h0, w_applied, w_ref, q_target, a_max, h_floor,
+                                                              h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
                 it += it2
             elif tried_newton or not (status == CONVERGED and 0.0 < a_new < a_max):
                 h0, it2, rel, status, _ = starved_equilibrium(h_flooded, q_flooded, a_guess * a_max, h_prev,
-                                                              w_applied, w_ref, q_target, a_max, *args)
+                                                              w_applied, w_ref, q_target, a_max, h_floor,
+                                                              h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
                 it += it2
             starved = True
     if status == NO_BRACKET and par[E_COMP] > 0.0 and par[EBS] > 0.0:
@@ -207,25 +241,35 @@ def solve_ring(kern: RingKernel, h_prev: float, sliding_speed: float, direction:
         # film and face gas pressures give). The ring rests on its asperities at the
         # floor film; the unbalanced load is reported as the step's residual.
         status = CONVERGED
+    out[O_IT] = it
+    out[O_REL] = rel
     if status != CONVERGED:
-        raise ConvergenceError("ring force balance did not converge", ring=ring_no,
-                               crank_angle=crank_angle, residual=rel, iterations=it)
+        return status
     a, b, q_a, q_b = res[R_A], res[R_B], res[R_QA], res[R_QB]
     regime = int(res[R_REGIME])
     f_oil_s, f_asp_s = ring_friction(h0, a, b if regime != REGIME_EMPTY else a, q_a, p_lead, res[R_WASP],
-                                     sliding_speed != 0.0, par, kern.tx, kern.tf, kern.face)
+                                     sliding_speed != 0.0, par, tx, tf, face)
     # forces in +s act toward BDC when oil enters at the top edge (s = x, x downward)
     sign = 1.0 if rev else -1.0
     u = abs(sliding_speed)
-    h_a = h0 + film_shape(a, par, kern.tx, kern.tf)
-    h_b = h0 + film_shape(b, par, kern.tx, kern.tf)
-    x_in, x_end = (l0 - a, l0 - b) if rev else (a, b)
-    return RingSolution(
-        h0=h0, x_inlet=x_in, x_cav=x_end, h_inlet=h_a, h_cav=h_b,
-        h_out=max(q_b, 0.0) / u if u > 0.0 else 0.0, q_in=q_a, q_out=q_b, p_max=res[R_PMAX],
-        W_oil=res[R_WOIL], W_asp=res[R_WASP], F_oil=sign * f_oil_s, F_asp=sign * f_asp_s,
-        starved=starved, regime=regime, iterations=it, residual=rel, h_flooded=h_flooded,
-        a_frac=a / a_max if (starved and a_max > 0.0) else 0.0)
+    out[O_H0] = h0
+    out[O_XIN] = l0 - a if rev else a
+    out[O_XEND] = l0 - b if rev else b
+    out[O_HA] = h0 + film_shape(a, par, tx, tf)
+    out[O_HB] = h0 + film_shape(b, par, tx, tf)
+    out[O_HOUT] = max(q_b, 0.0) / u if u > 0.0 else 0.0
+    out[O_QA] = q_a
+    out[O_QB] = q_b
+    out[O_PMAX] = res[R_PMAX]
+    out[O_WOIL] = res[R_WOIL]
+    out[O_WASP] = res[R_WASP]
+    out[O_FOIL] = sign * f_oil_s
+    out[O_FASP] = sign * f_asp_s
+    out[O_STARVED] = 1.0 if starved else 0.0
+    out[O_REGIME] = regime
+    out[O_HFLOOD] = h_flooded
+    out[O_AFRAC] = a / a_max if (starved and a_max > 0.0) else 0.0
+    return status
 
 
 def film_volume(kern: RingKernel, h0: float) -> float:
