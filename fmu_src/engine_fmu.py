@@ -15,7 +15,6 @@ embed.activate(os.path.dirname(os.path.abspath(__file__)))
 
 from enginemodel import (ENGINE_INPUTS, ENGINE_OUTPUTS, ENGINE_PARAMETERS,  # noqa: E402
                          EngineSimulator, load_engine_params)
-from enginemodel._fields import flat_items  # noqa: E402
 from enginemodel.parameters import ENGINE_FIELDS  # noqa: E402
 from fmi_support.rowslave import RowSlave  # noqa: E402
 
@@ -29,13 +28,11 @@ class Engine(RowSlave):
     input_rows = ENGINE_INPUTS
     output_rows = ENGINE_OUTPUTS
     parameter_rows = ENGINE_PARAMETERS
+    fields = ENGINE_FIELDS
 
     def load_params(self, path):
         return load_engine_params(path)
 
-    def flat_values(self, params):
-        values = {f.name: getattr(params, f.name) for f in ENGINE_FIELDS}
-        return {flat: value for flat, _, value in flat_items(ENGINE_FIELDS, values)}
 
     def make_simulator(self, params):
         return EngineSimulator(params)

@@ -15,7 +15,6 @@ embed.activate(os.path.dirname(os.path.abspath(__file__)))
 
 from enginemodel import (LUBRICATOR_INPUTS, LUBRICATOR_OUTPUTS, LUBRICATOR_PARAMETERS,  # noqa: E402
                          LubricatorSimulator, load_lubricator_params)
-from enginemodel._fields import flat_items  # noqa: E402
 from enginemodel.lubricator_parameters import LUBRICATOR_FIELDS  # noqa: E402
 from fmi_support.rowslave import RowSlave  # noqa: E402
 
@@ -29,13 +28,11 @@ class Lubricator(RowSlave):
     input_rows = LUBRICATOR_INPUTS
     output_rows = LUBRICATOR_OUTPUTS
     parameter_rows = LUBRICATOR_PARAMETERS
+    fields = LUBRICATOR_FIELDS
 
     def load_params(self, path):
         return load_lubricator_params(path)
 
-    def flat_values(self, params):
-        values = {f.name: getattr(params, f.name) for f in LUBRICATOR_FIELDS}
-        return {flat: value for flat, _, value in flat_items(LUBRICATOR_FIELDS, values)}
 
     def make_simulator(self, params):
         return LubricatorSimulator(params)

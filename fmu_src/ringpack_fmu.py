@@ -183,14 +183,6 @@ class RingPack(SupportSlave):
         v[i:i + m] = out.liner_y.tolist()
         v[i + m:i + 2 * m] = out.liner_h.tolist()
 
-    def solver_state(self):
-        return None if self.sim is None else self.sim.get_state()
-
-    def restore_solver_state(self, state):
-        if self.sim is None:
-            raise RuntimeError("the FMU state holds a solver state but this instance is not initialised")
-        self.sim.set_state(state)
-
     def failure_context(self):
         if self._where is None:
             angle = self.values[self._vr_in[0]]

@@ -20,6 +20,8 @@ import os
 from abc import abstractmethod
 from operator import attrgetter
 
+from enginemodel._fields import flat_items  # the row declarations this base serves
+
 from .embed import MANIFEST
 from .interface import Variable, parameter, real_input, real_output, string_parameter
 from .slave import SupportSlave
@@ -34,14 +36,16 @@ class RowSlave(SupportSlave):
     input_rows: tuple = ()
     output_rows: tuple = ()
     parameter_rows: tuple = ()
+    fields: tuple = ()  # the parameter Field declarations (enginemodel._fields)
 
     @abstractmethod
     def load_params(self, path: str):
         """Read a model file into the model's parameter object."""
 
-    @abstractmethod
     def flat_values(self, params) -> dict:
-        """``{flat parameter name: SI value}`` of a parameter object."""
+        """``{flat parameter name: SI value}`` of a parameter object (its ``fields``)."""
+        values = {f.name: getattr(params, f.name) for f in self.fields}
+        return {flat: value for flat, _, value in flat_items(self.fields, values)}
 
     @abstractmethod
     def make_simulator(self, params):
@@ -96,11 +100,3 @@ class RowSlave(SupportSlave):
         values = self.values
         inputs = tuple(values[i] for i in self._vr_inputs)
         self._write(self.advance(self.sim, inputs, step_size))
-
-    def solver_state(self):
-        return None if self.sim is None else self.sim.get_state()
-
-    def restore_solver_state(self, state):
-        if self.sim is None:
-            raise RuntimeError("the FMU state holds a solver state but this instance is not initialised")
-        self.sim.set_state(state)

@@ -95,11 +95,19 @@ class SupportSlave(FmuStateCalls, Fmi2Slave):
         """Advance over one communication step; write outputs into :attr:`values`."""
 
     def solver_state(self):
-        """Deep copy of the solver's full state (None if there is no solver)."""
-        return None
+        """Deep copy of the solver's full state (None before initialisation).
+
+        Subclasses keep their simulator in ``self.sim`` (``get_state``/``set_state``).
+        """
+        sim = getattr(self, "sim", None)
+        return None if sim is None else sim.get_state()
 
     def restore_solver_state(self, state) -> None:
         """Restore a copy taken by :meth:`solver_state`."""
+        sim = getattr(self, "sim", None)
+        if sim is None:
+            raise RuntimeError("the FMU state holds a solver state but this instance is not initialised")
+        sim.set_state(state)
 
     def failure_context(self) -> str:
         """Where a failure happened (e.g. the crank angle), appended to messages."""
