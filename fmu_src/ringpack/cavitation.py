@@ -47,7 +47,7 @@ from __future__ import annotations
 
 from ._jit import njit
 from ._roots import illinois_point, illinois_update
-from .reynolds import (BC, C_A, C_B, C_E, L0, NX, P_CAV, P_LEAD, P_SAT, P_TRAIL, couette_flux,
+from .reynolds import (BC, C_A, C_B, C_E, F_C, L0, NX, P_CAV, P_LEAD, P_SAT, P_TRAIL, couette_flux,
                        face_cell_of, film_shape, span_sums)
 
 HALF_SOMMERFELD, REYNOLDS, OPEN_END = 0, 1, 2
@@ -137,7 +137,7 @@ def _full_film_scan(a, q_a, p_r, par, cum, face_first):
 
 
 @njit
-def solve_span(h0, a, par, tx, tf, cum):
+def solve_span(h0, a, par, tx, tf, face, cum):
     """Wetted interval and inlet flux for film ``h0`` with the inlet at ``a``.
 
     Returns
@@ -166,8 +166,24 @@ def solve_span(h0, a, par, tx, tf, cum):
     # one node before the discrete peak: the continuous maximum lies within ±ds of it
     lo = max(s_peak - ds, a + 1e-9 * l0)
     hi = l0
+    lo, hi = _rupture_cell(lo, a, p_r, first, par, face, cum)
     g_lo = rupture_residual(lo, a, h0, par, tx, tf, cum)
     g_hi = rupture_residual(hi, a, h0, par, tx, tf, cum)
+    for _ in range(4):  # the cheap scan may be off by a cell near the root: widen until bracketed
+        if g_lo > 0.0 and lo > a + 1e-9 * l0:
+            hi, g_hi = lo, g_lo
+            lo = max(lo - ds, a + 1e-9 * l0)
+            g_lo = rupture_residual(lo, a, h0, par, tx, tf, cum)
+        elif g_hi < 0.0 and hi < l0:
+            lo, g_lo = hi, g_hi
+            hi = min(hi + ds, l0)
+            g_hi = rupture_residual(hi, a, h0, par, tx, tf, cum)
+        else:
+            break
+    if g_lo > 0.0 or g_hi < 0.0:  # not bracketed in the cell: the whole interval
+        lo, hi = max(s_peak - ds, a + 1e-9 * l0), l0
+        g_lo = rupture_residual(lo, a, h0, par, tx, tf, cum)
+        g_hi = rupture_residual(hi, a, h0, par, tx, tf, cum)
     if g_lo > 0.0:
         # the truncated film already leaves with a rising pressure: rupture at the peak
         g_hi = g_lo
@@ -182,6 +198,37 @@ def solve_span(h0, a, par, tx, tf, cum):
     b = _illinois_b(lo, hi, g_lo, g_hi, a, h0, par, tx, tf, cum)
     q_a, E = inlet_flux(a, b, p_r, h0, par, tx, tf, cum)
     return b, q_a, REGIME_RUPTURE
+
+
+@njit
+def _rupture_cell(lo, a, p_r, first, par, face, cum):
+    """Face cell [s_j-1, s_j] (within [lo, l0]) where the rupture residual changes sign.
+
+    Cheap scan: at face node j the flux leaving a film ending there follows
+    from the cumulative sums in O(1) (as :func:`span_sums`), and the Couette
+    flux there is taken as the mean of the two neighbouring cells' (no
+    transcendental functions). The exact residual then decides in the caller.
+    Returns (lo, l0) when no sign change is seen.
+    """
+    nx = int(par[NX])
+    l0 = par[L0]
+    ds = l0 / (nx - 1)
+    ia = face_cell_of(a, par)
+    j0 = ia + 1
+    A1, B1, E1 = first
+    p_a = par[P_LEAD]
+    j_start = max(int(lo / ds) + 1, j0)
+    prev = lo
+    for j in range(j_start, nx):
+        A = A1 + cum[C_A, j] - cum[C_A, j0] + (E1 - cum[C_E, j0]) * (cum[C_B, j] - cum[C_B, j0])
+        B = B1 + cum[C_B, j] - cum[C_B, j0]
+        E = E1 + cum[C_E, j] - cum[C_E, j0]
+        q_a = (p_a - p_r + A) / B
+        c = face[F_C, nx - 2] if j == nx - 1 else 0.5 * (face[F_C, j - 1] + face[F_C, j])
+        if c - (q_a - E) > 0.0:
+            return prev, min(j * ds, l0)
+        prev = j * ds
+    return lo, l0
 
 
 @njit
@@ -204,7 +251,7 @@ def _illinois_b(lo, hi, g_lo, g_hi, a, h0, par, tx, tf, cum):
 
 
 @njit
-def starved_inlet(h0, q_target, a_max, par, tx, tf, cum):
+def starved_inlet(h0, q_target, a_max, par, tx, tf, face, cum):
     """Inlet position a in [0, a_max] at which the film takes exactly ``q_target``.
 
     The ring is starved (physics.md §6): the inlet meniscus moves inward until
@@ -214,10 +261,10 @@ def starved_inlet(h0, q_target, a_max, par, tx, tf, cum):
     (REGIME_EMPTY, the arriving oil passes under the ring without carrying load);
     when ``a = 0`` passes less, the ring is flooded (a = 0).
     """
-    b0, q0, r0 = solve_span(h0, 0.0, par, tx, tf, cum)
+    b0, q0, r0 = solve_span(h0, 0.0, par, tx, tf, face, cum)
     if q0 <= q_target:
         return 0.0, b0, q0, r0
-    b1, q1, r1 = solve_span(h0, a_max, par, tx, tf, cum)
+    b1, q1, r1 = solve_span(h0, a_max, par, tx, tf, face, cum)
     if q1 >= q_target:
         return a_max, a_max, q_target, REGIME_EMPTY
     lo, hi = 0.0, a_max
@@ -230,7 +277,7 @@ def starved_inlet(h0, q_target, a_max, par, tx, tf, cum):
         if hi - lo <= tol:
             break
         a = illinois_point(lo, hi, f_lo, f_hi)
-        b, q, r = solve_span(h0, a, par, tx, tf, cum)
+        b, q, r = solve_span(h0, a, par, tx, tf, face, cum)
         f = q - q_target
         if f == 0.0:
             break

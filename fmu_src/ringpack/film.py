@@ -114,15 +114,15 @@ def evaluate_span(h0, mode, q_target, a_max, par, tx, tf, face, cum, res):
     """
     l0 = par[L0]
     if mode == MODE_STARVED:
-        a, b, q_a, regime = starved_inlet(h0, q_target, a_max, par, tx, tf, cum)
+        a, b, q_a, regime = starved_inlet(h0, q_target, a_max, par, tx, tf, face, cum)
     elif mode == MODE_INLET:
         a = a_max
-        b, q_a, regime = solve_span(h0, a, par, tx, tf, cum)
+        b, q_a, regime = solve_span(h0, a, par, tx, tf, face, cum)
     elif mode == MODE_EMPTY:
         a, b, q_a, regime = a_max, a_max, q_target, REGIME_EMPTY
     else:
         a = 0.0
-        b, q_a, regime = solve_span(h0, a, par, tx, tf, cum)
+        b, q_a, regime = solve_span(h0, a, par, tx, tf, face, cum)
     clip = int(par[BC]) == HALF_SOMMERFELD
     if regime == REGIME_EMPTY or b <= a:
         nodes = np.empty(0)
