@@ -47,8 +47,8 @@ from __future__ import annotations
 
 from ._jit import njit
 from ._roots import illinois_point, illinois_update
-from .reynolds import (BC, C_A, C_B, C_E, F_C, L0, NX, P_CAV, P_LEAD, P_SAT, P_TRAIL, couette_flux,
-                       face_cell_of, film_shape, span_sums)
+from .facegrid import face_cell_of, span_sums
+from .reynolds import BC, C_A, C_B, C_E, F_C, L0, NX, P_CAV, P_LEAD, P_SAT, P_TRAIL, couette_flux, film_shape
 
 HALF_SOMMERFELD, REYNOLDS, OPEN_END = 0, 1, 2
 CAVITATION_CODES = {"half-sommerfeld": HALF_SOMMERFELD, "reynolds": REYNOLDS, "open-end": OPEN_END}

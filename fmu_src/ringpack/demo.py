@@ -7,7 +7,6 @@ table and writes a PNG (films and friction per ring against crank angle).
 from __future__ import annotations
 
 import argparse
-import math
 import time
 from pathlib import Path
 

@@ -29,10 +29,10 @@ from .cavitation import (CAVITATION_CODES, HALF_SOMMERFELD, REGIME_EMPTY, REGIME
                          dry_trailing_pressure, solve_span, starved_inlet)
 from .errors import InputError, check_finite
 from .friction import film_friction
-from .reynolds import (BC, E_COMP, EBS, ETA, FLOWF, KIND, L0, MU_S, NFACE, NPAR, NX, P_CAV, P_LEAD,
-                       P_SAT, P_TRAIL, RADIUS, REV, SIGMA, SOB, SV0, SV1, TAU0, USPEED, VR, XH0,
-                       face_precompute, face_profile, film_shape, flux_pressure, grid_cells, wetted_cells,
-                       wetted_nodes)
+from .facegrid import face_precompute, face_profile, wetted_cells, wetted_nodes
+from .reynolds import (BC, E_COMP, EBS, ETA, FLOWF, KIND, L0, MU_S, NFACE, NPAR, NX, P_CAV, P_LEAD, P_SAT,
+                       P_TRAIL, RADIUS, REV, SIGMA, SOB, SV0, SV1, TAU0, USPEED, VR, XH0, film_shape,
+                       flux_pressure, grid_cells)
 
 MODE_FLOODED, MODE_STARVED, MODE_INLET, MODE_EMPTY = 0, 1, 2, 3
 

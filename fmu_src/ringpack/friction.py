@@ -21,7 +21,8 @@ from __future__ import annotations
 from ._jit import njit
 from .contact import contact_area_fraction
 from .flowfactors import phi_f, phi_fp, phi_fs
-from .reynolds import EBS, ETA, F_H, FLOWF, L0, MU_S, NX, SIGMA, TAU0, USPEED, flux_pressure, wetted_cells
+from .facegrid import wetted_cells
+from .reynolds import EBS, ETA, F_H, FLOWF, L0, MU_S, NX, SIGMA, TAU0, USPEED, flux_pressure
 
 
 @njit

@@ -13,7 +13,8 @@ import numpy as np
 from scipy.optimize import brentq
 
 from .cavitation import REGIME_RUPTURE, rupture_pressure
-from .reynolds import L0, P_LEAD, P_TRAIL, couette_flux, fdm_pressure, film_shape, grid_cells, wetted_nodes
+from .facegrid import wetted_nodes
+from .reynolds import L0, P_LEAD, P_TRAIL, couette_flux, fdm_pressure, film_shape, grid_cells
 
 
 def _fdm_on(a, b, p_b, h0, par, tx, tf):

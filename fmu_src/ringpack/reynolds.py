@@ -32,9 +32,10 @@ This tridiagonal system (:func:`fdm_pressure`, Thomas algorithm, O(nx)) is the
     p_{m+1} - p_m = Δ_m (c_m + E_m - q_a)/G_m
 
 so ``p_b = p_a + A - q_a B`` with ``A = Σ Δ(c+E)/G`` and ``B = Σ Δ/G``
-(:func:`span_sums`).  The flux form is the same discrete model, evaluated in
-O(1) per trial interval from cumulative sums over the face grid, and it is what
-the cavitation search and the force balance call.
+(:func:`span_sums`).  The flux form is the same discrete model (:func:`flux_pressure`); evaluated in
+O(1) per trial interval from cumulative sums over the face grid
+(:mod:`ringpack.facegrid`) it is what the cavitation search and the force
+balance call.
 
 References
 ----------
@@ -49,7 +50,6 @@ import math
 import numpy as np
 
 from ._jit import njit
-from .contact import asperity_pressure, dasperity_pressure_dH
 from .flowfactors import H_MIN_X, dphi_s_dH, expected_gap, phi_s
 from .profile import profile_height
 
@@ -153,156 +153,6 @@ def couette_flux(h, par):
 
 
 @njit
-def face_profile(par, tx, tf, face):
-    """Profile heights at the face-cell midpoints for both flow directions (once per ring).
-
-    Rows F_FFWD (s = x) and F_FREV (s = l0 - x) of ``face``; :func:`face_precompute`
-    reads them instead of evaluating the profile for every cell and every h0.
-    """
-    nx = int(par[NX])
-    ds = par[L0] / (nx - 1)
-    rev = par[REV]
-    for m in range(nx - 1):
-        s = (m + 0.5) * ds
-        par[REV] = 0.0
-        face[F_FFWD, m] = film_shape(s, par, tx, tf)
-        par[REV] = 1.0
-        face[F_FREV, m] = film_shape(s, par, tx, tf)
-    par[REV] = rev
-
-
-@njit
-def face_precompute(h0, par, tx, tf, face, cum):
-    """Fill the face-grid cell arrays and their cumulative sums for film ``h0``.
-
-    ``face`` has shape (NFACE, nx-1) and ``cum`` (3, nx). ``cum[C_B, j]``,
-    ``cum[C_E, j]``, ``cum[C_A, j]`` are Σ Δ/G, Σ eΔ, Σ Δ(c + E)/G over face
-    cells m < j, E measured from face node 0. Asperity pressure per cell too.
-    """
-    nx = int(par[NX])
-    ds = par[L0] / (nx - 1)
-    hdot = par[SV0] + par[SV1] * h0
-    sigma = par[SIGMA]
-    cb = 0.0
-    ce = 0.0
-    ca = 0.0
-    cum[C_B, 0] = 0.0
-    cum[C_E, 0] = 0.0
-    cum[C_A, 0] = 0.0
-    frow = F_FREV if par[REV] > 0.5 else F_FFWD
-    for m in range(nx - 1):
-        s = (m + 0.5) * ds
-        h = h0 + face[frow, m]
-        G, c, e, dG, dc, de = cell_coefficients(h, hdot, par)
-        face[F_S, m] = s
-        face[F_H, m] = h
-        face[F_G, m] = G
-        face[F_C, m] = c
-        face[F_E, m] = e
-        face[F_DG, m] = dG
-        face[F_DC, m] = dc
-        face[F_DE, m] = de
-        if sigma > 0.0 and par[E_COMP] > 0.0 and h < _H_CONTACT_ZERO * sigma:
-            H = h / sigma
-            face[F_PASP, m] = asperity_pressure(H, par[E_COMP], par[EBS], par[SOB])
-            face[F_DPASP, m] = dasperity_pressure_dH(H, par[E_COMP], par[EBS], par[SOB]) / sigma
-        else:
-            face[F_PASP, m] = 0.0
-            face[F_DPASP, m] = 0.0
-        ca += ds * (c + ce + 0.5 * e * ds) / G
-        cb += ds / G
-        ce += e * ds
-        cum[C_B, m + 1] = cb
-        cum[C_E, m + 1] = ce
-        cum[C_A, m + 1] = ca
-
-
-@njit
-def face_cell_of(s, par):
-    """Index of the face cell containing ``s`` (the last cell for s = l0)."""
-    nx = int(par[NX])
-    ds = par[L0] / (nx - 1)
-    m = int(s / ds)
-    if m < 0:
-        m = 0
-    if m > nx - 2:
-        m = nx - 2
-    return m
-
-
-@njit
-def _partial_cell(s0, s1, h0, par, tx, tf):
-    """(Δ, G, c, e) of the partial cell [s0, s1] evaluated at its midpoint."""
-    d = s1 - s0
-    hdot = par[SV0] + par[SV1] * h0
-    h = h0 + film_shape(0.5 * (s0 + s1), par, tx, tf)
-    G, c, e, dG, dc, de = cell_coefficients(h, hdot, par)
-    return d, G, c, e
-
-
-@njit
-def span_sums(a, b, h0, par, tx, tf, cum):
-    """Flux-form sums over the wetted interval [a, b]: (A, B, E_total) in O(1).
-
-    ``p_b = p_a + A - q_a B`` and the flux leaving at b is ``q_a - E_total``.
-    Cells are: the partial cell [a, s_{ia+1}], the full face cells strictly
-    inside, and the partial cell [s_ib, b]; when a and b share a face cell the
-    single cell [a, b]. Same discrete model as :func:`fdm_pressure`.
-    """
-    nx = int(par[NX])
-    ds = par[L0] / (nx - 1)
-    if b <= a:
-        return 0.0, 0.0, 0.0
-    ia = face_cell_of(a, par)
-    ib = face_cell_of(b, par)
-    if ia == ib:
-        d, G, c, e = _partial_cell(a, b, h0, par, tx, tf)
-        A = d * (c + 0.5 * e * d) / G
-        return A, d / G, e * d
-    s_first = (ia + 1) * ds
-    s_last = ib * ds
-    A = 0.0
-    B = 0.0
-    Ea = 0.0
-    if s_first > a:
-        d1, G1, c1, e1 = _partial_cell(a, s_first, h0, par, tx, tf)
-        A = d1 * (c1 + 0.5 * e1 * d1) / G1
-        B = d1 / G1
-        Ea = e1 * d1
-    j0 = ia + 1
-    j1 = ib
-    # full cells j0 .. j1-1: E_m(rel. to a) = Ea + (CE[m] - CE[j0]) + e_m Δ/2
-    A += cum[C_A, j1] - cum[C_A, j0] + (Ea - cum[C_E, j0]) * (cum[C_B, j1] - cum[C_B, j0])
-    B += cum[C_B, j1] - cum[C_B, j0]
-    E = Ea + cum[C_E, j1] - cum[C_E, j0]
-    if b > s_last:
-        d2, G2, c2, e2 = _partial_cell(s_last, b, h0, par, tx, tf)
-        A += d2 * (c2 + E + 0.5 * e2 * d2) / G2
-        B += d2 / G2
-        E += e2 * d2
-    return A, B, E
-
-
-@njit
-def wetted_nodes(a, b, par):
-    """Node positions of the wetted grid on [a, b] (end points plus interior face nodes)."""
-    nx = int(par[NX])
-    ds = par[L0] / (nx - 1)
-    # same cell split as span_sums: face nodes strictly inside (a, b)
-    i0 = face_cell_of(a, par) + 1
-    i1 = face_cell_of(b, par)
-    if i1 * ds >= b:
-        i1 -= 1
-    n_in = max(i1 - i0 + 1, 0)
-    nodes = np.empty(n_in + 2)
-    nodes[0] = a
-    for k in range(n_in):
-        nodes[k + 1] = (i0 + k) * ds
-    nodes[n_in + 1] = b
-    return nodes
-
-
-@njit
 def grid_cells(nodes, h0, par, tx, tf):
     """Cell arrays (Δ, h, G, c, e, dG, dc, de) on a wetted grid, films at midpoints."""
     n = nodes.shape[0] - 1
@@ -379,44 +229,6 @@ def flux_pressure(cells, p_a, q_a):
         p[m + 1] = p[m] + d * (cells[3, m] + E + 0.5 * e * d - q_a) / cells[2, m]
         E += e * d
     return p
-
-
-@njit
-def wetted_cells(a, b, h0, par, tx, tf, face):
-    """Cell arrays (rows as :func:`grid_cells`) on [a, b], interior cells copied from ``face``.
-
-    Same cells and values as ``grid_cells(wetted_nodes(a, b))`` (the face cells
-    strictly inside are the face grid's own); only the two partial end cells
-    are evaluated. Must follow :func:`face_precompute` at the same ``h0``.
-    """
-    nx = int(par[NX])
-    ds = par[L0] / (nx - 1)
-    ia = face_cell_of(a, par)
-    ib = face_cell_of(b, par)
-    hdot = par[SV0] + par[SV1] * h0
-    if ia == ib:
-        n = 1
-    else:
-        n = (ib - ia - 1) + 1 + (1 if b > ib * ds else 0)
-    out = np.empty((8, n))
-    if ia == ib:
-        _fill_partial(out, 0, a, b, h0, hdot, par, tx, tf)
-        return out
-    _fill_partial(out, 0, a, (ia + 1) * ds, h0, hdot, par, tx, tf)
-    m = 1
-    for j in range(ia + 1, ib):
-        out[0, m] = ds
-        out[1, m] = face[F_H, j]
-        out[2, m] = face[F_G, j]
-        out[3, m] = face[F_C, j]
-        out[4, m] = face[F_E, j]
-        out[5, m] = face[F_DG, j]
-        out[6, m] = face[F_DC, j]
-        out[7, m] = face[F_DE, j]
-        m += 1
-    if b > ib * ds:
-        _fill_partial(out, m, ib * ds, b, h0, hdot, par, tx, tf)
-    return out
 
 
 @njit
