@@ -30,23 +30,24 @@ from .cavitation import (CAVITATION_CODES, HALF_SOMMERFELD, REGIME_EMPTY, REGIME
 from .errors import InputError, check_finite
 from .friction import film_friction
 from .facegrid import face_precompute, face_profile, wetted_cells, wetted_nodes
-from .reynolds import (BC, E_COMP, EBS, ETA, FLOWF, KIND, L0, MU_S, NFACE, NPAR, NX, P_CAV, P_LEAD, P_SAT,
+from .reynolds import (BC, cell_coefficients, E_COMP, EBS, ETA, FLOWF, KIND, L0, MU_S, NFACE, NPAR, NX, P_CAV, P_LEAD, P_SAT,
                        P_TRAIL, RADIUS, REV, SIGMA, SOB, SV0, SV1, TAU0, USPEED, VR, XH0, film_shape,
                        flux_pressure, grid_cells)
 
 MODE_FLOODED, MODE_STARVED, MODE_INLET, MODE_EMPTY = 0, 1, 2, 3
 
 # rows of the scalar result vector of ``evaluate``
-R_W, R_DW, R_A, R_B, R_QA, R_QB, R_PMAX, R_REGIME, R_WOIL, R_WASP, R_DWASP, R_DQ = range(12)
-NRES = 12
+R_W, R_DW, R_A, R_B, R_QA, R_QB, R_PMAX, R_REGIME, R_WOIL, R_WASP, R_DWASP, R_DQ, R_DWA, R_DQA = range(14)
+NRES = 14
 
 
 @njit
 def load_pass(cells, p_lead, q_a, p_clip, clip):
     """Pressure, load, its linearised perturbation and outlet flux on a wetted grid.
 
-    Returns (p, W_oil [N/m], dW_oil/dh0 [N/m²], q_b [m²/s], dq_a/dh0 [m/s]); with
-    ``clip`` pressures below ``p_clip`` count as ``p_clip`` (half-Sommerfeld).
+    Returns (p, W_oil [N/m], dW_oil/dh0 [N/m²], q_b [m²/s], dq_a/dh0 [m/s],
+    B = Σ Δ/G [m·Pa s/m³], ∫_a^b B(a, s) ds); with ``clip`` pressures below
+    ``p_clip`` count as ``p_clip`` (half-Sommerfeld).
     """
     n = cells.shape[1]
     p = flux_pressure(cells, p_lead, q_a)
@@ -70,6 +71,8 @@ def load_pass(cells, p_lead, q_a, p_clip, clip):
     E = 0.0
     dE = 0.0
     pd = 0.0
+    bcum = 0.0
+    ib = 0.0
     for m in range(n):
         d, G, c, e, dG, dc, de = cells[0, m], cells[2, m], cells[3, m], cells[4, m], cells[5, m], cells[6, m], cells[7, m]
         Em = E + 0.5 * e * d
@@ -89,7 +92,10 @@ def load_pass(cells, p_lead, q_a, p_clip, clip):
         pd = pd_next
         E += e * d
         dE += de * d
-    return p, W, dW, q_a - E, dq
+        b_next = bcum + d / G
+        ib += 0.5 * d * (bcum + b_next)
+        bcum = b_next
+    return p, W, dW, q_a - E, dq, Bs, ib
 
 
 @njit
@@ -127,11 +133,18 @@ def evaluate_span(h0, mode, q_target, a_max, par, tx, tf, face, cum, res):
     if regime == REGIME_EMPTY or b <= a:
         nodes = np.empty(0)
         w_oil, dw_oil, q_b, p_max, dq = 0.0, 0.0, q_a, par[P_LEAD], 0.0
+        dqa, dwa = 0.0, 0.0
     else:
         nodes = wetted_nodes(a, b, par)
         cells = wetted_cells(a, b, h0, par, tx, tf, face)
-        p, w_oil, dw_oil, q_b, dq = load_pass(cells, par[P_LEAD], q_a, par[P_CAV], clip)
+        p, w_oil, dw_oil, q_b, dq, bsum, ib = load_pass(cells, par[P_LEAD], q_a, par[P_CAV], clip)
         p_max = p.max()
+        # inlet derivatives at fixed h0 (flux form, continuous limit; the rupture point's
+        # movement drops out at first order): dq_a/da and dW/da
+        g_a, c_a, e_a, _, _, _ = cell_coefficients(h0 + film_shape(a, par, tx, tf),
+                                                   par[SV0] + par[SV1] * h0, par)
+        dqa = (q_a - c_a) / (g_a * bsum) - e_a
+        dwa = (q_a - c_a) / g_a * (b - a) - (e_a + dqa) * ib
         if clip and p_max < par[P_CAV]:
             p_max = par[P_CAV]
     p_dry = dry_trailing_pressure(par) if regime == REGIME_RUPTURE or regime == REGIME_EMPTY else par[P_TRAIL]
@@ -154,6 +167,8 @@ def evaluate_span(h0, mode, q_target, a_max, par, tx, tf, face, cum, res):
     res[R_WASP] = w_asp
     res[R_DWASP] = dw_asp
     res[R_DQ] = dq
+    res[R_DQA] = dqa
+    res[R_DWA] = dwa
     return nodes
 
 
@@ -312,7 +327,7 @@ def _film_result(nodes, h0, par, tx, tf, q_a, regime, b, p=None):
         return FilmResult(x, x, x, 0.0, 0.0, l0, l0, q_a, q_a, par[P_LEAD], _REGIME_NAMES[regime], True)
     cells = grid_cells(nodes, h0, par, tx, tf)
     clip = int(par[BC]) == HALF_SOMMERFELD
-    p_flux, w, _, q_b, _ = load_pass(cells, par[P_LEAD], q_a, par[P_CAV], clip)
+    p_flux, w, _, q_b, _, _, _ = load_pass(cells, par[P_LEAD], q_a, par[P_CAV], clip)
     p = p_flux if p is None else p
     if p is not p_flux:
         pc = np.maximum(p, par[P_CAV]) if clip else p

@@ -31,7 +31,7 @@ import math
 
 from ._jit import njit
 from ._roots import illinois_point, illinois_update
-from .film import MODE_EMPTY, MODE_INLET, MODE_STARVED, R_DQ, R_DW, R_QA, R_W, evaluate, evaluate_span
+from .film import MODE_EMPTY, MODE_INLET, MODE_STARVED, R_DQ, R_DQA, R_DW, R_DWA, R_QA, R_W, evaluate
 
 CONVERGED, MAX_ITER, NO_BRACKET, PINNED_INNER = 0, 1, 2, 3
 _STALL_TOL = 1e-6  # relative residual accepted when the iteration cannot improve further
@@ -214,8 +214,9 @@ def starved_newton(h_guess, a_guess, w_applied, w_ref, q_target, a_max, h_floor,
     Residuals ``R1 = W - W_applied`` and ``R2 = q_a - q_target``. Jacobian:
     ``∂R1/∂h0`` and ``∂R2/∂h0`` from the linearised perturbation at a fixed
     inlet (exact: the rupture point moves at zero first-order cost), ``∂/∂a``
-    by a difference in ``a`` at the same film (re-using the face coefficients,
-    so it costs a fraction of an evaluation). Steps are halved (up to 6 times)
+    from the flux form's closed expressions (:func:`ringpack.film.evaluate_span`:
+    ``dq_a/da = (q_a - c(a))/(G(a) B) - e(a)``, ``dW/da = (q_a - c(a))/G(a) (b - a)
+    - (e(a) + dq_a/da) ∫B ds``, their continuous limits, good to ~1e-4). Steps are halved (up to 6 times)
     until the scaled residual falls. ``a`` stays in [0, a_max].
 
     Returns (h0, a, evaluations, relative load residual, status); status
@@ -228,7 +229,6 @@ def starved_newton(h_guess, a_guess, w_applied, w_ref, q_target, a_max, h_floor,
     h = max(h_guess, h_floor)
     a = min(max(a_guess, 0.0), a_max)
     tol_q = 1e-9 * abs(q_target) + 1e-30
-    da = 1e-7 * a_max
     n = 0
     evaluate(h, MODE_INLET, 0.0, a, par, tx, tf, face, cum, res)
     n += 1
@@ -240,11 +240,8 @@ def starved_newton(h_guess, a_guess, w_applied, w_ref, q_target, a_max, h_floor,
             return h, a, n, abs(r1) / w_ref, CONVERGED
         j11 = res[R_DW] * h
         j21 = res[R_DQ] * h
-        a2 = a + da if a + da <= a_max else a - da
-        w0, q0 = res[R_W], res[R_QA]
-        evaluate_span(h, MODE_INLET, 0.0, a2, par, tx, tf, face, cum, res)
-        j12 = (res[R_W] - w0) / (a2 - a)
-        j22 = (res[R_QA] - q0) / (a2 - a)
+        j12 = res[R_DWA]
+        j22 = res[R_DQA]
         det = j11 * j22 - j12 * j21
         if det == 0.0 or not math.isfinite(det):
             return h, a, n, abs(r1) / w_ref, MAX_ITER
