@@ -14,7 +14,7 @@ Each step (physics.md §6, §10, §11):
 5. process the rings in the order they meet the oil (top ring first when
    oil enters at the top edges, i.e. on the upstroke): the leading edge takes
    up the liner oil it sweeps, the ring solves its force balance with
-   flooded/starved mass conservation (:func:`ringpack.ring.solve_ring`), the
+   flooded/starved mass conservation (:func:`ringpack.packstep.ring_loop`), the
    trailing edge leaves its outlet film on the band it swept.
 
 Every volume moves between named stores, so the budget
@@ -31,12 +31,14 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .errors import InputError, check_finite
+from .errors import ConvergenceError, InputError, check_finite
 from .gas import inter_ring_pressures, pressures_from_inputs
 from .kinematics import piston_position, piston_velocity
-from .liner import inject_triangle, liner_grid, put, take
+from .liner import inject_triangle, liner_grid, put
 from .outputs import PackInputs, PackOutputs, RingOutputs
-from .ring import RingKernel, film_volume, solve_ring
+from .packstep import ring_loop
+from .ring import (O_FASP, O_FOIL, O_HA, O_HB, O_HOUT, O_H0, O_IT, O_PMAX, O_REL, O_STARVED, O_WASP, O_WOIL,
+                   O_XEND, O_XIN, RingKernel, film_volume)
 from .viscosity import Lubricant
 
 _BACKWARD_TOL = 1e-3  # rad: tolerated crank-angle mismatch against the direction of rotation
@@ -75,13 +77,6 @@ class PackState:
                        liner_h=self.liner_h.copy())
 
 
-def _extrapolate(h1: float, h2: float) -> float:
-    """Log-linear extrapolation h1²/h2 of the last two flooded films, within [h1/2, 2 h1]; 0 if unknown."""
-    if h1 <= 0.0 or h2 <= 0.0:
-        return h1 if h1 > 0.0 else 0.0
-    return min(max(h1 * h1 / h2, 0.5 * h1), 2.0 * h1)
-
-
 class PackSimulator:
     """Time-stepping ring-pack simulator; see the module docstring for one step.
 
@@ -95,12 +90,13 @@ class PackSimulator:
         g = model.geometry
         self._R, self._L, self._D = g.crank_radius, g.rod_length, g.bore
         self._circ = math.pi * g.bore
+        self._lube = Lubricant(model.oil.nu40, model.oil.nu100, model.oil.density, model.oil.eta_fixed)
         self._kernels = [RingKernel(r.profile, model) for r in model.rings]
+        self._stack_kernels()
         self._widths = np.array([r.width for r in model.rings])
         self._offsets = np.array([r.offset for r in model.rings])
         self._p_spring = np.array([r.p_spring for r in model.rings])
         self._drops = tuple(r.pressure_drop for r in model.rings[:-1])
-        self._lube = Lubricant(model.oil.nu40, model.oil.nu100, model.oil.density, model.oil.eta_fixed)
         stroke = g.stroke
         y_top = self._offsets[0]
         y_bot = stroke + self._offsets[-1] + self._widths[-1]
@@ -113,6 +109,28 @@ class PackSimulator:
         self.n_rings = len(model.rings)
         self.n_liner_samples = m
         self.reset()
+
+    def _stack_kernels(self) -> None:
+        """Per-ring kernel arrays stacked for :func:`ringpack.packstep.ring_loop`."""
+        ks = self._kernels
+        self._pars = np.stack([k.par for k in ks])
+        ntab = np.array([k.tx.size for k in ks], dtype=np.int64)
+        self._ntab = ntab
+        self._tx2d = np.zeros((len(ks), ntab.max()))
+        self._tf2d = np.zeros((len(ks), ntab.max()))
+        for i, k in enumerate(ks):
+            self._tx2d[i, :k.tx.size] = k.tx
+            self._tf2d[i, :k.tf.size] = k.tf
+        self._faces = np.stack([k.face for k in ks])
+        self._cums = np.stack([k.cum for k in ks])
+        self._ress = np.stack([k.res for k in ks])
+        self._outs = np.stack([k.out for k in ks])
+        self._xh0s = np.array([k.xh0 for k in ks])
+        self._floors = np.array([k.h_floor for k in ks])
+        num = self.model.numerics
+        self._numerics = (num.h0_tol, num.force_rtol, num.max_iterations)
+        oil = self.model.oil
+        self._visc = np.array([oil.eta_fixed, self._lube.C1, self._lube.C2, oil.density])
 
     # ---------------------------------------------------------------- state
     def reset(self) -> None:
@@ -228,59 +246,41 @@ class PackSimulator:
                 v_acc[k] = 0.0
         v_inj = q_inj * dt / self._circ
         inject_triangle(liner, grid.y0, grid.dy, self.quill_height, self.model.quill.width, v_inj)
-        t_top, dt_liner = inputs.T_liner_top, inputs.T_liner_bottom - inputs.T_liner_top
-        stroke, z1 = self.model.geometry.stroke, self._offsets[0]
         h0 = s.h0.copy()
         v_under = s.v_under.copy()
         a_frac = s.a_frac.copy()
         h_flood = s.h_flood.copy()  # last two flooded solutions, for the Newton start
-        sols = [None] * n
-        order = range(n) if direction > 0 else range(n - 1, -1, -1)
-        for k in order:
-            top0, top1 = y_top_old[k], y_top_new[k]
-            bot0, bot1 = top0 + self._widths[k], top1 + self._widths[k]
-            lead0, lead1, trail0, trail1 = (top0, top1, bot0, bot1) if direction > 0 else (bot0, bot1, top0, top1)
-            v_arr = take(liner, grid.y0, grid.dy, lead0, lead1)
-            v_avail = v_acc[k] + v_arr
-            frac = min(max((float(y_top_new[k]) - z1) / stroke, 0.0), 1.0)
-            eta = self._lube.viscosity(t_top + frac * dt_liner)
-            sol = solve_ring(self._kernels[k], h0[k], u, direction, eta, p_above[k], p_below[k],
-                             self._p_spring[k], v_avail, dt, k + 1, theta1, a_frac[k],
-                             _extrapolate(h_flood[0, k], h_flood[1, k]))
-            # starved: the film takes exactly what is available (its flux equals q_target
-            # to the search tolerance); book the available volume so the budget is exact
-            v_taken = v_avail if sol.starved else sol.q_in * dt
-            v_acc[k] = v_avail - v_taken
-            # the film under the ring never goes below empty: it cannot leave more than it holds
-            v_dep = min(max(sol.q_out, 0.0) * dt, max(v_under[k] + v_taken, 0.0))
-            put(liner, grid.y0, grid.dy, trail0, trail1, v_dep)
-            v_under[k] += v_taken - v_dep
-            h0[k] = sol.h0
-            a_frac[k] = sol.a_frac
-            if sol.h_flooded > 0.0:  # a flooded solve was made this step
-                h_flood[1, k], h_flood[0, k] = h_flood[0, k], sol.h_flooded
-            sols[k] = sol
-        return self._commit(s, sols, theta1, omega, dt, v, direction, h0, v_acc, v_under, a_frac,
+        h0_tol, rtol, max_iter = self._numerics
+        failed = ring_loop(direction, u, dt, y_top_old, y_top_new, self._widths, self._xh0s, self._p_spring,
+                           np.asarray(p_above, dtype=float), np.asarray(p_below, dtype=float),
+                           inputs.T_liner_top, inputs.T_liner_bottom - inputs.T_liner_top, self._offsets[0],
+                           self.model.geometry.stroke, self._visc, liner, grid.y0, grid.dy, v_acc, v_under, h0,
+                           a_frac, h_flood, self._floors, h0_tol, rtol, max_iter, self._pars, self._tx2d,
+                           self._tf2d, self._ntab, self._faces, self._cums, self._ress, self._outs)
+        if failed >= 0:
+            out = self._outs[failed]
+            raise ConvergenceError("ring force balance did not converge", ring=failed + 1, crank_angle=theta1,
+                                   residual=out[O_REL], iterations=int(out[O_IT]))
+        return self._commit(s, theta1, dt, v, direction, h0, v_acc, v_under, a_frac,
                             h_flood, y_top_new, liner, v_cons, v_drain, v_inj)
 
-    def _commit(self, s, sols, theta1, omega, dt, v, direction, h0, v_acc, v_under, a_frac, h_flood,
+    def _commit(self, s, theta1, dt, v, direction, h0, v_acc, v_under, a_frac, h_flood,
                 y_top, liner, v_cons, v_drain, v_inj) -> PackOutputs:
         circ = self._circ
         ring_out = []
         f_total = 0.0
         p_total = 0.0
-        for k, sol in enumerate(sols):
-            f_oil, f_asp = sol.F_oil * circ, sol.F_asp * circ
+        for k, out in enumerate(self._outs):
+            f_oil, f_asp = out[O_FOIL] * circ, out[O_FASP] * circ
             f = f_oil + f_asp
             power = abs(f * v)
             f_total += f
             p_total += power
             ring_out.append(RingOutputs(
-                h_min=sol.h0, h_inlet=sol.h_inlet, h_cav=sol.h_cav, h_out=sol.h_out, x_inlet=sol.x_inlet,
-                x_cav=sol.x_cav, p_max=sol.p_max, W_oil=sol.W_oil, W_asp=sol.W_asp, F_fric_oil=f_oil,
-                F_fric_asp=f_asp, F_fric=f, P_fric=power, V_acc=v_acc[k] * circ,
-                starved=1.0 if sol.starved else 0.0, iterations=float(sol.iterations),
-                residual=sol.residual))
+                h_min=out[O_H0], h_inlet=out[O_HA], h_cav=out[O_HB], h_out=out[O_HOUT], x_inlet=out[O_XIN],
+                x_cav=out[O_XEND], p_max=out[O_PMAX], W_oil=out[O_WOIL], W_asp=out[O_WASP], F_fric_oil=f_oil,
+                F_fric_asp=f_asp, F_fric=f, P_fric=power, V_acc=v_acc[k] * circ, starved=out[O_STARVED],
+                iterations=out[O_IT], residual=out[O_REL]))
         self._state = PackState(s.step + 1, s.time + dt, theta1, direction, True, h0, v_acc, v_under, a_frac,
                                 h_flood, y_top, liner, v_cons, v_drain, s.v_injected + v_inj, s.v_initial,
                                 s.e_fric + p_total * dt, tuple(ring_out))

@@ -30,13 +30,10 @@ is a :class:`~ringpack.errors.ConvergenceError`.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from ._jit import njit
 from .cavitation import CAVITATION_CODES, REGIME_EMPTY
-from .errors import ConvergenceError
 from .film import (MODE_FLOODED, R_A, R_B, R_PMAX, R_QA, R_QB, R_REGIME, R_WASP,
                    R_WOIL, make_par, work_arrays)
 from .forcebalance import (CONVERGED, MAX_ITER, NO_BRACKET, PINNED_INNER, empty_film_equilibrium, equilibrium,
@@ -45,35 +42,6 @@ from .flowfactors import expected_gap
 from .friction import ring_friction
 from .reynolds import (E_COMP, EBS, ETA, FLOWF, P_CAV, P_LEAD, P_TRAIL, REV, SIGMA, SV0, SV1, USPEED,
                        film_shape)
-
-
-@dataclass(frozen=True)
-class RingSolution:
-    """Result of one ring step (flow frame quantities converted to the ring frame).
-
-    Lengths [m], pressures [Pa], loads [N/m], forces per unit circumference
-    positive toward TDC [N/m], fluxes [m²/s], volumes per unit circumference [m³/m].
-    """
-
-    h0: float
-    x_inlet: float
-    x_cav: float
-    h_inlet: float
-    h_cav: float
-    h_out: float
-    q_in: float
-    q_out: float
-    p_max: float
-    W_oil: float
-    W_asp: float
-    F_oil: float
-    F_asp: float
-    starved: bool
-    regime: int
-    iterations: int
-    residual: float
-    h_flooded: float
-    a_frac: float
 
 
 def film_floor(sigma: float) -> float:
@@ -107,68 +75,30 @@ class RingKernel:
         self.out = np.empty(N_OUT)
 
 
-def solve_ring(kern: RingKernel, h_prev: float, sliding_speed: float, direction: float, eta: float,
-               p_above: float, p_below: float, p_spring: float, v_avail: float, dt: float,
-               ring_no: int, crank_angle: float, a_guess: float = 0.0,
-               h_flooded_guess: float = 0.0) -> RingSolution:
-    """Force balance and mass conservation of one ring over one step.
-
-    Parameters
-    ----------
-    kern : RingKernel
-    h_prev : float
-        Minimum film at the start of the step (squeeze term). [m]
-    sliding_speed : float
-        U = -v at the end of the step. [m/s]
-    direction : float
-        +1 if oil enters at the top edge, -1 at the bottom edge (used when U = 0). [-]
-    eta : float
-        Viscosity at the ring. [Pa s]
-    p_above, p_below : float
-        Gas pressure above and below the ring; the groove behind it sees p_above. [Pa]
-    p_spring : float
-        Elastic spring pressure. [Pa]
-    v_avail : float
-        Oil available in front of the ring for this step (accumulated + swept). [m³/m]
-    dt : float
-        Step. [s]
-    ring_no : int
-        Ring number (1 = top), for error messages.
-    crank_angle : float
-        End-of-step crank angle, for error messages. [rad]
-    a_guess : float
-        Inlet position of the last starved step as a fraction of the distance
-        from the leading edge to the minimum film; 0 if none. [-]
-    h_flooded_guess : float
-        Starting film for the flooded force balance (e.g. extrapolated from the
-        last flooded solutions); 0 uses ``h_prev``. [m]
-    """
-    out = kern.out
-    status = _solve_kernel(h_prev, sliding_speed, direction, eta, p_above, p_below, p_spring, v_avail, dt,
-                           a_guess, h_flooded_guess, kern.width, kern.xh0, kern.h_floor, kern.h0_tol, kern.rtol,
-                           kern.max_iter, kern.par, kern.tx, kern.tf, kern.face, kern.cum, kern.res, out)
-    if status != CONVERGED:
-        raise ConvergenceError("ring force balance did not converge", ring=ring_no,
-                               crank_angle=crank_angle, residual=out[O_REL], iterations=int(out[O_IT]))
-    return RingSolution(
-        h0=out[O_H0], x_inlet=out[O_XIN], x_cav=out[O_XEND], h_inlet=out[O_HA], h_cav=out[O_HB],
-        h_out=out[O_HOUT], q_in=out[O_QA], q_out=out[O_QB], p_max=out[O_PMAX], W_oil=out[O_WOIL],
-        W_asp=out[O_WASP], F_oil=out[O_FOIL], F_asp=out[O_FASP], starved=out[O_STARVED] > 0.5,
-        regime=int(out[O_REGIME]), iterations=int(out[O_IT]), residual=out[O_REL], h_flooded=out[O_HFLOOD],
-        a_frac=out[O_AFRAC])
-
-
 (O_H0, O_XIN, O_XEND, O_HA, O_HB, O_HOUT, O_QA, O_QB, O_PMAX, O_WOIL, O_WASP, O_FOIL, O_FASP, O_STARVED,
  O_REGIME, O_IT, O_REL, O_HFLOOD, O_AFRAC) = range(19)
 N_OUT = 19
 
 
 @njit
-def _solve_kernel(h_prev, sliding_speed, direction, eta, p_above, p_below, p_spring, v_avail, dt, a_guess,
+def solve_ring_kernel(h_prev, sliding_speed, direction, eta, p_above, p_below, p_spring, v_avail, dt, a_guess,
                   h_flooded_guess, l0, xh0, h_floor, h0_tol, rtol, max_iter, par, tx, tf, face, cum, res, out):
-    """The body of :func:`solve_ring` (one compiled call per ring step); fills ``out`` (rows O_*).
+    """Force balance and mass conservation of one ring over one step; fills ``out`` (rows O_*).
 
-    Returns the force-balance status (CONVERGED, or the failure the caller raises).
+    Parameters (SI): ``h_prev`` film at the start of the step (squeeze term) [m];
+    ``sliding_speed`` U = -v at the end of the step [m/s]; ``direction`` +1 if oil
+    enters at the top edge, -1 at the bottom edge (used when U = 0); ``eta`` [Pa s];
+    ``p_above``, ``p_below`` gas pressures, the groove behind the ring sees
+    p_above [Pa]; ``p_spring`` [Pa]; ``v_avail`` oil in front of the ring for this
+    step (accumulated + swept) [m³/m]; ``dt`` [s]; ``a_guess`` last starved inlet
+    as a fraction of the distance to the minimum film (0: none); ``h_flooded_guess``
+    start of the flooded Newton (0: ``h_prev``) [m]; ``l0``, ``xh0`` ring width [m]
+    and minimum position [-]; then the numerics and the ring's kernel arrays
+    (:class:`RingKernel`).
+
+    Returns the force-balance status: CONVERGED, or the failure the caller
+    raises as :class:`~ringpack.errors.ConvergenceError` (``out[O_REL]``,
+    ``out[O_IT]`` hold the residual and iterations).
     """
     rev = direction < 0.0
     par[REV] = 1.0 if rev else 0.0

@@ -1,0 +1,78 @@
+"""The pack's inner loop over its rings, compiled: sweep, solve, book, deposit.
+
+One call per pack step (:meth:`ringpack.pack.PackSimulator.step`); the rings are
+processed in the order they meet the oil (top ring first when oil enters at the
+top edges). Per ring (physics.md §6, §10): the leading edge takes up the liner
+oil it sweeps (:func:`ringpack.liner.take`), the ring solves its force balance
+with flooded/starved mass conservation (:func:`ringpack.ring.solve_ring_kernel`),
+the volumes are booked, and the trailing edge leaves its outlet film on the band
+it swept (:func:`ringpack.liner.put`). The caller passes copies of the state
+arrays and commits them only when every ring has converged.
+"""
+from __future__ import annotations
+
+from ._jit import njit
+from .forcebalance import CONVERGED
+from .liner import put, take
+from .ring import O_AFRAC, O_H0, O_HFLOOD, O_QA, O_QB, O_STARVED, solve_ring_kernel
+from .viscosity import walther_dynamic
+
+
+@njit
+def extrapolate(h1, h2):
+    """Log-linear extrapolation h1²/h2 of the last two flooded films, within [h1/2, 2 h1]; 0 if unknown."""
+    if h1 <= 0.0 or h2 <= 0.0:
+        return h1 if h1 > 0.0 else 0.0
+    return min(max(h1 * h1 / h2, 0.5 * h1), 2.0 * h1)
+
+
+@njit
+def ring_loop(direction, u, dt, y_top_old, y_top_new, widths, xh0s, p_spring, p_above, p_below,
+              t_top, dt_liner, z1, stroke, visc, liner, y0, dy, v_acc, v_under, h0, a_frac, h_flood,
+              h_floors, h0_tol, rtol, max_iter, pars, tx2d, tf2d, ntab, faces, cums, ress, outs):
+    """Step every ring of the pack; returns the index of a ring that failed, or -1.
+
+    ``visc`` = (eta_fixed, C1, C2, density): a fixed viscosity if eta_fixed > 0,
+    else Walther at the liner temperature of the ring, linear in the ring's
+    travel between ``t_top`` and ``t_top + dt_liner``. Arrays ``liner``,
+    ``v_acc``, ``v_under``, ``h0``, ``a_frac``, ``h_flood`` and ``outs`` are
+    updated in place; row k of ``outs`` holds ring k's solution (``ring.O_*``).
+    """
+    n = widths.shape[0]
+    for i in range(n):
+        k = i if direction > 0 else n - 1 - i
+        top0 = y_top_old[k]
+        top1 = y_top_new[k]
+        bot0 = top0 + widths[k]
+        bot1 = top1 + widths[k]
+        if direction > 0:
+            lead0, lead1, trail0, trail1 = top0, top1, bot0, bot1
+        else:
+            lead0, lead1, trail0, trail1 = bot0, bot1, top0, top1
+        v_avail = v_acc[k] + take(liner, y0, dy, lead0, lead1)
+        if visc[0] > 0.0:
+            eta = visc[0]
+        else:
+            frac = min(max((top1 - z1) / stroke, 0.0), 1.0)
+            eta = walther_dynamic(t_top + frac * dt_liner, visc[1], visc[2], visc[3])
+        out = outs[k]
+        status = solve_ring_kernel(h0[k], u, direction, eta, p_above[k], p_below[k], p_spring[k], v_avail,
+                                   dt, a_frac[k], extrapolate(h_flood[0, k], h_flood[1, k]), widths[k],
+                                   xh0s[k], h_floors[k], h0_tol, rtol, max_iter, pars[k],
+                                   tx2d[k, :ntab[k]], tf2d[k, :ntab[k]], faces[k], cums[k], ress[k], out)
+        if status != CONVERGED:
+            return k
+        # starved: the film takes exactly what is available (its flux equals q_target to the
+        # search tolerance); book the available volume so the budget is exact
+        v_taken = v_avail if out[O_STARVED] > 0.5 else out[O_QA] * dt
+        v_acc[k] = v_avail - v_taken
+        # the film under the ring never goes below empty: it cannot leave more than it holds
+        v_dep = min(max(out[O_QB], 0.0) * dt, max(v_under[k] + v_taken, 0.0))
+        put(liner, y0, dy, trail0, trail1, v_dep)
+        v_under[k] += v_taken - v_dep
+        h0[k] = out[O_H0]
+        a_frac[k] = out[O_AFRAC]
+        if out[O_HFLOOD] > 0.0:  # a flooded solve was made this step: shift the history
+            h_flood[1, k] = h_flood[0, k]
+            h_flood[0, k] = out[O_HFLOOD]
+    return -1
