@@ -101,7 +101,7 @@ def face_cell_of(s, par):
     return m
 
 
-@njit
+@njit(inline="always")
 def _partial_cell(s0, s1, h0, par, tx, tf):
     """(Δ, G, c, e) of the partial cell [s0, s1] evaluated at its midpoint."""
     d = s1 - s0

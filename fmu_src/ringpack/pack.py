@@ -271,16 +271,16 @@ class PackSimulator:
         f_total = 0.0
         p_total = 0.0
         for k, out in enumerate(self._outs):
-            f_oil, f_asp = out[O_FOIL] * circ, out[O_FASP] * circ
+            f_oil, f_asp = float(out[O_FOIL]) * circ, float(out[O_FASP]) * circ
             f = f_oil + f_asp
             power = abs(f * v)
             f_total += f
             p_total += power
-            ring_out.append(RingOutputs(
-                h_min=out[O_H0], h_inlet=out[O_HA], h_cav=out[O_HB], h_out=out[O_HOUT], x_inlet=out[O_XIN],
-                x_cav=out[O_XEND], p_max=out[O_PMAX], W_oil=out[O_WOIL], W_asp=out[O_WASP], F_fric_oil=f_oil,
-                F_fric_asp=f_asp, F_fric=f, P_fric=power, V_acc=v_acc[k] * circ, starved=out[O_STARVED],
-                iterations=out[O_IT], residual=out[O_REL]))
+            o = out.tolist()
+            # positional, in RING_OUTPUTS order (h_min ... residual)
+            ring_out.append(RingOutputs(o[O_H0], o[O_HA], o[O_HB], o[O_HOUT], o[O_XIN], o[O_XEND], o[O_PMAX],
+                                        o[O_WOIL], o[O_WASP], f_oil, f_asp, f, power, float(v_acc[k]) * circ,
+                                        o[O_STARVED], o[O_IT], o[O_REL]))
         self._state = PackState(s.step + 1, s.time + dt, theta1, direction, True, h0, v_acc, v_under, a_frac,
                                 h_flood, y_top, liner, v_cons, v_drain, s.v_injected + v_inj, s.v_initial,
                                 s.e_fric + p_total * dt, tuple(ring_out))

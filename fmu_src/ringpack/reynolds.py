@@ -71,7 +71,7 @@ _H_GAP_EXACT = 8.0     # flowfactors.expected_gap returns H exactly above this
 _H_CONTACT_ZERO = 6.0   # p_asp(H > 6) < 1e-3 Pa (F52(6) ~ 4e-11): below any force tolerance
 
 
-@njit
+@njit(inline="always")
 def film_shape(s, par, tx, tf):
     """Profile height f at flow-frame position ``s`` [m] (ring frame x = s or l0 - s)."""
     l0 = par[L0]
@@ -141,7 +141,7 @@ def cell_coefficients(h, hdot, par):
     return G, c, e, dG, dc, de
 
 
-@njit
+@njit(inline="always")
 def couette_flux(h, par):
     """Couette flux ``u (h̄T + σ Vr φs)/2`` at film ``h`` [m²/s]."""
     sigma = par[SIGMA]

@@ -12,11 +12,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from operator import attrgetter
 
 import numpy as np
 
 from .errors import InputError, check_finite
 from .outputs import PACK_OUTPUTS, RING_OUTPUTS, PackInputs
+
+astuple = attrgetter(*(name for name, _, _ in RING_OUTPUTS))  # RingOutputs -> its values in RING_OUTPUTS order
 from .pack import PackSimulator
 
 
@@ -110,16 +113,17 @@ def simulate(model, cycles, rpm, pressure=None, step_deg=0.5, p_scav=None, T_lin
     v_inj = injection_volumes(theta0, theta1, model.quill) if inject else np.zeros(n)
     sim = PackSimulator(model)
     nr, m = sim.n_rings, sim.n_liner_samples
-    ring = {name: np.empty((n, nr)) for name, _, _ in RING_OUTPUTS}
-    pack = {name: np.empty(n) for name, _, _ in PACK_OUTPUTS}
+    ring_names = [name for name, _, _ in RING_OUTPUTS]
+    pack_names = [name for name, _, _ in PACK_OUTPUTS]
+    ring_rows = np.empty((n, nr, len(ring_names)))
+    pack_rows = np.empty((n, len(pack_names)))
     liner_h = np.empty((n, m))
     for i in range(n):
         p_cyl = p_scav if pressure is None else float(pressure(theta0[i]))
         out = sim.step(PackInputs(theta0[i], omega, p_cyl, p_scav, t_top, t_bot, v_inj[i] / dt), dt)
-        for k, r in enumerate(out.rings):
-            for name in ring:
-                ring[name][i, k] = getattr(r, name)
-        for name in pack:
-            pack[name][i] = getattr(out, name)
+        ring_rows[i] = [astuple(r) for r in out.rings]
+        pack_rows[i] = [getattr(out, name) for name in pack_names]
         liner_h[i] = out.liner_h
+    ring = {name: ring_rows[:, :, j].copy() for j, name in enumerate(ring_names)}
+    pack = {name: pack_rows[:, j].copy() for j, name in enumerate(pack_names)}
     return SimulationResult(theta1 / omega, theta1, ring, pack, sim.liner_sample_heights.copy(), liner_h)
