@@ -102,12 +102,12 @@ def load_pass(cells, p_lead, q_a, p_clip, clip):
 def evaluate(h0, mode, q_target, a_max, par, tx, tf, face, cum, res):
     """Film solution at ``h0`` [m]: :func:`face_precompute` then :func:`evaluate_span`."""
     face_precompute(h0, par, tx, tf, face, cum)
-    return evaluate_span(h0, mode, q_target, a_max, par, tx, tf, face, cum, res)
+    evaluate_span(h0, mode, q_target, a_max, par, tx, tf, face, cum, res)
 
 
 @njit
 def evaluate_span(h0, mode, q_target, a_max, par, tx, tf, face, cum, res):
-    """Film solution at ``h0`` [m]; fills ``res`` (rows R_*) and returns the wetted nodes.
+    """Film solution at ``h0`` [m]; fills ``res`` (rows R_*).
 
     ``mode`` MODE_FLOODED (inlet at the leading edge), MODE_STARVED (inlet
     moved inward so that the inlet flux equals ``q_target`` [m²/s]; the
@@ -131,11 +131,9 @@ def evaluate_span(h0, mode, q_target, a_max, par, tx, tf, face, cum, res):
         b, q_a, regime = solve_span(h0, a, par, tx, tf, face, cum)
     clip = int(par[BC]) == HALF_SOMMERFELD
     if regime == REGIME_EMPTY or b <= a:
-        nodes = np.empty(0)
         w_oil, dw_oil, q_b, p_max, dq = 0.0, 0.0, q_a, par[P_LEAD], 0.0
         dqa, dwa = 0.0, 0.0
     else:
-        nodes = wetted_nodes(a, b, par)
         cells = wetted_cells(a, b, h0, par, tx, tf, face)
         p, w_oil, dw_oil, q_b, dq, bsum, ib = load_pass(cells, par[P_LEAD], q_a, par[P_CAV], clip)
         p_max = p.max()
@@ -169,7 +167,6 @@ def evaluate_span(h0, mode, q_target, a_max, par, tx, tf, face, cum, res):
     res[R_DQ] = dq
     res[R_DQA] = dqa
     res[R_DWA] = dwa
-    return nodes
 
 
 def make_par(profile, sliding_speed, viscosity, p_lead, p_trail, p_cav, p_sat, cavitation, nx,
@@ -309,8 +306,10 @@ def solve_film(profile, h0, sliding_speed, viscosity, p_lead=0.0, p_trail=0.0,
                            cavitation, nx, squeeze_v0=squeeze_velocity, sigma=sigma,
                            variance_ratio=variance_ratio, flow_factors=flow_factors)
     face, cum, res = work_arrays(int(nx), par, tx, tf)
-    nodes = evaluate(h0, MODE_FLOODED, 0.0, 0.0, par, tx, tf, face, cum, res)
+    evaluate(h0, MODE_FLOODED, 0.0, 0.0, par, tx, tf, face, cum, res)
     regime = int(res[R_REGIME])
+    empty = regime == REGIME_EMPTY or res[R_B] <= res[R_A]
+    nodes = np.empty(0) if empty else wetted_nodes(res[R_A], res[R_B], par)
     if method not in ("flux", "fdm"):
         raise InputError(f"method = {method!r} is not 'flux' or 'fdm'")
     if method == "fdm" and nodes.size:
