@@ -61,6 +61,7 @@ class PackState:
     v_under: np.ndarray
     a_frac: np.ndarray
     h_flood: np.ndarray
+    prev: np.ndarray
     y_top: np.ndarray
     liner_h: np.ndarray
     v_consumed: float
@@ -73,7 +74,8 @@ class PackState:
     def copy(self) -> "PackState":
         """Deep copy (arrays copied)."""
         return replace(self, h0=self.h0.copy(), v_acc=self.v_acc.copy(), v_under=self.v_under.copy(),
-                       a_frac=self.a_frac.copy(), h_flood=self.h_flood.copy(), y_top=self.y_top.copy(),
+                       a_frac=self.a_frac.copy(), h_flood=self.h_flood.copy(), prev=self.prev.copy(),
+                       y_top=self.y_top.copy(),
                        liner_h=self.liner_h.copy())
 
 
@@ -142,7 +144,8 @@ class PackSimulator:
         liner = np.full(self.grid.n, h_init)
         v0 = self.grid.volume(liner) + float(v_under.sum())
         self._state = PackState(0, 0.0, 0.0, 1.0, False, h0, np.zeros(self.n_rings), v_under,
-                                np.zeros(self.n_rings), np.zeros((2, self.n_rings)), self._offsets.copy(),
+                                np.zeros(self.n_rings), np.zeros((2, self.n_rings)), np.zeros((2, self.n_rings)),
+                                self._offsets.copy(),
                                 liner, 0.0, 0.0, 0.0, v0, 0.0, ())
 
     def get_state(self) -> PackState:
@@ -163,7 +166,7 @@ class PackSimulator:
                             s.v_drained, s.v_injected, s.v_initial, s.e_fric])
         rings = (np.array([[getattr(r, f) for f in RingOutputs.__dataclass_fields__] for r in s.last_ring_outputs])
                  if s.last_ring_outputs else np.zeros((0, len(RingOutputs.__dataclass_fields__))))
-        np.savez(buf, scalars=scalars, h0=s.h0, v_acc=s.v_acc, v_under=s.v_under, a_frac=s.a_frac, h_flood=s.h_flood,
+        np.savez(buf, scalars=scalars, h0=s.h0, v_acc=s.v_acc, v_under=s.v_under, a_frac=s.a_frac, h_flood=s.h_flood, prev=s.prev,
                  y_top=s.y_top,
                  liner_h=s.liner_h, rings=rings)
         return buf.getvalue()
@@ -175,7 +178,7 @@ class PackSimulator:
             sc = z["scalars"]
             rings = tuple(RingOutputs(*map(float, row)) for row in z["rings"])
             state = PackState(int(sc[0]), float(sc[1]), float(sc[2]), float(sc[3]), bool(sc[4]),
-                              z["h0"], z["v_acc"], z["v_under"], z["a_frac"], z["h_flood"],
+                              z["h0"], z["v_acc"], z["v_under"], z["a_frac"], z["h_flood"], z["prev"],
                               z["y_top"], z["liner_h"],
                               float(sc[5]), float(sc[6]), float(sc[7]), float(sc[8]), float(sc[9]), rings)
         except Exception as exc:  # noqa: BLE001 - any corruption is reported the same way
@@ -250,21 +253,26 @@ class PackSimulator:
         v_under = s.v_under.copy()
         a_frac = s.a_frac.copy()
         h_flood = s.h_flood.copy()  # last two flooded solutions, for the Newton start
+        prev = s.prev.copy()        # the previous step's film and inlet, likewise
+        if s.started and direction != s.direction:
+            # the inlet positions were measured from the former leading edges: start afresh
+            a_frac[:] = 0.0
+            prev[:] = 0.0
         h0_tol, rtol, max_iter = self._numerics
         failed = ring_loop(direction, u, dt, y_top_old, y_top_new, self._widths, self._xh0s, self._p_spring,
                            np.asarray(p_above, dtype=float), np.asarray(p_below, dtype=float),
                            inputs.T_liner_top, inputs.T_liner_bottom - inputs.T_liner_top, self._offsets[0],
                            self.model.geometry.stroke, self._visc, liner, grid.y0, grid.dy, v_acc, v_under, h0,
-                           a_frac, h_flood, self._floors, h0_tol, rtol, max_iter, self._pars, self._tx2d,
+                           a_frac, h_flood, prev, self._floors, h0_tol, rtol, max_iter, self._pars, self._tx2d,
                            self._tf2d, self._ntab, self._faces, self._cums, self._ress, self._outs)
         if failed >= 0:
             out = self._outs[failed]
             raise ConvergenceError("ring force balance did not converge", ring=failed + 1, crank_angle=theta1,
                                    residual=out[O_REL], iterations=int(out[O_IT]))
         return self._commit(s, theta1, dt, v, direction, h0, v_acc, v_under, a_frac,
-                            h_flood, y_top_new, liner, v_cons, v_drain, v_inj)
+                            h_flood, prev, y_top_new, liner, v_cons, v_drain, v_inj)
 
-    def _commit(self, s, theta1, dt, v, direction, h0, v_acc, v_under, a_frac, h_flood,
+    def _commit(self, s, theta1, dt, v, direction, h0, v_acc, v_under, a_frac, h_flood, prev,
                 y_top, liner, v_cons, v_drain, v_inj) -> PackOutputs:
         circ = self._circ
         ring_out = []
@@ -282,7 +290,7 @@ class PackSimulator:
                                         o[O_WOIL], o[O_WASP], f_oil, f_asp, f, power, float(v_acc[k]) * circ,
                                         o[O_STARVED], o[O_IT], o[O_REL]))
         self._state = PackState(s.step + 1, s.time + dt, theta1, direction, True, h0, v_acc, v_under, a_frac,
-                                h_flood, y_top, liner, v_cons, v_drain, s.v_injected + v_inj, s.v_initial,
+                                h_flood, prev, y_top, liner, v_cons, v_drain, s.v_injected + v_inj, s.v_initial,
                                 s.e_fric + p_total * dt, tuple(ring_out))
         return self._outputs(self._state, f_total, p_total)
 

@@ -28,15 +28,16 @@ def extrapolate(h1, h2):
 
 @njit
 def ring_loop(direction, u, dt, y_top_old, y_top_new, widths, xh0s, p_spring, p_above, p_below,
-              t_top, dt_liner, z1, stroke, visc, liner, y0, dy, v_acc, v_under, h0, a_frac, h_flood,
+              t_top, dt_liner, z1, stroke, visc, liner, y0, dy, v_acc, v_under, h0, a_frac, h_flood, prev,
               h_floors, h0_tol, rtol, max_iter, pars, tx2d, tf2d, ntab, faces, cums, ress, outs):
     """Step every ring of the pack; returns the index of a ring that failed, or -1.
 
     ``visc`` = (eta_fixed, C1, C2, density): a fixed viscosity if eta_fixed > 0,
     else Walther at the liner temperature of the ring, linear in the ring's
     travel between ``t_top`` and ``t_top + dt_liner``. Arrays ``liner``,
-    ``v_acc``, ``v_under``, ``h0``, ``a_frac``, ``h_flood`` and ``outs`` are
-    updated in place; row k of ``outs`` holds ring k's solution (``ring.O_*``).
+    ``v_acc``, ``v_under``, ``h0``, ``a_frac``, ``h_flood``, ``prev`` (the
+    previous step's film and inlet, for the extrapolated Newton start) and
+    ``outs`` are updated in place; row k of ``outs`` holds ring k's solution (``ring.O_*``).
     """
     n = widths.shape[0]
     for i in range(n):
@@ -56,8 +57,16 @@ def ring_loop(direction, u, dt, y_top_old, y_top_new, widths, xh0s, p_spring, p_
             frac = min(max((top1 - z1) / stroke, 0.0), 1.0)
             eta = walther_dynamic(t_top + frac * dt_liner, visc[1], visc[2], visc[3])
         out = outs[k]
+        # Newton starts extrapolated from the last two steps when both were starved
+        a_start = a_frac[k]
+        h_starved = 0.0
+        if a_start > 0.0 and prev[1, k] > 0.0:
+            a_start = min(max(2.0 * a_start - prev[1, k], 1e-6), 1.0 - 1e-6)
+            h_starved = extrapolate(h0[k], prev[0, k])
+        prev[0, k] = h0[k]
+        prev[1, k] = a_frac[k]
         status = solve_ring_kernel(h0[k], u, direction, eta, p_above[k], p_below[k], p_spring[k], v_avail,
-                                   dt, a_frac[k], extrapolate(h_flood[0, k], h_flood[1, k]), widths[k],
+                                   dt, a_start, extrapolate(h_flood[0, k], h_flood[1, k]), h_starved, widths[k],
                                    xh0s[k], h_floors[k], h0_tol, rtol, max_iter, pars[k],
                                    tx2d[k, :ntab[k]], tf2d[k, :ntab[k]], faces[k], cums[k], ress[k], out)
         if status != CONVERGED:

@@ -82,7 +82,7 @@ N_OUT = 19
 
 @njit
 def solve_ring_kernel(h_prev, sliding_speed, direction, eta, p_above, p_below, p_spring, v_avail, dt, a_guess,
-                  h_flooded_guess, l0, xh0, h_floor, h0_tol, rtol, max_iter, par, tx, tf, face, cum, res, out):
+                  h_flooded_guess, h_starved_guess, l0, xh0, h_floor, h0_tol, rtol, max_iter, par, tx, tf, face, cum, res, out):
     """Force balance and mass conservation of one ring over one step; fills ``out`` (rows O_*).
 
     Parameters (SI): ``h_prev`` film at the start of the step (squeeze term) [m];
@@ -92,7 +92,7 @@ def solve_ring_kernel(h_prev, sliding_speed, direction, eta, p_above, p_below, p
     p_above [Pa]; ``p_spring`` [Pa]; ``v_avail`` oil in front of the ring for this
     step (accumulated + swept) [m³/m]; ``dt`` [s]; ``a_guess`` last starved inlet
     as a fraction of the distance to the minimum film (0: none); ``h_flooded_guess``
-    start of the flooded Newton (0: ``h_prev``) [m]; ``l0``, ``xh0`` ring width [m]
+    and ``h_starved_guess`` starts of the flooded and starved Newton (0: ``h_prev``) [m]; ``l0``, ``xh0`` ring width [m]
     and minimum position [-]; then the numerics and the ring's kernel arrays
     (:class:`RingKernel`).
 
@@ -128,7 +128,8 @@ def solve_ring_kernel(h_prev, sliding_speed, direction, eta, p_above, p_below, p
         # starved last step: try the joint (h0, a) Newton first; the flooded solve is only
         # needed if the inlet wants to return to the leading edge
         q_target = v_avail / dt
-        h0, a_new, it, rel, status = starved_newton(h_prev, a_guess * a_max, w_applied, w_ref, q_target,
+        h_start = h_starved_guess if h_starved_guess > 0.0 else h_prev
+        h0, a_new, it, rel, status = starved_newton(h_start, a_guess * a_max, w_applied, w_ref, q_target,
                                                      a_max, h_floor, rtol, max_iter, par, tx, tf, face, cum, res)
         if status == CONVERGED and 0.0 < a_new < a_max:
             starved = True
