@@ -121,6 +121,44 @@ def _hermite_exp(H, y, m):
 
 
 @njit
+def _hermite_exp_slope(H, y, m):
+    """(exp(Y), exp(Y) dY/dH) of the cubic Hermite interpolant Y of (y, m) — value and slope at once."""
+    if not H_TABLE_MIN <= H <= H_TABLE_MAX:
+        if H > H_TABLE_MAX:
+            return 0.0, 0.0
+        if H < H_TABLE_MIN:
+            v = math.exp(y[0] + m[0] * (H - H_TABLE_MIN))
+            return v, v * m[0]
+        return math.nan, math.nan
+    u = (H - H_TABLE_MIN) / H_TABLE_STEP
+    i = int(math.floor(u))
+    if i > y.size - 2:
+        i = y.size - 2
+    t = u - i
+    s = 1.0 - t
+    value = ((1.0 + 2.0 * t) * s * s * y[i] + t * s * s * H_TABLE_STEP * m[i]
+             + t * t * (3.0 - 2.0 * t) * y[i + 1] - t * t * s * H_TABLE_STEP * m[i + 1])
+    # d/dt of the Hermite basis, divided by the step: dY/dH
+    slope = (6.0 * t * (t - 1.0) * (y[i] - y[i + 1]) / H_TABLE_STEP
+             + (1.0 - 4.0 * t + 3.0 * t * t) * m[i] + t * (3.0 * t - 2.0) * m[i + 1])
+    v = math.exp(value)
+    return v, v * slope
+
+
+@njit
+def asperity_pressure_slope(H, E_composite, eta_beta_sigma, sigma_over_beta):
+    """(p_asp [Pa], dp_asp/dH [Pa]) from one table evaluation.
+
+    The slope is the exact derivative of the interpolated K E' F_{5/2} that
+    :func:`asperity_pressure` returns (it agrees with ``dasperity_pressure_dH``,
+    i.e. -(5/2) K E' F_{3/2}, to the table accuracy).
+    """
+    f, df = _hermite_exp_slope(H, _LN_F52, _DLN_F52)
+    k = gt_constant(eta_beta_sigma, sigma_over_beta) * E_composite
+    return k * f, k * df
+
+
+@njit
 def F52(H):
     """Greenwood–Tripp F_{5/2}(H), tabulated (relative error < 1e-9 on [-3, 10]). [-]"""
     return _hermite_exp(H, _LN_F52, _DLN_F52)

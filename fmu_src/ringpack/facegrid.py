@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._jit import njit
-from .contact import asperity_pressure, dasperity_pressure_dH
+from .contact import asperity_pressure_slope
 from .reynolds import (C_A, C_B, C_E, E_COMP, EBS, F_C, F_DC, F_DE, F_DG, F_DPASP, F_E, F_FFWD, F_FREV, F_G,
                        F_H, F_PASP, F_S, L0, NX, REV, SIGMA, SOB, SV0, SV1, _fill_partial, _H_CONTACT_ZERO,
                        cell_coefficients, film_shape)
@@ -75,8 +75,9 @@ def face_precompute(h0, par, tx, tf, face, cum):
         face[F_DE, m] = de
         if sigma > 0.0 and par[E_COMP] > 0.0 and h < _H_CONTACT_ZERO * sigma:
             H = h / sigma
-            face[F_PASP, m] = asperity_pressure(H, par[E_COMP], par[EBS], par[SOB])
-            face[F_DPASP, m] = dasperity_pressure_dH(H, par[E_COMP], par[EBS], par[SOB]) / sigma
+            pa, dpa = asperity_pressure_slope(H, par[E_COMP], par[EBS], par[SOB])
+            face[F_PASP, m] = pa
+            face[F_DPASP, m] = dpa / sigma
         else:
             face[F_PASP, m] = 0.0
             face[F_DPASP, m] = 0.0

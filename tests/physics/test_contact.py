@@ -131,3 +131,12 @@ def test_callable_from_compiled_code():
     ref = (asperity_pressure(H, 1e11, 0.05, 1e-4) + dasperity_pressure_dH(H, 1e11, 0.05, 1e-4)
            + contact_area_fraction(H, 0.05) + dF2_dH(H))
     assert load(H) == pytest.approx(ref, rel=1e-14, abs=0)
+
+
+def test_fused_pressure_and_slope_match_the_separate_kernels():
+    # the face loop evaluates p_asp and dp_asp/dH from one table lookup
+    from ringpack.contact import asperity_pressure_slope
+    for H in np.linspace(0.0, 6.0, 241) + 0.0037:
+        p, dp = asperity_pressure_slope(H, 1.28e11, 0.05, 1e-4)
+        assert p == asperity_pressure(H, 1.28e11, 0.05, 1e-4)
+        assert dp == pytest.approx(dasperity_pressure_dH(H, 1.28e11, 0.05, 1e-4), rel=1e-8)
