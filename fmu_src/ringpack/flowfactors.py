@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ringpack._jit import njit
 
 __all__ = ["phi_x", "dphi_x_dH", "phi_s", "dphi_s_dH", "expected_gap", "dexpected_gap_dH",
@@ -37,6 +39,9 @@ _SQRT_2_OVER_PI = math.sqrt(2.0 / math.pi)
 _H_GAP_EXACT = 8.0   # expected_gap(H) == H to machine precision above this
 _H_SERIES_F = 6.0    # phi_f uses its large-H series above this
 _N_SERIES_F = 40
+# c_n = 1/(2n+1) - 3/(2n-1) + 3/(2n-3) - 1/(2n-5), n = 4 .. 43 (frozen into the compiled code)
+_C_SERIES_F = np.array([1.0 / (2 * n + 1) - 3.0 / (2 * n - 1) + 3.0 / (2 * n - 3) - 1.0 / (2 * n - 5)
+                        for n in range(4, 4 + _N_SERIES_F)])
 
 
 @njit
@@ -166,12 +171,11 @@ def phi_f(H):
     w = 1.0 / (z * z)
     total = 0.0
     wk = 1.0
-    for n in range(4, 4 + _N_SERIES_F):
+    for i in range(_N_SERIES_F):
         wk *= w
         if wk < 1e-18:  # |c_n| < 1: the remaining terms are below double precision of phi_f ~ 1
             break
-        c = 1.0 / (2 * n + 1) - 3.0 / (2 * n - 1) + 3.0 / (2 * n - 3) - 1.0 / (2 * n - 5)
-        total += c * wk
+        total += _C_SERIES_F[i] * wk
     return 1.0 - 35.0 / 16.0 * total
 
 

@@ -21,8 +21,9 @@ from __future__ import annotations
 from ._jit import njit
 from .contact import contact_area_fraction
 from .flowfactors import phi_f, phi_fp, phi_fs
-from .facegrid import wetted_cells
-from .reynolds import EBS, ETA, F_H, FLOWF, L0, MU_S, NX, SIGMA, TAU0, USPEED, flux_pressure
+from .facegrid import face_cell_of
+from .reynolds import (EBS, ETA, F_C, F_E, F_G, F_H, FLOWF, L0, MU_S, NX, SIGMA, SV0, SV1, TAU0, USPEED,
+                       cell_coefficients, film_shape)
 
 
 @njit
@@ -61,6 +62,57 @@ def asperity_friction(face, w_asp, par):
     return par[MU_S] * w_asp + par[TAU0] * area, area
 
 
+@njit(inline="always")
+def _shear(d, h, dpds, par):
+    """Δ τ of one cell: the shear force of a cell of length ``d`` [N/m]."""
+    eta = par[ETA]
+    u = par[USPEED]
+    sigma = par[SIGMA]
+    if par[FLOWF] > 0.5 and sigma > 0.0:
+        H = h / sigma
+        return d * ((phi_f(H) + phi_fs(H)) * eta * u / h - phi_fp(H) * 0.5 * h * dpds)
+    return d * (eta * u / h - 0.5 * h * dpds)
+
+
+@njit
+def film_friction_span(a, b, h0, q_a, par, tx, tf, face):
+    """Viscous shear force on the ring in +s [N/m] over the wetted interval [a, b].
+
+    Same cells as :func:`ringpack.facegrid.wetted_cells` (face cells inside read
+    from ``face``, which must hold :func:`~ringpack.facegrid.face_precompute` at
+    ``h0``; the two partial end cells evaluated), with the flux form's
+    ``dp/ds = (c + E - q_a)/G`` per cell, so no cell or pressure array is built.
+    """
+    nx = int(par[NX])
+    ds = par[L0] / (nx - 1)
+    hdot = par[SV0] + par[SV1] * h0
+    ia = face_cell_of(a, par)
+    ib = face_cell_of(b, par)
+    if ia == ib:
+        h = h0 + film_shape(0.5 * (a + b), par, tx, tf)
+        G, c, e, _, _, _ = cell_coefficients(h, hdot, par)
+        d = b - a
+        return _shear(d, h, (c + 0.5 * e * d - q_a) / G, par)
+    total = 0.0
+    s_first = (ia + 1) * ds
+    d = s_first - a
+    h = h0 + film_shape(0.5 * (a + s_first), par, tx, tf)
+    G, c, e, _, _, _ = cell_coefficients(h, hdot, par)
+    total += _shear(d, h, (c + 0.5 * e * d - q_a) / G, par)
+    E = e * d
+    for j in range(ia + 1, ib):
+        e = face[F_E, j]
+        total += _shear(ds, face[F_H, j], (face[F_C, j] + E + 0.5 * e * ds - q_a) / face[F_G, j], par)
+        E += e * ds
+    s_last = ib * ds
+    if b > s_last:
+        d = b - s_last
+        h = h0 + film_shape(0.5 * (s_last + b), par, tx, tf)
+        G, c, e, _, _, _ = cell_coefficients(h, hdot, par)
+        total += _shear(d, h, (c + E + 0.5 * e * d - q_a) / G, par)
+    return total
+
+
 @njit
 def ring_friction(h0, a, b, q_a, p_lead, w_asp, sliding, par, tx, tf, face):
     """(F'_oil, F'_asp) on the ring in +s [N/m] for the converged film (one call per step).
@@ -68,10 +120,7 @@ def ring_friction(h0, a, b, q_a, p_lead, w_asp, sliding, par, tx, tf, face):
     ``face`` must hold the face coefficients at ``h0``. No asperity friction
     without sliding (``sliding`` False).
     """
-    f_oil = 0.0
-    if b > a:
-        cells = wetted_cells(a, b, h0, par, tx, tf, face)
-        f_oil = film_friction(cells, flux_pressure(cells, p_lead, q_a), par)
+    f_oil = film_friction_span(a, b, h0, q_a, par, tx, tf, face) if b > a else 0.0
     f_asp = 0.0
     if sliding:
         f_asp, _ = asperity_friction(face, w_asp, par)

@@ -78,9 +78,10 @@ def inter_ring_pressures(p_cyl: float, p_scav: float,
     above = [p_top]
     below = []
     for k, pd in enumerate(drops):
-        name = f"pressure_drops[{k}] (PD of ring {k + 1})"
-        value = check_finite(name, pd)
-        if not 0.0 <= value < 1.0:
+        value = float(pd)
+        if not 0.0 <= value < 1.0:  # (False for NaN too) the message is built only on failure
+            name = f"pressure_drops[{k}] (PD of ring {k + 1})"
+            value = check_finite(name, pd)
             raise InputError(f"{name} must be in [0, 1), got {value!r}")
         p_next = max((1.0 - value) * above[k], p_bottom)
         below.append(p_next)
