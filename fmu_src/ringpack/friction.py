@@ -26,24 +26,25 @@ from .reynolds import (EBS, ETA, F_C, F_E, F_G, F_H, FLOWF, L0, MU_S, NX, SIGMA,
                        cell_coefficients, film_shape)
 
 
-@njit
-def film_friction(cells, p, par):
-    """Viscous shear force on the ring in +s [N/m] from the wetted cells and node pressures."""
+@njit(inline="always")
+def _shear(d, h, dpds, par):
+    """Δ τ of one cell: the shear force of a cell of length ``d`` [N/m]."""
     eta = par[ETA]
     u = par[USPEED]
     sigma = par[SIGMA]
-    rough = par[FLOWF] > 0.5 and sigma > 0.0
+    if par[FLOWF] > 0.5 and sigma > 0.0:
+        H = h / sigma
+        return d * ((phi_f(H) + phi_fs(H)) * eta * u / h - phi_fp(H) * 0.5 * h * dpds)
+    return d * (eta * u / h - 0.5 * h * dpds)
+
+
+@njit
+def film_friction(cells, p, par):
+    """Viscous shear force on the ring in +s [N/m] from the wetted cells and node pressures."""
     total = 0.0
     for m in range(cells.shape[1]):
         d = cells[0, m]
-        h = cells[1, m]
-        dpds = (p[m + 1] - p[m]) / d
-        if rough:
-            H = h / sigma
-            tau = (phi_f(H) + phi_fs(H)) * eta * u / h - phi_fp(H) * 0.5 * h * dpds
-        else:
-            tau = eta * u / h - 0.5 * h * dpds
-        total += d * tau
+        total += _shear(d, cells[1, m], (p[m + 1] - p[m]) / d, par)
     return total
 
 
@@ -60,18 +61,6 @@ def asperity_friction(face, w_asp, par):
             if H < 6.0:  # F_2(6) ~ 1e-10: no contact beyond (as for the asperity load)
                 area += contact_area_fraction(H, par[EBS]) * ds
     return par[MU_S] * w_asp + par[TAU0] * area, area
-
-
-@njit(inline="always")
-def _shear(d, h, dpds, par):
-    """Δ τ of one cell: the shear force of a cell of length ``d`` [N/m]."""
-    eta = par[ETA]
-    u = par[USPEED]
-    sigma = par[SIGMA]
-    if par[FLOWF] > 0.5 and sigma > 0.0:
-        H = h / sigma
-        return d * ((phi_f(H) + phi_fs(H)) * eta * u / h - phi_fp(H) * 0.5 * h * dpds)
-    return d * (eta * u / h - 0.5 * h * dpds)
 
 
 @njit

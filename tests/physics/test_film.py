@@ -106,3 +106,27 @@ def test_tabulated_profile_film_matches_barrel():
     a = solve_film(BARREL, 2e-6, 5.0, 0.05)
     b = solve_film(tab, 2e-6, 5.0, 0.05)
     assert b.load == pytest.approx(a.load, rel=1e-4)
+
+
+def test_couette_friction_of_a_parallel_film():
+    # parallel smooth film, equal end pressures: no pressure gradient, τ = η U / h (physics.md §8)
+    flat = TabulatedProfile(np.array([0.0, 4e-3]), np.array([0.0, 0.0]))
+    r = solve_film(flat, 5e-6, 3.0, 0.02, p_lead=1e5, p_trail=1e5, cavitation="reynolds", nx=50)
+    assert r.friction == pytest.approx(0.02 * 3.0 * 4e-3 / 5e-6, rel=1e-12)
+
+
+def test_friction_over_the_span_equals_friction_over_the_cells():
+    # the pack's friction (flux-form dp/ds over the wetted cells) and solve_film's
+    # (node pressures) are one discrete model
+    from ringpack.facegrid import wetted_cells
+    from ringpack.film import MODE_INLET, R_A, R_B, R_QA
+    from ringpack.friction import film_friction, film_friction_span
+    from ringpack.reynolds import flux_pressure
+    par, tx, tf = make_par(ASYM, 4.0, 0.03, 4e5, 3e5, 3e5, 0.0, 1, 200, squeeze_v0=-1e-3, squeeze_v1=0.0,
+                           sigma=0.7e-6, flow_factors=True, e_composite=1.28e11)
+    face, cum, res = work_arrays(200, par, tx, tf)
+    evaluate(3e-6, MODE_INLET, 0.0, 0.4e-3, par, tx, tf, face, cum, res)
+    a, b, q = res[R_A], res[R_B], res[R_QA]
+    cells = wetted_cells(a, b, 3e-6, par, tx, tf, face)
+    f_cells = film_friction(cells, flux_pressure(cells, 4e5, q), par)
+    assert film_friction_span(a, b, 3e-6, q, par, tx, tf, face) == pytest.approx(f_cells, rel=1e-12)
