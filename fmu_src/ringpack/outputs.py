@@ -7,7 +7,8 @@ and ``liner.y[j]``/``liner.h[j]`` for j = 1..M. Descriptions end with the unit.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -75,9 +76,8 @@ class PackInputs:
     p_land: tuple | None = None
 
 
-@dataclass(frozen=True)
-class RingOutputs:
-    """Per-ring results at the end of a step (units in RING_OUTPUTS)."""
+class RingOutputs(NamedTuple):
+    """Per-ring results at the end of a step (units in RING_OUTPUTS); immutable."""
 
     h_min: float
     h_inlet: float
@@ -98,9 +98,8 @@ class RingOutputs:
     residual: float
 
 
-@dataclass(frozen=True)
-class PackOutputs:
-    """Pack results at the end of a step (units in PACK_OUTPUTS)."""
+class PackOutputs(NamedTuple):
+    """Pack results at the end of a step (units in PACK_OUTPUTS); immutable."""
 
     time: float
     crank_angle: float
@@ -132,7 +131,6 @@ class PackOutputs:
         return out
 
 
-assert tuple(f.name for f in fields(RingOutputs)) == tuple(n for n, _, _ in RING_OUTPUTS)
-assert all(hasattr(PackOutputs, "__dataclass_fields__") and n in PackOutputs.__dataclass_fields__
-           for n, _, _ in PACK_OUTPUTS)
+assert RingOutputs._fields == tuple(n for n, _, _ in RING_OUTPUTS)
+assert all(n in PackOutputs._fields for n, _, _ in PACK_OUTPUTS)
 NAN_RING = RingOutputs(*([math.nan] * len(RING_OUTPUTS)))

@@ -164,8 +164,8 @@ class PackSimulator:
         buf = io.BytesIO()
         scalars = np.array([s.step, s.time, s.crank_angle, s.direction, float(s.started), s.v_consumed,
                             s.v_drained, s.v_injected, s.v_initial, s.e_fric])
-        rings = (np.array([[getattr(r, f) for f in RingOutputs.__dataclass_fields__] for r in s.last_ring_outputs])
-                 if s.last_ring_outputs else np.zeros((0, len(RingOutputs.__dataclass_fields__))))
+        rings = (np.array([[getattr(r, f) for f in RingOutputs._fields] for r in s.last_ring_outputs])
+                 if s.last_ring_outputs else np.zeros((0, len(RingOutputs._fields))))
         np.savez(buf, scalars=scalars, h0=s.h0, v_acc=s.v_acc, v_under=s.v_under, a_frac=s.a_frac, h_flood=s.h_flood, prev=s.prev,
                  y_top=s.y_top,
                  liner_h=s.liner_h, rings=rings)
@@ -320,7 +320,7 @@ class PackSimulator:
         if s.last_ring_outputs:
             return self._outputs(s, sum(r.F_fric for r in s.last_ring_outputs),
                                  sum(r.P_fric for r in s.last_ring_outputs))
-        zero = dict.fromkeys(RingOutputs.__dataclass_fields__, 0.0)
+        zero = dict.fromkeys(RingOutputs._fields, 0.0)
         rings = tuple(RingOutputs(**{**zero, "h_min": h, "h_inlet": h, "h_cav": h,
                                      "x_cav": float(w)}) for h, w in zip(s.h0, self._widths))
         return self._outputs(replace(s, last_ring_outputs=rings), 0.0, 0.0)
