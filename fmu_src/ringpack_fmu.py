@@ -156,14 +156,13 @@ class RingPack(SupportSlave):
         n = substep_count(omega, step_size, self.max_step_angle, self.max_step_time)
         angles, dt = substep_angles(theta, omega, step_size, n)
         sim = self.sim
-        snapshot = sim.get_state() if n > 1 else None
+        snapshot = sim.checkpoint()  # no copy: a failed sub-step rolls the whole doStep back
         try:
             for k, angle in enumerate(angles):
                 self._where = (current_time + k * dt, angle, k, n)
                 out = sim.step(PackInputs(angle, omega, p_cyl, p_scav, t_top, t_bottom, q_inj, p_land), dt)
         except BaseException:
-            if snapshot is not None:
-                sim.set_state(snapshot)
+            sim.restore(snapshot)
             raise
         self._write_outputs(out)
         self._where = None

@@ -158,6 +158,19 @@ class PackSimulator:
             raise InputError("state does not belong to this model (ring count or liner grid differs)")
         self._state = state.copy()
 
+    def checkpoint(self) -> PackState:
+        """A rollback point without copying: the current state object itself.
+
+        Valid because a step never modifies a committed state (it copies what it
+        changes and commits a new one), so the object stays as it is; pass it
+        back to :meth:`restore`. Use :meth:`get_state` for a copy to keep.
+        """
+        return self._state
+
+    def restore(self, checkpoint: PackState) -> None:
+        """Go back to a :meth:`checkpoint` of this simulator (no copy)."""
+        self._state = checkpoint
+
     def serialize(self) -> bytes:
         """The state as bytes (numpy .npz), for FMU state serialisation."""
         s = self._state

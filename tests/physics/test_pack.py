@@ -175,3 +175,16 @@ def test_outputs_before_the_first_step_describe_the_initial_state(two_ring):
     assert all(r.h_min > 0 and r.F_fric == 0 for r in out.rings)
     stepped = run(sim, np.arange(3) * math.radians(0.5), OMEGA)[-1]
     assert sim.outputs().as_dict() == stepped.as_dict()
+
+
+def test_checkpoint_is_not_changed_by_later_steps(two_ring):
+    # the FMU rolls a failed doStep back to a checkpoint taken without copying
+    sim = PackSimulator(two_ring)
+    run(sim, np.arange(10) * math.radians(0.5), OMEGA)
+    cp = sim.checkpoint()
+    frozen = sim.serialize()
+    later = run(sim, (10 + np.arange(20)) * math.radians(0.5), OMEGA)
+    sim.restore(cp)
+    assert sim.serialize() == frozen
+    again = run(sim, (10 + np.arange(20)) * math.radians(0.5), OMEGA)
+    assert [o.as_dict() for o in again] == [o.as_dict() for o in later]
