@@ -101,26 +101,6 @@ _LN_F52, _DLN_F52, _LN_F32, _DLN_F32 = _build_tables()
 
 
 @njit
-def _hermite_exp(H, y, m):
-    """exp of the cubic Hermite interpolant of (y, m = dy/dH) on the table grid."""
-    if not H_TABLE_MIN <= H <= H_TABLE_MAX:
-        if H > H_TABLE_MAX:
-            return 0.0
-        if H < H_TABLE_MIN:
-            return math.exp(y[0] + m[0] * (H - H_TABLE_MIN))
-        return math.nan
-    u = (H - H_TABLE_MIN) / H_TABLE_STEP
-    i = int(math.floor(u))
-    if i > y.size - 2:
-        i = y.size - 2
-    t = u - i
-    s = 1.0 - t
-    value = ((1.0 + 2.0 * t) * s * s * y[i] + t * s * s * H_TABLE_STEP * m[i]
-             + t * t * (3.0 - 2.0 * t) * y[i + 1] - t * t * s * H_TABLE_STEP * m[i + 1])
-    return math.exp(value)
-
-
-@njit
 def _hermite_exp_slope(H, y, m):
     """(exp(Y), exp(Y) dY/dH) of the cubic Hermite interpolant Y of (y, m) — value and slope at once."""
     if not H_TABLE_MIN <= H <= H_TABLE_MAX:
@@ -143,6 +123,12 @@ def _hermite_exp_slope(H, y, m):
              + (1.0 - 4.0 * t + 3.0 * t * t) * m[i] + t * (3.0 * t - 2.0) * m[i + 1])
     v = math.exp(value)
     return v, v * slope
+
+
+@njit
+def _hermite_exp(H, y, m):
+    """exp of the cubic Hermite interpolant of (y, m = dy/dH) on the table grid."""
+    return _hermite_exp_slope(H, y, m)[0]
 
 
 @njit

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
-from twinscenarios import DEFAULT
+from twinscenarios import DEFAULT, assert_replay_equals_memory
 from twinfakes import fake_descriptions
 from twin.cycles import CycleObserver
 from twin.errors import RecordingError
@@ -106,16 +106,7 @@ def test_replayed_values_equal_the_observed_ones_nan_included(tmp_path):
     system, path, memory, _, _ = _record(tmp_path)
     run = read_run(path)
     assert run.complete
-    for ch in system.channels:
-        times, msgs = run.topic(ch.topic)
-        assert len(msgs) > 1
-        for f in ch.fields:
-            got = np.array([m[f.name] for m in msgs], dtype=float).reshape(len(msgs), -1)
-            for j, v in enumerate(f.variables):
-                t_mem, v_mem = memory.series(f"{ch.instance}.{v}")
-                at = dict(zip(t_mem.tolist(), v_mem.tolist()))
-                want = np.array([at[int(t)] for t in times])      # log time 0 = the run start here
-                np.testing.assert_array_equal(got[:, j], want, err_msg=f"{ch.topic}.{f.name}")  # NaN == NaN
+    assert_replay_equals_memory(system, run, memory)
     assert np.isnan(run.series("/ringpack/ring1", "x_cav")[1][0])
 
 

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
-from twinscenarios import REPO, write_scenario
+from twinscenarios import REPO, assert_replay_equals_memory, write_scenario
 from twin.cycles import CycleObserver
 from twin.errors import FMUError
 from twin.master import Master
@@ -83,16 +83,7 @@ def test_replayed_values_equal_the_in_memory_observer(short_run):
     system, _, memory, _, _, path = short_run
     run = read_run(path)
     assert run.complete
-    for ch in system.channels:
-        times, msgs = run.topic(ch.topic)
-        assert len(msgs) > 1
-        for f in ch.fields:
-            got = np.array([m[f.name] for m in msgs], dtype=float).reshape(len(msgs), -1)
-            for j, v in enumerate(f.variables):
-                t_mem, v_mem = memory.series(f"{ch.instance}.{v}")
-                at = dict(zip(t_mem.tolist(), v_mem.tolist()))
-                want = np.array([at[int(t)] for t in times])      # log time 0 = the run start here
-                np.testing.assert_array_equal(got[:, j], want, err_msg=f"{ch.topic}.{f.name}")  # NaN == NaN
+    assert_replay_equals_memory(system, run, memory)
 
 
 def test_oil_budget_over_the_run(short_run):

@@ -30,3 +30,19 @@ def write_scenario(directory: Path, fmu_dir: Path, name: str = "short", cycles: 
     path = Path(directory) / f"scenario_{name}.toml"
     path.write_text(text)
     return path
+
+
+def assert_replay_equals_memory(system, run, memory) -> None:
+    """Every recorded channel, read back, equals the in-memory observer's values bit for bit (NaN too)."""
+    import numpy as np
+
+    for ch in system.channels:
+        times, msgs = run.topic(ch.topic)
+        assert len(msgs) > 1
+        for f in ch.fields:
+            got = np.array([m[f.name] for m in msgs], dtype=float).reshape(len(msgs), -1)
+            for j, v in enumerate(f.variables):
+                t_mem, v_mem = memory.series(f"{ch.instance}.{v}")
+                at = dict(zip(t_mem.tolist(), v_mem.tolist()))
+                want = np.array([at[int(t)] for t in times])      # log time 0 = the run start here
+                np.testing.assert_array_equal(got[:, j], want, err_msg=f"{ch.topic}.{f.name}")  # NaN == NaN
