@@ -60,7 +60,7 @@ def ring_loop(direction, u, dt, y_top_old, y_top_new, widths, xh0s, p_spring, p_
         # Newton starts extrapolated from the last two steps when both were starved
         a_start = a_frac[k]
         h_starved = 0.0
-        if a_start > 0.0 and prev[1, k] > 0.0:
+        if 0.0 < a_start < 1.0 and prev[1, k] > 0.0:  # (a_start = 1: empty film, kept as a flag)
             a_start = min(max(2.0 * a_start - prev[1, k], 1e-6), 1.0 - 1e-6)
             h_starved = extrapolate(h0[k], prev[0, k])
         prev[0, k] = h0[k]

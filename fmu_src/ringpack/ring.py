@@ -34,7 +34,7 @@ import numpy as np
 
 from ._jit import njit
 from .cavitation import CAVITATION_CODES, REGIME_EMPTY
-from .film import (MODE_FLOODED, R_A, R_B, R_PMAX, R_QA, R_QB, R_REGIME, R_WASP,
+from .film import (MODE_EMPTY, MODE_FLOODED, MODE_INLET, R_A, R_B, R_PMAX, R_QA, R_QB, R_REGIME, R_WASP, evaluate,
                    R_WOIL, make_par, work_arrays)
 from .forcebalance import (CONVERGED, MAX_ITER, NO_BRACKET, PINNED_INNER, empty_film_equilibrium, equilibrium,
                            starved_equilibrium, starved_newton)
@@ -123,7 +123,25 @@ def solve_ring_kernel(h_prev, sliding_speed, direction, eta, p_above, p_below, p
     starved = False
     h0, it, rel, status = 0.0, 0, 0.0, MAX_ITER
     tried_newton = False
-    if a_guess > 0.0 and dt > 0.0 and v_avail > 0.0:
+    if a_guess >= 1.0 and dt > 0.0 and v_avail > 0.0:
+        # empty film last step (inlet at the minimum film): most likely still so. Solve it
+        # directly and confirm that the innermost inlet still takes more than arrives.
+        q_target = v_avail / dt
+        h0, it, rel, status = empty_film_equilibrium(h_prev, w_applied, w_ref, q_target, a_max, h_floor,
+                                                     h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
+        if status == CONVERGED or status == NO_BRACKET:
+            empty_mode = MODE_EMPTY if int(res[R_REGIME]) == REGIME_EMPTY else MODE_INLET
+            evaluate(h0, MODE_INLET, 0.0, a_max, par, tx, tf, face, cum, res)
+            it += 1
+            if res[R_QA] > q_target:
+                if empty_mode == MODE_EMPTY:  # restore the solution the pack books
+                    evaluate(h0, MODE_EMPTY, q_target, a_max, par, tx, tf, face, cum, res)
+                    it += 1
+                starved = True
+                tried_newton = True
+        if not starved:
+            a_guess = 0.999  # not empty any more: search from the innermost inlet as usual
+    if not starved and a_guess > 0.0 and dt > 0.0 and v_avail > 0.0:
         tried_newton = True
         # starved last step: try the joint (h0, a) Newton first; the flooded solve is only
         # needed if the inlet wants to return to the leading edge
