@@ -78,6 +78,7 @@ class RingKernel:
 (O_H0, O_XIN, O_XEND, O_HA, O_HB, O_HOUT, O_QA, O_QB, O_PMAX, O_WOIL, O_WASP, O_FOIL, O_FASP, O_STARVED,
  O_REGIME, O_IT, O_REL, O_HFLOOD, O_AFRAC) = range(19)
 N_OUT = 19
+_NEWTON2_MAX = 16  # evaluations for the joint (h0, a) Newton, a fast path with a bracketed fallback
 
 
 @njit
@@ -123,7 +124,12 @@ def solve_ring_kernel(h_prev, sliding_speed, direction, eta, p_above, p_below, p
     starved = False
     h0, it, rel, status = 0.0, 0, 0.0, MAX_ITER
     tried_newton = False
-    if a_guess >= 1.0 and dt > 0.0 and v_avail > 0.0:
+    if dt > 0.0 and v_avail <= 0.0:
+        # no oil in front of the ring at all: no film can be fed, the film is empty
+        h0, it, rel, status = empty_film_equilibrium(h_prev, w_applied, w_ref, 0.0, a_max, h_floor,
+                                                     h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
+        starved = True
+    elif a_guess >= 1.0 and dt > 0.0:
         # empty film last step (inlet at the minimum film): most likely still so. Solve it
         # directly and confirm that the innermost inlet still takes more than arrives.
         q_target = v_avail / dt
@@ -148,7 +154,7 @@ def solve_ring_kernel(h_prev, sliding_speed, direction, eta, p_above, p_below, p
         q_target = v_avail / dt
         h_start = h_starved_guess if h_starved_guess > 0.0 else h_prev
         h0, a_new, it, rel, status = starved_newton(h_start, a_guess * a_max, w_applied, w_ref, q_target,
-                                                     a_max, h_floor, rtol, max_iter, par, tx, tf, face, cum, res)
+                                                     a_max, h_floor, rtol, _NEWTON2_MAX, par, tx, tf, face, cum, res)
         if status == CONVERGED and 0.0 < a_new < a_max:
             starved = True
         elif status == PINNED_INNER:
@@ -171,7 +177,7 @@ def solve_ring_kernel(h_prev, sliding_speed, direction, eta, p_above, p_below, p
             a_new = 0.0
             if not tried_newton:  # (the same attempt already failed above)
                 h0, a_new, it2, rel, status = starved_newton(h_prev, 0.5 * a_max, w_applied, w_ref, q_target,
-                                                              a_max, h_floor, rtol, max_iter, par, tx, tf,
+                                                              a_max, h_floor, rtol, _NEWTON2_MAX, par, tx, tf,
                                                               face, cum, res)
                 it += it2
             if status == PINNED_INNER and not tried_newton:
