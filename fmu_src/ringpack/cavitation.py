@@ -248,38 +248,3 @@ def _illinois_b(lo, hi, g_lo, g_hi, a, h0, par, tx, tf, cum):
             return b
         lo, hi, g_lo, g_hi, side = illinois_update(b, g, lo, hi, g_lo, g_hi, side)
     return b
-
-
-@njit
-def starved_inlet(h0, q_target, a_max, par, tx, tf, face, cum):
-    """Inlet position a in [0, a_max] at which the film takes exactly ``q_target``.
-
-    The ring is starved (physics.md §6): the inlet meniscus moves inward until
-    the flux entering equals the oil arriving. ``a_max`` is the position of the
-    minimum film (no pressure build-up beyond it). Returns (a, b, q_a, regime);
-    when even ``a = a_max`` passes more than ``q_target`` the film is empty
-    (REGIME_EMPTY, the arriving oil passes under the ring without carrying load);
-    when ``a = 0`` passes less, the ring is flooded (a = 0).
-    """
-    b0, q0, r0 = solve_span(h0, 0.0, par, tx, tf, face, cum)
-    if q0 <= q_target:
-        return 0.0, b0, q0, r0
-    b1, q1, r1 = solve_span(h0, a_max, par, tx, tf, face, cum)
-    if q1 >= q_target:
-        return a_max, a_max, q_target, REGIME_EMPTY
-    lo, hi = 0.0, a_max
-    f_lo, f_hi = q0 - q_target, q1 - q_target
-    tol = 1e-13 * par[L0]
-    side = 0
-    a = lo
-    b, q, r = b0, q0, r0
-    for _ in range(_MAX_BISECT):
-        if hi - lo <= tol:
-            break
-        a = illinois_point(lo, hi, f_lo, f_hi)
-        b, q, r = solve_span(h0, a, par, tx, tf, face, cum)
-        f = q - q_target
-        if f == 0.0:
-            break
-        lo, hi, f_lo, f_hi, side = illinois_update(a, f, lo, hi, f_lo, f_hi, side)
-    return a, b, q, r

@@ -26,7 +26,7 @@ import numpy as np
 
 from ._jit import njit
 from .cavitation import (CAVITATION_CODES, HALF_SOMMERFELD, REGIME_EMPTY, REGIME_RUPTURE,
-                         dry_trailing_pressure, solve_span, starved_inlet)
+                         dry_trailing_pressure, solve_span)
 from .errors import InputError, check_finite
 from .friction import film_friction
 from .facegrid import face_precompute, face_profile, wetted_cells, wetted_nodes
@@ -34,7 +34,7 @@ from .reynolds import (BC, cell_coefficients, E_COMP, EBS, ETA, FLOWF, KIND, L0,
                        P_TRAIL, RADIUS, REV, SIGMA, SOB, SV0, SV1, TAU0, USPEED, VR, XH0, film_shape,
                        flux_pressure, grid_cells)
 
-MODE_FLOODED, MODE_STARVED, MODE_INLET, MODE_EMPTY = 0, 1, 2, 3
+MODE_FLOODED, MODE_INLET, MODE_EMPTY = 0, 2, 3
 
 # rows of the scalar result vector of ``evaluate``
 R_W, R_DW, R_A, R_B, R_QA, R_QB, R_PMAX, R_REGIME, R_WOIL, R_WASP, R_DWASP, R_DQ, R_DWA, R_DQA = range(14)
@@ -109,19 +109,15 @@ def evaluate(h0, mode, q_target, a_max, par, tx, tf, face, cum, res):
 def evaluate_span(h0, mode, q_target, a_max, par, tx, tf, face, cum, res):
     """Film solution at ``h0`` [m]; fills ``res`` (rows R_*).
 
-    ``mode`` MODE_FLOODED (inlet at the leading edge), MODE_STARVED (inlet
-    moved inward so that the inlet flux equals ``q_target`` [m²/s]; the
-    ``REGIME_EMPTY`` branch is what the pack uses when even an inlet at the
-    minimum film passes too much), MODE_INLET (inlet fixed at ``a_max``) or
+    ``mode`` MODE_FLOODED (inlet at the leading edge), MODE_INLET (inlet fixed
+    at ``a_max``; the starved searches of :mod:`ringpack.forcebalance` move it) or
     MODE_EMPTY (no film carries load: the ring rides on its asperities and dry
     gas pressures, the oil ``q_target`` passes under it; inlet and film end at
     ``a_max``). ``face``/``cum`` must hold :func:`face_precompute` at ``h0``
     (so several inlet positions can be tried at one film for the price of one).
     """
     l0 = par[L0]
-    if mode == MODE_STARVED:
-        a, b, q_a, regime = starved_inlet(h0, q_target, a_max, par, tx, tf, face, cum)
-    elif mode == MODE_INLET:
+    if mode == MODE_INLET:
         a = a_max
         b, q_a, regime = solve_span(h0, a, par, tx, tf, face, cum)
     elif mode == MODE_EMPTY:

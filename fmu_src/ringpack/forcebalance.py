@@ -31,7 +31,7 @@ import math
 
 from ._jit import njit
 from ._roots import illinois_point, illinois_update
-from .film import MODE_EMPTY, MODE_INLET, MODE_STARVED, R_DQ, R_DQA, R_DW, R_DWA, R_QA, R_W, evaluate
+from .film import MODE_EMPTY, MODE_INLET, R_DQ, R_DQA, R_DW, R_DWA, R_QA, R_W, evaluate
 
 CONVERGED, MAX_ITER, NO_BRACKET, PINNED_INNER = 0, 1, 2, 3
 _STALL_TOL = 1e-6  # relative residual accepted when the iteration cannot improve further
@@ -42,11 +42,10 @@ def equilibrium(h_guess, w_applied, w_ref, mode, q_target, a_max, h_floor, h0_to
                 par, tx, tf, face, cum, res):
     """Film ``h0`` [m] at which the ring's load equals ``w_applied`` [N/m].
 
-    Flooded: Newton with the perturbation stiffness. Starved: the inlet moves
-    with h0, which the fixed-domain stiffness does not see, so after the first
-    step the slope is the secant of the last two iterates. Either step is
-    accepted only inside the bracket; otherwise Illinois (modified regula
-    falsi) on the bracket, or expansion while it is open.
+    Newton with the perturbation stiffness (the inlet is fixed by ``mode``:
+    the leading edge, ``a_max``, or the empty film). A step is accepted only
+    inside the bracket; otherwise Illinois (modified regula falsi) on the
+    bracket, or expansion while it is open.
 
     Returns
     -------
@@ -63,8 +62,6 @@ def equilibrium(h_guess, w_applied, w_ref, mode, q_target, a_max, h_floor, h0_to
     evaluate(h, mode, q_target, a_max, par, tx, tf, face, cum, res)
     n_eval = 1
     r = res[R_W] - w_applied
-    h_prev = math.nan
-    r_prev = math.nan
     while True:
         rel = abs(r) / w_ref
         if lo == 0.0 or hi == math.inf:  # bracket still open: the sign says which end
@@ -80,10 +77,7 @@ def equilibrium(h_guess, w_applied, w_ref, mode, q_target, a_max, h_floor, h0_to
             # out of iterations: a stall within 1e-6 (the noise of regime switches in R)
             # is kept, and reported as the step's residual
             return h, n_eval, rel, CONVERGED if rel <= _STALL_TOL else MAX_ITER
-        if mode != MODE_STARVED or not (h_prev == h_prev):
-            k = res[R_DW]
-        else:
-            k = (r - r_prev) / (h - h_prev) if h != h_prev else res[R_DW]
+        k = res[R_DW]
         # Newton in ln h0 (W ~ h0^-n is far closer to linear in ln h0 than in h0)
         h_new = h * math.exp(min(max(-r / (k * h), -2.3), 2.3)) if k < 0.0 else math.nan
         if not (h_new > lo and h_new < hi):
@@ -99,7 +93,6 @@ def equilibrium(h_guess, w_applied, w_ref, mode, q_target, a_max, h_floor, h0_to
                 return h, n_eval, rel, NO_BRACKET
             h_new = h_floor
         step = abs(h_new - h)
-        h_prev, r_prev = h, r
         h = h_new
         evaluate(h, mode, q_target, a_max, par, tx, tf, face, cum, res)
         n_eval += 1

@@ -152,10 +152,6 @@ class LinerGrid:
         """Indices of the cells holding ``heights`` (clipped to the grid). [-]"""
         return np.clip(((np.asarray(heights) - self.y0) // self.dy).astype(int), 0, self.n - 1)
 
-    def sample(self, h: np.ndarray, heights: np.ndarray) -> np.ndarray:
-        """Cell-average film of the cells holding ``heights``. [m]"""
-        return h[self.cells_of(heights)]
-
 
 def liner_grid(y_top: float, y_bottom: float, cell_size: float, margin: float) -> LinerGrid:
     """Grid covering [y_top - margin, y_bottom + margin] with cells of at most ``cell_size``. [m]"""

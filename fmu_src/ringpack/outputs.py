@@ -6,7 +6,6 @@ and ``liner.y[j]``/``liner.h[j]`` for j = 1..M. Descriptions end with the unit.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -133,4 +132,3 @@ class PackOutputs(NamedTuple):
 
 assert RingOutputs._fields == tuple(n for n, _, _ in RING_OUTPUTS)
 assert all(n in PackOutputs._fields for n, _, _ in PACK_OUTPUTS)
-NAN_RING = RingOutputs(*([math.nan] * len(RING_OUTPUTS)))

@@ -12,7 +12,8 @@ per unit circumference and per step ``dt``:
   consuming the accumulation otherwise);
 * else the ring is starved: ``V_acc ← 0`` and the force balance is solved
   again with the inlet moved inward so that the film takes exactly
-  ``q_target = V_avail/dt`` (:func:`ringpack.cavitation.starved_inlet`); the
+  ``q_target = V_avail/dt`` (:func:`ringpack.forcebalance.starved_newton`, with
+  :func:`~ringpack.forcebalance.starved_equilibrium` as fallback); the
   shorter wetted length lowers the load capacity and h0 falls.
 
 The film leaves ``max(q_out, 0) dt`` behind the trailing edge (the caller puts
