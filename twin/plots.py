@@ -53,6 +53,14 @@ def _by_cycle(theta: np.ndarray) -> dict[int, np.ndarray]:
     return out
 
 
+def _save(fig, plt, path: Path) -> Path:
+    """Lay out, write (PNG, 110 dpi) and close a figure; returns its path."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def _films(run: RunFile, plt, out: Path) -> Path | None:
     rings = _ring_topics(run)
     if not rings or "/engine" not in run.topics():
@@ -81,11 +89,7 @@ def _films(run: RunFile, plt, out: Path) -> Path | None:
         ax.set_xticks(range(0, 361, 60))
     axes.flat[0].legend(fontsize=7, ncol=2)
     fig.suptitle("Minimum oil film thickness per ring")
-    fig.tight_layout()
-    path = out / "films.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, plt, out / "films.png")
 
 
 def _friction(run: RunFile, plt, out: Path) -> Path | None:
@@ -121,11 +125,7 @@ def _friction(run: RunFile, plt, out: Path) -> Path | None:
     ax2.legend(fontsize=7, ncol=3)
     for ax in (ax1, ax2):
         ax.grid(True, alpha=0.3)
-    fig.tight_layout()
-    path = out / "friction.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, plt, out / "friction.png")
 
 
 def _liner(run: RunFile, plt, out: Path) -> Path | None:
@@ -151,11 +151,7 @@ def _liner(run: RunFile, plt, out: Path) -> Path | None:
     fig.colorbar(mesh, ax=ax1, label="oil film on the liner [um]", orientation="horizontal", pad=0.12,
                  fraction=0.05)
     ax0.set_title("Liner oil film evolution")
-    fig.tight_layout()
-    path = out / "liner_film.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, plt, out / "liner_film.png")
 
 
 def _consumption(run: RunFile, plt, out: Path) -> Path | None:
@@ -197,11 +193,7 @@ def _consumption(run: RunFile, plt, out: Path) -> Path | None:
         ax2.legend(fontsize=8)
     for ax in (ax1, ax2):
         ax.grid(True, alpha=0.3)
-    fig.tight_layout()
-    path = out / "consumption.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, plt, out / "consumption.png")
 
 
 def make_plots(run: RunFile, directory: str | Path) -> list[Path]:
