@@ -220,15 +220,17 @@ class FmuInstance:
             self._fast(f"fmi2Get{typ}", comp, vrs, n, buf)
             if typ == "Boolean":
                 into.update(zip(keys, map(bool, buf)))
-            else:
-                into.update(zip(keys, buf))
+            else:   # buf[:] (one C call) rather than iterating the ctypes array: 3x faster
+                into.update(zip(keys, buf[:]))
 
     def write(self, plan: WritePlan, values: Sequence[float]) -> None:
         """Set the inputs of ``plan`` to ``values`` (in the plan's variable order)."""
         comp = self.slave.component
         for typ, vrs, buf, n, idx in plan._parts:
-            if typ == "Real":
-                buf[:] = [float(values[i]) for i in idx]
-            else:
+            if typ != "Real":
                 buf[:] = [int(values[i]) for i in idx]
+            elif plan.n == n:         # all Real: the values are in buffer order (ctypes converts)
+                buf[:] = values
+            else:
+                buf[:] = [float(values[i]) for i in idx]
             self._fast(f"fmi2Set{typ}", comp, vrs, n, buf)

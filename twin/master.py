@@ -94,13 +94,16 @@ class Master:
     def _build_plans(self) -> None:
         sys_, run = self.system, self.scenario.run
         wanted: dict[int, set[VarRef]] = {1: {run.crank_angle, run.crank_speed}}
-        conn_targets: dict[str, list] = {name: [] for name in self.fmus}
-        load_targets: dict[str, list] = {name: [] for name in self.fmus}
+        order = list(run.order)
+        jacobi = run.algorithm == "jacobi"
+        targets: dict[str, list] = {name: [] for name in self.fmus}   # (input, source key, known this step)
         for conn in sys_.connections:
+            name = conn.target.instance
             if conn.source is None:
-                load_targets[conn.target.instance].append(conn.target)
+                targets[name].append((conn.target, "load", True))
             else:
-                conn_targets[conn.target.instance].append((conn.target, conn.source))
+                fresh = not jacobi and conn.source.instance in order[:order.index(name)]
+                targets[name].append((conn.target, str(conn.source), fresh))
                 wanted[1].add(conn.source)
         for obs in self.observers:
             for ref, every in obs.wants(sys_):
@@ -116,10 +119,16 @@ class Master:
                     plans[name] = ReadPlan(vs, prefix=f"{name}.")
             if plans:
                 self._groups.append((every, plans))
-        self._conn = {name: (WritePlan([sys_.variable(t) for t, _ in pairs]), [str(s) for _, s in pairs])
-                      for name, pairs in conn_targets.items() if pairs}
-        self._load = {name: WritePlan([sys_.variable(t) for t in targets])
-                      for name, targets in load_targets.items() if targets}
+        # One write per FMU and step: its connected inputs and its share of the load profile. Each
+        # source is taken from this step's values if it is already known when the FMU is set
+        # ("load"; in Gauss-Seidel also the outputs of the FMUs before it in run.order), else from
+        # the previous communication point.
+        self._inputs = {name: (WritePlan([sys_.variable(t) for t, _, _ in rows]),
+                               [(key, fresh) for _, key, fresh in rows])
+                        for name, rows in targets.items() if rows}
+        self._written: dict[str, list] = {}   # the last row written to each FMU's inputs
+        self._load_plans = {name: WritePlan([sys_.variable(t) for t, key, _ in rows if key == "load"])
+                            for name, rows in targets.items() if any(key == "load" for _, key, _ in rows)}
 
     def _read(self, name: str, n: int, values: dict) -> None:
         inst = self.fmus[name]
@@ -128,15 +137,18 @@ class Master:
             if plan is not None and n % every == 0:
                 inst.read(plan, values)
 
-    def _transfer(self, name: str, values: dict) -> None:
-        """Set the connected inputs of ``name`` from ``values``."""
-        if name in self._conn:
-            plan, keys = self._conn[name]
-            self.fmus[name].write(plan, [values[k] for k in keys])
+    def _set_inputs(self, name: str, new: dict, old: dict) -> None:
+        """Set the inputs of ``name``: sources known this step from ``new``, the others from ``old``.
 
-    def _set_load(self, load: float) -> None:
-        for name, plan in self._load.items():
-            self.fmus[name].write(plan, [load] * plan.n)
+        Skipped when none changed since the last write (an FMU input keeps its value until set):
+        an engine at constant load is not told its load again every step.
+        """
+        if name in self._inputs:
+            plan, sources = self._inputs[name]
+            row = [new[k] if fresh else old[k] for k, fresh in sources]
+            if row != self._written.get(name):
+                self.fmus[name].write(plan, row)
+                self._written[name] = row
 
     def _cycles(self, values: dict) -> float:
         return abs(values[self._angle_key] - self._theta0) / (2.0 * math.pi)
@@ -192,22 +204,19 @@ class Master:
                 t = t_ns / 1e9
                 h = (run.start_ns + (n + 1) * step_ns) / 1e9 - t
                 load = scenario.load.value(self._abscissa(t_ns, values))
-                self._set_load(load)
                 new = {"load": load}
                 if jacobi:
                     for name in order:
+                        self._set_inputs(name, new, values)
+                    for name in order:
                         self.fmus[name].do_step(t, h)
                     for name in order:
                         self._read(name, n + 1, new)
-                    for name in order:
-                        self._transfer(name, new)
                 else:
-                    merged = dict(values)
                     for name in order:
-                        self._transfer(name, merged)
+                        self._set_inputs(name, new, values)
                         self.fmus[name].do_step(t, h)
                         self._read(name, n + 1, new)
-                        merged.update(new)
                 n += 1
                 t_ns = run.start_ns + n * step_ns
                 new["time"] = t_ns / 1e9
@@ -273,7 +282,8 @@ class Master:
         values: dict = {"load": load, "time": t0}
         for spec in scenario.fmus:
             self.fmus[spec.name].set_values(dict(spec.parameters))
-        self._set_load(load)
+        for name, plan in self._load_plans.items():   # before the first read; other inputs keep their starts
+            self.fmus[name].write(plan, [load] * plan.n)
         for inst in self.fmus.values():
             inst.setup(t0)
         for inst in self.fmus.values():
@@ -283,13 +293,13 @@ class Master:
             for name in self.fmus:
                 self._read(name, 0, current)
             for name in self.fmus:
-                self._transfer(name, current)
+                self._set_inputs(name, current, current)
         for inst in self.fmus.values():
             inst.exit_initialization()
         for name in self.fmus:
             self._read(name, 0, values)
         for name in self.fmus:
-            self._transfer(name, values)
+            self._set_inputs(name, values, values)
         return values
 
     def _step_ns(self, values: dict) -> int:

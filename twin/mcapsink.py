@@ -24,7 +24,7 @@ from mcap.writer import CompressionType, Writer
 
 from .schemas import encode
 
-__all__ = ["ChannelSetup", "SinkSetup", "McapSink", "UnbufferedFile", "writer_process", "LIBRARY"]
+__all__ = ["ChannelSetup", "RowLayout", "SinkSetup", "McapSink", "UnbufferedFile", "writer_process", "LIBRARY"]
 
 LIBRARY = "ringpack-twin"
 _COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
@@ -41,6 +41,17 @@ class ChannelSetup:
 
 
 @dataclass(frozen=True)
+class RowLayout:
+    """How one row of values (all channels recorded at one rate, flattened) splits into messages.
+
+    ``channels``: ``(channel index, fields)`` with one ``(start, length)`` per field of the
+    channel, ``length = -1`` for a scalar at ``row[start]``, else the array ``row[start:start+length]``.
+    """
+
+    channels: tuple[tuple[int, tuple[tuple[int, int], ...]], ...]
+
+
+@dataclass(frozen=True)
 class SinkSetup:
     """Everything the file needs before the first message (picklable: it crosses to the writer process)."""
 
@@ -49,6 +60,7 @@ class SinkSetup:
     compression: str
     flush_each_cycle: bool
     channels: tuple[ChannelSetup, ...]       # the data channels, then /cycle, then /log
+    rows: tuple[RowLayout, ...]              # the rows a step sends, by rate
     metadata: tuple[tuple[str, dict], ...]
     attachments: tuple[tuple[str, str, bytes], ...]
 
@@ -110,12 +122,15 @@ class McapSink:
         self.last_ns = 0
 
     def steps(self, batch) -> None:
-        """``batch``: ``[(n, log_ns, [(channel index, [field values])])]``."""
-        add, ids, names = self._w.add_message, self._ids, self._names
-        for n, log_ns, entries in batch:
-            for index, values in entries:
-                data = encode(dict(zip(names[index], values)))
-                add(channel_id=ids[index], log_time=log_ns, data=data, publish_time=log_ns, sequence=n)
+        """``batch``: ``[(n, log_ns, [(row layout index, row of values)])]``."""
+        add, ids, names, layouts = self._w.add_message, self._ids, self._names, self.setup.rows
+        for n, log_ns, rows in batch:
+            for r, row in rows:
+                for index, fields in layouts[r].channels:
+                    message = {name: row[start] if length < 0 else list(row[start:start + length])
+                               for name, (start, length) in zip(names[index], fields)}
+                    add(channel_id=ids[index], log_time=log_ns, data=encode(message), publish_time=log_ns,
+                        sequence=n)
             self.last_ns = log_ns
 
     def message(self, index: int, log_ns: int, message: dict) -> None:

@@ -29,12 +29,14 @@ import hashlib
 import json
 import platform
 import sys
+import threading
 from importlib import metadata as importlib_metadata
+from operator import itemgetter
 from pathlib import Path
 
 from .cycles import CycleObserver
 from .errors import RecordingError
-from .mcapsink import ChannelSetup, McapSink, SinkSetup, writer_process
+from .mcapsink import ChannelSetup, McapSink, RowLayout, SinkSetup, writer_process
 from .observers import Outcome, RunInfo
 from .scenario import VarRef
 from .schemas import LOG_SCHEMA, channel_schema, cycle_schema
@@ -56,6 +58,14 @@ def package_versions() -> dict[str, str]:
         except importlib_metadata.PackageNotFoundError:
             out[name] = "not installed"
     return out
+
+
+def _reap(proc, timeout: float = 60.0) -> None:
+    """Wait for a writer process to exit; kill it if it has not after ``timeout`` [s]."""
+    proc.join(timeout=timeout)
+    if proc.is_alive():
+        proc.kill()
+        proc.join(timeout=5)
 
 
 def _sha256(path: Path) -> str:
@@ -85,7 +95,7 @@ class McapRecorder:
         Steps sent to the writer process at once.
     """
 
-    def __init__(self, path: Path, cycles: CycleObserver, background: bool = True, batch: int = 16):
+    def __init__(self, path: Path, cycles: CycleObserver, background: bool = True, batch: int = 64):
         self.path = Path(path)
         self.cycles = cycles
         cycles.on_cycle.append(self._write_cycle)
@@ -109,7 +119,7 @@ class McapRecorder:
     def _setup(self, info: RunInfo) -> SinkSetup:
         s = self.system.scenario
         channels = []
-        self._plan = []   # (channel index, every, [key or [keys]], [is_array])
+        by_rate: dict[int, tuple[list[str], list]] = {}   # every -> (flat keys, [(channel, field slices)])
         for i, ch in enumerate(self.system.channels):
             meta = {"fmu": ch.instance, "every": str(ch.every),
                     "variables": json.dumps({f.name: list(f.variables) if f.is_array else f.variables[0]
@@ -117,14 +127,21 @@ class McapRecorder:
                     "units": json.dumps({f.name: f.unit for f in ch.fields})}
             channels.append(ChannelSetup(ch.topic, channel_schema(ch), meta,
                                          tuple((f.name, f.is_array) for f in ch.fields)))
-            keys = [[f"{ch.instance}.{v}" for v in f.variables] if f.is_array else f"{ch.instance}.{f.variables[0]}"
-                    for f in ch.fields]
-            self._plan.append((i, ch.every, keys, [f.is_array for f in ch.fields]))
+            keys, layout = by_rate.setdefault(ch.every, ([], []))
+            fields = []
+            for f in ch.fields:
+                fields.append((len(keys), len(f.variables) if f.is_array else -1))
+                keys.extend(f"{ch.instance}.{v}" for v in f.variables)
+            layout.append((i, tuple(fields)))
+        # per step, one C-level itemgetter call per rate picks the row the writer splits into messages
+        self._rates = [(every, itemgetter(*keys) if len(keys) > 1 else (lambda v, k=keys[0]: (v[k],)))
+                       for every, (keys, _) in by_rate.items()]
+        rows = tuple(RowLayout(tuple(layout)) for _, layout in by_rate.values())
         self._cycle_index, self._log_index = len(channels), len(channels) + 1
         channels.append(ChannelSetup("/cycle", cycle_schema(), {}, ()))
         channels.append(ChannelSetup("/log", LOG_SCHEMA, {}, ()))
         return SinkSetup(path=str(self.path), chunk_bytes=s.record.chunk_bytes, compression=s.record.compression,
-                         flush_each_cycle=s.record.flush_each_cycle, channels=tuple(channels),
+                         flush_each_cycle=s.record.flush_each_cycle, channels=tuple(channels), rows=rows,
                          metadata=tuple(self._metadata(info)), attachments=tuple(self._attachments()))
 
     def start(self, info: RunInfo) -> None:
@@ -200,10 +217,8 @@ class McapRecorder:
     def step(self, n: int, t_ns: int, values: dict[str, float]) -> None:
         log_ns = t_ns - self._t0
         self._last_ns = t_ns
-        entries = [(index, [[values[k] for k in key] if is_array else values[key]
-                            for key, is_array in zip(keys, arrays)])
-                   for index, every, keys, arrays in self._plan if n % every == 0]
-        self._pending.append((n, log_ns, entries))
+        rows = [(r, pick(values)) for r, (every, pick) in enumerate(self._rates) if n % every == 0]
+        self._pending.append((n, log_ns, rows))
         if self._sink is not None or len(self._pending) >= self.batch:
             self._drain()
 
@@ -245,12 +260,15 @@ class McapRecorder:
             self.bytes_written = sink.finish(meta)
             return
         conn, self._conn = self._conn, None
+        done = False
         try:
             conn.send(("finish", meta))
             status, size = conn.recv()
             self.bytes_written = int(size)
+            done = True
         finally:
             conn.close()
-            self._proc.join(timeout=60)
-            if self._proc.is_alive():
-                self._proc.kill()
+            if done:   # the file is complete: let the writer's interpreter shut down off the run's clock
+                threading.Thread(target=_reap, args=(self._proc,), name="twin-mcap-reaper", daemon=True).start()
+            else:
+                _reap(self._proc)

@@ -93,8 +93,8 @@ class RowSlave(SupportSlave):
         self._write(self.sim.outputs())
 
     def _write(self, outputs) -> None:
-        fields = self._out_fields(outputs)
-        self.values[self._vr_out:self._vr_out + len(fields)] = [float(x) for x in fields]
+        fields = self._out_fields(outputs)   # the outputs dataclasses hold floats
+        self.values[self._vr_out:self._vr_out + len(fields)] = fields
 
     def step(self, current_time, step_size):
         values = self.values

@@ -29,6 +29,7 @@ happened.  pythonfmu 0.7.0 can only report ``fmi2OK`` or ``fmi2Discard``
 from __future__ import annotations
 
 import math
+import sys
 from abc import abstractmethod
 
 from pythonfmu import Fmi2Slave
@@ -44,6 +45,7 @@ __all__ = ["SupportSlave"]
 
 _PY_TYPES = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
 _PF_CLASSES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
+_BIG = sys.float_info.max
 _ZERO = {"Real": 0.0, "Integer": 0, "Boolean": False, "String": ""}
 
 
@@ -65,6 +67,8 @@ class SupportSlave(FmuStateCalls, Fmi2Slave):
         self.step_count = 0
         self._dirty = True
         self._input_vars = ()
+        self._input_bounds = ()
+        self._inputs_by_type = {}
         try:
             super().__init__(**kwargs)
             self.modelName = type(self).__name__
@@ -74,6 +78,12 @@ class SupportSlave(FmuStateCalls, Fmi2Slave):
                              for t in _PY_TYPES}
             self._input_vars = tuple((vr, v) for vr, v in enumerate(self.variables)
                                      if v.causality == "input")
+            # the per-step check in two comparisons (NaN and +-inf fail them); out_of_range words a failure
+            self._input_bounds = tuple(
+                (vr, -_BIG if v.min is None else v.min, _BIG if v.max is None else v.max)
+                for vr, v in self._input_vars if v.type in ("Real", "Integer"))
+            self._inputs_by_type = {t: frozenset(vr for vr, v in self._input_vars if v.type == t)
+                                    for t in ("Real", "Integer", "Boolean")}
             self.guid = interface_guid(self.modelName, self.variables)
             for vr, v in enumerate(self.variables):
                 self._register(vr, v)
@@ -160,8 +170,7 @@ class SupportSlave(FmuStateCalls, Fmi2Slave):
             if not self._by_type[kind].issuperset(vrs):
                 bad = [vr for vr in vrs if vr not in self._by_type[kind]]
                 raise ValueError(f"value references {bad} are not {kind} variables of {self.modelName}")
-            values = self.values
-            return [values[vr] for vr in vrs]
+            return list(map(self.values.__getitem__, vrs))
         except BaseException as exc:  # noqa: BLE001
             self._fail(f"fmi2Get{kind}", exc, Fmi2Status.error)
             return [_ZERO[kind]] * len(vrs)
@@ -180,6 +189,12 @@ class SupportSlave(FmuStateCalls, Fmi2Slave):
 
     # ------------------------------------------------------------ setters
     def _set(self, kind: str, vrs, values) -> None:
+        inputs = self._inputs_by_type.get(kind)
+        if inputs is not None and inputs.issuperset(vrs):   # the every-step case: inputs only
+            store, conv = self.values, _PY_TYPES[kind]
+            for vr, value in zip(vrs, values):
+                store[vr] = conv(value)
+            return
         for vr, value in zip(vrs, values):
             try:
                 v = self.variables[vr]
@@ -250,10 +265,10 @@ class SupportSlave(FmuStateCalls, Fmi2Slave):
                 return False
             if not (math.isfinite(step_size) and step_size > 0.0):
                 raise ValueError(f"communication step size must be finite and > 0, got {step_size!r} s")
-            for vr, v in self._input_vars:
-                why = v.out_of_range(self.values[vr])
-                if why:
-                    raise ValueError(why)
+            values = self.values
+            for vr, lo, hi in self._input_bounds:
+                if not lo <= values[vr] <= hi:
+                    raise ValueError(self.variables[vr].out_of_range(values[vr]))
         except BaseException as exc:  # noqa: BLE001
             return self._fail(f"doStep at t = {current_time:.9g} s rejected", exc)
         snapshot = None
