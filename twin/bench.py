@@ -10,7 +10,11 @@ numba cache and the OS file cache):
   kernels: a fixed cost of about a second, reported on its own);
 - share of the wall time outside the ring-pack solver = 1 - (wall time
   inside ``RingPack.fmi2DoStep``) / stepping wall time: the FMU calls of the
-  other FMUs, getting and setting values, the master and the recording;
+  other FMUs, getting and setting values, the master and the recording (the
+  parts of it left in the master's process: pipelined, the default, the
+  engine and lubricator step in a second process and their doStep columns
+  are their own time there, beside the ring pack; ``--single-process``
+  measures everything in one process);
 - MCAP bytes per simulated engine cycle.
 
 Timing is reported, never asserted (tests do not time anything).
@@ -25,7 +29,8 @@ __all__ = ["bench", "add_arguments", "run"]
 
 
 def bench(scenario_path: Path, runs: int = 3, cycles: float | None = None, fmu_dir: Path | None = None,
-          warmup: bool = True, ringpack: str = "RingPack", parameters: dict | None = None) -> dict:
+          warmup: bool = True, ringpack: str = "RingPack", parameters: dict | None = None,
+          pipeline: bool | None = None) -> dict:
     """Run the scenario ``runs`` times (plus a warm-up) with recording; return the figures per run and medians."""
     from .runner import run_scenario
     from .scenario import load_scenario, with_overrides
@@ -34,7 +39,8 @@ def bench(scenario_path: Path, runs: int = 3, cycles: float | None = None, fmu_d
     with tempfile.TemporaryDirectory(prefix="twin-bench-") as tmp:
         for i in range(runs + (1 if warmup else 0)):
             scenario = with_overrides(load_scenario(scenario_path), fmu_dir=fmu_dir, cycles=cycles,
-                                      record_path=Path(tmp) / f"bench{i}.mcap", parameters=parameters)
+                                      record_path=Path(tmp) / f"bench{i}.mcap", parameters=parameters,
+                                      pipeline=pipeline)
             report = run_scenario(scenario, record=True)
             if warmup and i == 0:
                 continue
@@ -50,6 +56,7 @@ def bench(scenario_path: Path, runs: int = 3, cycles: float | None = None, fmu_d
                 "mcap_bytes": report.bytes_written,
                 "revolutions": r.revolutions,
                 "mcap_bytes_per_cycle": report.bytes_written / r.revolutions,
+                "pipelined": r.pipelined,
             })
     med = {k: statistics.median(row[k] for row in rows)
            for k in ("wall_s", "init_s", "simulated_s", "real_time_factor", "real_time_factor_whole",
@@ -66,6 +73,8 @@ def add_arguments(parser):
     parser.add_argument("--cycles", type=float, default=None, help="run length [revolutions] (default: scenario's)")
     parser.add_argument("--fmu-dir", type=Path, default=None, help="folder with the built FMUs")
     parser.add_argument("--no-warmup", action="store_true", help="time the first run too")
+    parser.add_argument("--single-process", action="store_true",
+                        help="step every FMU in the master's process (default: the scenario's run.pipeline)")
     parser.add_argument("--set", action="append", metavar="INSTANCE.PARAM=VALUE", default=[],
                         help="override an FMU parameter (repeatable)")
     return parser
@@ -77,7 +86,7 @@ def run(args) -> int:
     from .cli import parse_sets
 
     out = bench(args.scenario, runs=args.runs, cycles=args.cycles, fmu_dir=args.fmu_dir, warmup=not args.no_warmup,
-                parameters=parse_sets(args.set))
+                parameters=parse_sets(args.set), pipeline=False if args.single_process else None)
     rows = out["runs"]
     names = sorted(rows[0]["dostep_share"])
     print(format_table(
@@ -88,7 +97,9 @@ def run(args) -> int:
           f"{100 * r['outside_ringpack_share']:.1f}"] + [f"{100 * r['dostep_share'][n]:.1f}" for n in names]
          + [f"{r['mcap_bytes_per_cycle'] / 1024:.1f}"] for i, r in enumerate(rows)]))
     m = out["median"]
-    print(f"\nmedian of {len(rows)}: real-time factor {m['real_time_factor']:.2f} while stepping "
+    mode = ("pipelined: the FMUs ahead of the ring pack stepped in a second process" if rows[0]["pipelined"]
+            else "all FMUs stepped in one process")
+    print(f"\n{mode}; median of {len(rows)}: real-time factor {m['real_time_factor']:.2f} while stepping "
           f"({m['real_time_factor_whole']:.2f} with the {m['init_s']:.2f} s start-up), "
           f"{100 * m['outside_ringpack_share']:.1f} % of the wall time outside the ring-pack solver's doStep, "
           f"{m['mcap_bytes_per_cycle'] / 1024:.1f} KiB of MCAP per simulated cycle")

@@ -56,8 +56,10 @@ def load_with_overrides(args, record_path: Path | None = None):
     from .scenario import load_scenario, with_overrides
 
     scenario = load_scenario(args.scenario)
+    pipeline = False if getattr(args, "single_process", False) else None
     return with_overrides(scenario, parameters=parse_sets(args.set), fmu_dir=args.fmu_dir,
-                          cycles=args.cycles, algorithm=args.algorithm, record_path=record_path)
+                          cycles=args.cycles, algorithm=args.algorithm, record_path=record_path,
+                          pipeline=pipeline)
 
 
 def _run(args) -> int:
@@ -141,6 +143,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=None, help="MCAP file (default: the scenario's, runs/<name>.mcap)")
     p.add_argument("--no-record", action="store_true", help="do not write an MCAP file")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--single-process", action="store_true",
+                   help="step every FMU in this process (default: the scenario's run.pipeline, on: the "
+                        "engine and lubricator run ahead in a second process; the results are the same)")
     p.set_defaults(_func=_run)
 
     p = sub.add_parser("replay", help="summarise, plot or export a recorded run",

@@ -155,6 +155,7 @@ def writer_process(conn, setup: SinkSetup) -> None:
     """Child-process main: build the sink, acknowledge, then obey commands until ``finish`` or EOF."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    os.nice(10)
     try:
         sink = McapSink(setup)
     except Exception as exc:

@@ -29,7 +29,6 @@ import hashlib
 import json
 import platform
 import sys
-import threading
 from importlib import metadata as importlib_metadata
 from operator import itemgetter
 from pathlib import Path
@@ -38,6 +37,7 @@ from .cycles import CycleObserver
 from .errors import RecordingError
 from .mcapsink import ChannelSetup, McapSink, RowLayout, SinkSetup, writer_process
 from .observers import Outcome, RunInfo
+from .reaper import reap, reap_later
 from .scenario import VarRef
 from .schemas import LOG_SCHEMA, channel_schema, cycle_schema
 from .system import System
@@ -58,14 +58,6 @@ def package_versions() -> dict[str, str]:
         except importlib_metadata.PackageNotFoundError:
             out[name] = "not installed"
     return out
-
-
-def _reap(proc, timeout: float = 60.0) -> None:
-    """Wait for a writer process to exit; kill it if it has not after ``timeout`` [s]."""
-    proc.join(timeout=timeout)
-    if proc.is_alive():
-        proc.kill()
-        proc.join(timeout=5)
 
 
 def _sha256(path: Path) -> str:
@@ -269,6 +261,6 @@ class McapRecorder:
         finally:
             conn.close()
             if done:   # the file is complete: let the writer's interpreter shut down off the run's clock
-                threading.Thread(target=_reap, args=(self._proc,), name="twin-mcap-reaper", daemon=True).start()
+                reap_later(self._proc, "twin-mcap-reaper")
             else:
-                _reap(self._proc)
+                reap(self._proc)

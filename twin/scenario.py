@@ -101,6 +101,7 @@ class RunSpec:
     order: tuple[str, ...]
     crank_angle: VarRef
     crank_speed: VarRef
+    pipeline: bool = True   # run the FMUs the last ones do not feed in a second process (twin.headproc)
 
 
 @dataclass(frozen=True)
@@ -202,7 +203,8 @@ def load_scenario(path: str | Path) -> Scenario:
 
 def with_overrides(scenario: Scenario, parameters: dict[str, dict[str, object]] | None = None,
                    fmu_dir: Path | None = None, cycles: float | None = None,
-                   record_path: Path | None = None, algorithm: str | None = None) -> Scenario:
+                   record_path: Path | None = None, algorithm: str | None = None,
+                   pipeline: bool | None = None) -> Scenario:
     """A copy of ``scenario`` with parameters, FMU folder, length or output replaced.
 
     Parameters
@@ -217,6 +219,8 @@ def with_overrides(scenario: Scenario, parameters: dict[str, dict[str, object]] 
         New MCAP file.
     algorithm : str, optional
         ``"gauss-seidel"`` or ``"jacobi"``.
+    pipeline : bool, optional
+        Whether the master may step the head FMUs in a second process.
     """
     from dataclasses import replace
 
@@ -237,6 +241,8 @@ def with_overrides(scenario: Scenario, parameters: dict[str, dict[str, object]] 
         if algorithm not in ALGORITHMS:
             raise ScenarioError(f"algorithm must be one of {ALGORITHMS}, got {algorithm!r}")
         run = replace(run, algorithm=algorithm)
+    if pipeline is not None:
+        run = replace(run, pipeline=bool(pipeline))
     record = scenario.record if record_path is None else replace(scenario.record, path=Path(record_path))
     return replace(scenario, fmus=tuple(fmus), run=run, record=record)
 

@@ -90,10 +90,11 @@ def parse_run(root: Table, instances: set[str]) -> RunSpec:
                                  f"({', '.join(sorted(instances))}), got {list(order)}")
     crank_angle = _varref(run, "crank_angle", run.str("crank_angle", "Engine.crank_angle"), instances)
     crank_speed = _varref(run, "crank_speed", run.str("crank_speed", "Engine.crank_speed"), instances)
+    pipeline = run.bool("pipeline", True)
     run.finish()
     return RunSpec(start_ns=start_ns, step_ns=step_ns, step_angle=step_angle, cycles=cycles,
                    duration_ns=duration_ns, algorithm=algorithm, order=order,
-                   crank_angle=crank_angle, crank_speed=crank_speed)
+                   crank_angle=crank_angle, crank_speed=crank_speed, pipeline=pipeline)
 
 
 def parse_connections(root: Table, instances: set[str]) -> tuple[Connection, ...]:

@@ -13,21 +13,36 @@ Pure physics (never imports pythonfmu, fmpy or mcap). Public API:
 
 Everything is SI inside; see physics.md for the model and README.md for use.
 """
-from .errors import ConvergenceError, InputError, ModelFileError, RingPackError
-from .film import FilmResult, solve_film
-from .model import PackModel
-from .model_io import load_model, model_from_toml_string, model_to_dict
-from .model_overrides import apply_overrides, override_names
-from .outputs import PACK_OUTPUTS, RING_OUTPUTS, PackInputs, PackOutputs, RingOutputs
-from .pack import PackSimulator, PackState
-from .profile import BarrelProfile, TabulatedProfile
-from .simulate import SimulationResult, simulate
+import importlib
+
+#: Public name -> the module defining it. Imported on first use (PEP 562), so that
+#: ``ringpack.errors`` or ``ringpack.kinematics`` (what the engine model uses) do not
+#: load the compiled solver.
+_PUBLIC = {
+    "ConvergenceError": "errors", "InputError": "errors", "ModelFileError": "errors", "RingPackError": "errors",
+    "FilmResult": "film", "solve_film": "film", "PackModel": "model",
+    "load_model": "model_io", "model_from_toml_string": "model_io", "model_to_dict": "model_io",
+    "apply_overrides": "model_overrides", "override_names": "model_overrides",
+    "PACK_OUTPUTS": "outputs", "RING_OUTPUTS": "outputs", "PackInputs": "outputs", "PackOutputs": "outputs",
+    "RingOutputs": "outputs", "PackSimulator": "pack", "PackState": "pack",
+    "BarrelProfile": "profile", "TabulatedProfile": "profile",
+    "SimulationResult": "simulate", "simulate": "simulate",
+}
+
+
+def __getattr__(name: str):
+    module = _PUBLIC.get(name)
+    if module is None:
+        raise AttributeError(f"module 'ringpack' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_PUBLIC))
+
 
 __version__ = "0.1.0"
 
-__all__ = [
-    "BarrelProfile", "ConvergenceError", "FilmResult", "InputError", "ModelFileError", "PACK_OUTPUTS",
-    "PackInputs", "PackModel", "PackOutputs", "PackSimulator", "PackState", "RING_OUTPUTS",
-    "RingOutputs", "RingPackError", "SimulationResult", "TabulatedProfile", "apply_overrides",
-    "load_model", "model_from_toml_string", "model_to_dict", "override_names", "simulate", "solve_film",
-]
+__all__ = sorted(_PUBLIC)

@@ -5,17 +5,26 @@ position ``y`` is measured downward from TDC; the velocity ``v = dy/dt`` is
 positive downward.  The crank speed ``omega`` may be negative (astern running)
 and may vary in time (``alpha = d omega / dt``).
 
-The three kernels are ``@njit`` and written with ``numpy`` ufuncs, so they take
-floats (also from other compiled code) or numpy arrays of ``theta``.
+The three functions take a float ``theta`` or a numpy array of them; each is
+one formula, evaluated with :mod:`math` for a float (a fraction of a
+microsecond, no numpy scalar overhead) and with numpy's ufuncs for an array.
+They are called from Python only (the pack step, the engine model), so they
+are not compiled: the engine FMU needs neither numba nor the solver.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from ringpack._jit import njit
 from ringpack.errors import InputError, check_finite
 
 __all__ = ["piston_position", "piston_velocity", "piston_acceleration", "check_geometry"]
+
+
+def _lib(theta):
+    """:mod:`math` for a float (numpy's float64 included), :mod:`numpy` for anything else."""
+    return math if isinstance(theta, float) else np
 
 
 def check_geometry(crank_radius: float, rod_length: float) -> None:
@@ -43,7 +52,6 @@ def check_geometry(crank_radius: float, rod_length: float) -> None:
         )
 
 
-@njit
 def piston_position(theta, crank_radius, rod_length):
     """Piston position below TDC.
 
@@ -70,13 +78,13 @@ def piston_position(theta, crank_radius, rod_length):
     H. T. Overgaard, PhD thesis, DTU (2018), and Overgaard, Klit & Vølund,
     Proc IMechE Part J 232 (2018), eq. (1).
     """
-    s = np.sin(theta)
-    return crank_radius * (1.0 - np.cos(theta)) + rod_length - np.sqrt(
+    m = _lib(theta)
+    s = m.sin(theta)
+    return crank_radius * (1.0 - m.cos(theta)) + rod_length - m.sqrt(
         rod_length * rod_length - crank_radius * crank_radius * s * s
     )
 
 
-@njit
 def piston_velocity(theta, omega, crank_radius, rod_length):
     """Piston velocity, positive downward.
 
@@ -105,13 +113,13 @@ def piston_velocity(theta, omega, crank_radius, rod_length):
     ----------
     Overgaard, Klit & Vølund, Proc IMechE Part J 232(1):85–93 (2018), eq. (1).
     """
-    s = np.sin(theta)
-    c = np.cos(theta)
-    root = np.sqrt(rod_length * rod_length - crank_radius * crank_radius * s * s)
+    m = _lib(theta)
+    s = m.sin(theta)
+    c = m.cos(theta)
+    root = m.sqrt(rod_length * rod_length - crank_radius * crank_radius * s * s)
     return omega * (crank_radius * s + crank_radius * crank_radius * s * c / root)
 
 
-@njit
 def piston_acceleration(theta, omega, alpha, crank_radius, rod_length):
     """Piston acceleration, positive downward (exact time derivative of the velocity).
 
@@ -141,10 +149,11 @@ def piston_acceleration(theta, omega, alpha, crank_radius, rod_length):
               g' = R\\cos\\theta + \\frac{R^2\\cos 2\\theta}{r}
               + \\frac{R^4 \\sin^2\\theta\\cos^2\\theta}{r^3}
     """
-    s = np.sin(theta)
-    c = np.cos(theta)
+    m = _lib(theta)
+    s = m.sin(theta)
+    c = m.cos(theta)
     r2 = crank_radius * crank_radius
-    root = np.sqrt(rod_length * rod_length - r2 * s * s)
+    root = m.sqrt(rod_length * rod_length - r2 * s * s)
     g = crank_radius * s + r2 * s * c / root
     dg = crank_radius * c + r2 * (c * c - s * s) / root + r2 * r2 * s * s * c * c / (root * root * root)
     return alpha * g + omega * omega * dg

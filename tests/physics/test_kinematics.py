@@ -4,7 +4,6 @@ import math
 import numpy as np
 import pytest
 
-from ringpack._jit import njit
 from ringpack.errors import InputError
 from ringpack.kinematics import (check_geometry, piston_acceleration, piston_position,
                                  piston_velocity)
@@ -82,12 +81,17 @@ def test_tdc_acceleration_closed_form():
     assert piston_acceleration(0.0, OMEGA, 0.0, R, L) == pytest.approx(OMEGA ** 2 * R * (1 + R / L), rel=1e-14, abs=0)
 
 
-def test_callable_from_compiled_code():
-    @njit(cache=False)
-    def stroke(r, l):
-        return piston_position(math.pi, r, l) + piston_velocity(0.0, 1.0, r, l) \
-            + piston_acceleration(0.5 * math.pi, 0.0, 0.0, r, l)
-    assert stroke(R, L) == pytest.approx(2 * R, rel=1e-15, abs=0)
+def test_float_and_array_paths_agree():
+    """A float goes through math, an array through numpy's ufuncs: the same formula, to rounding."""
+    theta = np.linspace(-7.0, 7.0, 57)
+    for f, args in ((piston_position, (R, L)), (piston_velocity, (OMEGA, R, L)),
+                    (piston_acceleration, (OMEGA, 3.0, R, L))):
+        vector = f(theta, *args)
+        scalar = np.array([f(float(t), *args) for t in theta])
+        float64 = np.array([f(t, *args) for t in theta])          # numpy scalars are floats too
+        assert isinstance(f(0.3, *args), float)
+        np.testing.assert_allclose(scalar, vector, rtol=1e-13, atol=1e-15 * np.max(np.abs(vector)))
+        np.testing.assert_array_equal(float64, scalar)
 
 
 @pytest.mark.parametrize("r, l", [(0.0, 1.0), (-1.0, 2.0), (1.0, 1.0), (1.0, 0.5), (math.nan, 2.0)])

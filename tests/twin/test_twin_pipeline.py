@@ -1,0 +1,136 @@
+"""The pipelined master: the engine and lubricator in a second process, ahead of the ring pack.
+
+What it must keep: the numbers (bit for bit the single-process run's, both
+coupling orders), an FMU error of the head process reported like any other
+(its message, at its step, a finished file), the split only where nothing
+flows back, and no orphaned child when the run is killed.
+"""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+
+from twinscenarios import REPO, write_scenario
+from twinfakes import fake_descriptions
+from twin.cycles import CycleObserver
+from twin.errors import FMUError
+from twin.headproc import split
+from twin.master import Master
+from twin.mcapio import read_run
+from twin.observers import MemoryObserver
+from twin.recorder import McapRecorder
+from twin.scenario import load_scenario
+from twin.system import resolve
+
+
+def _run(path, pipeline, record=False):
+    system = resolve(load_scenario(path))
+    memory = MemoryObserver()
+    observers = [memory]
+    if record:
+        cycles = CycleObserver()
+        observers = [cycles, McapRecorder(system.scenario.record.path, cycles), memory]
+    result = Master(system, observers, pipeline=pipeline).run()
+    return system, result, memory
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_pipelined_run_equals_the_single_process_run_bit_for_bit(tmp_path, fmu_dir, algorithm):
+    path = write_scenario(tmp_path, fmu_dir, name="pipe", cycles=1.2, step_deg=4.0, change_at=0.5,
+                          algorithm=algorithm)
+    _, single, a = _run(path, pipeline=False)
+    _, piped, b = _run(path, pipeline=True)
+    assert piped.pipelined and not single.pipelined
+    assert piped.steps == single.steps > 100 and piped.revolutions == single.revolutions
+    assert a.time_ns == b.time_ns and a.data.keys() == b.data.keys()
+    for key in a.data:
+        x = np.array([v for _, v in a.data[key]], dtype=float)
+        y = np.array([v for _, v in b.data[key]], dtype=float)
+        np.testing.assert_array_equal(x, y, err_msg=key)     # NaN == NaN
+    assert piped.dostep_s["Engine"] > 0 and piped.dostep_s["Lubricator"] > 0 and piped.dostep_s["RingPack"] > 0
+
+
+def test_split_needs_a_head_that_nothing_feeds_back_into(tmp_path):
+    def system(replace=None, extra=""):
+        path = write_scenario(tmp_path, tmp_path, name="split", replace=replace, extra=extra)
+        return resolve(load_scenario(path), fake_descriptions(tmp_path, rings=2, liner=3))
+
+    assert split(system()) == (["Engine", "Lubricator"], ["RingPack"])
+    # the ring pack feeds the lubricator: only the engine can run ahead
+    fed = system(replace={'from = "Engine.shaft_power"': 'from = "RingPack.P_fric"'})
+    assert split(fed) == (["Engine"], ["Lubricator", "RingPack"])
+    # ... and feeding the engine too leaves nothing to split
+    looped = system(replace={'from = "Engine.shaft_power"': 'from = "RingPack.P_fric"',
+                             'to = ["Engine.load", "Lubricator.load"]': 'to = "Lubricator.load"'},
+                    extra='[[connection]]\nfrom = "RingPack.P_fric"\nto = "Engine.load"\n')
+    assert split(looped) is None
+
+
+def test_failing_head_fmu_stops_the_run_at_its_step_with_its_message(tmp_path, fmu_dir):
+    # miswired on purpose: the lubricator is fed the piston velocity as shaft power, negative in the upstroke
+    path = write_scenario(tmp_path, fmu_dir, name="headfail", cycles=1.0, step_deg=6.0,
+                          replace={'from = "Engine.shaft_power"': 'from = "Engine.piston_velocity"'})
+    failures = {}
+    for pipeline in (False, True):
+        system = resolve(load_scenario(path))
+        memory = MemoryObserver()
+        cycles = CycleObserver()
+        recorder = McapRecorder(system.scenario.record.path, cycles)
+        with pytest.raises(FMUError) as info:
+            Master(system, [cycles, recorder, memory], pipeline=pipeline).run()
+        err = info.value
+        assert err.instance == "Lubricator" and err.function == "fmi2DoStep" and "shaft_power" in str(err)
+        with open(system.scenario.record.path, "rb") as fh:
+            reader = make_reader(fh)
+            assert reader.get_summary() is not None             # finish() ran: the file is whole
+            meta = {m.name: m.metadata for m in reader.iter_metadata()}
+            logs = [json.loads(m.data)["message"] for _, c, m in reader.iter_messages(topics=["/log"])]
+        assert meta["outcome"]["status"] == "failed" and "shaft_power" in meta["outcome"]["message"]
+        assert any("shaft_power" in text for text in logs)
+        failures[pipeline] = (str(err), memory.outcome.steps, memory.time_ns)
+    assert failures[True] == failures[False]      # same message, same step, same recorded points
+
+
+def _children(pid: int) -> list[int]:
+    path = Path(f"/proc/{pid}/task/{pid}/children")
+    return [int(x) for x in path.read_text().split()] if path.exists() else []
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().split(") ")[1][0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="needs /proc")
+def test_killed_run_leaves_no_head_process_behind(tmp_path, fmu_dir):
+    path = write_scenario(tmp_path, fmu_dir, name="orphan", cycles=40.0, step_deg=4.0, change_at=20.0)
+    out = tmp_path / "orphan.mcap"
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(REPO), str(REPO / "fmu_src"), env.get("PYTHONPATH", "")])
+    proc = subprocess.Popen([sys.executable, "-m", "twin", "run", str(path), "--no-progress"], cwd=tmp_path,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not (out.exists() and len(read_run(out).topic("/cycle")[1]) >= 1):
+        assert proc.poll() is None, proc.stderr.read()
+        time.sleep(0.2)
+    children = _children(proc.pid)
+    assert len(children) >= 2                      # the head process and the MCAP writer
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and any(_alive(c) for c in children):
+        time.sleep(0.2)
+    assert not any(_alive(c) for c in children)
+    assert read_run(out).metadata["outcome"]["status"] == "lost"
