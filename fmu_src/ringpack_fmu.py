@@ -160,7 +160,8 @@ class RingPack(SupportSlave):
         try:
             for k, angle in enumerate(angles):
                 self._where = (current_time + k * dt, angle, k, n)
-                out = sim.step(PackInputs(angle, omega, p_cyl, p_scav, t_top, t_bottom, q_inj, p_land), dt)
+                sim.advance(PackInputs(angle, omega, p_cyl, p_scav, t_top, t_bottom, q_inj, p_land), dt)
+            out = sim.outputs()   # built once, for the communication point
         except BaseException:
             sim.restore(snapshot)
             raise

@@ -228,6 +228,11 @@ class PackSimulator:
 
     def step(self, inputs: PackInputs, dt: float) -> PackOutputs:
         """Advance one step of ``dt`` [s] with ``inputs`` held over it; outputs at its end."""
+        self.advance(inputs, dt)
+        return self.outputs()
+
+    def advance(self, inputs: PackInputs, dt: float) -> None:
+        """:meth:`step` without building the pack outputs (an FMU's sub-steps before the last)."""
         dt, theta0, omega, q_inj, p_above, p_below = self._check(inputs, dt)
         s = self._state
         grid = self.grid
@@ -282,20 +287,18 @@ class PackSimulator:
             out = self._outs[failed]
             raise ConvergenceError("ring force balance did not converge", ring=failed + 1, crank_angle=theta1,
                                    residual=out[O_REL], iterations=int(out[O_IT]))
-        return self._commit(s, theta1, dt, v, direction, h0, v_acc, v_under, a_frac,
-                            h_flood, prev, y_top_new, liner, v_cons, v_drain, v_inj)
+        self._commit(s, theta1, dt, v, direction, h0, v_acc, v_under, a_frac,
+                     h_flood, prev, y_top_new, liner, v_cons, v_drain, v_inj)
 
     def _commit(self, s, theta1, dt, v, direction, h0, v_acc, v_under, a_frac, h_flood, prev,
-                y_top, liner, v_cons, v_drain, v_inj) -> PackOutputs:
+                y_top, liner, v_cons, v_drain, v_inj) -> None:
         circ = self._circ
         ring_out = []
-        f_total = 0.0
         p_total = 0.0
         for k, out in enumerate(self._outs):
             f_oil, f_asp = float(out[O_FOIL]) * circ, float(out[O_FASP]) * circ
             f = f_oil + f_asp
             power = abs(f * v)
-            f_total += f
             p_total += power
             o = out.tolist()
             # positional, in RING_OUTPUTS order (h_min ... residual)
@@ -305,7 +308,6 @@ class PackSimulator:
         self._state = PackState(s.step + 1, s.time + dt, theta1, direction, True, h0, v_acc, v_under, a_frac,
                                 h_flood, prev, y_top, liner, v_cons, v_drain, s.v_injected + v_inj, s.v_initial,
                                 s.e_fric + p_total * dt, tuple(ring_out))
-        return self._outputs(self._state, f_total, p_total)
 
     def _outputs(self, s: PackState, f_total: float, p_total: float) -> PackOutputs:
         """Pack outputs of state ``s`` (its ring outputs, the totals given, budget from the stores)."""
