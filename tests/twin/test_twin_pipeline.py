@@ -7,7 +7,6 @@ flows back, and no orphaned child when the run is killed.
 """
 from __future__ import annotations
 
-import json
 import os
 import signal
 import subprocess
@@ -17,9 +16,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from mcap.reader import make_reader
 
-from twinscenarios import REPO, write_scenario
+from twinscenarios import REPO, assert_failed_file_names, write_scenario
 from twinfakes import fake_descriptions
 from twin.cycles import CycleObserver
 from twin.errors import FMUError
@@ -89,13 +87,7 @@ def test_failing_head_fmu_stops_the_run_at_its_step_with_its_message(tmp_path, f
             Master(system, [cycles, recorder, memory], pipeline=pipeline).run()
         err = info.value
         assert err.instance == "Lubricator" and err.function == "fmi2DoStep" and "shaft_power" in str(err)
-        with open(system.scenario.record.path, "rb") as fh:
-            reader = make_reader(fh)
-            assert reader.get_summary() is not None             # finish() ran: the file is whole
-            meta = {m.name: m.metadata for m in reader.iter_metadata()}
-            logs = [json.loads(m.data)["message"] for _, c, m in reader.iter_messages(topics=["/log"])]
-        assert meta["outcome"]["status"] == "failed" and "shaft_power" in meta["outcome"]["message"]
-        assert any("shaft_power" in text for text in logs)
+        assert_failed_file_names(system.scenario.record.path, "shaft_power")
         failures[pipeline] = (str(err), memory.outcome.steps, memory.time_ns)
     assert failures[True] == failures[False]      # same message, same step, same recorded points
 

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
-from twinscenarios import REPO, assert_replay_equals_memory, write_scenario
+from twinscenarios import REPO, assert_failed_file_names, assert_replay_equals_memory, write_scenario
 from twin.cycles import CycleObserver
 from twin.errors import FMUError
 from twin.master import Master
@@ -126,13 +126,7 @@ def test_failing_fmu_stops_the_run_with_its_message_and_a_finished_file(tmp_path
     err = info.value
     assert err.instance == "RingPack" and err.function == "fmi2DoStep" and err.messages
     assert "p_scav" in str(err)
-    with open(system.scenario.record.path, "rb") as fh:
-        reader = make_reader(fh)
-        assert reader.get_summary() is not None                 # finish() ran: the file is whole
-        meta = {m.name: m.metadata for m in reader.iter_metadata()}
-        logs = [json.loads(m.data)["message"] for _, c, m in reader.iter_messages(topics=["/log"])]
-    assert meta["outcome"]["status"] == "failed" and "p_scav" in meta["outcome"]["message"]
-    assert any("p_scav" in text for text in logs)
+    assert_failed_file_names(system.scenario.record.path, "p_scav")
     # the CLI says the same in one line per fact and exits 1
     proc = subprocess.run([sys.executable, "-m", "twin", "run", str(path), "--no-progress"], cwd=tmp_path,
                           capture_output=True, text=True, env=_env())

@@ -46,3 +46,18 @@ def assert_replay_equals_memory(system, run, memory) -> None:
                 at = dict(zip(t_mem.tolist(), v_mem.tolist()))
                 want = np.array([at[int(t)] for t in times])      # log time 0 = the run start here
                 np.testing.assert_array_equal(got[:, j], want, err_msg=f"{ch.topic}.{f.name}")  # NaN == NaN
+
+
+def assert_failed_file_names(path: Path, word: str) -> None:
+    """The MCAP file of a failed run is whole (finish() ran) and its outcome and /log name ``word``."""
+    import json
+
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as fh:
+        reader = make_reader(fh)
+        assert reader.get_summary() is not None                 # finish() ran: the file is whole
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+        logs = [json.loads(m.data)["message"] for _, c, m in reader.iter_messages(topics=["/log"])]
+    assert meta["outcome"]["status"] == "failed" and word in meta["outcome"]["message"]
+    assert any(word in text for text in logs)
