@@ -84,7 +84,8 @@ def _run(args) -> int:
     sim = r.steps * r.step_ns * 1e-9
     stepping = max(r.wall_s - r.init_s, 1e-9)
     print(f"\n{r.steps} steps of {r.step_ns * 1e-6:.4f} ms, {sim:.3f} s simulated in {r.wall_s:.2f} s "
-          f"({r.init_s:.2f} s start-up); real-time factor {sim / stepping:.2f} while stepping")
+          f"({r.init_s:.2f} s start-up); real-time factor {sim / stepping:.2f} while stepping"
+          + ("; pipelined (a second process ran the FMUs ahead of the ring pack)" if r.pipelined else ""))
     if report.path is not None:
         print(f"recording: {report.path} ({report.bytes_written / 1024:.0f} KiB)")
     return 0

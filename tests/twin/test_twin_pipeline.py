@@ -49,12 +49,38 @@ def test_pipelined_run_equals_the_single_process_run_bit_for_bit(tmp_path, fmu_d
     _, piped, b = _run(path, pipeline=True)
     assert piped.pipelined and not single.pipelined
     assert piped.steps == single.steps > 100 and piped.revolutions == single.revolutions
+    _same(a, b)                                              # NaN == NaN
+    assert piped.dostep_s["Engine"] > 0 and piped.dostep_s["Lubricator"] > 0 and piped.dostep_s["RingPack"] > 0
+
+
+def _same(a: MemoryObserver, b: MemoryObserver) -> None:
     assert a.time_ns == b.time_ns and a.data.keys() == b.data.keys()
     for key in a.data:
-        x = np.array([v for _, v in a.data[key]], dtype=float)
-        y = np.array([v for _, v in b.data[key]], dtype=float)
-        np.testing.assert_array_equal(x, y, err_msg=key)     # NaN == NaN
-    assert piped.dostep_s["Engine"] > 0 and piped.dostep_s["Lubricator"] > 0 and piped.dostep_s["RingPack"] > 0
+        np.testing.assert_array_equal(np.array([v for _, v in a.data[key]], dtype=float),
+                                      np.array([v for _, v in b.data[key]], dtype=float), err_msg=key)
+
+
+def test_astern_and_stopped_engines_run_pipelined_like_in_one_process(tmp_path, fmu_dir):
+    """Legal states: astern (the crank angle decreases), and a stopped engine (zero load, zero speed,
+    a time step) whose ring pack keeps its squeeze films and whose lubricator does not inject."""
+    astern = write_scenario(tmp_path, fmu_dir, name="astern", cycles=0.6, step_deg=4.0, change_at=0.3,
+                            replace={"initial_load = 0.75 ": "astern = true\ninitial_load = 0.75 "},
+                            extra="[fmu.Lubricator.parameters]\nastern = true\n")
+    stopped = write_scenario(tmp_path, fmu_dir, name="stopped", cycles=0.3, change_at=0.3,
+                             replace={"cycles = 0.3 ": "duration_s = 0.2 ", "step_deg = 3.0 ": "step_s = 0.002 ",
+                                      "initial = 0.75 ": "initial = 0.0 ", "initial_load = 0.75 ": "initial_load = 0.0 "})
+    for path in (astern, stopped):
+        _, single, a = _run(path, pipeline=False)
+        _, piped, b = _run(path, pipeline=True)
+        assert piped.pipelined and piped.steps == single.steps > 50
+        _same(a, b)
+    _, theta = a.series("Engine.crank_angle")
+    assert np.all(theta == theta[0]) and np.all(a.series("Engine.crank_speed")[1] == 0.0)
+    assert np.all(np.isfinite(a.series("RingPack.ring[1].h_min")[1]))
+    assert np.all(a.series("Lubricator.injections")[1] == 0.0)
+    _, single, a = _run(astern, pipeline=False)
+    _, theta = a.series("Engine.crank_angle")
+    assert np.all(np.diff(theta) < 0.0) and np.all(a.series("Engine.crank_speed")[1] < 0.0)
 
 
 def test_split_needs_a_head_that_nothing_feeds_back_into(tmp_path):
