@@ -32,6 +32,7 @@ class RunInfo:
     guids: dict[str, str]
     algorithm: str
     order: tuple[str, ...]
+    pipelined: bool = False   # the FMUs ahead of the last ones stepped in a second process
 
 
 @dataclass

@@ -163,6 +163,7 @@ class McapRecorder:
         out = [("scenario", {
             "name": s.name, "description": s.description, "file": str(s.file),
             "algorithm": info.algorithm, "order": json.dumps(list(info.order)),
+            "pipelined": "true" if info.pipelined else "false",
             "start_ns": str(info.start_ns), "step_ns": str(info.step_ns),
             "cycles": "" if s.run.cycles is None else repr(s.run.cycles),
             "duration_ns": "" if s.run.duration_ns is None else str(s.run.duration_ns),

@@ -114,6 +114,7 @@ def test_failing_head_fmu_stops_the_run_at_its_step_with_its_message(tmp_path, f
         err = info.value
         assert err.instance == "Lubricator" and err.function == "fmi2DoStep" and "shaft_power" in str(err)
         assert_failed_file_names(system.scenario.record.path, "shaft_power")
+        assert memory.info.pipelined is pipeline
         failures[pipeline] = (str(err), memory.outcome.steps, memory.time_ns)
     assert failures[True] == failures[False]      # same message, same step, same recorded points
 

@@ -73,6 +73,7 @@ def test_every_channel_is_recorded_with_its_schema(short_run):
         meta = {m.name: m.metadata for m in reader.iter_metadata()}
         attachment = next(reader.iter_attachments())
     assert meta["outcome"]["status"] == "completed"
+    assert result.pipelined and meta["scenario"]["pipelined"] == "true"   # the default
     for name, info in system.fmus.items():
         assert meta["fmus"][f"{name}.guid"] == info.guid
     assert "RingPack.nx" in meta["parameters"] and meta["versions"]["fmpy"] == "0.3.32"
