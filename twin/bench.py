@@ -28,40 +28,54 @@ from pathlib import Path
 __all__ = ["bench", "add_arguments", "run"]
 
 
+_MEDIANS = ("wall_s", "init_s", "simulated_s", "real_time_factor", "real_time_factor_whole",
+            "outside_ringpack_share", "mcap_bytes_per_cycle")
+
+
 def bench(scenario_path: Path, runs: int = 3, cycles: float | None = None, fmu_dir: Path | None = None,
           warmup: bool = True, ringpack: str = "RingPack", parameters: dict | None = None,
-          pipeline: bool | None = None) -> dict:
-    """Run the scenario ``runs`` times (plus a warm-up) with recording; return the figures per run and medians."""
+          pipeline: bool | None = None, compare: bool = False) -> dict:
+    """Run the scenario ``runs`` times (plus a warm-up) with recording; return the figures per run and medians.
+
+    ``compare``: alternate pipelined and single-process runs (one of each per round, so both see
+    the same machine) and add the single-process figures under ``"single_process"``.
+    """
     from .runner import run_scenario
     from .scenario import load_scenario, with_overrides
 
-    rows = []
+    modes = (True, False) if compare else (pipeline,)
+    rows: dict = {mode: [] for mode in modes}
     with tempfile.TemporaryDirectory(prefix="twin-bench-") as tmp:
         for i in range(runs + (1 if warmup else 0)):
-            scenario = with_overrides(load_scenario(scenario_path), fmu_dir=fmu_dir, cycles=cycles,
-                                      record_path=Path(tmp) / f"bench{i}.mcap", parameters=parameters,
-                                      pipeline=pipeline)
-            report = run_scenario(scenario, record=True)
-            if warmup and i == 0:
-                continue
-            r = report.result
-            sim = r.steps * r.step_ns / 1e9
-            stepping = r.wall_s - r.init_s
-            rows.append({
-                "wall_s": r.wall_s, "init_s": r.init_s, "simulated_s": sim, "steps": r.steps,
-                "real_time_factor": sim / stepping,
-                "real_time_factor_whole": sim / r.wall_s,
-                "outside_ringpack_share": 1.0 - r.dostep_s.get(ringpack, 0.0) / stepping,
-                "dostep_share": {k: v / stepping for k, v in r.dostep_s.items()},
-                "mcap_bytes": report.bytes_written,
-                "revolutions": r.revolutions,
-                "mcap_bytes_per_cycle": report.bytes_written / r.revolutions,
-                "pipelined": r.pipelined,
-            })
-    med = {k: statistics.median(row[k] for row in rows)
-           for k in ("wall_s", "init_s", "simulated_s", "real_time_factor", "real_time_factor_whole",
-                     "outside_ringpack_share", "mcap_bytes_per_cycle")}
-    return {"runs": rows, "median": med}
+            for mode in modes:
+                scenario = with_overrides(load_scenario(scenario_path), fmu_dir=fmu_dir, cycles=cycles,
+                                          record_path=Path(tmp) / f"bench{i}.mcap", parameters=parameters,
+                                          pipeline=mode)
+                report = run_scenario(scenario, record=True)
+                if warmup and i == 0:
+                    continue
+                r = report.result
+                sim = r.steps * r.step_ns / 1e9
+                stepping = r.wall_s - r.init_s
+                rows[mode].append({
+                    "wall_s": r.wall_s, "init_s": r.init_s, "simulated_s": sim, "steps": r.steps,
+                    "real_time_factor": sim / stepping,
+                    "real_time_factor_whole": sim / r.wall_s,
+                    "outside_ringpack_share": 1.0 - r.dostep_s.get(ringpack, 0.0) / stepping,
+                    "dostep_share": {k: v / stepping for k, v in r.dostep_s.items()},
+                    "mcap_bytes": report.bytes_written,
+                    "revolutions": r.revolutions,
+                    "mcap_bytes_per_cycle": report.bytes_written / r.revolutions,
+                    "pipelined": r.pipelined,
+                })
+
+    def summary(found):
+        return {"runs": found, "median": {k: statistics.median(row[k] for row in found) for k in _MEDIANS}}
+
+    out = summary(rows[modes[0]])
+    if compare:
+        out["single_process"] = summary(rows[False])
+    return out
 
 
 def add_arguments(parser):
@@ -75,18 +89,16 @@ def add_arguments(parser):
     parser.add_argument("--no-warmup", action="store_true", help="time the first run too")
     parser.add_argument("--single-process", action="store_true",
                         help="step every FMU in the master's process (default: the scenario's run.pipeline)")
+    parser.add_argument("--compare", action="store_true",
+                        help="alternate pipelined and single-process runs and print both and their ratio")
     parser.add_argument("--set", action="append", metavar="INSTANCE.PARAM=VALUE", default=[],
                         help="override an FMU parameter (repeatable)")
     return parser
 
 
-def run(args) -> int:
+def _report(out: dict) -> None:
     from .table import format_table
 
-    from .cli import parse_sets
-
-    out = bench(args.scenario, runs=args.runs, cycles=args.cycles, fmu_dir=args.fmu_dir, warmup=not args.no_warmup,
-                parameters=parse_sets(args.set), pipeline=False if args.single_process else None)
     rows = out["runs"]
     names = sorted(rows[0]["dostep_share"])
     print(format_table(
@@ -102,5 +114,22 @@ def run(args) -> int:
     print(f"\n{mode}; median of {len(rows)}: real-time factor {m['real_time_factor']:.2f} while stepping "
           f"({m['real_time_factor_whole']:.2f} with the {m['init_s']:.2f} s start-up), "
           f"{100 * m['outside_ringpack_share']:.1f} % of the wall time outside the ring-pack solver's doStep, "
-          f"{m['mcap_bytes_per_cycle'] / 1024:.1f} KiB of MCAP per simulated cycle")
+          f"{m['mcap_bytes_per_cycle'] / 1024:.1f} KiB of MCAP per simulated cycle\n")
+
+
+def run(args) -> int:
+    from .cli import parse_sets
+
+    out = bench(args.scenario, runs=args.runs, cycles=args.cycles, fmu_dir=args.fmu_dir, warmup=not args.no_warmup,
+                parameters=parse_sets(args.set), pipeline=False if args.single_process else None,
+                compare=args.compare)
+    _report(out)
+    if args.compare:
+        single = out["single_process"]
+        _report(single)
+        a, b = out["median"], single["median"]
+        ratios = [p["real_time_factor"] / q["real_time_factor"] for p, q in zip(out["runs"], single["runs"])]
+        print(f"pipelined / single-process real-time factor: {a['real_time_factor'] / b['real_time_factor']:.2f} "
+              f"(ratio of the medians; per round {statistics.median(ratios):.2f} median, "
+              f"{min(ratios):.2f}-{max(ratios):.2f})")
     return 0

@@ -153,3 +153,17 @@ def test_killed_run_leaves_no_head_process_behind(tmp_path, fmu_dir):
         time.sleep(0.2)
     assert not any(_alive(c) for c in children)
     assert read_run(out).metadata["outcome"]["status"] == "lost"
+
+
+def test_bench_compare_alternates_the_two_modes(tmp_path, fmu_dir):
+    """twin bench --compare: one pipelined and one single-process run per round (figures, not asserted)."""
+    from twin.bench import bench
+
+    path = write_scenario(tmp_path, fmu_dir, name="bench", cycles=0.3, step_deg=4.0, change_at=0.1)
+    out = bench(path, runs=2, warmup=False, compare=True)
+    assert [r["pipelined"] for r in out["runs"]] == [True, True]
+    assert [r["pipelined"] for r in out["single_process"]["runs"]] == [False, False]
+    for figures in (out, out["single_process"]):
+        m = figures["median"]
+        assert m["real_time_factor"] > 0 and 0 <= m["outside_ringpack_share"] < 1 and m["mcap_bytes_per_cycle"] > 0
+        assert {r["steps"] for r in figures["runs"]} == {out["runs"][0]["steps"]}
