@@ -17,6 +17,7 @@ also when the master's process is killed.
 """
 from __future__ import annotations
 
+import os
 import signal
 from typing import Sequence
 
@@ -69,26 +70,17 @@ def head_main(conn, system: System, names: Sequence[str], wanted: dict[int, set[
     """Child-process main: initialise the head, report, then step and stream until done or the pipe closes."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
-    import os; os.nice(10)
+    os.nice(10)                       # yield to the ring pack's process when both want a core
     stage = Stage(system, names, wanted)
     scenario = system.scenario
     try:
         try:
             stage.open()
-            t0 = scenario.run.start_ns / 1e9
-            load = scenario.load.value(0.0)
-            values = {"load": load, "time": t0}
-            stage.start(load, t0)
-            per_round = []
-            for _ in range(rounds):
-                current = dict(values)
-                stage.init_round(current)
-                per_round.append(current)
-            stage.finish_init(values)
+            values, per_round = stage.initialise([{}] * rounds, {})
             clock = RunClock.start(scenario, values)
-            conn.send(("init", per_round, values, stage.parameters(), stage.new_messages(), clock.step_ns))
+            conn.send(("init", per_round, values, stage.parameters(), stage.new_messages()))
         except Exception as exc:
-            conn.send(("error", 0, *_error(exc), stage.new_messages(), stage.dostep_s()))
+            conn.send(("error", *_error(exc), stage.new_messages(), stage.dostep_s()))
             return
         if conn.recv() != "go":
             return
@@ -107,7 +99,7 @@ def head_main(conn, system: System, names: Sequence[str], wanted: dict[int, set[
                     out = []
         except Exception as exc:
             conn.send(("steps", out, stage.dostep_s()))
-            conn.send(("error", n, *_error(exc), stage.new_messages(), stage.dostep_s()))
+            conn.send(("error", *_error(exc), stage.new_messages(), stage.dostep_s()))
             return
         conn.send(("steps", out, stage.dostep_s()))
         conn.send(("end", n, stage.dostep_s()))
@@ -152,20 +144,20 @@ class HeadProcess:
                                + (f" (exit status {code})" if code is not None else "")) from None
 
     def _raise(self, message) -> None:
-        _, _, kind, payload, messages, dostep_s = message
+        _, kind, payload, messages, dostep_s = message
         self.messages.extend(messages)
         self.dostep_s.update(dostep_s)
         self._ended = True
         raise _rebuild(kind, payload)
 
-    def initial(self) -> tuple[list[dict], dict, dict, int]:
-        """Wait for the head's initialisation: (values of each round, values after it, parameters, step [ns])."""
+    def initial(self) -> tuple[list[dict], dict, dict]:
+        """Wait for the head's initialisation: (what each round read, values after it, parameters)."""
         message = self._recv()
         if message[0] == "error":
             self._raise(message)
-        _, per_round, values, parameters, messages, step_ns = message
+        _, per_round, values, parameters, messages = message
         self.messages.extend(messages)
-        return per_round, values, parameters, step_ns
+        return per_round, values, parameters
 
     def go(self) -> None:
         """Let the head step."""

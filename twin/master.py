@@ -231,26 +231,15 @@ class Master:
                     take(t_ns, name, messages)
 
     def _initialise(self, local: Stage, head: HeadProcess | None) -> tuple[dict, dict, RunClock]:
-        """libcosim's fixed-step initialisation (see the module docstring); the head's share runs in its
-        process, and each of the local stage's rounds sees what the head read in the same round."""
-        scenario = self.scenario
-        t0 = scenario.run.start_ns / 1e9
-        load = scenario.load.value(0.0)
-        values: dict = {"load": load, "time": t0}
-        local.start(load, t0)
-        per_round = [{} for _ in scenario.fmus]
-        parameters: dict = {}
-        if head is not None:
-            per_round, head_values, parameters, _ = head.initial()
-        for from_head in per_round:                # as libcosim: one round per FMU
-            current = dict(values)
-            current.update(from_head)
-            local.init_round(current)
-        if head is not None:
-            values.update(head_values)
-        local.finish_init(values)
+        """libcosim's fixed-step initialisation (:meth:`twin.stage.Stage.initialise`); the head's share runs
+        in its process, and each of the local stage's rounds sees what the head read in the same round."""
+        if head is None:
+            per_round, known, parameters = [{}] * len(self.scenario.fmus), {}, {}
+        else:
+            per_round, known, parameters = head.initial()
+        values, _ = local.initialise(per_round, known)
         parameters.update(local.parameters())
-        return values, parameters, RunClock.start(scenario, values)
+        return values, parameters, RunClock.start(self.scenario, values)
 
 
 def run_system(system: System, observers: Sequence[Observer] = ()) -> RunResult:

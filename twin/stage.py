@@ -112,9 +112,32 @@ class Stage:
                 self._written[name] = row
 
     # -- initialisation (libcosim's fixed-step algorithm) ---------------------------------
-    def start(self, load: float, t0: float) -> None:
-        """Parameters and start values, the initial load, ``setupExperiment``, ``enterInitializationMode``."""
-        for spec in self.system.scenario.fmus:
+    def initialise(self, rounds: Sequence[dict], known: dict) -> tuple[dict, list[dict]]:
+        """Initialise this stage's FMUs as the whole system's initialisation would.
+
+        Parameters and start values, the initial load, ``setupExperiment``,
+        ``enterInitializationMode``; then one round per FMU of the system: read every FMU, then
+        set every FMU; ``exitInitializationMode``; a last read and set.
+
+        Parameters
+        ----------
+        rounds : sequence of dict
+            One per round: what the other stages (the head) read in that round ({} without them).
+        known : dict
+            The other stages' values after their initialisation.
+
+        Returns
+        -------
+        values : dict
+            The values after initialisation (``load``, ``time``, ``known`` and this stage's reads).
+        read : list of dict
+            What each round read (for a later stage).
+        """
+        scenario = self.system.scenario
+        t0 = scenario.run.start_ns / 1e9
+        load = scenario.load.value(0.0)
+        values: dict = {"load": load, "time": t0}
+        for spec in scenario.fmus:
             if spec.name in self.fmus:
                 self.fmus[spec.name].set_values(dict(spec.parameters))
         for name, plan in self._load_plans.items():   # before the first read; other inputs keep their starts
@@ -123,19 +146,24 @@ class Stage:
             self.fmus[name].setup(t0)
         for name in self.init_order:
             self.fmus[name].enter_initialization()
+        read = []
+        for other in rounds:
+            current = dict(values)
+            current.update(other)
+            self._init_round(current)
+            read.append(current)
+        values.update(known)
+        for name in self.init_order:
+            self.fmus[name].exit_initialization()
+        self._init_round(values)
+        return values, read
 
-    def init_round(self, current: dict) -> None:
-        """One round of initialisation: read every FMU into ``current``, then set every FMU from it."""
+    def _init_round(self, current: dict) -> None:
+        """Read every FMU into ``current``, then set every FMU from it."""
         for name in self.init_order:
             self._read(name, 0, current)
         for name in self.init_order:
             self._set_inputs(name, current, current)
-
-    def finish_init(self, values: dict) -> None:
-        """``exitInitializationMode``, then read every FMU into ``values`` and set every FMU from it."""
-        for name in self.init_order:
-            self.fmus[name].exit_initialization()
-        self.init_round(values)
 
     def parameters(self) -> dict[str, object]:
         """``{"Instance.parameter": value}`` after initialisation."""

@@ -66,7 +66,6 @@ class SupportSlave(FmuStateCalls, Fmi2Slave):
         self.set_by_host: set[int] = set()
         self.step_count = 0
         self._dirty = True
-        self._input_vars = ()
         self._input_bounds = ()
         self._inputs_by_type = {}
         try:
@@ -76,13 +75,12 @@ class SupportSlave(FmuStateCalls, Fmi2Slave):
             self.values = [_ZERO[v.type] if v.start is None else v.start for v in self.variables]
             self._by_type = {t: frozenset(i for i, v in enumerate(self.variables) if v.type == t)
                              for t in _PY_TYPES}
-            self._input_vars = tuple((vr, v) for vr, v in enumerate(self.variables)
-                                     if v.causality == "input")
+            inputs = [(vr, v) for vr, v in enumerate(self.variables) if v.causality == "input"]
             # the per-step check in two comparisons (NaN and +-inf fail them); out_of_range words a failure
             self._input_bounds = tuple(
                 (vr, -_BIG if v.min is None else v.min, _BIG if v.max is None else v.max)
-                for vr, v in self._input_vars if v.type in ("Real", "Integer"))
-            self._inputs_by_type = {t: frozenset(vr for vr, v in self._input_vars if v.type == t)
+                for vr, v in inputs if v.type in ("Real", "Integer"))
+            self._inputs_by_type = {t: frozenset(vr for vr, v in inputs if v.type == t)
                                     for t in ("Real", "Integer", "Boolean")}
             self.guid = interface_guid(self.modelName, self.variables)
             for vr, v in enumerate(self.variables):
