@@ -32,12 +32,12 @@ _COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none"
 
 @dataclass(frozen=True)
 class ChannelSetup:
-    """One channel: topic, jsonschema (dict), channel metadata, field names (and which are arrays)."""
+    """One channel: topic, jsonschema (dict), channel metadata, field names (their layout: :class:`RowLayout`)."""
 
     topic: str
     schema: dict
     metadata: dict
-    fields: tuple[tuple[str, bool], ...]
+    fields: tuple[str, ...]
 
 
 @dataclass(frozen=True)
@@ -106,7 +106,7 @@ class McapSink:
         self._w = w = Writer(self._file, chunk_size=setup.chunk_bytes, compression=_COMPRESSION[setup.compression])
         w.start(profile="", library=LIBRARY)
         schema_ids: dict[str, int] = {}
-        self._ids, self._names, self._arrays = [], [], []
+        self._ids, self._names = [], []
         for ch in setup.channels:
             key = json.dumps(ch.schema, sort_keys=True)
             if key not in schema_ids:
@@ -114,7 +114,7 @@ class McapSink:
                                                     data=json.dumps(ch.schema, indent=1).encode())
             self._ids.append(w.register_channel(topic=ch.topic, message_encoding="json",
                                                 schema_id=schema_ids[key], metadata=ch.metadata))
-            self._names.append([name for name, _ in ch.fields])
+            self._names.append(ch.fields)
         for name, data in setup.metadata:
             w.add_metadata(name, data)
         for name, media_type, data in setup.attachments:

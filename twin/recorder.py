@@ -118,7 +118,7 @@ class McapRecorder:
                                              for f in ch.fields}),
                     "units": json.dumps({f.name: f.unit for f in ch.fields})}
             channels.append(ChannelSetup(ch.topic, channel_schema(ch), meta,
-                                         tuple((f.name, f.is_array) for f in ch.fields)))
+                                         tuple(f.name for f in ch.fields)))
             keys, layout = by_rate.setdefault(ch.every, ([], []))
             fields = []
             for f in ch.fields:
