@@ -101,8 +101,8 @@ def head_main(conn, system: System, names: Sequence[str], wanted: dict[int, set[
             conn.send(("steps", out, stage.dostep_s()))
             conn.send(("error", *_error(exc), stage.new_messages(), stage.dostep_s()))
             return
-        conn.send(("steps", out, stage.dostep_s()))
-        conn.send(("end", n, stage.dostep_s()))
+        conn.send(("steps", out, stage.dostep_s()))   # the last batch carries the final doStep times
+        conn.send(("end",))
     except (BrokenPipeError, EOFError, OSError):
         pass          # the master is gone or stopped us: just free the FMUs
     finally:
@@ -176,7 +176,6 @@ class HeadProcess:
                 self._batch, self._next = message[1], 0
                 self.dostep_s.update(message[2])
             elif message[0] == "end":
-                self.dostep_s.update(message[2])
                 self._ended = True
             else:
                 self._raise(message)
