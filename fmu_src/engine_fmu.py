@@ -33,7 +33,6 @@ class Engine(RowSlave):
     def load_params(self, path):
         return load_engine_params(path)
 
-
     def make_simulator(self, params):
         return EngineSimulator(params)
 

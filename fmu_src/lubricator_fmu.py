@@ -33,7 +33,6 @@ class Lubricator(RowSlave):
     def load_params(self, path):
         return load_lubricator_params(path)
 
-
     def make_simulator(self, params):
         return LubricatorSimulator(params)
 
