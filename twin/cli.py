@@ -178,6 +178,11 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Grid of parameter values, one short run each, on a local Dask cluster "
                                    "or an existing scheduler; results as CSV and heat-map PNGs.")
     _delegate("sweep")(p)
+
+    p = sub.add_parser("study", help="the thesis's studies regenerated, with the published results side by side",
+                       description="twin study list | run NAME... | all: each study of models/studies/ on Dask, "
+                                   "points.csv, figures and report.md per study (validation.md with all).")
+    _delegate("study")(p)
     return parser
 
 

@@ -17,11 +17,13 @@ from __future__ import annotations
 import csv
 import itertools
 import math
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["parse_values", "grid", "run_point", "run_sweep", "heat_maps", "add_arguments", "run"]
+__all__ = ["parse_values", "grid", "run_point", "dask_client", "run_tasks", "run_sweep", "heat_maps", "add_arguments",
+           "run"]
 
 DEFAULT_METRICS = ("consumption", "E_fric", "h_min", "asperity_share")
 
@@ -76,39 +78,70 @@ def run_point(scenario_path: str, point: dict[str, float], fmu_dir: str | None, 
     return row
 
 
-def run_sweep(scenario_path: Path, params: list[tuple[str, list[float]]], fmu_dir: Path | None = None,
-              cycles: float | None = 3.0, scheduler: str | None = None, workers: int | None = None,
-              progress: bool = True, algorithm: str | None = None) -> list[dict]:
-    """Run every grid point on Dask; rows in grid order."""
-    from dask.distributed import Client, LocalCluster, as_completed
+@contextmanager
+def dask_client(scheduler: str | None = None, workers: int | None = None, tasks: int = 1):
+    """A ``dask.distributed`` client: on ``scheduler`` if given, else on a local cluster.
 
-    points = grid(params)
+    The local cluster has ``workers`` single-threaded worker processes (default:
+    one per core, at most ``tasks``); both are closed on exit.
+    """
+    from dask.distributed import Client, LocalCluster
+
     cluster = None
     if scheduler:
         client = Client(scheduler)
     else:
         import os
 
-        n = workers or max(1, min(len(points), os.cpu_count() or 1))
+        n = workers or max(1, min(tasks, os.cpu_count() or 1))
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None)
         client = Client(cluster)
     try:
-        futures = [client.submit(run_point, str(Path(scenario_path).resolve()), p,
-                                 str(Path(fmu_dir).resolve()) if fmu_dir else None, cycles, algorithm,
-                                 pure=False, key=f"twin-point-{i}") for i, p in enumerate(points)]
-        index = {f.key: i for i, f in enumerate(futures)}
-        rows: list[dict | None] = [None] * len(points)
-        from tqdm import tqdm
-
-        with tqdm(total=len(points), unit="run", disable=not progress, desc="sweep") as bar:
-            for future in as_completed(futures):
-                rows[index[future.key]] = future.result()
-                bar.update(1)
-        return [r for r in rows if r is not None]
+        yield client
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def run_tasks(client, func, calls: list[tuple], progress: bool = True, desc: str = "sweep", unit: str = "run",
+              key: str = "twin-point", on_result=None, on_error=None) -> list:
+    """``func(*call)`` for every call as Dask tasks; results in ``calls`` order, with a progress bar.
+
+    ``on_result(i, result)`` is called as each task finishes (in completion
+    order); a task that raises (e.g. a lost worker) gives ``on_error(i, exc)``
+    as its result, or re-raises if ``on_error`` is None.
+    """
+    from dask.distributed import as_completed
+    from tqdm import tqdm
+
+    futures = [client.submit(func, *call, pure=False, key=f"{key}-{i}") for i, call in enumerate(calls)]
+    index = {f.key: i for i, f in enumerate(futures)}
+    results: list = [None] * len(calls)
+    with tqdm(total=len(calls), unit=unit, disable=not progress, desc=desc) as bar:
+        for future in as_completed(futures):
+            i = index[future.key]
+            try:
+                results[i] = future.result()
+            except Exception as exc:
+                if on_error is None:
+                    raise
+                results[i] = on_error(i, exc)
+            if on_result is not None:
+                on_result(i, results[i])
+            bar.update(1)
+    return results
+
+
+def run_sweep(scenario_path: Path, params: list[tuple[str, list[float]]], fmu_dir: Path | None = None,
+              cycles: float | None = 3.0, scheduler: str | None = None, workers: int | None = None,
+              progress: bool = True, algorithm: str | None = None) -> list[dict]:
+    """Run every grid point on Dask; rows in grid order."""
+    points = grid(params)
+    calls = [(str(Path(scenario_path).resolve()), p, str(Path(fmu_dir).resolve()) if fmu_dir else None, cycles,
+              algorithm) for p in points]
+    with dask_client(scheduler, workers, len(points)) as client:
+        return run_tasks(client, run_point, calls, progress=progress, desc="sweep")
 
 
 def write_csv(rows: list[dict], path: Path) -> Path:

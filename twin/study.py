@@ -1,0 +1,349 @@
+"""``twin study``: the thesis's studies, regenerated and compared with the published results.
+
+``twin study list | run NAME... | all``. A study is data
+(``models/studies/<name>.toml``, see :mod:`twin.studies.spec`); its points run
+as Dask tasks on the sweep machinery of :mod:`twin.sweep` (a local cluster, or
+``--scheduler ADDRESS``), each calling the solver package. Per study, in
+``OUT/<name>/``: ``points.csv`` (one row per point, written as points finish),
+``traces/<point_id>.npz`` (the channels the figures need), the figures and
+``report.md``. A rerun skips the points already in ``points.csv`` with the same
+settings and solver source (``--fresh`` recomputes them); a failed point is
+kept with its message and retried on the next run. ``all`` also writes
+``OUT/validation.md`` and, with ``--docs DIR``, ``DIR/validation.md`` with small
+PNGs in ``DIR/validation/``.
+"""
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+import math
+import sys
+import time
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+__all__ = ["plan", "run_studies", "study_folder", "read_rows", "add_arguments", "run", "parse_study_sets"]
+
+DEFAULT_OUT = Path("runs/studies")
+_TAIL = ("status", "message", "wall_s", "settings_hash")
+
+
+def parse_study_sets(items: list[str] | None) -> dict:
+    """``["ring[1].width=0.003", "liner.supply=\\"flooded\\""]`` -> dict (values read as TOML values)."""
+    out = {}
+    for item in items or []:
+        key, eq, text = item.partition("=")
+        if not eq or not key.strip():
+            raise ValueError(f"--set expects KEY=VALUE (an override name or run key), got {item!r}")
+        try:
+            value = tomllib.loads(f"v = {text.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = text.strip()
+        out[key.strip()] = float(value) if isinstance(value, int) and not isinstance(value, bool) else value
+    return out
+
+
+def study_folder(out: Path, spec, sets: dict) -> Path:
+    """``OUT/<name>`` (``-quick`` for --quick; ``+key=value`` per --set, beside the thesis's)."""
+    name = spec.name + ("-quick" if spec.quick else "")
+    for k, v in sorted(sets.items()):
+        name += f"+{k}={v}".replace("/", "_").replace(" ", "")
+    return out / name
+
+
+_SOURCE_HASH: list[str] = []
+
+
+def _source_hash() -> str:
+    """Hash of the solver and engine-model sources: results computed by other code are not reused."""
+    if not _SOURCE_HASH:
+        root = Path(__file__).resolve().parents[1] / "fmu_src"
+        h = hashlib.sha1()
+        for path in sorted(list((root / "ringpack").glob("*.py")) + list((root / "enginemodel").glob("*.py"))):
+            h.update(path.name.encode())
+            h.update(path.read_bytes())
+        _SOURCE_HASH.append(h.hexdigest()[:16])
+    return _SOURCE_HASH[0]
+
+
+def _model_text(path: Path | None) -> str:
+    if path is None:
+        return ""
+    text = path.read_text(encoding="utf-8")
+    data = tomllib.loads(text)
+    for ring in data.get("ring", []):
+        if "profile_file" in ring:
+            text += (path.parent / ring["profile_file"]).read_text(encoding="utf-8")
+    return text
+
+
+def _settings_hash(task, model_text: str) -> str:
+    used = {k: v for k, v in task.pressures.items() if task.settings.get("pressure") == k}
+    payload = json.dumps({"kind": task.kind, "model": model_text, "settings": task.settings,
+                          "pressures": {k: [list(map(float, a)) for a in v] for k, v in used.items()},
+                          "metrics": list(task.metrics), "traces": task.traces, "source": _source_hash(),
+                          "engine": Path(task.settings["engine"]).read_text() if "engine" in task.settings else ""},
+                         sort_keys=True, default=str)
+    return hashlib.sha1(payload.encode()).hexdigest()[:16]
+
+
+def _check_point(spec, settings: dict, base_model, where: str) -> None:
+    """Fail early (one line naming the study and the point) on an illegal override or run value."""
+    from .studies.spec import RUN_KEYS
+
+    if spec.kind != "cycle":
+        return
+    import ringpack
+
+    overrides = {k: v for k, v in settings.items() if k not in RUN_KEYS}
+    try:
+        ringpack.apply_overrides(base_model, overrides)
+    except ValueError as exc:
+        raise ValueError(f"{spec.path}: {where}: {exc}") from None
+    if "rpm" not in settings:
+        raise ValueError(f"{spec.path}: {where}: no rpm (set it in [run] or the grid)")
+
+
+def plan(spec, sets: dict | None = None) -> list:
+    """The point tasks of a study: its grid, then each assumption's alternative at ``sensitivity_at``."""
+    from .studies.points import PointTask, resolve
+
+    sets = sets or {}
+    grid_keys = set(spec.grid_keys())
+    clash = sorted(grid_keys & set(sets))
+    if clash:
+        raise ValueError(f"--set {clash[0]}: the study {spec.name} varies it on its grid")
+    base_model = None
+    model_text = _model_text(spec.model)
+    if spec.kind == "cycle":
+        import ringpack
+
+        base_model = ringpack.load_model(spec.model)
+    points = spec.points()
+    tasks = []
+
+    def add(point, variant):
+        settings = resolve(spec, point, variant, sets)
+        where = f"point {point}" + (f" [{variant}]" if variant else "")
+        _check_point(spec, settings, base_model, where)
+        traced = spec.trace_at is None or any(point == t for t in spec.trace_at)
+        task = PointTask(spec.name, spec.kind, str(spec.model) if spec.model else None, point, variant, settings,
+                         spec.pressures, spec.metrics, spec.traces if traced else None)
+        tasks.append((task, _settings_hash(task, model_text)))
+
+    for point in points:
+        add(point, "")
+    for sel in spec.sensitivity_at:
+        if sel not in points:
+            raise ValueError(f"{spec.path}: sensitivity_at {sel} is not a grid point")
+    for a in spec.assumptions:
+        if a.alternative:
+            for sel in spec.sensitivity_at:
+                add(sel, a.id)
+    return tasks
+
+
+def _number(text: str):
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def read_rows(path: Path) -> list[dict]:
+    """Rows of a points.csv, numbers as floats (empty cells dropped)."""
+    if not path.is_file():
+        return []
+    with open(path, newline="") as fh:
+        return [{k: (v if k in ("variant", "point_id", "status", "message", "settings_hash") else _number(v))
+                 for k, v in r.items() if v != "" or k == "variant"} for r in csv.DictReader(fh)]
+
+
+@dataclass
+class _StudyRun:
+    spec: object
+    folder: Path
+    tasks: list
+    columns: list
+    done: dict = field(default_factory=dict)       # point_id -> row kept from an earlier run
+    rows: dict = field(default_factory=dict)       # point_id -> row of this run
+    writer: object = None
+    handle: object = None
+    reused: int = 0
+
+    def open(self, fresh: bool) -> list:
+        """Keep the finished points of an earlier run; return the tasks still to run."""
+        self.folder.mkdir(parents=True, exist_ok=True)
+        (self.folder / "traces").mkdir(exist_ok=True)
+        old = {} if fresh else {r["point_id"]: r for r in read_rows(self.folder / "points.csv")}
+        todo = []
+        for task, digest in self.tasks:
+            from .studies.points import point_id
+
+            pid = point_id(task.point, task.variant)
+            row = old.get(pid)
+            trace_ok = task.traces is None or (self.folder / "traces" / f"{pid}.npz").is_file()
+            if row and row.get("status") == "ok" and row.get("settings_hash") == digest and trace_ok:
+                self.done[pid] = row
+            else:
+                todo.append((task, digest))
+        self.reused = len(self.done)
+        self.handle = open(self.folder / "points.csv", "w", newline="")
+        self.writer = csv.DictWriter(self.handle, fieldnames=self.columns, extrasaction="ignore")
+        self.writer.writeheader()
+        for row in self.done.values():
+            self.writer.writerow(row)
+        self.handle.flush()
+        return todo
+
+    def add(self, row: dict, traces: dict, digest: str) -> None:
+        import numpy as np
+
+        row = dict(row, settings_hash=digest)
+        if traces:
+            np.savez_compressed(self.folder / "traces" / f"{row['point_id']}.npz", **traces)
+        self.rows[row["point_id"]] = row
+        self.writer.writerow(row)
+        self.handle.flush()
+
+    def close(self) -> list[dict]:
+        """Rewrite points.csv in plan order; return the rows."""
+        from .studies.points import point_id
+
+        self.handle.close()
+        ordered = []
+        for task, _ in self.tasks:
+            pid = point_id(task.point, task.variant)
+            row = self.rows.get(pid) or self.done.get(pid)
+            if row is not None:
+                ordered.append(row)
+        with open(self.folder / "points.csv", "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=self.columns, extrasaction="ignore")
+            w.writeheader()
+            for row in ordered:
+                w.writerow(row)
+        return read_rows(self.folder / "points.csv")
+
+
+def _failed_row(task, exc) -> tuple[dict, dict]:
+    from .studies.points import point_id
+
+    return (dict(task.point, variant=task.variant, point_id=point_id(task.point, task.variant), status="failed",
+                 message=f"{type(exc).__name__}: {exc}", wall_s=math.nan), {})
+
+
+def run_studies(names: list[str], quick: bool = False, out: Path = DEFAULT_OUT, scheduler: str | None = None,
+                workers: int | None = None, sets: dict | None = None, fresh: bool = False,
+                progress: bool = True) -> list[dict]:
+    """Run the named studies' points (one Dask client for all), then write each report.
+
+    Returns one summary per study: name, folder, report path, points, reused,
+    failed, worker seconds, the Report.
+    """
+    from .studies import registry
+    from .studies.report import StudyContext, write_report
+    from .studies.spec import load_study
+    from .sweep import dask_client, run_tasks
+
+    sets = sets or {}
+    runs = []
+    for name in names:
+        spec = load_study(name, quick=quick)
+        tasks = plan(spec, sets)
+        columns = spec.grid_keys() + ["variant", "point_id"] + list(spec.metrics) + list(_TAIL)
+        runs.append(_StudyRun(spec, study_folder(Path(out), spec, sets), tasks, columns))
+    pending = []
+    for r in runs:
+        pending += [(r, task, digest) for task, digest in r.open(fresh)]
+    t0 = time.perf_counter()
+    try:
+        if pending:
+            from .studies.points import run_point
+
+            def done(i, result):
+                r, _, digest = pending[i]
+                r.add(*result, digest)
+
+            with dask_client(scheduler, workers, len(pending)) as client:
+                run_tasks(client, run_point, [(task,) for _, task, _ in pending], progress=progress,
+                          desc="study", unit="point", key="twin-study", on_result=done,
+                          on_error=lambda i, exc: _failed_row(pending[i][1], exc))
+    finally:
+        rows_of = {id(r): r.close() for r in runs}
+    wall = time.perf_counter() - t0
+    summaries = []
+    for r in runs:
+        rows = rows_of[id(r)]
+        ctx = StudyContext(r.spec, r.folder, rows, r.folder / "traces", sets)
+        module = registry.MODULES[r.spec.name]
+        report = module.report(ctx)
+        path = write_report(ctx, report, list(module.SENSITIVITY_METRICS))
+        summaries.append({"name": r.spec.name, "spec": r.spec, "folder": r.folder, "report_path": path,
+                          "report": report, "points": len(rows), "reused": r.reused,
+                          "failed": sum(1 for x in rows if x.get("status") != "ok"),
+                          "worker_s": sum(float(x.get("wall_s", 0.0) or 0.0) for x in rows
+                                          if isinstance(x.get("wall_s"), float) and math.isfinite(x["wall_s"])),
+                          "wall_s": wall, "ctx": ctx})
+    return summaries
+
+
+def add_arguments(parser):
+    parser.add_argument("action", choices=("list", "run", "all"),
+                        help="list the studies, run the named ones, or run all (and write validation.md)")
+    parser.add_argument("names", nargs="*", metavar="NAME", help="study names (for run)")
+    parser.add_argument("--quick", action="store_true", help="the coarse grids (CI)")
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"output folder (default {DEFAULT_OUT})")
+    parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                        help="existing dask.distributed scheduler (default: a local cluster)")
+    parser.add_argument("--workers", type=int, default=None, help="local cluster worker processes (default: cores)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a model parameter or run key for every point (repeatable), e.g. "
+                             "--set ring[1].width=0.003; results go beside the thesis's (OUT/NAME+KEY=VALUE)")
+    parser.add_argument("--fresh", action="store_true", help="recompute every point (ignore points.csv)")
+    parser.add_argument("--docs", type=Path, default=None, metavar="DIR",
+                        help="with all: also write DIR/validation.md and its PNGs in DIR/validation/")
+    parser.add_argument("--no-progress", action="store_true")
+    return parser
+
+
+def run(args) -> int:
+    from .studies.spec import load_study, study_names
+
+    if args.action == "list":
+        for name in study_names():
+            full, quick = load_study(name), load_study(name, quick=True)
+            print(f"{name:20s} {full.kind:5s} {len(full.points()):4d} points ({len(quick.points())} quick)  "
+                  f"{full.title}")
+        return 0
+    if args.action == "run" and not args.names:
+        raise ValueError("twin study run needs at least one study name (twin study list shows them)")
+    if args.action == "all" and args.names:
+        raise ValueError("twin study all takes no names (use run NAME...)")
+    if args.docs is not None and args.action != "all":
+        raise ValueError("--docs goes with twin study all")
+    names = study_names() if args.action == "all" else args.names
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {args.workers}")
+    t0 = time.perf_counter()
+    summaries = run_studies(names, quick=args.quick, out=args.out, scheduler=args.scheduler, workers=args.workers,
+                            sets=parse_study_sets(args.set), fresh=args.fresh, progress=not args.no_progress)
+    total = time.perf_counter() - t0
+    for s in summaries:
+        print(f"{s['name']:20s} {s['points']:4d} points ({s['reused']} reused, {s['failed']} failed), "
+              f"{s['worker_s']:7.1f} s in workers; {s['report_path']}")
+    if args.action == "all":
+        from .studies.validation_doc import write_validation
+
+        timing = {"total_s": total, "workers": args.workers, "scheduler": args.scheduler, "quick": args.quick}
+        path = write_validation(summaries, Path(args.out), timing)
+        print(f"validation summary: {path}")
+        if args.docs is not None:
+            path = write_validation(summaries, Path(args.docs), timing, docs=True)
+            print(f"docs: {path}")
+    print(f"{total:.1f} s wall")
+    failed = sum(s["failed"] for s in summaries)
+    if failed:
+        print(f"twin study: {failed} point(s) failed (see the reports)", file=sys.stderr)
+    return 0 if not failed else 1
