@@ -27,6 +27,7 @@ from pathlib import Path
 __all__ = ["plan", "run_studies", "study_folder", "read_rows", "add_arguments", "run", "parse_study_sets"]
 
 DEFAULT_OUT = Path("runs/studies")
+FILM_BATCH = 25          # steady film points per Dask task (a few ms each: batching saves the scheduling)
 _TAIL = ("status", "message", "wall_s", "settings_hash")
 
 
@@ -122,27 +123,35 @@ def plan(spec, sets: dict | None = None) -> list:
 
         base_model = ringpack.load_model(spec.model)
     points = spec.points()
+    traced_at = None if spec.trace_at is None else [_grid_point(spec, points, t, "trace_at") for t in spec.trace_at]
+    sensitivity_at = [_grid_point(spec, points, t, "sensitivity_at") for t in spec.sensitivity_at]
     tasks = []
 
     def add(point, variant):
         settings = resolve(spec, point, variant, sets)
         where = f"point {point}" + (f" [{variant}]" if variant else "")
         _check_point(spec, settings, base_model, where)
-        traced = spec.trace_at is None or any(point == t for t in spec.trace_at)
+        traced = traced_at is None or point in traced_at
         task = PointTask(spec.name, spec.kind, str(spec.model) if spec.model else None, point, variant, settings,
                          spec.pressures, spec.metrics, spec.traces if traced else None)
         tasks.append((task, _settings_hash(task, model_text)))
 
     for point in points:
         add(point, "")
-    for sel in spec.sensitivity_at:
-        if sel not in points:
-            raise ValueError(f"{spec.path}: sensitivity_at {sel} is not a grid point")
     for a in spec.assumptions:
         if a.alternative:
-            for sel in spec.sensitivity_at:
-                add(sel, a.id)
+            for point in sensitivity_at:
+                add(point, a.id)
     return tasks
+
+
+def _grid_point(spec, points: list[dict], selector: dict, key: str) -> dict:
+    from .studies.spec import nearest_point
+
+    point = nearest_point(points, selector)
+    if point is None:
+        raise ValueError(f"{spec.path}: {key} {selector} is not near a grid point (same keys, within 10 %)")
+    return point
 
 
 def _number(text: str):
@@ -254,29 +263,37 @@ def run_studies(names: list[str], quick: bool = False, out: Path = DEFAULT_OUT, 
         tasks = plan(spec, sets)
         columns = spec.grid_keys() + ["variant", "point_id"] + list(spec.metrics) + list(_TAIL)
         runs.append(_StudyRun(spec, study_folder(Path(out), spec, sets), tasks, columns))
-    pending = []
+    batches = []          # [(study run, [(task, digest), ...])]: film points go FILM_BATCH to a Dask task
     for r in runs:
-        pending += [(r, task, digest) for task, digest in r.open(fresh)]
+        todo = r.open(fresh)
+        size = FILM_BATCH if r.spec.kind == "film" else 1
+        batches += [(r, todo[i:i + size]) for i in range(0, len(todo), size)]
     t0 = time.perf_counter()
     try:
-        if pending:
-            from .studies.points import run_point
+        if batches:
+            from .studies.points import run_points
 
-            def done(i, result):
-                r, _, digest = pending[i]
-                r.add(*result, digest)
+            def done(i, results):
+                r, items = batches[i]
+                for (_, digest), result in zip(items, results):
+                    r.add(*result, digest)
 
-            with dask_client(scheduler, workers, len(pending)) as client:
-                run_tasks(client, run_point, [(task,) for _, task, _ in pending], progress=progress,
-                          desc="study", unit="point", key="twin-study", on_result=done,
-                          on_error=lambda i, exc: _failed_row(pending[i][1], exc))
+            def lost(i, exc):
+                return [_failed_row(task, exc) for task, _ in batches[i][1]]
+
+            with dask_client(scheduler, workers, len(batches)) as client:
+                run_tasks(client, run_points, [([task for task, _ in items],) for _, items in batches],
+                          progress=progress, desc="study", unit="task", key="twin-study", on_result=done,
+                          on_error=lost)
     finally:
         rows_of = {id(r): r.close() for r in runs}
     wall = time.perf_counter() - t0
     summaries = []
     for r in runs:
         rows = rows_of[id(r)]
-        ctx = StudyContext(r.spec, r.folder, rows, r.folder / "traces", sets)
+        points = r.spec.points()
+        ctx = StudyContext(r.spec, r.folder, rows, r.folder / "traces", sets,
+                           [_grid_point(r.spec, points, t, "sensitivity_at") for t in r.spec.sensitivity_at])
         module = registry.MODULES[r.spec.name]
         report = module.report(ctx)
         path = write_report(ctx, report, list(module.SENSITIVITY_METRICS))

@@ -22,7 +22,7 @@ import numpy as np
 from .metrics import CYCLE_METRICS, FILM_METRICS, CycleRun, FilmRun, window_slice
 from .spec import FILM_KEYS, RUN_KEYS, StudySpec, point_key
 
-__all__ = ["PointTask", "resolve", "run_point", "point_id", "periodic_pressure", "film_profile", "FILM_PROFILES"]
+__all__ = ["PointTask", "resolve", "run_point", "run_points", "point_id", "periodic_pressure", "film_profile", "FILM_PROFILES"]
 
 FILM_PROFILES = ("barrel", "incline", "incline-decline")
 
@@ -223,6 +223,11 @@ def run_point(task: PointTask) -> tuple[dict, dict]:
         row.update(status="failed", message=f"{type(exc).__name__}: {exc}".replace("\n", " "))
     row["wall_s"] = round(time.perf_counter() - t0, 4)
     return row, traces
+
+
+def run_points(tasks: list[PointTask]) -> list[tuple[dict, dict]]:
+    """:func:`run_point` for a batch of points in one Dask task (cheap film points)."""
+    return [run_point(task) for task in tasks]
 
 
 assert set(FILM_KEYS).isdisjoint(RUN_KEYS)

@@ -1,10 +1,11 @@
 """Study name -> the module with its extra metrics (``METRICS``), ``SENSITIVITY_METRICS`` and ``report``."""
 from __future__ import annotations
 
-from . import a1_slider
+from . import a1_slider, ch3_optimal_radius
 
 MODULES = {
     "a1-slider": a1_slider,
+    "ch3-optimal-radius": ch3_optimal_radius,
 }
 
 

@@ -54,6 +54,7 @@ class StudyContext:
     rows: list
     traces_dir: Path
     sets: dict
+    sensitivity_points: list = field(default_factory=list)
 
     def ok_rows(self, variant: str = "") -> list[dict]:
         return [r for r in self.rows if r.get("status") == "ok" and r.get("variant", "") == variant]
@@ -149,7 +150,7 @@ def sensitivity_rows(ctx: StudyContext, metrics: list[str]) -> list[list[str]]:
     for a in ctx.spec.assumptions:
         changes = []
         if a.alternative:
-            for point in ctx.spec.sensitivity_at:
+            for point in ctx.sensitivity_points:
                 base, alt = ctx.find_point(point), ctx.find_point(point, a.id)
                 where = ", ".join(f"{k} = {fmt(v)}" for k, v in point.items())
                 if base is None or alt is None:

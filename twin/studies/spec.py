@@ -11,14 +11,16 @@ report compares with. Layout::
     kind = "cycle"                 # "cycle" (ringpack.simulate) or "film" (ringpack.solve_film)
     model = "../4t50mex_2ring.toml"   # cycle studies; relative to the study file
     metrics = ["Q_lost_cm3", ...]  # columns of points.csv (see twin.studies.metrics)
-    traces = ["h_min", "V_acc"]    # ring/pack channels saved per point for the figures
+    traces = ["h_min", "V_acc"]    # ring/pack channels saved per point for the figures (none if absent)
     [run]        cycles, step_deg, rpm, pressure, load, engine, pressure_below, inject, window
     [overrides]  "ring[1].xh0" = 0.6, ...          (ringpack override names, SI)
-    [[grid]]     "ring[1].radius" = [0.1, 0.2] | {start = .., stop = .., count = ..}
+    [[grid]]     "ring[1].radius" = [0.1, 0.2] | {start = .., stop = .., count = .. [, spacing = "log"]}
+                 | {start = .., stop = .., step = ..}
     [cases.PARAM.VALUE]            # a grid value standing for run keys / overrides (PARAM not set itself)
     [pressure.NAME]  theta_deg = [...]  p_MPa = [...]   (a periodic trace, linear between points)
     trace_at = [{...}, ...]        # points whose traces are kept (default: every point)
     sensitivity_at = [{...}, ...]  # the points each assumption's alternative reruns
+                                   # (both: the nearest grid point with the same keys, within 10 %)
     [quick]      run / overrides / grid / trace_at / sensitivity_at replacing the above (--quick)
     [[assumption]]  id, text, basis, alternative = {...}, alternative_text
     [[published]]   id, quantity, thesis, unit, tag ("T", "S", "A", "D"), check, note
@@ -43,7 +45,7 @@ from ..errors import ScenarioError
 from ..tomlkeys import Table
 
 __all__ = ["RUN_KEYS", "FILM_KEYS", "Assumption", "Published", "StudySpec", "load_study", "study_path",
-           "study_names", "STUDY_DIR", "expand_values", "point_key"]
+           "study_names", "STUDY_DIR", "expand_values", "point_key", "nearest_point"]
 
 STUDY_DIR = Path(__file__).resolve().parents[2] / "models" / "studies"
 
@@ -152,14 +154,17 @@ def study_names() -> list[str]:
 
 
 def expand_values(table: Table, name: str) -> tuple:
-    """A grid entry: a list, a scalar, or ``{start, stop, count}`` / ``{start, stop, step}``."""
+    """A grid entry: a list, a scalar, ``{start, stop, count[, spacing = "log"]}`` or ``{start, stop, step}``."""
     raw = table.raw(name)
     if isinstance(raw, dict):
         sub = table.table(name)
         start, stop = sub.float("start"), sub.float("stop")
         if sub.has("count"):
             count = sub.int("count", minimum=1)
-            values = np.linspace(start, stop, count)
+            spacing = sub.str("spacing", "linear", choices=("linear", "log"))
+            if spacing == "log" and not 0 < start < stop:
+                raise sub.error("start", "log spacing needs 0 < start < stop")
+            values = np.geomspace(start, stop, count) if spacing == "log" else np.linspace(start, stop, count)
         else:
             step = sub.float("step", minimum=0.0, exclusive_minimum=True)
             values = np.arange(round((stop - start) / step) + 1) * step + start
@@ -173,6 +178,25 @@ def expand_values(table: Table, name: str) -> tuple:
                 isinstance(v, float) and not math.isfinite(v)):
             raise table.error(name, f"values must be numbers or case names, got {v!r}")
     return tuple(float(v) if isinstance(v, (int, float)) else v for v in values)
+
+
+def nearest_point(points: list[dict], selector: dict) -> dict | None:
+    """The grid point a ``trace_at``/``sensitivity_at`` entry means: same keys and case values,
+    numbers nearest (largest relative difference smallest, at most 10 %); None if none fits."""
+    best, best_d = None, 0.1
+    for point in points:
+        if set(point) != set(selector):
+            continue
+        d = 0.0
+        for k, v in selector.items():
+            q = point[k]
+            if isinstance(v, str) or isinstance(q, str):
+                d = d if v == q else math.inf
+            else:
+                d = max(d, abs(q - v) / max(abs(v), abs(q), 1e-300))
+        if d <= best_d:
+            best, best_d = point, d
+    return best
 
 
 def point_key(point: dict, variant: str = "") -> str:
@@ -300,7 +324,7 @@ def load_study(name: str, quick: bool = False) -> StudySpec:
         name=stem, path=path, title=root.str("title"), source=root.str("source"), purpose=root.str("purpose", ""),
         kind=kind, model=model, run=run, overrides=overrides, grid=grid, cases=cases, pressures=pressures,
         metrics=root.str_list("metrics"), traces=root.str_list("traces", ()),
-        trace_at=_selectors(pick("trace_at"), "trace_at"),
+        trace_at=_selectors(pick("trace_at"), "trace_at") if root.has("traces") else (),
         sensitivity_at=_selectors(pick("sensitivity_at"), "sensitivity_at") or (),
         assumptions=tuple(_assumption(t, kind) for t in root.tables("assumption")),
         published=tuple(_published(t) for t in root.tables("published")),
