@@ -124,7 +124,6 @@ def plan(spec, sets: dict | None = None) -> list:
         base_model = ringpack.load_model(spec.model)
     points = spec.points()
     traced_at = None if spec.trace_at is None else [_grid_point(spec, points, t, "trace_at") for t in spec.trace_at]
-    sensitivity_at = [_grid_point(spec, points, t, "sensitivity_at") for t in spec.sensitivity_at]
     tasks = []
 
     def add(point, variant):
@@ -140,9 +139,15 @@ def plan(spec, sets: dict | None = None) -> list:
         add(point, "")
     for a in spec.assumptions:
         if a.alternative:
-            for point in sensitivity_at:
+            for point in sensitivity_points(spec, points, a):
                 add(point, a.id)
     return tasks
+
+
+def sensitivity_points(spec, points: list[dict], assumption) -> list[dict]:
+    """The grid points an assumption's alternative reruns (its ``at``, else the study's ``sensitivity_at``)."""
+    selectors = assumption.at if assumption.at is not None else spec.sensitivity_at
+    return [_grid_point(spec, points, t, "sensitivity_at") for t in selectors]
 
 
 def _grid_point(spec, points: list[dict], selector: dict, key: str) -> dict:
@@ -293,7 +298,7 @@ def run_studies(names: list[str], quick: bool = False, out: Path = DEFAULT_OUT, 
         rows = rows_of[id(r)]
         points = r.spec.points()
         ctx = StudyContext(r.spec, r.folder, rows, r.folder / "traces", sets,
-                           [_grid_point(r.spec, points, t, "sensitivity_at") for t in r.spec.sensitivity_at])
+                           {a.id: sensitivity_points(r.spec, points, a) for a in r.spec.assumptions})
         module = registry.MODULES[r.spec.name]
         report = module.report(ctx)
         path = write_report(ctx, report, list(module.SENSITIVITY_METRICS))

@@ -1,8 +1,9 @@
 """One study point: resolve its settings, run the solver, return its row and traces.
 
 The physics is the solver's: a cycle point calls ``ringpack.load_model``,
-``ringpack.apply_overrides`` and ``ringpack.simulate``; a film point calls
-``ringpack.solve_film``. The cylinder pressure of an engine case comes from
+``ringpack.apply_overrides`` and steps ``ringpack.PackSimulator``
+(:func:`twin.studies.driver.run_cycles`, ``simulate`` from any start angle);
+a film point calls ``ringpack.solve_film``. The cylinder pressure of an engine case comes from
 ``enginemodel.cylinder_pressure`` (the Engine FMU's model). This module only
 turns a study file's data into those calls and the outputs into a row.
 
@@ -19,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .driver import run_cycles
 from .metrics import CYCLE_METRICS, FILM_METRICS, CycleRun, FilmRun, window_slice
 from .spec import FILM_KEYS, RUN_KEYS, StudySpec, point_key
 
@@ -141,9 +143,9 @@ def _cycle(task: PointTask, extra_metrics: dict) -> tuple[dict, dict]:
     p_cyl, p_scav, p_below = _gas(s, task.pressures, model)
     step = float(s.get("step_deg", 0.5))
     rpm = float(s["rpm"])
-    kwargs = {"pressure_below": p_below} if p_below is not None else {}
-    result = ringpack.simulate(model, float(s.get("cycles", 1.0)), rpm, pressure=p_cyl, step_deg=step,
-                               p_scav=p_scav, inject=bool(s.get("inject", True)), **kwargs)
+    result = run_cycles(model, float(s.get("cycles", 1.0)), rpm, start_deg=float(s.get("start_deg", 0.0)),
+                        pressure=p_cyl, pressure_below=p_below, p_scav=p_scav, step_deg=step,
+                        inject=bool(s.get("inject", True)))
     g = model.geometry
     omega = rpm * math.pi / 30.0
     speed = np.abs(piston_velocity(result.crank_angle, omega, g.crank_radius, g.rod_length))

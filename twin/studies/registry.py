@@ -1,11 +1,14 @@
 """Study name -> the module with its extra metrics (``METRICS``), ``SENSITIVITY_METRICS`` and ``report``."""
 from __future__ import annotations
 
-from . import a1_slider, ch3_optimal_radius
+from . import a1_slider, ch3_optimal_radius, ch5_maps, ch6_rig, p3_transport
 
 MODULES = {
     "a1-slider": a1_slider,
     "ch3-optimal-radius": ch3_optimal_radius,
+    "ch5-maps": ch5_maps,
+    "ch6-rig": ch6_rig,
+    "p3-transport": p3_transport,
 }
 
 

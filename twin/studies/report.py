@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["Value", "Report", "StudyContext", "verdict", "write_report", "bdc_axis", "thesis_friction", "pyplot",
-           "fmt", "save", "sensitivity_rows"]
+           "fmt", "save", "sensitivity_rows", "last_cycle"]
 
 
 @dataclass(frozen=True)
@@ -54,7 +54,7 @@ class StudyContext:
     rows: list
     traces_dir: Path
     sets: dict
-    sensitivity_points: list = field(default_factory=list)
+    sensitivity_points: dict = field(default_factory=dict)   # assumption id -> its rerun points
 
     def ok_rows(self, variant: str = "") -> list[dict]:
         return [r for r in self.rows if r.get("status") == "ok" and r.get("variant", "") == variant]
@@ -143,14 +143,14 @@ def verdict(p, v: Value | None) -> str:
 def sensitivity_rows(ctx: StudyContext, metrics: list[str]) -> list[list[str]]:
     """One row per assumption: the value taken, the alternative, the change of ``metrics``.
 
-    The change is measured on the study's ``sensitivity_at`` points: variant
-    row against the study's own row at the same point.
+    The change is measured on the assumption's points (``at``, else the
+    study's ``sensitivity_at``): variant row against the study's own row there.
     """
     out = []
     for a in ctx.spec.assumptions:
         changes = []
         if a.alternative:
-            for point in ctx.sensitivity_points:
+            for point in ctx.sensitivity_points.get(a.id, []):
                 base, alt = ctx.find_point(point), ctx.find_point(point, a.id)
                 where = ", ".join(f"{k} = {fmt(v)}" for k, v in point.items())
                 if base is None or alt is None:
@@ -245,6 +245,12 @@ def save(fig, path: Path, small: Path | None = None) -> None:
         small.parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(small, dpi=55)
     pyplot().close(fig)
+
+
+def last_cycle(traces: dict, degrees: float = 360.0) -> np.ndarray:
+    """Mask of the steps in the last ``degrees`` of crank angle of a point's traces."""
+    theta = traces["theta_deg"]
+    return theta > theta[-1] - degrees + 1e-9
 
 
 def bdc_axis(theta_deg: np.ndarray) -> np.ndarray:

@@ -12,7 +12,8 @@ report compares with. Layout::
     model = "../4t50mex_2ring.toml"   # cycle studies; relative to the study file
     metrics = ["Q_lost_cm3", ...]  # columns of points.csv (see twin.studies.metrics)
     traces = ["h_min", "V_acc"]    # ring/pack channels saved per point for the figures (none if absent)
-    [run]        cycles, step_deg, rpm, pressure, load, engine, pressure_below, inject, window
+    [run]        cycles, step_deg, rpm, start_deg (0 = TDC, 180 = BDC), pressure, load, engine,
+                 pressure_below, inject, window ("all" | "last-cycle")
     [overrides]  "ring[1].xh0" = 0.6, ...          (ringpack override names, SI)
     [[grid]]     "ring[1].radius" = [0.1, 0.2] | {start = .., stop = .., count = .. [, spacing = "log"]}
                  | {start = .., stop = .., step = ..}
@@ -22,7 +23,7 @@ report compares with. Layout::
     sensitivity_at = [{...}, ...]  # the points each assumption's alternative reruns
                                    # (both: the nearest grid point with the same keys, within 10 %)
     [quick]      run / overrides / grid / trace_at / sensitivity_at replacing the above (--quick)
-    [[assumption]]  id, text, basis, alternative = {...}, alternative_text
+    [[assumption]]  id, text, basis, alternative = {...}, alternative_text, at = [{...}] (default sensitivity_at)
     [[published]]   id, quantity, thesis, unit, tag ("T", "S", "A", "D"), check, note
 
 Values are SI (the override names' units). A grid key is a run key, a film
@@ -51,7 +52,7 @@ STUDY_DIR = Path(__file__).resolve().parents[2] / "models" / "studies"
 
 #: Keys of [run] (and of cases/alternatives) that are run settings, not model overrides.
 RUN_KEYS = ("cycles", "step_deg", "rpm", "pressure", "load", "engine", "pressure_below", "inject", "window",
-            "p_scav")
+            "start_deg", "p_scav")
 #: Keys a film study's points may set (arguments of ringpack.solve_film and its profile).
 FILM_KEYS = ("profile", "width", "radius", "xh0", "shape", "h0", "h_in", "h_out", "sliding_speed",
              "viscosity", "nx", "cavitation", "method", "p_lead", "p_trail")
@@ -66,7 +67,7 @@ class Assumption:
     """An input the source leaves unstated, the value taken and its alternative.
 
     ``alternative`` holds run keys / override names; its sensitivity row reruns
-    the study's ``sensitivity_at`` points with it.
+    the points ``at`` (default: the study's ``sensitivity_at``) with it.
     """
 
     id: str
@@ -74,6 +75,7 @@ class Assumption:
     basis: str
     alternative: dict
     alternative_text: str
+    at: tuple | None = None
 
 
 @dataclass(frozen=True)
@@ -249,7 +251,8 @@ def _published(t: Table) -> Published:
 def _assumption(t: Table, kind: str) -> Assumption:
     alt = t.table("alternative", None)
     a = Assumption(t.str("id"), t.str("text"), t.str("basis", "assumed"),
-                   _settings(alt, kind, "an alternative") if alt is not None else {}, t.str("alternative_text", ""))
+                   _settings(alt, kind, "an alternative") if alt is not None else {}, t.str("alternative_text", ""),
+                   _selectors(t, "at"))
     if alt is not None and not a.alternative:
         raise t.error("alternative", "is empty")
     t.finish()
@@ -308,6 +311,12 @@ def load_study(name: str, quick: bool = False) -> StudySpec:
                     raise root.error(f"grid.{key}", f"value {v!r} has no [cases.{key}.{v}] entry")
                 if isinstance(v, str) and key not in cases and key not in FILM_KEYS + RUN_KEYS:
                     raise root.error(f"grid.{key}", f"string value {v!r} needs a [cases.{key}] table")
+    for settings in [run, overrides] + [c for param in cases.values() for c in param.values()]:
+        if "engine" in settings:             # a file, relative to the study file
+            engine = (path.parent / str(settings["engine"])).resolve()
+            if not engine.is_file():
+                raise root.error("run.engine", f"engine file not found: {engine}")
+            settings["engine"] = str(engine)
     pressures = {}
     press_t = root.table("pressure", None)
     if press_t is not None:
@@ -329,6 +338,8 @@ def load_study(name: str, quick: bool = False) -> StudySpec:
         assumptions=tuple(_assumption(t, kind) for t in root.tables("assumption")),
         published=tuple(_published(t) for t in root.tables("published")),
         quick=quick, extra=dict(root.raw("extra", {})))
+    for key in ("run", "grid", "trace_at", "sensitivity_at"):   # replaced by [quick] ones: still legal keys
+        root.raw(key, None)
     if quick_t is not None:
         for key in ("run", "overrides", "grid", "trace_at", "sensitivity_at"):
             quick_t.raw(key, None)

@@ -1,0 +1,362 @@
+"""Study ``ch5-maps`` (thesis Ch.5): 4T50ME-X two-ring maps of lost oil and asperity friction.
+
+Extra metrics: ``Q_oil_cm3`` (initial + injected oil, the sum of the solver's
+stores at the end), ``Q_lost_rel_pct`` (Q_lost in % of it), ``Q_scrap_rel_pct``
+(oil carried in front of ring 1: the largest V_acc of each stroke, summed, in
+% of the oil), ``h_mid_um`` (mean film of ring 1 in mid-stroke, 60–120° of each
+stroke). The combined map is the mean of the two min–max normalised maps
+(the thesis's normalisation is unstated). Where the injected oil goes is
+measured against the same rings run without the lubricator.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .report import Report, Value, bdc_axis, pyplot, save
+
+__all__ = ["METRICS", "SENSITIVITY_METRICS", "report", "maps", "combined"]
+
+SENSITIVITY_METRICS = ("Q_lost_cm3", "Q_consumed_cm3", "Q_drained_cm3", "F_asp_mean_N")
+
+
+def _oil(run) -> float:
+    i = run.window.stop - 1
+    p = run.result.pack
+    return float(1e6 * (p["V_liner"][i] + p["V_acc_total"][i] + p["V_under_rings"][i] + p["V_consumed"][i]
+                        + p["V_drained"][i]))
+
+
+def _scrap(run) -> float:
+    from .metrics import dead_centre_steps
+
+    v = run.result.ring["V_acc"][:, 0]
+    start = run.window.start or 0
+    ends = [i for i in dead_centre_steps(run.result.crank_angle) if i >= start]
+    edges = [start] + [e + 1 for e in ends]
+    peaks = [v[a:b].max() for a, b in zip(edges[:-1], edges[1:]) if b > a]
+    return float(100.0 * 1e6 * sum(peaks) / _oil(run))
+
+
+def _mid(run) -> float:
+    phase = np.mod(run.theta_deg, 180.0)
+    sel = (phase >= 60.0) & (phase <= 120.0)
+    return float(1e6 * run.ring("h_min")[sel, 0].mean())
+
+
+def _lost_rel(run) -> float:
+    from .metrics import window_lost
+
+    return float(100.0 * 1e6 * sum(window_lost(run)) / _oil(run))
+
+
+METRICS = {"Q_oil_cm3": _oil, "Q_lost_rel_pct": _lost_rel, "Q_scrap_rel_pct": _scrap, "h_mid_um": _mid}
+
+R_KEY, I_KEY, X_KEY = "ring[1].radius", "quill.position", "ring[1].xh0"
+
+
+def maps(rows: list[dict], xh0: float, metric: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(r values, I values, metric[I, r]) of the injected points at ``xh0`` (NaN where missing)."""
+    sel = [r for r in rows if math.isclose(r.get(X_KEY, math.nan), xh0) and I_KEY in r and "lubricator" not in r]
+    rs = np.array(sorted({r[R_KEY] for r in sel}))
+    qs = np.array(sorted({r[I_KEY] for r in sel}))
+    z = np.full((qs.size, rs.size), np.nan)
+    for r in sel:
+        z[np.searchsorted(qs, r[I_KEY]), np.searchsorted(rs, r[R_KEY])] = r.get(metric, math.nan)
+    return rs, qs, z
+
+
+def combined(q: np.ndarray, f: np.ndarray, bounds=None) -> np.ndarray:
+    """Mean of Q_lost and F_asp,mean, each min–max normalised (over ``bounds`` = (qlo, qhi, flo, fhi))."""
+    qlo, qhi, flo, fhi = bounds or (np.nanmin(q), np.nanmax(q), np.nanmin(f), np.nanmax(f))
+    return 0.5 * ((q - qlo) / (qhi - qlo) + (f - flo) / (fhi - flo))
+
+
+def _argmin(rs, qs, z) -> tuple[float, float, float]:
+    k = int(np.nanargmin(z))
+    i, j = np.unravel_index(k, z.shape)
+    return float(rs[j]), float(qs[i]), float(z[i, j])
+
+
+def _value_at(rows, radius, position, xh0=0.6, metric="Q_lost_cm3", off=False):
+    for r in rows:
+        if not math.isclose(r.get(X_KEY, math.nan), xh0) or not math.isclose(r.get(R_KEY, math.nan), radius):
+            continue
+        if off and r.get("lubricator") == "off":
+            return r.get(metric)
+        if not off and "lubricator" not in r and math.isclose(r.get(I_KEY, math.nan), position):
+            return r.get(metric)
+    return None
+
+
+def report(ctx) -> Report:
+    rep = Report()
+    v = rep.values
+    rows = ctx.ok_rows()
+    rs, qs, q = maps(rows, 0.6, "Q_lost_cm3")
+    _, _, f = maps(rows, 0.6, "F_asp_mean_N")
+    if q.size == 0 or np.all(np.isnan(q)):
+        return rep
+    r_q, i_q, q_min = _argmin(rs, qs, q)
+    r_f, i_f, f_min = _argmin(rs, qs, f)
+    v["qmin_r"] = Value(r_q * 1e3, f"{r_q * 1e3:.0f} mm ({q_min:.3g} cm³)")
+    v["qmin_i"] = Value(i_q, f"{i_q:.2f}")
+    v["fmin_r"] = Value(r_f * 1e3, f"{r_f * 1e3:.0f} mm ({f_min:.3g} N)")
+    v["fmin_i"] = Value(i_f, f"{i_f:.2f}")
+    v["q_ratio"] = Value(float(np.nanmax(q) / q_min), f"{np.nanmax(q) / q_min:.3f}")
+    v["f_ratio"] = Value(float(np.nanmax(f) / f_min), f"{np.nanmax(f) / f_min:.3f}")
+    c = combined(q, f)
+    r_c, i_c, c_min = _argmin(rs, qs, c)
+    v["comb_r"] = Value(r_c * 1e3, f"{r_c * 1e3:.0f} mm")
+    v["comb_i"] = Value(i_c, f"{i_c:.2f}")
+    inside_q = 3.0 <= np.nanmin(q) and np.nanmax(q) <= 4.5
+    v["window_q"] = Value(float(np.nanmean(q)) if inside_q else (float(np.nanmax(q)) if np.nanmax(q) > 4.5
+                                                                  else float(np.nanmin(q))),
+                          f"{np.nanmin(q):.3g}–{np.nanmax(q):.3g} cm³")
+    inside_f = 150.0 <= np.nanmin(f) and np.nanmax(f) <= 300.0
+    v["window_f"] = Value(float(np.nanmean(f)) if inside_f else (float(np.nanmax(f)) if np.nanmax(f) > 300
+                                                                  else float(np.nanmin(f))),
+                          f"{np.nanmin(f):.3g}–{np.nanmax(f):.3g} N")
+    v["window_c"] = Value(float(np.nanmean(c)), f"{np.nanmin(c):.2f}–{np.nanmax(c):.2f} (mean {np.nanmean(c):.2f})")
+    q15_100, q15_300, q10_100 = (_value_at(rows, 0.1, 0.15), _value_at(rows, 0.3, 0.15), _value_at(rows, 0.1, 0.10))
+    if q15_100 is not None and q15_300 is not None:
+        v["i15_r"] = Value(q15_300 > q15_100, f"{q15_300:.3f} vs {q15_100:.3f} cm³")
+    if q15_100 is not None and q10_100 is not None:
+        v["i15_to_10"] = Value(q10_100 > q15_100, f"{q15_100:.3f} → {q10_100:.3f} cm³")
+    _fate(ctx, rows, v)
+    # trends
+    dfi = np.diff(f, axis=0)    # along I (toward BDC as I grows)
+    dfr = np.diff(f, axis=1)    # along r
+    share_i = float(np.mean(dfi[~np.isnan(dfi)] > 0)) if dfi.size else math.nan
+    share_r = float(np.mean(dfr[~np.isnan(dfr)] < 0)) if dfr.size else math.nan
+    v["trend_f"] = Value(share_i > 0.8 and share_r > 0.8,
+                         f"F_asp rises with I in {share_i:.0%} of steps, falls with r in {share_r:.0%}")
+    i25 = int(np.argmin(np.abs(qs - 0.25)))
+    row25 = q[i25]
+    j = int(np.nanargmin(row25))
+    interior = 0 < j < rs.size - 1
+    v["trend_qmin"] = Value(interior and abs(rs[j] - 0.075) <= 0.05,
+                            f"minimum over r at I = {qs[i25]:.2f}: r = {rs[j] * 1e3:.0f} mm"
+                            + ("" if interior else " (at the grid end)"))
+    h_mid = maps(rows, 0.6, "h_mid_um")[2]
+    drained = maps(rows, 0.6, "Q_drained_cm3")[2]
+    thick = float(np.mean(np.diff(h_mid, axis=1)[~np.isnan(np.diff(h_mid, axis=1))] < 0))
+    less_bdc = float(np.mean(np.diff(drained, axis=1)[~np.isnan(np.diff(drained, axis=1))] > 0))
+    v["trend_small_r"] = Value(thick > 0.8 and less_bdc > 0.8,
+                               f"mid-stroke film falls with r in {thick:.0%} of steps, BDC loss rises with r in "
+                               f"{less_bdc:.0%}")
+    both = (r_q, i_q) == (r_f, i_f)
+    v["trend_no_both"] = Value(not both, f"Q_lost min at ({r_q * 1e3:.0f} mm, {i_q:.2f}), F_asp min at "
+                                         f"({r_f * 1e3:.0f} mm, {i_f:.2f})")
+    sweep = _xh0_sweep(ctx, rows, v, rep)
+    _checks(ctx, v)
+    rep.tables.append(("Q_lost [cm³] at Xh0 0.6 (rows I, columns r [mm])", ["I"] + [f"{r * 1e3:.0f}" for r in rs],
+                       [[f"{qq:.2f}"] + [f"{x:.3f}" for x in q[i]] for i, qq in enumerate(qs)]))
+    rep.tables.append(("F_asp,mean [N] at Xh0 0.6", ["I"] + [f"{r * 1e3:.0f}" for r in rs],
+                       [[f"{qq:.2f}"] + [f"{x:.1f}" for x in f[i]] for i, qq in enumerate(qs)]))
+    _figures(ctx, rep, rs, qs, q, f, c, (r_q, i_q), (r_f, i_f), (r_c, i_c), sweep)
+    return rep
+
+
+def _fate(ctx, rows, v) -> None:
+    """Where the injected oil goes: losses at TDC/BDC against the same rings without the lubricator."""
+    inj = {}
+    for radius in (0.1, 0.3):
+        off_c = _value_at(rows, radius, 0, metric="Q_consumed_cm3", off=True)
+        off_d = _value_at(rows, radius, 0, metric="Q_drained_cm3", off=True)
+        for pos in (0.1, 0.15, 0.25):
+            c = _value_at(rows, radius, pos, metric="Q_consumed_cm3")
+            d = _value_at(rows, radius, pos, metric="Q_drained_cm3")
+            vi = _value_at(rows, radius, pos, metric="Q_injected_cm3")
+            if None not in (off_c, off_d, c, d, vi):
+                inj[(radius, pos)] = (c - off_c, d - off_d, vi)
+    if not inj:
+        return
+
+    def text(keys):
+        return "; ".join(f"r {r * 1e3:.0f} mm: +{dc:.3f} at TDC, +{dd:.3f} at BDC of {vi:.2f} cm³ injected"
+                         for (r, p), (dc, dd, vi) in sorted(inj.items()) if (r, p) in keys)
+
+    k25 = [k for k in inj if k[1] == 0.25]
+    if k25:
+        v["f56_25_tdc"] = Value(all(inj[k][0] < 0.25 * inj[k][2] for k in k25), text(k25))
+        d100, d300 = _value_at(rows, 0.1, 0.25, metric="Q_drained_cm3"), _value_at(rows, 0.3, 0.25,
+                                                                                     metric="Q_drained_cm3")
+        if d100 is not None and d300 is not None:
+            v["f56_25_bdc"] = Value(d300 > d100, f"BDC loss {d300:.3f} (r 300) vs {d100:.3f} cm³ (r 100)")
+    k10 = [k for k in inj if k[1] == 0.1]
+    if k10:
+        v["f56_10"] = Value(all(inj[k][0] > 0.25 * inj[k][2] and inj[k][1] < 0.25 * inj[k][2] for k in k10),
+                            text(k10))
+    k15 = [k for k in inj if k[1] == 0.15]
+    if k15:
+        v["f56_15"] = Value(all(inj[k][1] > 0.25 * inj[k][2] for k in k15), text(k15))
+    row = next((r for r in rows if r.get("lubricator") == "off" and math.isclose(r.get(R_KEY, 0), 0.1)), None)
+    inj_row = next((r for r in rows if "lubricator" not in r and math.isclose(r.get(R_KEY, 0), 0.1)
+                    and math.isclose(r.get(I_KEY, 0), 0.1) and math.isclose(r.get(X_KEY, 0), 0.6)), None)
+    if row and inj_row:
+        a, b = ctx.traces(inj_row), ctx.traces(row)
+        if a is not None and b is not None:
+            theta = bdc_axis(a["theta_deg"])
+            dv = a["V_acc"][:, 0] - b["V_acc"][:, 0]
+            up = (theta > 0) & (theta < 180)
+            hit = np.flatnonzero(up & (dv > 0.05 * 0.35e-6))
+            if hit.size:
+                v["f56_met"] = Value(float(theta[hit[0]] + 360.0), f"{theta[hit[0]]:.0f}° after BDC in the injection "
+                                                                   f"cycle, i.e. {theta[hit[0]] + 360:.0f}° on the "
+                                                                   f"thesis's 2nd-cycle axis (r 100 mm, I = 0.10)")
+
+
+def _xh0_sweep(ctx, rows, v, rep):
+    """Combined optimum per Xh0 (values, a table row each); returns the curves for Figs 5.7-5.8 or None."""
+    xs = sorted({r[X_KEY] for r in rows if X_KEY in r and "lubricator" not in r})
+    grid_r = np.round(np.arange(0.05, 0.4001, 0.05), 6)
+    per = {}
+    for x in xs:
+        rs, qs, q = maps(rows, x, "Q_lost_cm3")
+        f = maps(rows, x, "F_asp_mean_N")[2]
+        rel = maps(rows, x, "Q_lost_rel_pct")[2]
+        scrap = maps(rows, x, "Q_scrap_rel_pct")[2]
+        keep = np.isin(np.round(rs, 6), grid_r)
+        if keep.sum() < 2:
+            continue
+        per[x] = (rs[keep], qs, q[:, keep], f[:, keep], rel[:, keep], scrap[:, keep])
+    if len(per) < 2:
+        return None
+    allq = np.concatenate([p[2].ravel() for p in per.values()])
+    allf = np.concatenate([p[3].ravel() for p in per.values()])
+    bounds = (np.nanmin(allq), np.nanmax(allq), np.nanmin(allf), np.nanmax(allf))
+    table = []
+    best = None
+    opt_r, opt_i, rel_q, f_opt, scraps = [], [], [], [], []
+    for x, (rs, qs, q, f, rel, scrap) in per.items():
+        c = combined(q, f, bounds)
+        r_c, i_c, c_min = _argmin(rs, qs, c)
+        i, j = np.searchsorted(qs, i_c), np.searchsorted(rs, r_c)
+        table.append([f"{x:.3f}", f"{r_c * 1e3:.0f}", f"{i_c:.2f}", f"{c_min:.3f}", f"{q[i, j]:.3f}",
+                      f"{rel[i, j]:.1f}", f"{f[i, j]:.1f}", f"{scrap[i, j]:.1f}"])
+        opt_r.append(r_c * 1e3)
+        opt_i.append(i_c)
+        rel_q.append(rel[i, j])
+        f_opt.append(f[i, j])
+        scraps.append(scrap[i, j])
+        if best is None or c_min < best[1]:
+            best = (x, c_min)
+    rep.tables.append(("Combined optimum against Xh0 (Figs 5.7–5.8; r every 50 mm, normalised over all Xh0)",
+                       ["Xh0", "r_opt [mm]", "I_opt", "combined", "Q_lost [cm³]", "Q_lost [% of oil]",
+                        "F_asp,mean [N]", "Q_scrap [% of oil]"], table))
+    v["best_xh0"] = Value(best[0], f"{best[0]:.3f}")
+    v["opt_r_range"] = Value(max(opt_r), f"{min(opt_r):.0f}–{max(opt_r):.0f} mm")
+    v["opt_i_range"] = Value(max(opt_i), f"{min(opt_i):.2f}–{max(opt_i):.2f}")
+    v["rel_q_range"] = Value(max(rel_q), f"{min(rel_q):.1f}–{max(rel_q):.1f} %")
+    v["f_opt_range"] = Value(max(f_opt), f"{min(f_opt):.0f}–{max(f_opt):.0f} N")
+    v["scrap_range"] = Value(max(scraps), f"{min(scraps):.1f}–{max(scraps):.1f} %")
+    return list(per), opt_r, opt_i, rel_q, f_opt, scraps
+
+
+def _checks(ctx, v) -> None:
+    """The [D] checks of Table 5.1: feed rate, propeller law, quill passing angles."""
+    import ringpack
+    from scipy.optimize import brentq
+    from ringpack.kinematics import piston_position
+
+    ex = ctx.spec.extra
+    rpm = ctx.spec.run["rpm"]
+    grams = ex["feed_g_per_kWh"] * ex["shaft_power_W"] / 1e3 / ex["cylinders"] / rpm * 60 / 3600 * 2
+    volume = grams / (ex["oil_density"] / 1e3)
+    v["feed_check"] = Value(volume, f"{volume:.3f} cm³ ({grams:.3f} g)")
+    from enginemodel.operating_point import shaft_power_per_cylinder
+    from enginemodel.parameters import load_engine_params
+    from enginemodel.speed import speed_setpoint
+
+    from .points import resolve
+
+    s = resolve(ctx.spec, ctx.spec.points()[0])
+    eng = load_engine_params(s["engine"])
+    n = speed_setpoint(float(s["load"]), eng.omega_MCR) * 30.0 / math.pi
+    power = shaft_power_per_cylinder((rpm * math.pi / 30.0 / eng.omega_MCR) ** 3, eng) * eng.n_cylinders
+    v["propeller_check"] = Value(n, f"{n:.1f} RPM at load {s['load']}; {power / 1e6:.2f} MW at {rpm} RPM "
+                                    "(the Engine FMU's propeller law)")
+    model = ringpack.load_model(ctx.spec.model)
+    g = model.geometry
+    angles = []
+    for pos in (0.05, 0.10, 0.15, 0.25, 0.40):
+        y = pos * g.stroke
+        th = brentq(lambda t: float(piston_position(t, g.crank_radius, g.rod_length)) - y, math.pi, 2 * math.pi)
+        angles.append(math.degrees(th) - 180.0)
+    v["quill_angles"] = Value(angles[0], "/".join(f"{a:.0f}" for a in angles) + "° (ring 1's top edge; "
+                              "the quill height is I·S below the ring's TDC position)")
+
+
+def _figures(ctx, rep, rs, qs, q, f, c, opt_q, opt_f, opt_c, sweep) -> None:
+    plt = pyplot()
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.3))
+    marks = {"Q_lost minimum": ((75, 0.25), opt_q), "F_asp minimum": ((400, 0.05), opt_f),
+             "combined optimum": ((200, 0.05), opt_c)}
+    for ax, z, title, label, (vmin, vmax), mark in (
+            (axes[0], q, "Fig 5.3: Q_lost, 3 cycles", "Q_lost [cm³]", (3.0, 4.5), "Q_lost minimum"),
+            (axes[1], f, "Fig 5.4: F_asp,mean", "F_asp,mean [N]", (150.0, 300.0), "F_asp minimum"),
+            (axes[2], c, "Fig 5.5: combined (normalised)", "combined [-]", (0.3, 0.6), "combined optimum")):
+        mesh = ax.pcolormesh(rs * 1e3, qs, z, shading="nearest", cmap="viridis", vmin=vmin, vmax=vmax)
+        fig.colorbar(mesh, ax=ax, label=f"{label} (thesis window)", extend="both")
+        (tr, ti), (sr, si) = marks[mark]
+        ax.plot(tr, ti, "r*", ms=14, label="thesis")
+        ax.plot(sr * 1e3, si, "wo", ms=8, mec="k", label="this project")
+        ax.set(xlabel="r1 [mm]", ylabel="I [-] (quill height / stroke)", title=title)
+        ax.legend(fontsize=7, loc="upper right")
+    fig.suptitle("4T50ME-X, 50 % load, Xh0 0.6: colour bars fixed to the thesis's windows", fontsize=9)
+    fig.tight_layout()
+    save(fig, ctx.out / "fig_5_3_5_5.png", ctx.out / "small" / "key.png")
+    rep.figures.append(("fig_5_3_5_5.png", "Figs 5.3–5.5: Q_lost, F_asp,mean and their combination over r1 × I at "
+                                           "Xh0 0.6, colour bars fixed to the thesis's windows (values outside "
+                                           "saturate); thesis optima ★, this project's ○"))
+    rep.key_figure = "fig_5_3_5_5.png"
+    # Fig 5.6: V_acc of ring 1 over the injection cycle (BDC origin), four cases
+    fig, ax = plt.subplots(figsize=(7, 4))
+    curves = []
+    for radius in (0.1, 0.3):
+        for pos in (0.1, 0.25):
+            row = next((r for r in ctx.ok_rows() if math.isclose(r.get(R_KEY, 0), radius)
+                        and math.isclose(r.get(I_KEY, 0), pos) and math.isclose(r.get(X_KEY, 0), 0.6)
+                        and "lubricator" not in r), None)
+            tr = ctx.traces(row) if row else None
+            if tr is not None:
+                th = bdc_axis(tr["theta_deg"])
+                sel = (th >= 0) & (th <= 360)
+                curves.append((th[sel] + 360.0, tr["V_acc"][sel, 0], f"I = {pos:.2f}, r = {radius * 1e3:.0f} mm"))
+    scale = max((float(np.max(c[1])) for c in curves), default=1.0) or 1.0
+    for th, vac, label in curves:
+        ax.plot(th, vac / scale, label=label)
+    ax.set(xlim=(360, 720), ylim=(-0.2, 1.0), xlabel="θ [deg], BDC origin (the injection cycle shown as the "
+                                                      "thesis's 2nd)", ylabel="V_acc ring 1 / largest [-]",
+           title="Fig 5.6: oil in front of the top ring")
+    for x, name in ((540, "TDC"), (720, "BDC")):
+        ax.axvline(x, color="k", lw=0.5)
+        ax.text(x, 0.95, name, fontsize=7, ha="right")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    save(fig, ctx.out / "fig_5_6.png")
+    rep.figures.append(("fig_5_6.png", "Fig 5.6: oil accumulated in front of ring 1 over the cycle with an "
+                                       "injection, four cases (normalised by the largest value)"))
+    if sweep:
+        xs, opt_r, opt_i, rel_q, f_opt, scraps = sweep
+        fig, axes = plt.subplots(1, 3, figsize=(14, 3.8))
+        axes[0].plot(xs, opt_r, "o-", label="r_opt [mm]")
+        axes[0].set(ylim=(150, 300), xlabel="Xh0", ylabel="r_opt [mm]", title="Fig 5.7a (thesis windows)")
+        ax2 = axes[0].twinx()
+        ax2.plot(xs, opt_i, "s--r", label="I_opt")
+        ax2.set(ylim=(0.05, 0.1), ylabel="I_opt")
+        axes[1].plot(xs, rel_q, "o-", label="Q_lost [% of oil]")
+        axes[1].set(ylim=(9, 14), xlabel="Xh0", ylabel="Q_lost [% of liner + injected]", title="Fig 5.7b")
+        ax3 = axes[1].twinx()
+        ax3.plot(xs, f_opt, "s--r")
+        ax3.set(ylim=(50, 150), ylabel="F_asp,mean [N]")
+        axes[2].plot(xs, scraps, "o-")
+        axes[2].set(ylim=(0, 12), xlabel="Xh0", ylabel="Q_scrap [% of oil]", title="Fig 5.8")
+        for a in axes:
+            a.axvline(0.725, color="g", lw=0.8)
+        fig.tight_layout()
+        save(fig, ctx.out / "fig_5_7_5_8.png")
+        rep.figures.append(("fig_5_7_5_8.png", "Figs 5.7–5.8 against Xh0 (thesis windows; green: the thesis's best "
+                                               "Xh0 0.725); values outside a window fall off the axis"))
