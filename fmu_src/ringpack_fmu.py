@@ -145,6 +145,7 @@ class RingPack(SupportSlave):
                 parameters["land_pressure_from_inputs"])))
         self.model = model
         self.sim = PackSimulator(model)
+        self.sim.reset(self.values[self._vr_in[0]])  # rings seated at the crank angle the host starts from
         self.max_step_angle = model.numerics.max_step_angle
         self.max_step_time = model.numerics.max_step_time
         self._write_outputs(self.sim.outputs())  # the initial state, before the first step

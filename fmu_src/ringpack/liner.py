@@ -13,6 +13,8 @@ volume between the liner and a named store, so nothing appears or vanishes:
   uniformly over the band the trailing edge swept (the conservative remap
   between the ring's band and the grid); a zero-length band puts it into
   the cell holding that point;
+* :func:`remove_band` — the initial film under a ring's footprint, which the
+  ring holds as its own store;
 * :func:`inject_triangle` — a lubricator volume spread as a triangle of base
   ``w`` centred at the quill height (exact cell integrals of the triangle).
 
@@ -90,6 +92,64 @@ def put(h, y0, dy, y_a, y_b, vol):
         hi = min(y_b, y0 + (c + 1) * dy)
         if hi > lo:
             dv = vol * (hi - lo) / length
+            h[c] += dv / dy
+            placed += dv
+    if placed != vol:  # rounding of the overlap sum, or part of the band outside the grid
+        h[c1] += (vol - placed) / dy
+
+
+def remove_band(h, y0, dy, y_a, y_b):
+    """Empty the liner over [y_a, y_b]: each cell keeps the part of its film outside the band.
+
+    Cell films ``h`` [m] are scaled by the uncovered fraction of the cell
+    (the initial film under a ring's footprint belongs to the ring's own
+    store, :meth:`ringpack.pack.PackSimulator.reset`). Returns the volume
+    removed [m³/m].
+    """
+    n = h.shape[0]
+    c0, c1 = _cell_range(y_a, y_b, y0, dy, n)
+    removed = 0.0
+    for c in range(c0, c1 + 1):
+        lo = max(y_a, y0 + c * dy)
+        hi = min(y_b, y0 + (c + 1) * dy)
+        if hi > lo:
+            dv = h[c] * (hi - lo)
+            removed += dv
+            h[c] -= dv / dy
+    return removed
+
+
+@njit
+def put_linear(h, y0, dy, y_a, y_b, vol, slope):
+    """Spread ``vol`` [m³/m] over [y_a, y_b] as a film varying linearly along y.
+
+    The film is ``vol/L + slope (y - y_mid)`` over the band of length L
+    (``slope`` [m/m], limited to ``|slope| <= 2 vol/L²`` so the film stays
+    >= 0); cell integrals are exact, so the volume added is ``vol``.  With
+    ``slope`` the change of the outlet film from the previous deposit, the
+    film left behind a ring is piecewise linear along its travel instead of
+    piecewise constant per step (second order in the step).
+    """
+    if vol == 0.0:
+        return
+    if y_b < y_a:
+        y_a, y_b = y_b, y_a
+    length = y_b - y_a
+    if length <= 1e-15 * dy or slope == 0.0:
+        put(h, y0, dy, y_a, y_b, vol)
+        return
+    mean = vol / length
+    s_max = 2.0 * mean / length
+    s = min(max(slope, -s_max), s_max)
+    y_mid = 0.5 * (y_a + y_b)
+    n = h.shape[0]
+    c0, c1 = _cell_range(y_a, y_b, y0, dy, n)
+    placed = 0.0
+    for c in range(c0, c1 + 1):
+        lo = max(y_a, y0 + c * dy)
+        hi = min(y_b, y0 + (c + 1) * dy)
+        if hi > lo:
+            dv = (hi - lo) * (mean + s * (0.5 * (lo + hi) - y_mid))
             h[c] += dv / dy
             placed += dv
     if placed != vol:  # rounding of the overlap sum, or part of the band outside the grid

@@ -27,21 +27,45 @@ from __future__ import annotations
 
 import io
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
 from .errors import ConvergenceError, InputError, check_finite
 from .gas import inter_ring_pressures, pressures_from_inputs
 from .kinematics import piston_position, piston_velocity
-from .liner import inject_triangle, liner_grid, put
+from .liner import inject_triangle, liner_grid, put, remove_band
 from .outputs import PackInputs, PackOutputs, RingOutputs
-from .packstep import ring_loop
+from .packstep import ring_loop, squeeze_coefficients
 from .ring import (O_FASP, O_FOIL, O_HA, O_HB, O_HOUT, O_H0, O_IT, O_PMAX, O_REL, O_STARVED, O_WASP, O_WOIL,
                    O_XEND, O_XIN, RingKernel, film_volume)
 from .viscosity import Lubricant
 
 _BACKWARD_TOL = 1e-3  # rad: tolerated crank-angle mismatch against the direction of rotation
+_SPLIT_MIN = 0.01     # a dead centre closer than this fraction to a step's end is left at that end
+
+
+def dead_centre_split(theta0: float, dtheta: float) -> float | None:
+    """Fraction of the step [θ0, θ0 + Δθ] at which it crosses a dead centre θ = kπ, or None.
+
+    Crosshead kinematics without offset: the piston velocity vanishes exactly
+    at θ = kπ (TDC for even k, BDC for odd k), ahead (Δθ > 0) or astern
+    (Δθ < 0). A dead centre within ``_SPLIT_MIN`` of either end of the step is
+    not split off: that sliver (duration below 1 % of the step, where the
+    sliding speed is below 1 % of the step's) goes with its neighbour, so no
+    step is cut into a part of vanishing length.
+    """
+    if dtheta == 0.0:
+        return None
+    lo, hi = (theta0, theta0 + dtheta) if dtheta > 0.0 else (theta0 + dtheta, theta0)
+    k = math.ceil(lo / math.pi)
+    theta_d = k * math.pi
+    if not lo < theta_d < hi:
+        return None
+    frac = (theta_d - theta0) / dtheta
+    if frac < _SPLIT_MIN or frac > 1.0 - _SPLIT_MIN:
+        return None
+    return frac
 
 
 @dataclass(frozen=True)
@@ -49,6 +73,10 @@ class PackState:
     """Everything that persists between steps (copied on get/set).
 
     Volumes per unit circumference [m³/m]; films [m]; angles [rad]; time [s].
+    The rings are evaluated once per step, at its midpoint: ``h0`` is the film
+    of the last evaluation and ``h0_old`` the one before (the squeeze history),
+    ``eval_lag`` the time from the last evaluation to the end of the last step
+    and ``eval_gap`` the time between the last two evaluations (0: none yet).
     """
 
     step: int
@@ -57,11 +85,15 @@ class PackState:
     direction: float
     started: bool
     h0: np.ndarray
+    h0_old: np.ndarray
+    eval_lag: float
+    eval_gap: float
     v_acc: np.ndarray
     v_under: np.ndarray
     a_frac: np.ndarray
+    a_prev: np.ndarray
     h_flood: np.ndarray
-    prev: np.ndarray
+    deposit: np.ndarray
     y_top: np.ndarray
     liner_h: np.ndarray
     v_consumed: float
@@ -73,10 +105,8 @@ class PackState:
 
     def copy(self) -> "PackState":
         """Deep copy (arrays copied)."""
-        return replace(self, h0=self.h0.copy(), v_acc=self.v_acc.copy(), v_under=self.v_under.copy(),
-                       a_frac=self.a_frac.copy(), h_flood=self.h_flood.copy(), prev=self.prev.copy(),
-                       y_top=self.y_top.copy(),
-                       liner_h=self.liner_h.copy())
+        return replace(self, **{f.name: getattr(self, f.name).copy() for f in fields(self)
+                                if isinstance(getattr(self, f.name), np.ndarray)})
 
 
 class PackSimulator:
@@ -135,18 +165,29 @@ class PackSimulator:
         self._visc = np.array([oil.eta_fixed, self._lube.C1, self._lube.C2, oil.density])
 
     # ---------------------------------------------------------------- state
-    def reset(self) -> None:
-        """Back to the initial state: flat liner film, full films under the rings."""
+    def reset(self, crank_angle: float = 0.0) -> None:
+        """Back to the initial state with the piston at ``crank_angle`` [rad].
+
+        The liner carries the flat initial film ``h_initial`` except under the
+        rings: each ring starts with a full film of minimum ``h0`` (at least
+        the initial film and 3σ) as its own store, and the liner cells under
+        its footprint are emptied over the part the ring covers, so every
+        volume is counted once (physics.md §6, initial state). A first step
+        that starts at another angle seats the rings there instead.
+        """
         mdl = self.model
+        crank_angle = check_finite("crank_angle", crank_angle, "rad")
         h_init = mdl.liner.h_initial
         h0 = np.full(self.n_rings, max(h_init, 3.0 * mdl.surface.sigma, 1e-6))
         v_under = np.array([film_volume(k, h) for k, h in zip(self._kernels, h0)])
         liner = np.full(self.grid.n, h_init)
+        y_top = self._offsets + piston_position(crank_angle, self._R, self._L)
+        for top, width in zip(y_top, self._widths):
+            remove_band(liner, self.grid.y0, self.grid.dy, top, top + width)
         v0 = self.grid.volume(liner) + float(v_under.sum())
-        self._state = PackState(0, 0.0, 0.0, 1.0, False, h0, np.zeros(self.n_rings), v_under,
-                                np.zeros(self.n_rings), np.zeros((2, self.n_rings)), np.zeros((2, self.n_rings)),
-                                self._offsets.copy(),
-                                liner, 0.0, 0.0, 0.0, v0, 0.0, ())
+        n = self.n_rings
+        self._state = PackState(0, 0.0, crank_angle, 1.0, False, h0, h0.copy(), 0.0, 0.0, np.zeros(n), v_under,
+                                np.zeros(n), np.zeros(n), np.zeros((2, n)), np.zeros((2, n)), y_top, liner, 0.0, 0.0, 0.0, v0, 0.0, ())
 
     def get_state(self) -> PackState:
         """A deep copy of the current state."""
@@ -172,28 +213,32 @@ class PackSimulator:
         self._state = checkpoint
 
     def serialize(self) -> bytes:
-        """The state as bytes (numpy .npz), for FMU state serialisation."""
+        """The state as bytes (numpy .npz, no pickle), for FMU state serialisation."""
         s = self._state
         buf = io.BytesIO()
-        scalars = np.array([s.step, s.time, s.crank_angle, s.direction, float(s.started), s.v_consumed,
-                            s.v_drained, s.v_injected, s.v_initial, s.e_fric])
-        rings = (np.array([[getattr(r, f) for f in RingOutputs._fields] for r in s.last_ring_outputs])
+        arrays = {f.name: getattr(s, f.name) for f in fields(s) if isinstance(getattr(s, f.name), np.ndarray)}
+        scalars = np.array([float(getattr(s, f.name)) for f in fields(s)
+                            if f.name not in arrays and f.name != "last_ring_outputs"])
+        rings = (np.array([list(r) for r in s.last_ring_outputs])
                  if s.last_ring_outputs else np.zeros((0, len(RingOutputs._fields))))
-        np.savez(buf, scalars=scalars, h0=s.h0, v_acc=s.v_acc, v_under=s.v_under, a_frac=s.a_frac, h_flood=s.h_flood, prev=s.prev,
-                 y_top=s.y_top,
-                 liner_h=s.liner_h, rings=rings)
+        np.savez(buf, scalars=scalars, rings=rings, **arrays)
         return buf.getvalue()
 
     def deserialize(self, data: bytes) -> None:
         """Restore a state written by :meth:`serialize`."""
         try:
-            z = np.load(io.BytesIO(data))
-            sc = z["scalars"]
-            rings = tuple(RingOutputs(*map(float, row)) for row in z["rings"])
-            state = PackState(int(sc[0]), float(sc[1]), float(sc[2]), float(sc[3]), bool(sc[4]),
-                              z["h0"], z["v_acc"], z["v_under"], z["a_frac"], z["h_flood"], z["prev"],
-                              z["y_top"], z["liner_h"],
-                              float(sc[5]), float(sc[6]), float(sc[7]), float(sc[8]), float(sc[9]), rings)
+            z = np.load(io.BytesIO(data), allow_pickle=False)
+            scalars = iter(z["scalars"].tolist())
+            values = {}
+            for f in fields(PackState):
+                if f.name == "last_ring_outputs":
+                    values[f.name] = tuple(RingOutputs(*map(float, row)) for row in z["rings"])
+                elif f.name in z.files:
+                    values[f.name] = z[f.name]
+                else:
+                    kind = type(getattr(self._state, f.name))
+                    values[f.name] = kind(next(scalars))
+            state = PackState(**values)
         except Exception as exc:  # noqa: BLE001 - any corruption is reported the same way
             raise InputError(f"cannot read serialized pack state: {exc}") from exc
         self.set_state(state)
@@ -232,23 +277,56 @@ class PackSimulator:
         return self.outputs()
 
     def advance(self, inputs: PackInputs, dt: float) -> None:
-        """:meth:`step` without building the pack outputs (an FMU's sub-steps before the last)."""
+        """:meth:`step` without building the pack outputs (an FMU's sub-steps before the last).
+
+        The rings are solved at the step's midpoint ``θ0 + ω dt/2`` (sliding
+        speed, ring position for the liner temperature), the bands their edges
+        sweep run from ``θ0`` to ``θ1 = θ0 + ω dt``, the volumes moved are the
+        midpoint fluxes times ``dt``: the transport is second order in the step
+        (physics.md §6, time integration). Ring outputs therefore hold at the
+        midpoint of the step, the pack's volumes at its end.
+
+        A step that contains a dead centre (θ = kπ) is solved as two parts split
+        there (:func:`dead_centre_split`), so the sliding direction is constant
+        within every part, the oil accumulated in front is booked at the dead
+        centre itself, and the result is continuous in the step's end points
+        (a host whose clock lands an ulp either side of a dead centre gets the
+        same answer).
+        """
         dt, theta0, omega, q_inj, p_above, p_below = self._check(inputs, dt)
+        if not self._state.started and abs(theta0 - self._state.crank_angle) > _BACKWARD_TOL:
+            self.reset(theta0)  # the first step starts elsewhere: seat the rings there
+        frac = dead_centre_split(theta0, omega * dt)
+        if frac is None:
+            self._advance(inputs, theta0, omega, dt, q_inj, p_above, p_below)
+            return
+        checkpoint = self._state
+        try:
+            self._advance(inputs, theta0, omega, frac * dt, q_inj, p_above, p_below)
+            self._advance(inputs, theta0 + frac * omega * dt, omega, (1.0 - frac) * dt, q_inj, p_above, p_below)
+        except BaseException:
+            self._state = checkpoint  # a failed step changes nothing
+            raise
+
+    def _advance(self, inputs, theta0, omega, dt, q_inj, p_above, p_below) -> None:
+        """One step (or part of a step) within which the sliding direction does not change."""
         s = self._state
         grid = self.grid
         theta1 = theta0 + omega * dt
-        y_piston = piston_position(theta1, self._R, self._L)
-        v = piston_velocity(theta1, omega, self._R, self._L)
+        theta_mid = theta0 + 0.5 * omega * dt
+        v = piston_velocity(theta_mid, omega, self._R, self._L)
         u = -v
         direction = s.direction if u == 0.0 else math.copysign(1.0, u)
-        y_top_old = s.y_top if s.started else self._offsets + piston_position(theta0, self._R, self._L)
-        y_top_new = self._offsets + y_piston
+        y_top_old = s.y_top
+        y_top_mid = self._offsets + piston_position(theta_mid, self._R, self._L)
+        y_top_new = self._offsets + piston_position(theta1, self._R, self._L)
         liner = s.liner_h.copy()
         v_acc = s.v_acc.copy()
         v_cons, v_drain = s.v_consumed, s.v_drained
         n = self.n_rings
         thesis = self.model.numerics.thesis_mode
-        if s.started and direction != s.direction:  # dead centre: book accumulated oil
+        reversal = s.started and direction != s.direction
+        if reversal:  # dead centre: book accumulated oil
             for k in range(n):
                 vol = v_acc[k]
                 if vol == 0.0:
@@ -268,46 +346,53 @@ class PackSimulator:
         v_inj = q_inj * dt / self._circ
         inject_triangle(liner, grid.y0, grid.dy, self.quill_height, self.model.quill.width, v_inj)
         h0 = s.h0.copy()
+        h0_old = s.h0_old.copy()
         v_under = s.v_under.copy()
         a_frac = s.a_frac.copy()
+        a_prev = s.a_prev.copy()
         h_flood = s.h_flood.copy()  # last two flooded solutions, for the Newton start
-        prev = s.prev.copy()        # the previous step's film and inlet, likewise
-        if s.started and direction != s.direction:
+        deposit = s.deposit.copy()  # each ring's last outlet film and where it was left
+        if reversal:
+            deposit[:] = 0.0
             # the inlet positions were measured from the former leading edges: start afresh
             a_frac[:] = 0.0
-            prev[:] = 0.0
+            a_prev[:] = 0.0
+        spacing = s.eval_lag + 0.5 * dt
+        squeeze = np.array(squeeze_coefficients(spacing, s.eval_gap))
         h0_tol, rtol, max_iter = self._numerics
-        failed = ring_loop(direction, u, dt, y_top_old, y_top_new, self._widths, self._xh0s, self._p_spring,
-                           np.asarray(p_above, dtype=float), np.asarray(p_below, dtype=float),
+        failed = ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, self._widths, self._xh0s,
+                           self._p_spring, np.asarray(p_above, dtype=float), np.asarray(p_below, dtype=float),
                            inputs.T_liner_top, inputs.T_liner_bottom - inputs.T_liner_top, self._offsets[0],
                            self.model.geometry.stroke, self._visc, liner, grid.y0, grid.dy, v_acc, v_under, h0,
-                           a_frac, h_flood, prev, self._floors, h0_tol, rtol, max_iter, self._pars, self._tx2d,
-                           self._tf2d, self._ntab, self._faces, self._cums, self._ress, self._outs)
+                           h0_old, a_frac, a_prev, h_flood, deposit, self._floors, h0_tol, rtol, max_iter, self._pars,
+                           self._tx2d, self._tf2d, self._ntab, self._faces, self._cums, self._ress, self._outs)
         if failed >= 0:
             out = self._outs[failed]
-            raise ConvergenceError("ring force balance did not converge", ring=failed + 1, crank_angle=theta1,
+            raise ConvergenceError("ring force balance did not converge", ring=failed + 1, crank_angle=theta_mid,
                                    residual=out[O_REL], iterations=int(out[O_IT]))
-        self._commit(s, theta1, dt, v, direction, h0, v_acc, v_under, a_frac,
-                     h_flood, prev, y_top_new, liner, v_cons, v_drain, v_inj)
+        rings = self._ring_outputs(v, v_acc)
+        p_total = sum(r.P_fric for r in rings)  # midpoint power: E_fric by the midpoint rule
+        self._state = PackState(s.step + 1, s.time + dt, theta1, direction, True, h0, h0_old, 0.5 * dt, spacing,
+                                v_acc, v_under, a_frac, a_prev, h_flood, deposit, y_top_new, liner, v_cons, v_drain,
+                                s.v_injected + v_inj, s.v_initial, s.e_fric + p_total * dt, rings)
 
-    def _commit(self, s, theta1, dt, v, direction, h0, v_acc, v_under, a_frac, h_flood, prev,
-                y_top, liner, v_cons, v_drain, v_inj) -> None:
+    def _ring_outputs(self, v: float, v_acc: np.ndarray) -> tuple:
+        """Ring outputs of the step just solved (rows of the kernels' ``out``).
+
+        ``v`` the piston velocity at the evaluation point [m/s], ``v_acc`` the
+        accumulated volumes after the step [m³/m].
+        """
         circ = self._circ
         ring_out = []
-        p_total = 0.0
         for k, out in enumerate(self._outs):
             f_oil, f_asp = float(out[O_FOIL]) * circ, float(out[O_FASP]) * circ
             f = f_oil + f_asp
-            power = abs(f * v)
-            p_total += power
             o = out.tolist()
             # positional, in RING_OUTPUTS order (h_min ... residual)
             ring_out.append(RingOutputs(o[O_H0], o[O_HA], o[O_HB], o[O_HOUT], o[O_XIN], o[O_XEND], o[O_PMAX],
-                                        o[O_WOIL], o[O_WASP], f_oil, f_asp, f, power, float(v_acc[k]) * circ,
+                                        o[O_WOIL], o[O_WASP], f_oil, f_asp, f, abs(f * v), float(v_acc[k]) * circ,
                                         o[O_STARVED], o[O_IT], o[O_REL]))
-        self._state = PackState(s.step + 1, s.time + dt, theta1, direction, True, h0, v_acc, v_under, a_frac,
-                                h_flood, prev, y_top, liner, v_cons, v_drain, s.v_injected + v_inj, s.v_initial,
-                                s.e_fric + p_total * dt, tuple(ring_out))
+        return tuple(ring_out)
 
     def _outputs(self, s: PackState, f_total: float, p_total: float) -> PackOutputs:
         """Pack outputs of state ``s`` (its ring outputs, the totals given, budget from the stores)."""

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from ._jit import njit
 from .forcebalance import CONVERGED
-from .liner import put, take
+from .liner import put_linear, take
 from .ring import O_AFRAC, O_H0, O_HFLOOD, O_QA, O_QB, O_STARVED, solve_ring_kernel
 from .viscosity import walther_dynamic
 
@@ -26,19 +26,60 @@ def extrapolate(h1, h2):
     return min(max(h1 * h1 / h2, 0.5 * h1), 2.0 * h1)
 
 
+def squeeze_coefficients(spacing, spacing_prev):
+    """Coefficients ``(c0, c1, c2)`` of the squeeze rate ``dh0/dt ≈ c0 h_new + c1 h_last + c2 h_before``. [1/s]
+
+    The film is evaluated once per step, at the step's midpoint; ``spacing`` is
+    the time from the last evaluation to this one and ``spacing_prev`` the time
+    between the two before (0 when there is none). Variable-step BDF2
+    (second order, L-stable, so the stiff squeeze film near the dead centres
+    does not ring) with ``ω = spacing/spacing_prev``::
+
+        dh0/dt ≈ [(1+2ω)/(1+ω) h_new - (1+ω) h_last + ω²/(1+ω) h_before] / spacing
+
+    when ``0.25 <= ω <= 2`` (inside the zero-stable range ω < 1 + √2), else
+    BDF1 ``(h_new - h_last)/spacing`` (the first step, or after a jump in the
+    step size). ``spacing = 0`` (no time passes): all zero.
+
+    References
+    ----------
+    E. Hairer, G. Wanner, *Solving Ordinary Differential Equations II*, §III.5
+    (variable-step BDF).
+    """
+    if spacing <= 0.0:
+        return 0.0, 0.0, 0.0
+    if spacing_prev > 0.0:
+        w = spacing / spacing_prev
+        if 0.25 <= w <= 2.0:
+            return ((1.0 + 2.0 * w) / (1.0 + w) / spacing, -(1.0 + w) / spacing,
+                    w * w / (1.0 + w) / spacing)
+    return 1.0 / spacing, -1.0 / spacing, 0.0
+
+
 @njit
-def ring_loop(direction, u, dt, y_top_old, y_top_new, widths, xh0s, p_spring, p_above, p_below,
-              t_top, dt_liner, z1, stroke, visc, liner, y0, dy, v_acc, v_under, h0, a_frac, h_flood, prev,
-              h_floors, h0_tol, rtol, max_iter, pars, tx2d, tf2d, ntab, faces, cums, ress, outs):
-    """Step every ring of the pack; returns the index of a ring that failed, or -1.
+def ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths, xh0s, p_spring, p_above,
+              p_below, t_top, dt_liner, z1, stroke, visc, liner, y0, dy, v_acc, v_under, h0, h0_old, a_frac,
+              a_prev, h_flood, deposit, h_floors, h0_tol, rtol, max_iter, pars, tx2d, tf2d, ntab, faces, cums, ress, outs):
+    """Step every ring of the pack over [t, t + dt]; returns the index of a ring that failed, or -1.
+
+    Every ring is solved once, at the step's midpoint (physics.md §6, time
+    integration): ``u`` is the sliding speed there, the liner temperature is
+    taken at the ring's midpoint position ``y_top_mid``, the squeeze rate comes
+    from ``squeeze`` = (c0, c1, c2) of :func:`squeeze_coefficients` applied to
+    the films ``h0`` (last evaluation) and ``h0_old`` (the one before), while
+    the bands the edges sweep run from ``y_top_old`` to ``y_top_new`` and the
+    volumes moved are the midpoint fluxes times ``dt``. So the swept band, the
+    film flux and the booking belong to the same interval and the transported
+    volumes are second order in the step.
 
     ``visc`` = (eta_fixed, C1, C2, density): a fixed viscosity if eta_fixed > 0,
     else Walther at the liner temperature of the ring, linear in the ring's
     travel between ``t_top`` and ``t_top + dt_liner``. Arrays ``liner``,
-    ``v_acc``, ``v_under``, ``h0``, ``a_frac``, ``h_flood``, ``prev`` (the
-    previous step's film and inlet, for the extrapolated Newton start) and
+    ``v_acc``, ``v_under``, ``h0``, ``h0_old``, ``a_frac``, ``a_prev`` (the previous
+    step's inlet, for the extrapolated starved Newton start), ``h_flood`` and
     ``outs`` are updated in place; row k of ``outs`` holds ring k's solution (``ring.O_*``).
     """
+    c0, c1, c2 = squeeze[0], squeeze[1], squeeze[2]
     n = widths.shape[0]
     for i in range(n):
         k = i if direction > 0 else n - 1 - i
@@ -54,18 +95,18 @@ def ring_loop(direction, u, dt, y_top_old, y_top_new, widths, xh0s, p_spring, p_
         if visc[0] > 0.0:
             eta = visc[0]
         else:
-            frac = min(max((top1 - z1) / stroke, 0.0), 1.0)
+            frac = min(max((y_top_mid[k] - z1) / stroke, 0.0), 1.0)
             eta = walther_dynamic(t_top + frac * dt_liner, visc[1], visc[2], visc[3])
         out = outs[k]
         # Newton starts extrapolated from the last two steps when both were starved
         a_start = a_frac[k]
         h_starved = 0.0
-        if 0.0 < a_start < 1.0 and prev[1, k] > 0.0:  # (a_start = 1: empty film, kept as a flag)
-            a_start = min(max(2.0 * a_start - prev[1, k], 1e-6), 1.0 - 1e-6)
-            h_starved = extrapolate(h0[k], prev[0, k])
-        prev[0, k] = h0[k]
-        prev[1, k] = a_frac[k]
-        status = solve_ring_kernel(h0[k], u, direction, eta, p_above[k], p_below[k], p_spring[k], v_avail,
+        if 0.0 < a_start < 1.0 and a_prev[k] > 0.0:  # (a_start = 1: empty film, kept as a flag)
+            a_start = min(max(2.0 * a_start - a_prev[k], 1e-6), 1.0 - 1e-6)
+            h_starved = extrapolate(h0[k], h0_old[k])
+        a_prev[k] = a_frac[k]
+        status = solve_ring_kernel(h0[k], c1 * h0[k] + c2 * h0_old[k], c0, u, direction, eta, p_above[k],
+                                   p_below[k], p_spring[k], v_avail,
                                    dt, a_start, extrapolate(h_flood[0, k], h_flood[1, k]), h_starved, widths[k],
                                    xh0s[k], h_floors[k], h0_tol, rtol, max_iter, pars[k],
                                    tx2d[k, :ntab[k]], tf2d[k, :ntab[k]], faces[k], cums[k], ress[k], out)
@@ -77,8 +118,18 @@ def ring_loop(direction, u, dt, y_top_old, y_top_new, widths, xh0s, p_spring, p_
         v_acc[k] = v_avail - v_taken
         # the film under the ring never goes below empty: it cannot leave more than it holds
         v_dep = min(max(out[O_QB], 0.0) * dt, max(v_under[k] + v_taken, 0.0))
-        put(liner, y0, dy, trail0, trail1, v_dep)
+        # the film left behind varies linearly along the band, from the last deposit's film
+        length = abs(trail1 - trail0)
+        y_mid = 0.5 * (trail0 + trail1)
+        h_dep = v_dep / length if length > 0.0 else 0.0
+        slope = 0.0
+        if deposit[1, k] != 0.0 and y_mid != deposit[1, k] and length > 0.0:
+            slope = (h_dep - deposit[0, k]) / (y_mid - deposit[1, k])
+        put_linear(liner, y0, dy, trail0, trail1, v_dep, slope)
+        deposit[0, k] = h_dep
+        deposit[1, k] = y_mid if length > 0.0 else 0.0
         v_under[k] += v_taken - v_dep
+        h0_old[k] = h0[k]
         h0[k] = out[O_H0]
         a_frac[k] = out[O_AFRAC]
         if out[O_HFLOOD] > 0.0:  # a flooded solve was made this step: shift the history

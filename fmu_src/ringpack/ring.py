@@ -83,12 +83,15 @@ _NEWTON2_MAX = 16  # evaluations for the joint (h0, a) Newton, a fast path with 
 
 
 @njit
-def solve_ring_kernel(h_prev, sliding_speed, direction, eta, p_above, p_below, p_spring, v_avail, dt, a_guess,
-                  h_flooded_guess, h_starved_guess, l0, xh0, h_floor, h0_tol, rtol, max_iter, par, tx, tf, face, cum, res, out):
+def solve_ring_kernel(h_prev, sv0, sv1, sliding_speed, direction, eta, p_above, p_below, p_spring, v_avail, dt,
+                      a_guess, h_flooded_guess, h_starved_guess, l0, xh0, h_floor, h0_tol, rtol, max_iter, par, tx, tf,
+                      face, cum, res, out):
     """Force balance and mass conservation of one ring over one step; fills ``out`` (rows O_*).
 
-    Parameters (SI): ``h_prev`` film at the start of the step (squeeze term) [m];
-    ``sliding_speed`` U = -v at the end of the step [m/s]; ``direction`` +1 if oil
+    Parameters (SI): ``h_prev`` film of the previous step (the Newton's default start) [m];
+    ``sv0``, ``sv1`` the squeeze rate of the step as ``dh0/dt = sv0 + sv1 h0``
+    (the time discretisation, :func:`ringpack.packstep.squeeze_coefficients`) [m/s], [1/s];
+    ``sliding_speed`` U = -v at the step's evaluation point (its midpoint) [m/s]; ``direction`` +1 if oil
     enters at the top edge, -1 at the bottom edge (used when U = 0); ``eta`` [Pa s];
     ``p_above``, ``p_below`` gas pressures, the groove behind the ring sees
     p_above [Pa]; ``p_spring`` [Pa]; ``v_avail`` oil in front of the ring for this
@@ -113,12 +116,8 @@ def solve_ring_kernel(h_prev, sliding_speed, direction, eta, p_above, p_below, p
     par[P_LEAD] = p_lead
     par[P_TRAIL] = p_trail
     par[P_CAV] = p_trail
-    if dt > 0.0:
-        par[SV0] = -h_prev / dt
-        par[SV1] = 1.0 / dt
-    else:
-        par[SV0] = 0.0
-        par[SV1] = 0.0
+    par[SV0] = sv0
+    par[SV1] = sv1
     w_applied = (p_above + p_spring) * l0
     w_ref = max(w_applied, p_spring * l0, 1e-12)
     a_max = (1.0 - xh0) * l0 if rev else xh0 * l0
