@@ -31,9 +31,11 @@ class CycleRun:
     settings : dict
         Resolved run keys and overrides of the point.
     window : slice
-        Steps analysed (``window = "all"``: every step; ``"last-cycle"``: the last 360°).
+        Steps analysed (``window = "all"``: every step; ``"last-cycle"``/``"last-stroke"``:
+        the last 360°/180°).
     speed : ndarray
-        Piston speed |v| at the end of every step (from ``ringpack.kinematics``). [m/s]
+        Piston speed |v| in the middle of every step, where the ring outputs
+        hold (from ``ringpack.kinematics``). [m/s]
     """
 
     result: object
@@ -72,9 +74,9 @@ class FilmRun:
 
 
 def window_slice(n_steps: int, step_deg: float, window: str) -> slice:
-    """Steps of the analysis window: all, or the last whole 360° of the run."""
-    if window == "last-cycle":
-        per = int(round(360.0 / step_deg))
+    """Steps of the analysis window: all, or the last whole 360° or 180° of the run."""
+    if window in ("last-cycle", "last-stroke"):
+        per = int(round((360.0 if window == "last-cycle" else 180.0) / step_deg))
         return slice(max(n_steps - per, 0), n_steps)
     return slice(0, n_steps)
 

@@ -148,7 +148,9 @@ def _cycle(task: PointTask, extra_metrics: dict) -> tuple[dict, dict]:
                         inject=bool(s.get("inject", True)))
     g = model.geometry
     omega = rpm * math.pi / 30.0
-    speed = np.abs(piston_velocity(result.crank_angle, omega, g.crank_radius, g.rod_length))
+    # ring outputs hold at the middle of each step (ringpack.PackSimulator.advance)
+    middle = result.crank_angle - 0.5 * math.radians(step)
+    speed = np.abs(piston_velocity(middle, omega, g.crank_radius, g.rod_length))
     run = CycleRun(result, model, s, window_slice(result.time.size, step, s.get("window", "all")), speed)
     metrics = {name: _metric(name, run, CYCLE_METRICS, extra_metrics) for name in task.metrics}
     traces = {}

@@ -1,13 +1,17 @@
 """Study name -> the module with its extra metrics (``METRICS``), ``SENSITIVITY_METRICS`` and ``report``."""
 from __future__ import annotations
 
-from . import a1_slider, ch3_optimal_radius, ch5_maps, ch6_rig, p3_transport
+from . import (a1_slider, ch2_rig, ch3_curvature, ch3_optimal_radius, ch5_maps, ch6_rig, p2_large_bore,
+               p3_transport)
 
 MODULES = {
     "a1-slider": a1_slider,
+    "ch2-rig": ch2_rig,
+    "ch3-curvature": ch3_curvature,
     "ch3-optimal-radius": ch3_optimal_radius,
     "ch5-maps": ch5_maps,
     "ch6-rig": ch6_rig,
+    "p2-large-bore": p2_large_bore,
     "p3-transport": p3_transport,
 }
 

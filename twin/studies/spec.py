@@ -13,7 +13,7 @@ report compares with. Layout::
     metrics = ["Q_lost_cm3", ...]  # columns of points.csv (see twin.studies.metrics)
     traces = ["h_min", "V_acc"]    # ring/pack channels saved per point for the figures (none if absent)
     [run]        cycles, step_deg, rpm, start_deg (0 = TDC, 180 = BDC), pressure, load, engine,
-                 pressure_below, inject, window ("all" | "last-cycle")
+                 pressure_below, inject, window ("all" | "last-cycle" | "last-stroke")
     [overrides]  "ring[1].xh0" = 0.6, ...          (ringpack override names, SI)
     [[grid]]     "ring[1].radius" = [0.1, 0.2] | {start = .., stop = .., count = .. [, spacing = "log"]}
                  | {start = .., stop = .., step = ..}
@@ -57,7 +57,7 @@ RUN_KEYS = ("cycles", "step_deg", "rpm", "pressure", "load", "engine", "pressure
 FILM_KEYS = ("profile", "width", "radius", "xh0", "shape", "h0", "h_in", "h_out", "sliding_speed",
              "viscosity", "nx", "cavitation", "method", "p_lead", "p_trail")
 KINDS = ("cycle", "film")
-WINDOWS = ("all", "last-cycle")
+WINDOWS = ("all", "last-cycle", "last-stroke")
 TAGS = ("T", "S", "A", "D")
 CHECKS = ("rel", "abs", "range", "below", "above", "trend", "info")
 
