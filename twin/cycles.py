@@ -32,7 +32,7 @@ CYCLE_FIELDS = (
     ("speed_mean_rpm", "rpm", "mean crank speed"),
     ("E_fric", "J", "ring-pack friction energy"),
     ("P_fric_mean", "W", "mean ring-pack friction power"),
-    ("h_min", "m", "smallest minimum film of any ring"),
+    ("h_min", "m", "smallest film of any ring: its expected gap h_gap at the minimum film (> 0)"),
     ("h_min_ring", "-", "ring with that smallest film (1 = top ring)"),
     ("asperity_share", "-", "asperity share of the friction energy, sum_k |F_asp,k v| / sum_k P_fric,k"),
     ("E_shaft", "J", "shaft work of the cylinder"),
@@ -46,7 +46,7 @@ CYCLE_FIELDS = (
 
 _ENGINE = ("cycle", "shaft_power", "piston_velocity")
 _PACK = ("E_fric", "V_consumed", "V_drained", "V_injected", "budget_error")
-_RING = ("h_min", "F_fric_asp", "P_fric")
+_RING = ("h_gap", "F_fric_asp", "P_fric")
 
 
 def summary_variables(summary: SummarySpec, run: RunSpec, rings: Iterable[int]) -> list[tuple[str, VarRef]]:

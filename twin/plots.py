@@ -71,7 +71,9 @@ def _films(run: RunFile, plt, out: Path) -> Path | None:
                              sharex=True)
     cmap = plt.get_cmap("viridis")
     for ax, (k, topic) in zip(axes.flat, rings):
-        times, h = run.series(topic, "h_min")
+        # the expected gap (> 0) where recorded: the nominal separation h_min may be <= 0 in heavy contact
+        field = "h_gap" if "h_gap" in run.fields(topic) else "h_min"
+        times, h = run.series(topic, field)
         theta = ringpack_crank_angle(run, times)
         theta[(times == 0) | ~(h > 0)] = np.nan   # the initial state and empty values are not a film
         groups = _by_cycle(theta)
@@ -79,7 +81,7 @@ def _films(run: RunFile, plt, out: Path) -> Path | None:
             ax.plot(np.degrees(theta[idx] - 2 * math.pi * c), h[idx] * 1e6, color=cmap(i / max(1, len(groups) - 1)),
                     lw=1.2, label=f"cycle {c}")
         ax.set_title(f"ring {k}")
-        ax.set_ylabel("h_min [um]")
+        ax.set_ylabel(f"{field} [um]")
         ax.set_yscale("log")
         ax.grid(True, which="both", alpha=0.3)
     for ax in axes.flat[n:]:

@@ -32,30 +32,68 @@ import math
 from ._jit import njit
 from ._roots import illinois_point, illinois_update
 from .film import MODE_EMPTY, MODE_INLET, R_DQ, R_DQA, R_DW, R_DWA, R_QA, R_W, evaluate
+from .reynolds import H_CEIL, H_FLOOR, H_LIN
 
-CONVERGED, MAX_ITER, NO_BRACKET, PINNED_INNER = 0, 1, 2, 3
+CONVERGED, MAX_ITER, NO_BRACKET, PINNED_INNER, COLLAPSED = 0, 1, 2, 3, 4
 _STALL_TOL = 1e-6  # relative residual accepted when the iteration cannot improve further
+_LN4 = math.log(4.0)
+
+
+@njit(inline="always")
+def film_coordinate(h, h_lin):
+    """The Newton coordinate ξ of a film h [m]: ``ln h`` above ``h_lin``, linear below (C¹).
+
+    With ``h_lin = 0`` (no contact model: the film stays > 0) it is ``ln h``.
+    Below ``h_lin`` (contact: the nominal separation may go ≤ 0, physics.md §7)
+    ``ξ = ln h_lin + (h - h_lin)/h_lin``.
+    """
+    if h_lin <= 0.0 or h >= h_lin:
+        return math.log(h)
+    return math.log(h_lin) + (h - h_lin) / h_lin
+
+
+@njit(inline="always")
+def film_of(xi, h_lin):
+    """Inverse of :func:`film_coordinate`. [m]"""
+    if h_lin > 0.0:
+        x_lin = math.log(h_lin)
+        if xi < x_lin:
+            return h_lin * (1.0 + xi - x_lin)
+    return math.exp(xi)
+
+
+@njit(inline="always")
+def film_slope(h, h_lin):
+    """dh/dξ of :func:`film_of` at film h. [m]"""
+    return h if (h_lin <= 0.0 or h >= h_lin) else h_lin
 
 
 @njit
-def equilibrium(h_guess, w_applied, w_ref, mode, q_target, a_max, h_floor, h0_tol, rtol, max_iter,
+def equilibrium(h_guess, w_applied, w_ref, mode, q_target, a_max, h0_tol, rtol, max_iter,
                 par, tx, tf, face, cum, res):
     """Film ``h0`` [m] at which the ring's load equals ``w_applied`` [N/m].
 
-    Newton with the perturbation stiffness (the inlet is fixed by ``mode``:
-    the leading edge, ``a_max``, or the empty film). A step is accepted only
-    inside the bracket; otherwise Illinois (modified regula falsi) on the
-    bracket, or expansion while it is open.
+    Newton with the perturbation stiffness in the coordinate ξ of
+    :func:`film_coordinate` (the inlet is fixed by ``mode``: the leading
+    edge, ``a_max``, or the empty film), h0 kept in ``[par[H_FLOOR],
+    par[H_CEIL]]``. A step is accepted only inside the bracket; otherwise
+    Illinois (modified regula falsi) on the bracket, or expansion while it is
+    open.
 
     Returns
     -------
     (h0, iterations, relative residual, status) : (float, int, float, int)
         ``res`` holds the film solution at the returned h0 (the last evaluation
-        is always at the returned value).
+        is always at the returned value). Status NO_BRACKET: the ring needs a
+        film below the floor; COLLAPSED: the film carries more than the
+        applied load even at the ceiling (the ring lifts off the liner).
     """
-    h = max(h_guess, h_floor)
+    h_floor, h_ceil, h_lin = par[H_FLOOR], par[H_CEIL], par[H_LIN]
+    h = min(max(h_guess, h_floor), h_ceil)
+    have_lo = False
+    have_hi = False
     lo = 0.0
-    hi = math.inf
+    hi = 0.0
     r_lo = 0.0
     r_hi = 0.0
     side = 0
@@ -64,11 +102,11 @@ def equilibrium(h_guess, w_applied, w_ref, mode, q_target, a_max, h_floor, h0_to
     r = res[R_W] - w_applied
     while True:
         rel = abs(r) / w_ref
-        if lo == 0.0 or hi == math.inf:  # bracket still open: the sign says which end
+        if not (have_lo and have_hi):  # bracket still open: the sign says which end
             if r > 0.0:
-                lo, r_lo = h, r
+                lo, r_lo, have_lo = h, r, True
             else:
-                hi, r_hi = h, r
+                hi, r_hi, have_hi = h, r, True
         else:
             lo, hi, r_lo, r_hi, side = illinois_update(h, r, lo, hi, r_lo, r_hi, side)
         if rel <= rtol:
@@ -78,20 +116,25 @@ def equilibrium(h_guess, w_applied, w_ref, mode, q_target, a_max, h_floor, h0_to
             # is kept, and reported as the step's residual
             return h, n_eval, rel, CONVERGED if rel <= _STALL_TOL else MAX_ITER
         k = res[R_DW]
-        # Newton in ln h0 (W ~ h0^-n is far closer to linear in ln h0 than in h0)
-        h_new = h * math.exp(min(max(-r / (k * h), -2.3), 2.3)) if k < 0.0 else math.nan
-        if not (h_new > lo and h_new < hi):
-            if hi == math.inf:
-                h_new = 4.0 * h
-            elif lo == 0.0:
-                h_new = 0.25 * h
+        xi = film_coordinate(h, h_lin)
+        # Newton in ξ (W ~ h0^-n is far closer to linear in ln h0 than in h0)
+        h_new = film_of(xi + min(max(-r / (k * film_slope(h, h_lin)), -2.3), 2.3), h_lin) if k < 0.0 else math.nan
+        if not ((not have_lo or h_new > lo) and (not have_hi or h_new < hi)):
+            if not have_hi:
+                h_new = film_of(xi + _LN4, h_lin)
+            elif not have_lo:
+                h_new = film_of(xi - _LN4, h_lin)
             else:
                 h_new = illinois_point(lo, hi, r_lo, r_hi)
-        h_new = min(max(h_new, 0.1 * h), 10.0 * h)
+        h_new = min(max(h_new, film_of(xi - 2.3, h_lin)), film_of(xi + 2.3, h_lin))
         if h_new < h_floor:
             if h <= h_floor:
                 return h, n_eval, rel, NO_BRACKET
             h_new = h_floor
+        if h_new > h_ceil:
+            if h >= h_ceil:
+                return h, n_eval, rel, COLLAPSED
+            h_new = h_ceil
         step = abs(h_new - h)
         h = h_new
         evaluate(h, mode, q_target, a_max, par, tx, tf, face, cum, res)
@@ -100,16 +143,17 @@ def equilibrium(h_guess, w_applied, w_ref, mode, q_target, a_max, h_floor, h0_to
         rel = abs(r) / w_ref
         if rel <= rtol:
             return h, n_eval, rel, CONVERGED
-        if step < 1e-15 * h:
+        scale = max(abs(h), h_lin, 1e-300)
+        if step < 1e-15 * scale:
             # no representable progress: the residual is at its rounding floor
             return h, n_eval, rel, CONVERGED if rel <= _STALL_TOL else MAX_ITER
-        if hi < math.inf and hi - lo < 1e-13 * hi:
+        if have_lo and have_hi and hi - lo < 1e-13 * max(abs(hi), abs(lo), h_lin):
             # bracket collapsed onto a jump of R(h0): not a solution
             return h, n_eval, rel, CONVERGED if rel <= _STALL_TOL else MAX_ITER
 
 
 @njit
-def empty_film_equilibrium(h_guess, w_applied, w_ref, q_target, a_max, h_floor, h0_tol, rtol, max_iter,
+def empty_film_equilibrium(h_guess, w_applied, w_ref, q_target, a_max, h0_tol, rtol, max_iter,
                            par, tx, tf, face, cum, res):
     """Ring whose innermost inlet (at the minimum film) still takes more oil than arrives.
 
@@ -121,17 +165,17 @@ def empty_film_equilibrium(h_guess, w_applied, w_ref, q_target, a_max, h_floor, 
     it carries the ring by squeeze while the pack books only the oil that
     arrived (MODE_INLET at ``a_max``). Returns (h0, iterations, residual, status).
     """
-    h, it, rel, st = equilibrium(h_guess, w_applied, w_ref, MODE_EMPTY, q_target, a_max, h_floor,
+    h, it, rel, st = equilibrium(h_guess, w_applied, w_ref, MODE_EMPTY, q_target, a_max,
                                  h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
     if st == CONVERGED:
         return h, it, rel, st
-    h, it2, rel, st = equilibrium(h_guess, w_applied, w_ref, MODE_INLET, 0.0, a_max, h_floor,
+    h, it2, rel, st = equilibrium(h_guess, w_applied, w_ref, MODE_INLET, 0.0, a_max,
                                   h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
     return h, it + it2, rel, st
 
 
 @njit
-def starved_equilibrium(h_flooded, q_flooded, a_guess, h_guess, w_applied, w_ref, q_target, a_max, h_floor,
+def starved_equilibrium(h_flooded, q_flooded, a_guess, h_guess, w_applied, w_ref, q_target, a_max,
                         h0_tol, rtol, max_iter, par, tx, tf, face, cum, res):
     """Starved ring: inlet position and film at which the ring takes exactly ``q_target``.
 
@@ -166,7 +210,7 @@ def starved_equilibrium(h_flooded, q_flooded, a_guess, h_guess, w_applied, w_ref
     st = CONVERGED
     side = 0
     for _ in range(200):
-        h, it, rel, st = equilibrium(h, w_applied, w_ref, MODE_INLET, 0.0, a, h_floor,
+        h, it, rel, st = equilibrium(h, w_applied, w_ref, MODE_INLET, 0.0, a,
                                      h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
         n_total += it
         if st != CONVERGED:
@@ -175,7 +219,7 @@ def starved_equilibrium(h_flooded, q_flooded, a_guess, h_guess, w_applied, w_ref
         if abs(f) <= tol_q:
             return h, n_total, rel, st, a
         if f > 0.0 and a >= a_max:  # even the innermost inlet takes too much: empty film
-            h, it, rel, st = empty_film_equilibrium(h, w_applied, w_ref, q_target, a_max, h_floor, h0_tol,
+            h, it, rel, st = empty_film_equilibrium(h, w_applied, w_ref, q_target, a_max, h0_tol,
                                                     rtol, max_iter, par, tx, tf, face, cum, res)
             return h, n_total + it, rel, st, a_max
         if f > 0.0:
@@ -200,7 +244,7 @@ def starved_equilibrium(h_flooded, q_flooded, a_guess, h_guess, w_applied, w_ref
 
 
 @njit
-def starved_newton(h_guess, a_guess, w_applied, w_ref, q_target, a_max, h_floor, rtol, max_iter,
+def starved_newton(h_guess, a_guess, w_applied, w_ref, q_target, a_max, rtol, max_iter,
                    par, tx, tf, face, cum, res):
     """Starved ring by Newton on (ln h0, a) together: load and inlet flux both balanced.
 
@@ -219,7 +263,8 @@ def starved_newton(h_guess, a_guess, w_applied, w_ref, q_target, a_max, h_floor,
     film is empty) — the caller decides; otherwise MAX_ITER, and the caller falls
     back to the bracketed :func:`starved_equilibrium`.
     """
-    h = max(h_guess, h_floor)
+    h_floor, h_ceil, h_lin = par[H_FLOOR], par[H_CEIL], par[H_LIN]
+    h = min(max(h_guess, h_floor), h_ceil)
     a = min(max(a_guess, 0.0), a_max)
     tol_q = 1e-9 * abs(q_target) + 1e-30
     n = 0
@@ -231,8 +276,8 @@ def starved_newton(h_guess, a_guess, w_applied, w_ref, q_target, a_max, h_floor,
     while n < max_iter:
         if abs(r1) <= rtol * w_ref and abs(r2) <= tol_q:
             return h, a, n, abs(r1) / w_ref, CONVERGED
-        j11 = res[R_DW] * h
-        j21 = res[R_DQ] * h
+        j11 = res[R_DW] * film_slope(h, h_lin)
+        j21 = res[R_DQ] * film_slope(h, h_lin)
         j12 = res[R_DWA]
         j22 = res[R_DQA]
         det = j11 * j22 - j12 * j21
@@ -244,7 +289,7 @@ def starved_newton(h_guess, a_guess, w_applied, w_ref, q_target, a_max, h_floor,
         lam = 1.0
         accepted = False
         for _ in range(7):
-            h_new = max(h * math.exp(lam * du), h_floor)
+            h_new = min(max(film_of(film_coordinate(h, h_lin) + lam * du, h_lin), h_floor), h_ceil)
             a_new = min(max(a + lam * dA, 0.0), a_max)
             evaluate(h_new, MODE_INLET, 0.0, a_new, par, tx, tf, face, cum, res)
             n += 1

@@ -22,16 +22,23 @@ from ._jit import njit
 from .contact import contact_area_fraction
 from .flowfactors import phi_f, phi_fp, phi_fs
 from .facegrid import face_cell_of
-from .reynolds import (EBS, ETA, F_C, F_E, F_G, F_H, FLOWF, L0, MU_S, NX, SIGMA, SV0, SV1, TAU0, USPEED,
+from .reynolds import (H_CONT, EBS, ETA, F_C, F_E, F_G, F_H, FLOWF, L0, MU_S, NX, SIGMA, SV0, SV1, TAU0, USPEED,
                        cell_coefficients, film_shape)
 
 
 @njit(inline="always")
 def _shear(d, h, dpds, par):
-    """Δ τ of one cell: the shear force of a cell of length ``d`` [N/m]."""
+    """Δ τ of one cell: the shear force of a cell of length ``d`` [N/m].
+
+    Below ``h_c = 0.5 σ`` (the end of the shear-factor fits; h may be ≤ 0 in
+    heavy contact) the oil's shear stress is held at its h_c value: the oil
+    in the valleys does not shear harder as the mean planes interfere, the
+    asperities carry the friction there (a stated extension).
+    """
     eta = par[ETA]
     u = par[USPEED]
     sigma = par[SIGMA]
+    h = max(h, H_CONT * sigma)
     if par[FLOWF] > 0.5 and sigma > 0.0:
         H = h / sigma
         return d * ((phi_f(H) + phi_fs(H)) * eta * u / h - phi_fp(H) * 0.5 * h * dpds)

@@ -20,10 +20,10 @@ from dataclasses import dataclass
 from typing import Union
 
 from ringpack.errors import InputError, ModelFileError
-from ringpack.model_limits import CAVITATION_MODELS, LIMITS, Limit, RangeError, check
+from ringpack.model_limits import CAVITATION_MODELS, LIMITS, SUPPLY_MODES, Limit, RangeError, check
 from ringpack.profile import SHAPES, BarrelProfile, TabulatedProfile
 
-__all__ = ["CAVITATION_MODELS", "LIMITS", "Limit", "RangeError", "check", "make_barrel",
+__all__ = ["CAVITATION_MODELS", "SUPPLY_MODES", "LIMITS", "Limit", "RangeError", "check", "make_barrel",
            "CrankGeometry", "RingSpec", "OilSpec", "SurfaceSpec", "ContactSpec", "LinerSpec",
            "QuillSpec", "GasSpec", "NumericsSpec", "PackModel"]
 
@@ -109,6 +109,9 @@ class RingSpec:
         Distance of the ring's top edge below the piston-crown reference z_k. [m]
     pressure_drop : float
         PD_k, relative drop of gas pressure across this ring (ignored for the last ring). [-]
+    groove_clearance : float
+        How far the ring can move away from the liner before its back meets the
+        groove root: the film of a collapsed ring (physics.md §5). [m]
 
     Notes
     -----
@@ -120,13 +123,14 @@ class RingSpec:
     p_spring: float
     offset: float = 0.0
     pressure_drop: float = 0.0
+    groove_clearance: float = 0.2e-3
 
     def __post_init__(self):
         if not isinstance(self.profile, (BarrelProfile, TabulatedProfile)):
             raise ModelFileError(f"ring.profile must be a BarrelProfile or TabulatedProfile, "
                                  f"got {type(self.profile).__name__}")
         check("ring.width", self.profile.width)
-        for name in ("p_spring", "offset", "pressure_drop"):
+        for name in ("p_spring", "offset", "pressure_drop", "groove_clearance"):
             _set(self, name, check(f"ring.{name}", getattr(self, name)))
 
     @property
@@ -262,6 +266,13 @@ class LinerSpec:
         Number M of fixed liner heights sampled for output. [-]
     T_top, T_bottom : float
         Liner temperature at the top / bottom of the stroke for runs without inputs. [K]
+    supply : str
+        Oil supply of each ring's leading edge, one of :data:`SUPPLY_MODES`:
+        ``"film"`` (mass conserving: the ring takes the liner film it sweeps
+        and starves when it is too thin) or ``"flooded"`` (the inlet stays at
+        the leading edge whatever arrives, the thesis's Ch.2/Ch.3 cases; a
+        flooded supply makes up what the liner lacks and takes what the ring
+        does not pass, and the pack books it as ``V_supplied``).
     """
 
     h_initial: float
@@ -269,11 +280,14 @@ class LinerSpec:
     n_samples: int = 32
     T_top: float = 353.15
     T_bottom: float = 353.15
+    supply: str = "film"
 
     def __post_init__(self):
         for name in ("h_initial", "cell_size", "T_top", "T_bottom"):
             _set(self, name, check(f"liner.{name}", getattr(self, name)))
         _set(self, "n_samples", check("liner.n_samples", self.n_samples, integer=True))
+        if self.supply not in SUPPLY_MODES:
+            raise ModelFileError(f"liner.supply = {self.supply!r} is not one of {SUPPLY_MODES}")
 
 
 @dataclass(frozen=True)

@@ -9,11 +9,13 @@ File layout (units in the key suffix; SI after loading)::
                 | profile_x_mm + profile_height_um (inline table)
                 p_spring_kPa | tangential_force_N | radial_load_N
                 offset_mm  pressure_drop (fraction, required except for the last ring)
+                groove_clearance_mm (collapse limit, optional, default 0.2 mm)
     [oil]       nu40_cSt  nu100_cSt  density_kg_m3  eta_fixed_mPas (0 = Walther)
     [surface]   ra_ring_um | sigma_ring_um   ra_liner_um | sigma_liner_um   flow_factors
     [contact]   eta_beta_sigma  sigma_over_beta  E_ring_GPa  nu_ring  E_liner_GPa  nu_liner
                 mu_s  tau0_MPa
     [liner]     h_initial_um  cell_size_mm  n_samples  T_top_C|T_top_K  T_bottom_C|T_bottom_K
+                supply ("film" | "flooded", optional, default "film")
     [quill]     position  width_mm  volume_per_injection_cm3  cycles_per_injection
                 timing_deg  duration_deg                                   (optional)
     [gas]       p_scav_kPa  land_pressure_from_inputs                      (optional)
@@ -79,7 +81,7 @@ _KEYS = {
 }
 _FLAGS = {"surface": ("flow_factors",), "gas": ("land_pressure_from_inputs",),
           "numerics": ("thesis_mode",)}
-_TEXT = {"numerics": ("cavitation",)}
+_TEXT = {"numerics": ("cavitation",), "liner": ("supply",)}
 _CLASSES = {"geometry": CrankGeometry, "oil": OilSpec, "surface": SurfaceSpec,
             "contact": ContactSpec, "liner": LinerSpec, "quill": QuillSpec, "gas": GasSpec,
             "numerics": NumericsSpec}
@@ -90,7 +92,7 @@ _OPTIONAL_SECTIONS = ("quill", "gas", "numerics")
 _INTEGERS = {"liner.n_samples", "quill.cycles_per_injection", "numerics.nx", "numerics.max_iterations"}
 _RING_KEYS = {"name", "width_mm", "radius_mm", "xh0", "shape", "profile_file", "profile_x_mm",
               "profile_height_um", "p_spring_kPa", "tangential_force_N", "radial_load_N",
-              "offset_mm", "pressure_drop"}
+              "offset_mm", "pressure_drop", "groove_clearance_mm"}
 
 
 class _Reader:
@@ -223,10 +225,13 @@ class _Reader:
                               ("radial_load_N", 1.0 / (math.pi * bore * width), 0)], True)
         offset = self.number(table, prefix, f"ring[{k}].offset", [("offset_mm", 1e-3, 0)], k > 1)
         drop = self.number(table, prefix, f"ring[{k}].pressure_drop", [("pressure_drop", 1.0, 0)], k < n)
+        clearance = self.number(table, prefix, f"ring[{k}].groove_clearance",
+                                [("groove_clearance_mm", 1e-3, 0)], False)
         name = self.typed(table, prefix, "name", str)
+        extra = {} if clearance is _REQUIRED else {"groove_clearance": clearance}
         try:
             return RingSpec(f"ring{k}" if name is _REQUIRED else name, profile, spring,
-                            0.0 if offset is _REQUIRED else offset, 0.0 if drop is _REQUIRED else drop)
+                            0.0 if offset is _REQUIRED else offset, 0.0 if drop is _REQUIRED else drop, **extra)
         except ModelFileError as exc:
             raise self.restate(exc, k) from None
 

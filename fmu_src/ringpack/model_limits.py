@@ -14,10 +14,12 @@ from typing import NamedTuple
 
 from ringpack.errors import ModelFileError
 
-__all__ = ["CAVITATION_MODELS", "LIMITS", "Limit", "RangeError", "check"]
+__all__ = ["CAVITATION_MODELS", "SUPPLY_MODES", "LIMITS", "Limit", "RangeError", "check"]
 
 #: Legal trailing-edge conditions (physics.md §4); the FMU parameter ``cavitation`` is the index.
 CAVITATION_MODELS = ("half-sommerfeld", "reynolds", "open-end")
+#: Legal oil supplies of the leading edge (physics.md §6); the FMU parameter ``liner.supply`` is the index.
+SUPPLY_MODES = ("film", "flooded")
 
 
 class Limit(NamedTuple):
@@ -51,6 +53,7 @@ LIMITS: dict[str, Limit] = {
     "ring.xh0": Limit(0.0, 1.0),
     "ring.p_spring": Limit(0.0, 10e6, "Pa"),
     "ring.offset": Limit(0.0, 1.0, "m"),
+    "ring.groove_clearance": Limit(1e-6, 0.01, "m"),
     "ring.pressure_drop": Limit(0.0, 1.0),
     "oil.nu40": Limit(0.0, 1e-2, "m2/s", lo_open=True),
     "oil.nu100": Limit(0.0, 1e-2, "m2/s", lo_open=True),

@@ -7,11 +7,12 @@ model (``dataclasses.replace``; the input model is never changed).
 
 Names (SI units): ``bore crank_radius rod_length``,
 ``ring[k].width ring[k].radius ring[k].xh0`` (barrel rings only),
-``ring[k].p_spring ring[k].offset``, ``oil.nu40 oil.nu100 oil.density
+``ring[k].p_spring ring[k].offset ring[k].groove_clearance``, ``oil.nu40 oil.nu100 oil.density
 oil.eta_fixed``, ``roughness.sigma`` (both surfaces scaled, their ratio kept),
 ``liner.h_initial quill.position quill.width nx max_step_angle``,
 ``cavitation`` (index into :data:`~ringpack.model.CAVITATION_MODELS`: 0
-half-sommerfeld, 1 reynolds, 2 open-end) and ``thesis_mode`` (0/1).
+half-sommerfeld, 1 reynolds, 2 open-end), ``liner.supply`` (index into
+:data:`~ringpack.model.SUPPLY_MODES`: 0 film, 1 flooded) and ``thesis_mode`` (0/1).
 """
 from __future__ import annotations
 
@@ -19,7 +20,7 @@ from dataclasses import replace
 from typing import NamedTuple
 
 from ringpack.errors import ModelFileError
-from ringpack.model import (CAVITATION_MODELS, LIMITS, Limit, PackModel, RangeError, RingSpec,
+from ringpack.model import (CAVITATION_MODELS, LIMITS, SUPPLY_MODES, Limit, PackModel, RangeError, RingSpec,
                             check, make_barrel)
 from ringpack.profile import BarrelProfile
 
@@ -39,6 +40,7 @@ _RING = {
     "xh0": ("ring.xh0", "Position of the profile minimum, fraction of the width from the top edge"),
     "p_spring": ("ring.p_spring", "Elastic spring pressure p_sp"),
     "offset": ("ring.offset", "Distance of the top edge below the piston-crown reference"),
+    "groove_clearance": ("ring.groove_clearance", "Radial travel to the groove root: the film of a collapsed ring"),
 }
 _REST = {
     "oil.nu40": ("oil.nu40", "Kinematic viscosity at 40 degC (Walther fit)"),
@@ -47,6 +49,7 @@ _REST = {
     "oil.eta_fixed": ("oil.eta_fixed", "Fixed dynamic viscosity, 0 = Walther from nu40/nu100"),
     "roughness.sigma": ("surface.sigma", "Composite RMS roughness sigma (ring/liner ratio kept)"),
     "liner.h_initial": ("liner.h_initial", "Initial flat liner oil film"),
+    "liner.supply": ("liner.supply", "Oil supply of the leading edges: 0 film (mass conserving), 1 flooded"),
     "quill.position": ("quill.position", "Quill height I = y_I/S below TDC"),
     "quill.width": ("quill.width", "Base width of the injected oil triangle"),
     "nx": ("numerics.nx", "Nodes across the wetted length of a ring"),
@@ -57,8 +60,8 @@ _REST = {
                     "1 = oil accumulated at inner faces is lost at reversal, as in the thesis"),
 }
 _SWITCHES = {"numerics.cavitation": Limit(0, len(CAVITATION_MODELS) - 1),
-             "numerics.thesis_mode": Limit(0, 1)}
-_INTEGERS = {"numerics.nx", "numerics.cavitation", "numerics.thesis_mode"}
+             "numerics.thesis_mode": Limit(0, 1), "liner.supply": Limit(0, len(SUPPLY_MODES) - 1)}
+_INTEGERS = {"numerics.nx", "numerics.cavitation", "numerics.thesis_mode", "liner.supply"}
 
 
 class OverrideParameter(NamedTuple):
@@ -97,6 +100,8 @@ def _current(model: PackModel, name: str) -> float:
         return model.surface.sigma
     if name == "cavitation":
         return float(CAVITATION_MODELS.index(model.numerics.cavitation))
+    if name == "liner.supply":
+        return float(SUPPLY_MODES.index(model.liner.supply))
     if name in ("nx", "max_step_angle", "thesis_mode"):
         return float(getattr(model.numerics, name))
     section, field = name.split(".")
@@ -215,6 +220,8 @@ def apply_overrides(model: PackModel, overrides: dict[str, float]) -> PackModel:
             sections["numerics"][field] = CAVITATION_MODELS[value]
         elif field == "thesis_mode":
             sections["numerics"][field] = bool(value)
+        elif canonical == "liner.supply":
+            sections["liner"][field] = SUPPLY_MODES[value]
         else:
             sections[section][field] = value
     k = 0

@@ -11,8 +11,12 @@ from typing import NamedTuple
 
 import numpy as np
 
+#: names of the ``ring[k].regime`` codes 0..5 (:mod:`ringpack.ring`)
+REGIMES = ("flooded", "accumulating", "consuming", "starved", "collapsed", "asperity")
+
 RING_OUTPUTS = (
-    ("h_min", "m", "Minimum film thickness under the ring [m]"),
+    ("h_min", "m", "Minimum nominal film (mean-plane separation) under the ring; <= 0 in heavy contact [m]"),
+    ("h_gap", "m", "Expected (average) gap at the minimum film, always > 0 [m]"),
     ("h_inlet", "m", "Film thickness at the inlet meniscus [m]"),
     ("h_cav", "m", "Film thickness where the film ends (rupture point or trailing edge) [m]"),
     ("h_out", "m", "Oil film left on the liner behind the ring, q_out/|U| [m]"),
@@ -26,7 +30,9 @@ RING_OUTPUTS = (
     ("F_fric", "N", "Total friction force on the ring, positive toward TDC [N]"),
     ("P_fric", "W", "Friction power loss of the ring |F v| [W]"),
     ("V_acc", "m3", "Oil accumulated in front of the ring [m3]"),
+    ("V_passed", "m3", "Cumulative oil the ring has left behind its trailing edge [m3]"),
     ("starved", "1", "1 when the ring is starved (inlet moved inward), else 0 [1]"),
+    ("regime", "1", "0 flooded, 1 accumulating, 2 consuming, 3 starved, 4 collapsed, 5 asperity-dominated [1]"),
     ("iterations", "1", "Force-balance iterations of the last step [1]"),
     ("residual", "1", "Relative force-balance residual of the last step [1]"),
 )
@@ -41,6 +47,7 @@ PACK_OUTPUTS = (
     ("V_consumed", "m3", "Cumulative oil lost to the combustion chamber [m3]"),
     ("V_drained", "m3", "Cumulative oil drained to the scavenge space [m3]"),
     ("V_injected", "m3", "Cumulative oil injected by the lubricator [m3]"),
+    ("V_supplied", "m3", "Cumulative net oil given by a flooded supply (0 with the film supply) [m3]"),
     ("budget_error", "1", "Oil budget error relative to initial plus injected oil [1]"),
 )
 
@@ -79,6 +86,7 @@ class RingOutputs(NamedTuple):
     """Per-ring results at the end of a step (units in RING_OUTPUTS); immutable."""
 
     h_min: float
+    h_gap: float
     h_inlet: float
     h_cav: float
     h_out: float
@@ -92,7 +100,9 @@ class RingOutputs(NamedTuple):
     F_fric: float
     P_fric: float
     V_acc: float
+    V_passed: float
     starved: float
+    regime: float
     iterations: float
     residual: float
 
@@ -112,6 +122,7 @@ class PackOutputs(NamedTuple):
     V_consumed: float
     V_drained: float
     V_injected: float
+    V_supplied: float
     budget_error: float
     liner_y: np.ndarray
     liner_h: np.ndarray

@@ -37,8 +37,9 @@ from .kinematics import piston_position, piston_velocity
 from .liner import inject_triangle, liner_grid, put, remove_band
 from .outputs import PackInputs, PackOutputs, RingOutputs
 from .packstep import ring_loop, squeeze_coefficients
-from .ring import (O_FASP, O_FOIL, O_HA, O_HB, O_HOUT, O_H0, O_IT, O_PMAX, O_REL, O_STARVED, O_WASP, O_WOIL,
-                   O_XEND, O_XIN, RingKernel, film_volume)
+from .ring import (O_FASP, O_FOIL, O_HA, O_HB, O_HGAP, O_HOUT, O_H0, O_IT, O_PMAX, O_REGIME, O_REL, O_STARVED,
+                   O_WASP, O_WOIL, O_XEND, O_XIN, RingKernel, film_volume)
+from .flowfactors import expected_gap
 from .viscosity import Lubricant
 
 _BACKWARD_TOL = 1e-3  # rad: tolerated crank-angle mismatch against the direction of rotation
@@ -90,6 +91,7 @@ class PackState:
     eval_gap: float
     v_acc: np.ndarray
     v_under: np.ndarray
+    v_passed: np.ndarray
     a_frac: np.ndarray
     a_prev: np.ndarray
     h_flood: np.ndarray
@@ -99,6 +101,7 @@ class PackState:
     v_consumed: float
     v_drained: float
     v_injected: float
+    v_supplied: float
     v_initial: float
     e_fric: float
     last_ring_outputs: tuple
@@ -123,7 +126,7 @@ class PackSimulator:
         self._R, self._L, self._D = g.crank_radius, g.rod_length, g.bore
         self._circ = math.pi * g.bore
         self._lube = Lubricant(model.oil.nu40, model.oil.nu100, model.oil.density, model.oil.eta_fixed)
-        self._kernels = [RingKernel(r.profile, model) for r in model.rings]
+        self._kernels = [RingKernel(r, model) for r in model.rings]
         self._stack_kernels()
         self._widths = np.array([r.width for r in model.rings])
         self._offsets = np.array([r.offset for r in model.rings])
@@ -158,11 +161,11 @@ class PackSimulator:
         self._ress = np.stack([k.res for k in ks])
         self._outs = np.stack([k.out for k in ks])
         self._xh0s = np.array([k.xh0 for k in ks])
-        self._floors = np.array([k.h_floor for k in ks])
         num = self.model.numerics
         self._numerics = (num.h0_tol, num.force_rtol, num.max_iterations)
         oil = self.model.oil
         self._visc = np.array([oil.eta_fixed, self._lube.C1, self._lube.C2, oil.density])
+        self._flooded = self.model.liner.supply == "flooded"
 
     # ---------------------------------------------------------------- state
     def reset(self, crank_angle: float = 0.0) -> None:
@@ -187,7 +190,8 @@ class PackSimulator:
         v0 = self.grid.volume(liner) + float(v_under.sum())
         n = self.n_rings
         self._state = PackState(0, 0.0, crank_angle, 1.0, False, h0, h0.copy(), 0.0, 0.0, np.zeros(n), v_under,
-                                np.zeros(n), np.zeros(n), np.zeros((2, n)), np.zeros((2, n)), y_top, liner, 0.0, 0.0, 0.0, v0, 0.0, ())
+                                np.zeros(n), np.zeros(n), np.zeros(n), np.zeros((2, n)), np.zeros((2, n)), y_top,
+                                liner, 0.0, 0.0, 0.0, 0.0, v0, 0.0, ())
 
     def get_state(self) -> PackState:
         """A deep copy of the current state."""
@@ -348,6 +352,8 @@ class PackSimulator:
         h0 = s.h0.copy()
         h0_old = s.h0_old.copy()
         v_under = s.v_under.copy()
+        v_passed = s.v_passed.copy()
+        books = np.array([s.v_supplied])
         a_frac = s.a_frac.copy()
         a_prev = s.a_prev.copy()
         h_flood = s.h_flood.copy()  # last two flooded solutions, for the Newton start
@@ -363,24 +369,26 @@ class PackSimulator:
         failed = ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, self._widths, self._xh0s,
                            self._p_spring, np.asarray(p_above, dtype=float), np.asarray(p_below, dtype=float),
                            inputs.T_liner_top, inputs.T_liner_bottom - inputs.T_liner_top, self._offsets[0],
-                           self.model.geometry.stroke, self._visc, liner, grid.y0, grid.dy, v_acc, v_under, h0,
-                           h0_old, a_frac, a_prev, h_flood, deposit, self._floors, h0_tol, rtol, max_iter, self._pars,
+                           self.model.geometry.stroke, self._visc, self._flooded, liner, grid.y0, grid.dy, v_acc,
+                           v_under, v_passed, books, h0, h0_old, a_frac, a_prev, h_flood, deposit, h0_tol, rtol,
+                           max_iter, self._pars,
                            self._tx2d, self._tf2d, self._ntab, self._faces, self._cums, self._ress, self._outs)
         if failed >= 0:
             out = self._outs[failed]
             raise ConvergenceError("ring force balance did not converge", ring=failed + 1, crank_angle=theta_mid,
                                    residual=out[O_REL], iterations=int(out[O_IT]))
-        rings = self._ring_outputs(v, v_acc)
+        rings = self._ring_outputs(v, v_acc, v_passed)
         p_total = sum(r.P_fric for r in rings)  # midpoint power: E_fric by the midpoint rule
         self._state = PackState(s.step + 1, s.time + dt, theta1, direction, True, h0, h0_old, 0.5 * dt, spacing,
-                                v_acc, v_under, a_frac, a_prev, h_flood, deposit, y_top_new, liner, v_cons, v_drain,
-                                s.v_injected + v_inj, s.v_initial, s.e_fric + p_total * dt, rings)
+                                v_acc, v_under, v_passed, a_frac, a_prev, h_flood, deposit, y_top_new, liner, v_cons,
+                                v_drain, s.v_injected + v_inj, float(books[0]), s.v_initial, s.e_fric + p_total * dt,
+                                rings)
 
-    def _ring_outputs(self, v: float, v_acc: np.ndarray) -> tuple:
+    def _ring_outputs(self, v: float, v_acc: np.ndarray, v_passed: np.ndarray) -> tuple:
         """Ring outputs of the step just solved (rows of the kernels' ``out``).
 
-        ``v`` the piston velocity at the evaluation point [m/s], ``v_acc`` the
-        accumulated volumes after the step [m³/m].
+        ``v`` the piston velocity at the evaluation point [m/s], ``v_acc`` and
+        ``v_passed`` the ring volumes after the step [m³/m].
         """
         circ = self._circ
         ring_out = []
@@ -389,9 +397,10 @@ class PackSimulator:
             f = f_oil + f_asp
             o = out.tolist()
             # positional, in RING_OUTPUTS order (h_min ... residual)
-            ring_out.append(RingOutputs(o[O_H0], o[O_HA], o[O_HB], o[O_HOUT], o[O_XIN], o[O_XEND], o[O_PMAX],
-                                        o[O_WOIL], o[O_WASP], f_oil, f_asp, f, abs(f * v), float(v_acc[k]) * circ,
-                                        o[O_STARVED], o[O_IT], o[O_REL]))
+            ring_out.append(RingOutputs(o[O_H0], o[O_HGAP], o[O_HA], o[O_HB], o[O_HOUT], o[O_XIN], o[O_XEND],
+                                        o[O_PMAX], o[O_WOIL], o[O_WASP], f_oil, f_asp, f, abs(f * v),
+                                        float(v_acc[k]) * circ, float(v_passed[k]) * circ, o[O_STARVED],
+                                        o[O_REGIME], o[O_IT], o[O_REL]))
         return tuple(ring_out)
 
     def _outputs(self, s: PackState, f_total: float, p_total: float) -> PackOutputs:
@@ -400,13 +409,13 @@ class PackSimulator:
         v_liner = self.grid.volume(s.liner_h)
         v_acc, v_under = float(s.v_acc.sum()), float(s.v_under.sum())
         stores = v_liner + v_acc + v_under + s.v_consumed + s.v_drained
-        source = s.v_initial + s.v_injected
-        budget = (stores - source) / source if source > 0.0 else 0.0
+        source = s.v_initial + s.v_injected + s.v_supplied
+        budget = (stores - source) / max(s.v_initial + s.v_injected, abs(s.v_supplied), 1e-300)
         return PackOutputs(
             time=s.time, crank_angle=s.crank_angle, rings=s.last_ring_outputs, F_fric=f_total, P_fric=p_total,
             E_fric=s.e_fric, V_liner=v_liner * circ, V_acc_total=v_acc * circ, V_under_rings=v_under * circ,
             V_consumed=s.v_consumed * circ, V_drained=s.v_drained * circ, V_injected=s.v_injected * circ,
-            budget_error=budget, liner_y=self.liner_sample_heights, liner_h=s.liner_h[self._sample_cells])
+            V_supplied=s.v_supplied * circ, budget_error=budget, liner_y=self.liner_sample_heights, liner_h=s.liner_h[self._sample_cells])
 
     def outputs(self) -> PackOutputs:
         """Outputs of the current state without stepping.
@@ -421,6 +430,8 @@ class PackSimulator:
             return self._outputs(s, sum(r.F_fric for r in s.last_ring_outputs),
                                  sum(r.P_fric for r in s.last_ring_outputs))
         zero = dict.fromkeys(RingOutputs._fields, 0.0)
-        rings = tuple(RingOutputs(**{**zero, "h_min": h, "h_inlet": h, "h_cav": h,
-                                     "x_cav": float(w)}) for h, w in zip(s.h0, self._widths))
+        sigma = self.model.surface.sigma
+        rings = tuple(RingOutputs(**{**zero, "h_min": h, "h_inlet": h, "h_cav": h, "x_cav": float(w),
+                                     "h_gap": sigma * expected_gap(h / sigma) if sigma > 0.0 else float(h)})
+                      for h, w in zip(s.h0, self._widths))
         return self._outputs(replace(s, last_ring_outputs=rings), 0.0, 0.0)

@@ -14,15 +14,23 @@ from __future__ import annotations
 from ._jit import njit
 from .forcebalance import CONVERGED
 from .liner import put_linear, take
-from .ring import O_AFRAC, O_H0, O_HFLOOD, O_QA, O_QB, O_STARVED, solve_ring_kernel
+from .ring import (O_AFRAC, O_COLLAPSED, O_H0, O_HFLOOD, O_QA, O_QB, O_REGIME, O_STARVED, REGIME_ACCUMULATING,
+                   REGIME_ASPERITY, REGIME_COLLAPSED, REGIME_CONSUMING, REGIME_FLOODED, REGIME_STARVED,
+                   solve_ring_kernel)
 from .viscosity import walther_dynamic
 
 
 @njit
 def extrapolate(h1, h2):
-    """Log-linear extrapolation h1²/h2 of the last two flooded films, within [h1/2, 2 h1]; 0 if unknown."""
-    if h1 <= 0.0 or h2 <= 0.0:
-        return h1 if h1 > 0.0 else 0.0
+    """Next film from the last two, h1 then h2 before it [m]; 0 (unknown) if h1 is.
+
+    Log-linear ``h1²/h2`` within [h1/2, 2 h1] for positive films; linear
+    ``2 h1 - h2`` when either is ≤ 0 (heavy contact); h1 if h2 is unknown (0).
+    """
+    if h1 == 0.0 or h2 == 0.0:
+        return h1
+    if h1 < 0.0 or h2 < 0.0:
+        return 2.0 * h1 - h2
     return min(max(h1 * h1 / h2, 0.5 * h1), 2.0 * h1)
 
 
@@ -58,8 +66,9 @@ def squeeze_coefficients(spacing, spacing_prev):
 
 @njit
 def ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths, xh0s, p_spring, p_above,
-              p_below, t_top, dt_liner, z1, stroke, visc, liner, y0, dy, v_acc, v_under, h0, h0_old, a_frac,
-              a_prev, h_flood, deposit, h_floors, h0_tol, rtol, max_iter, pars, tx2d, tf2d, ntab, faces, cums, ress, outs):
+              p_below, t_top, dt_liner, z1, stroke, visc, flooded_supply, liner, y0, dy, v_acc, v_under, v_passed,
+              books, h0, h0_old, a_frac, a_prev, h_flood, deposit, h0_tol, rtol, max_iter, pars, tx2d, tf2d, ntab,
+              faces, cums, ress, outs):
     """Step every ring of the pack over [t, t + dt]; returns the index of a ring that failed, or -1.
 
     Every ring is solved once, at the step's midpoint (physics.md §6, time
@@ -74,10 +83,16 @@ def ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths
 
     ``visc`` = (eta_fixed, C1, C2, density): a fixed viscosity if eta_fixed > 0,
     else Walther at the liner temperature of the ring, linear in the ring's
-    travel between ``t_top`` and ``t_top + dt_liner``. Arrays ``liner``,
-    ``v_acc``, ``v_under``, ``h0``, ``h0_old``, ``a_frac``, ``a_prev`` (the previous
-    step's inlet, for the extrapolated starved Newton start), ``h_flood`` and
-    ``outs`` are updated in place; row k of ``outs`` holds ring k's solution (``ring.O_*``).
+    travel between ``t_top`` and ``t_top + dt_liner``. With ``flooded_supply``
+    the ring's inlet stays at its leading edge: the liner oil it sweeps goes to
+    the supply and the film draws what it passes from it, so ``books[0]`` (the
+    net volume the supply gave [m³/m]) grows by ``q* dt - V_swept``. Arrays
+    ``liner``, ``v_acc``, ``v_under``, ``v_passed`` (volume left behind the
+    trailing edge so far), ``h0``, ``h0_old``, ``a_frac``, ``a_prev`` (the
+    previous step's inlet, for the extrapolated starved Newton start),
+    ``h_flood``, ``deposit``, ``books`` and ``outs`` are updated in place; row k
+    of ``outs`` holds ring k's solution (``ring.O_*``, ``O_REGIME`` the
+    regime code of :mod:`ringpack.ring`).
     """
     c0, c1, c2 = squeeze[0], squeeze[1], squeeze[2]
     n = widths.shape[0]
@@ -91,6 +106,7 @@ def ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths
             lead0, lead1, trail0, trail1 = top0, top1, bot0, bot1
         else:
             lead0, lead1, trail0, trail1 = bot0, bot1, top0, top1
+        v_acc_before = v_acc[k]
         v_avail = v_acc[k] + take(liner, y0, dy, lead0, lead1)
         if visc[0] > 0.0:
             eta = visc[0]
@@ -106,16 +122,34 @@ def ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths
             h_starved = extrapolate(h0[k], h0_old[k])
         a_prev[k] = a_frac[k]
         status = solve_ring_kernel(h0[k], c1 * h0[k] + c2 * h0_old[k], c0, u, direction, eta, p_above[k],
-                                   p_below[k], p_spring[k], v_avail,
-                                   dt, a_start, extrapolate(h_flood[0, k], h_flood[1, k]), h_starved, widths[k],
-                                   xh0s[k], h_floors[k], h0_tol, rtol, max_iter, pars[k],
+                                   p_below[k], p_spring[k], v_avail, dt, flooded_supply, a_start,
+                                   extrapolate(h_flood[0, k], h_flood[1, k]), h_starved, widths[k],
+                                   xh0s[k], h0_tol, rtol, max_iter, pars[k],
                                    tx2d[k, :ntab[k]], tf2d[k, :ntab[k]], faces[k], cums[k], ress[k], out)
         if status != CONVERGED:
             return k
         # starved: the film takes exactly what is available (its flux equals q_target to the
         # search tolerance); book the available volume so the budget is exact
-        v_taken = v_avail if out[O_STARVED] > 0.5 else out[O_QA] * dt
+        if out[O_STARVED] > 0.5:
+            v_taken = v_avail
+        elif flooded_supply:
+            v_taken = out[O_QA] * dt
+            books[0] += v_taken - v_avail  # the supply makes up the difference (either sign)
+            v_avail = v_taken
+        else:
+            v_taken = out[O_QA] * dt
         v_acc[k] = v_avail - v_taken
+        if out[O_COLLAPSED] > 0.5:
+            out[O_REGIME] = REGIME_COLLAPSED
+        elif out[O_REGIME] != REGIME_ASPERITY:
+            if out[O_STARVED] > 0.5:
+                out[O_REGIME] = REGIME_STARVED
+            elif v_acc[k] > v_acc_before:
+                out[O_REGIME] = REGIME_ACCUMULATING
+            elif v_acc[k] < v_acc_before:
+                out[O_REGIME] = REGIME_CONSUMING
+            else:
+                out[O_REGIME] = REGIME_FLOODED
         # the film under the ring never goes below empty: it cannot leave more than it holds
         v_dep = min(max(out[O_QB], 0.0) * dt, max(v_under[k] + v_taken, 0.0))
         # the film left behind varies linearly along the band, from the last deposit's film
@@ -126,6 +160,7 @@ def ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths
         if deposit[1, k] != 0.0 and y_mid != deposit[1, k] and length > 0.0:
             slope = (h_dep - deposit[0, k]) / (y_mid - deposit[1, k])
         put_linear(liner, y0, dy, trail0, trail1, v_dep, slope)
+        v_passed[k] += v_dep
         deposit[0, k] = h_dep
         deposit[1, k] = y_mid if length > 0.0 else 0.0
         v_under[k] += v_taken - v_dep

@@ -56,7 +56,8 @@ from .profile import profile_height
 # ---- layout of the parameter vector ``par`` passed to every kernel -------------------------
 L0, KIND, RADIUS, XH0, REV, SIGMA, VR, FLOWF, ETA, USPEED, SV0, SV1 = range(12)
 P_LEAD, P_TRAIL, P_CAV, P_SAT, BC, E_COMP, EBS, SOB, NX, MU_S, TAU0 = range(12, 23)
-NPAR = 23
+H_FLOOR, H_CEIL, H_LIN = range(23, 26)  # film bounds of the force balance (ringpack.ring.film_bounds)
+NPAR = 26
 
 # ---- rows of the face-grid array ``face`` (one column per face cell) -------------------------
 F_S, F_H, F_G, F_C, F_E, F_DG, F_DC, F_DE, F_PASP, F_DPASP, F_FFWD, F_FREV = range(12)
@@ -69,6 +70,27 @@ _SQRT2 = math.sqrt(2.0)
 _SQRT_2_OVER_PI = math.sqrt(2.0 / math.pi)
 _H_GAP_EXACT = 8.0     # flowfactors.expected_gap returns H exactly above this
 _H_CONTACT_ZERO = 6.0   # p_asp(H > 6) < 1e-3 Pa (F52(6) ~ 4e-11): below any force tolerance
+H_CONT = 0.5            # below h = H_CONT σ the film continues as film_gap (the fits' range ends there)
+
+
+@njit(inline="always")
+def film_gap(h, sigma):
+    """Film the pressure flow sees, ``(g, dg/dh, d²g/dh²)`` [m, -, 1/m], continued below ``h_c = 0.5 σ``.
+
+    ``g = h`` for ``h >= h_c`` (or σ = 0). Below, where the mean planes
+    approach and interfere (h may be ≤ 0 in heavy contact, physics.md §7)
+    and h³ loses its meaning, ``g = h_c exp((h - h_c)/h_c)``: C¹ at h_c,
+    positive, and falling fast (g = 9e-4 h_c at H = -3), so the Poiseuille
+    conductance ``φx g³/(12η)`` of the flooded valleys vanishes smoothly
+    instead of changing sign (a stated extension below the Patir–Cheng range,
+    H > 0.5). The smooth-film Couette and squeeze terms use g as well; the
+    rough ones use the expected gap, which is positive for every H.
+    """
+    hc = H_CONT * sigma
+    if sigma <= 0.0 or h >= hc:
+        return h, 1.0, 0.0
+    e = math.exp((h - hc) / hc)
+    return hc * e, e, e / hc
 
 
 @njit(inline="always")
@@ -99,7 +121,8 @@ def cell_coefficients(h, hdot, par):
     Rough surfaces (``par[FLOWF] = 1`` and σ > 0): φx, φs of Patir & Cheng and
     the expected gap h̄T (physics.md §3); ``dh̄T/dh = (1 + erf(H/√2))/2`` and
     its derivative ``φ(H)/σ`` (standard normal density). Smooth: φx = 1,
-    φs = 0, h̄T = h.
+    φs = 0, h̄T = h. Below ``h = 0.5 σ`` the h of the Poiseuille term (and of
+    the smooth Couette and squeeze terms) is :func:`film_gap`'s continuation.
     """
     eta = par[ETA]
     u = par[USPEED]
@@ -110,8 +133,9 @@ def cell_coefficients(h, hdot, par):
         ex = math.exp(-0.56 * max(H, H_MIN_X))
         px = 1.0 - 0.90 * ex
         dpx = 0.90 * 0.56 * ex if H >= H_MIN_X else 0.0
-        G = px * h * h * h / (12.0 * eta)
-        dG = (dpx / sigma * h * h * h + 3.0 * px * h * h) / (12.0 * eta)
+        g, dg, _ = film_gap(h, sigma)
+        G = px * g * g * g / (12.0 * eta)
+        dG = (dpx / sigma * g * g * g + 3.0 * px * g * g * dg) / (12.0 * eta)
         if H > _H_GAP_EXACT:
             gap = h
             dgap = 1.0
@@ -132,12 +156,13 @@ def cell_coefficients(h, hdot, par):
         e = hdot * dgap
         de = par[SV1] * dgap + hdot * d2gap
     else:
-        G = h * h * h / (12.0 * eta)
-        dG = 3.0 * h * h / (12.0 * eta)
-        c = 0.5 * u * h
-        dc = 0.5 * u
-        e = hdot
-        de = par[SV1]
+        g, dg, d2g = film_gap(h, sigma)
+        G = g * g * g / (12.0 * eta)
+        dG = 3.0 * g * g * dg / (12.0 * eta)
+        c = 0.5 * u * g
+        dc = 0.5 * u * dg
+        e = hdot * dg
+        de = par[SV1] * dg + hdot * d2g
     return G, c, e, dG, dc, de
 
 
@@ -149,7 +174,7 @@ def couette_flux(h, par):
     if par[FLOWF] > 0.5 and sigma > 0.0:
         H = h / sigma
         return 0.5 * u * (sigma * expected_gap(H) + sigma * par[VR] * phi_s(H))
-    return 0.5 * u * h
+    return 0.5 * u * film_gap(h, sigma)[0]
 
 
 @njit

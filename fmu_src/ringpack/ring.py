@@ -22,32 +22,52 @@ outlet flux below zero (adverse pressure gradient so strong that the film would
 draw oil from behind the trailing edge, where the liner moves away from the
 ring) is not drawn from the liner: the film under the ring supplies it.
 
-Contact limit: if no film h0 above the floor (:func:`film_floor`) balances the ring — the
-Greenwood–Tripp pressure saturates as H → 0, so a back pressure larger than
-asperities, film and face gas pressures can give has no equilibrium — the ring
-rests on its asperities at the floor film and the unbalanced load is the step's
-``residual`` (above the force tolerance). With asperity contact switched off this
-is a :class:`~ringpack.errors.ConvergenceError`.
+Heavy contact: with a Greenwood–Tripp model the nominal separation h0 may go
+below zero (mean planes interfering) down to -3σ (:func:`film_bounds`), where
+the asperity pressure grows without bound, so the force balance closes also
+right after firing TDC; ``h_gap`` (the expected gap) stays > 0.
+
+Collapse: when the gas on the running face outweighs the back pressure and the
+spring (a reversed gas gradient), the ring lifts off the liner to its groove
+clearance and the oil passes under it; it returns when the load does.
+
+Flooded supply (``[liner] supply = "flooded"``): the inlet stays at the leading
+edge; the pack makes up from the supply what the liner lacks and returns what
+the ring does not pass.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from ._jit import njit
-from .cavitation import CAVITATION_CODES, REGIME_EMPTY
+from .cavitation import CAVITATION_CODES, REGIME_EMPTY, dry_trailing_pressure
 from .film import (MODE_EMPTY, MODE_FLOODED, MODE_INLET, R_A, R_B, R_PMAX, R_QA, R_QB, R_REGIME, R_WASP, evaluate,
                    R_WOIL, make_par, work_arrays)
-from .forcebalance import (CONVERGED, MAX_ITER, NO_BRACKET, PINNED_INNER, empty_film_equilibrium, equilibrium,
+from .forcebalance import (COLLAPSED, CONVERGED, MAX_ITER, NO_BRACKET, PINNED_INNER, empty_film_equilibrium,
+                           equilibrium,
                            starved_equilibrium, starved_newton)
 from .flowfactors import expected_gap
 from .friction import ring_friction
-from .reynolds import (E_COMP, EBS, ETA, FLOWF, P_CAV, P_LEAD, P_TRAIL, REV, SIGMA, SV0, SV1, USPEED,
-                       film_shape)
+from .reynolds import (ETA, FLOWF, H_CEIL, H_CONT, H_FLOOR, H_LIN, P_CAV, P_LEAD, P_TRAIL, REV, SIGMA, SV0, SV1,
+                       USPEED, film_shape)
 
 
-def film_floor(sigma: float) -> float:
-    """Smallest film the force balance may return, ``max(1e-4 σ, 1e-10 m)``. [m]"""
-    return max(1e-4 * sigma, 1e-10)
+def film_bounds(sigma: float, contact: bool, clearance: float) -> tuple[float, float, float]:
+    """(floor, ceiling, h_lin) of the force balance's film h0. [m]
+
+    With asperity contact (σ > 0 and a Greenwood–Tripp model) the nominal
+    separation may go down to ``-3 σ`` (H = -3, the range of the contact
+    tables; mean planes interfering, physics.md §7), and the Newton
+    coordinate is ``ln h0`` above ``h_lin = 0.5 σ`` and linear below
+    (:func:`ringpack.forcebalance.film_coordinate`). Without contact nothing
+    carries a ring at h0 ≤ 0: the floor is ``max(1e-4 σ, 1e-10 m)`` and the
+    coordinate ``ln h0``. The ceiling is the groove clearance: a ring whose
+    face carries more than the back pressure and spring at that film has
+    collapsed (lifted off the liner to the groove root, physics.md §5).
+    """
+    if contact and sigma > 0.0:
+        return -3.0 * sigma, clearance, H_CONT * sigma
+    return max(1e-4 * sigma, 1e-10), clearance, 0.0
 
 
 class RingKernel:
@@ -57,35 +77,45 @@ class RingKernel:
     state arrays; this object only avoids re-allocating work arrays.
     """
 
-    def __init__(self, profile, model):
+    def __init__(self, ring, model):
         numerics, surface, contact = model.numerics, model.surface, model.contact
+        profile = ring.profile
         self.width = profile.width
         self.xh0 = profile.xh0
+        e_comp = contact.E_composite if contact.eta_beta_sigma > 0 else 0.0
         self.par, self.tx, self.tf = make_par(
             profile, 1.0, 1.0, 0.0, 0.0, 0.0, numerics.p_sat,
             CAVITATION_CODES[numerics.cavitation], numerics.nx, sigma=surface.sigma,
             variance_ratio=surface.variance_ratio, flow_factors=surface.flow_factors,
-            e_composite=contact.E_composite if contact.eta_beta_sigma > 0 else 0.0,
-            eta_beta_sigma=contact.eta_beta_sigma, sigma_over_beta=contact.sigma_over_beta,
+            e_composite=e_comp, eta_beta_sigma=contact.eta_beta_sigma, sigma_over_beta=contact.sigma_over_beta,
             mu_s=contact.mu_s, tau0=contact.tau0)
+        self.par[H_FLOOR], self.par[H_CEIL], self.par[H_LIN] = film_bounds(surface.sigma, e_comp > 0.0,
+                                                                           ring.groove_clearance)
         self.face, self.cum, self.res = work_arrays(numerics.nx, self.par, self.tx, self.tf)
-        self.h_floor = film_floor(surface.sigma)
-        self.h0_tol = numerics.h0_tol
-        self.rtol = numerics.force_rtol
-        self.max_iter = numerics.max_iterations
         self.out = np.empty(N_OUT)
 
 
 (O_H0, O_XIN, O_XEND, O_HA, O_HB, O_HOUT, O_QA, O_QB, O_PMAX, O_WOIL, O_WASP, O_FOIL, O_FASP, O_STARVED,
- O_REGIME, O_IT, O_REL, O_HFLOOD, O_AFRAC) = range(19)
-N_OUT = 19
+ O_REGIME, O_IT, O_REL, O_HFLOOD, O_AFRAC, O_HGAP, O_COLLAPSED) = range(21)
+N_OUT = 21
 _NEWTON2_MAX = 16  # evaluations for the joint (h0, a) Newton, a fast path with a bracketed fallback
+
+#: ``ring[k].regime`` codes (outputs.REGIMES has their names)
+(REGIME_FLOODED, REGIME_ACCUMULATING, REGIME_CONSUMING, REGIME_STARVED, REGIME_COLLAPSED,
+ REGIME_ASPERITY) = range(6)
+
+
+@njit
+def _collapsed(h_ceil, v_avail, dt, a_max, par, tx, tf, face, cum, res):
+    """The collapsed ring: no film at the groove clearance, the oil that arrives passes under it."""
+    q_target = v_avail / dt if dt > 0.0 else 0.0
+    evaluate(h_ceil, MODE_EMPTY, q_target, a_max, par, tx, tf, face, cum, res)
 
 
 @njit
 def solve_ring_kernel(h_prev, sv0, sv1, sliding_speed, direction, eta, p_above, p_below, p_spring, v_avail, dt,
-                      a_guess, h_flooded_guess, h_starved_guess, l0, xh0, h_floor, h0_tol, rtol, max_iter, par, tx, tf,
-                      face, cum, res, out):
+                      flooded_supply, a_guess, h_flooded_guess, h_starved_guess, l0, xh0, h0_tol, rtol, max_iter,
+                      par, tx, tf, face, cum, res, out):
     """Force balance and mass conservation of one ring over one step; fills ``out`` (rows O_*).
 
     Parameters (SI): ``h_prev`` film of the previous step (the Newton's default start) [m];
@@ -95,11 +125,19 @@ def solve_ring_kernel(h_prev, sv0, sv1, sliding_speed, direction, eta, p_above, 
     enters at the top edge, -1 at the bottom edge (used when U = 0); ``eta`` [Pa s];
     ``p_above``, ``p_below`` gas pressures, the groove behind the ring sees
     p_above [Pa]; ``p_spring`` [Pa]; ``v_avail`` oil in front of the ring for this
-    step (accumulated + swept) [m³/m]; ``dt`` [s]; ``a_guess`` last starved inlet
+    step (accumulated + swept) [m³/m]; ``dt`` [s]; ``flooded_supply`` the inlet stays at
+    the leading edge whatever arrives (``[liner] supply = "flooded"``); ``a_guess`` last starved inlet
     as a fraction of the distance to the minimum film (0: none); ``h_flooded_guess``
     and ``h_starved_guess`` starts of the flooded and starved Newton (0: ``h_prev``) [m]; ``l0``, ``xh0`` ring width [m]
     and minimum position [-]; then the numerics and the ring's kernel arrays
-    (:class:`RingKernel`).
+    (:class:`RingKernel`; the film bounds are in ``par``, :func:`film_bounds`).
+
+    Collapse (physics.md §5): when the gas on the face alone outweighs the back
+    pressure and the spring, or the film still carries more at the groove
+    clearance, the ring has lifted off the liner: it rests against the groove
+    root at ``h0 = par[H_CEIL]``, carries no film, and the oil that arrives
+    passes under it (``out[O_COLLAPSED] = 1``; the groove root takes the
+    unbalanced load, so the force residual is 0 by construction).
 
     Returns the force-balance status: CONVERGED, or the failure the caller
     raises as :class:`~ringpack.errors.ConvergenceError` (``out[O_REL]``,
@@ -121,19 +159,27 @@ def solve_ring_kernel(h_prev, sv0, sv1, sliding_speed, direction, eta, p_above, 
     w_applied = (p_above + p_spring) * l0
     w_ref = max(w_applied, p_spring * l0, 1e-12)
     a_max = (1.0 - xh0) * l0 if rev else xh0 * l0
+    h_ceil = par[H_CEIL]
     starved = False
+    collapsed = False
     h0, it, rel, status = 0.0, 0, 0.0, MAX_ITER
     tried_newton = False
-    if dt > 0.0 and v_avail <= 0.0:
+    if p_lead * a_max + dry_trailing_pressure(par) * (l0 - a_max) > w_applied:
+        collapsed = True  # the gas on the bare face alone pushes the ring off the liner
+    elif flooded_supply:
+        h_start = h_flooded_guess if h_flooded_guess != 0.0 else h_prev
+        h0, it, rel, status = equilibrium(h_start, w_applied, w_ref, MODE_FLOODED, 0.0, a_max,
+                                          h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
+    elif dt > 0.0 and v_avail <= 0.0:
         # no oil in front of the ring at all: no film can be fed, the film is empty
-        h0, it, rel, status = empty_film_equilibrium(h_prev, w_applied, w_ref, 0.0, a_max, h_floor,
+        h0, it, rel, status = empty_film_equilibrium(h_prev, w_applied, w_ref, 0.0, a_max,
                                                      h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
         starved = True
     elif a_guess >= 1.0 and dt > 0.0:
         # empty film last step (inlet at the minimum film): most likely still so. Solve it
         # directly and confirm that the innermost inlet still takes more than arrives.
         q_target = v_avail / dt
-        h0, it, rel, status = empty_film_equilibrium(h_prev, w_applied, w_ref, q_target, a_max, h_floor,
+        h0, it, rel, status = empty_film_equilibrium(h_prev, w_applied, w_ref, q_target, a_max,
                                                      h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
         if status == CONVERGED or status == NO_BRACKET:
             empty_mode = MODE_EMPTY if int(res[R_REGIME]) == REGIME_EMPTY else MODE_INLET
@@ -147,27 +193,28 @@ def solve_ring_kernel(h_prev, sv0, sv1, sliding_speed, direction, eta, p_above, 
                 tried_newton = True
         if not starved:
             a_guess = 0.999  # not empty any more: search from the innermost inlet as usual
-    if not starved and a_guess > 0.0 and dt > 0.0 and v_avail > 0.0:
+    if (not collapsed and not flooded_supply and not starved and a_guess > 0.0 and dt > 0.0
+            and v_avail > 0.0 and status != COLLAPSED):
         tried_newton = True
         # starved last step: try the joint (h0, a) Newton first; the flooded solve is only
         # needed if the inlet wants to return to the leading edge
         q_target = v_avail / dt
-        h_start = h_starved_guess if h_starved_guess > 0.0 else h_prev
+        h_start = h_starved_guess if h_starved_guess != 0.0 else h_prev
         h0, a_new, it, rel, status = starved_newton(h_start, a_guess * a_max, w_applied, w_ref, q_target,
-                                                     a_max, h_floor, rtol, _NEWTON2_MAX, par, tx, tf, face, cum, res)
+                                                     a_max, rtol, _NEWTON2_MAX, par, tx, tf, face, cum, res)
         if status == CONVERGED and 0.0 < a_new < a_max:
             starved = True
         elif status == PINNED_INNER:
-            h0, it2, rel, status = empty_film_equilibrium(h0, w_applied, w_ref, q_target, a_max, h_floor,
+            h0, it2, rel, status = empty_film_equilibrium(h0, w_applied, w_ref, q_target, a_max,
                                                           h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
             it += it2
             starved = True
         else:
             status = MAX_ITER
     h_flooded = 0.0
-    if not starved:
-        h_start = h_flooded_guess if h_flooded_guess > 0.0 else h_prev
-        h0, it2, rel, status = equilibrium(h_start, w_applied, w_ref, MODE_FLOODED, 0.0, a_max, h_floor,
+    if not collapsed and not flooded_supply and not starved and status != COLLAPSED:
+        h_start = h_flooded_guess if h_flooded_guess != 0.0 else h_prev
+        h0, it2, rel, status = equilibrium(h_start, w_applied, w_ref, MODE_FLOODED, 0.0, a_max,
                                            h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
         it += it2
         h_flooded = h0
@@ -177,25 +224,26 @@ def solve_ring_kernel(h_prev, sv0, sv1, sliding_speed, direction, eta, p_above, 
             a_new = 0.0
             if not tried_newton:  # (the same attempt already failed above)
                 h0, a_new, it2, rel, status = starved_newton(h_prev, 0.5 * a_max, w_applied, w_ref, q_target,
-                                                              a_max, h_floor, rtol, _NEWTON2_MAX, par, tx, tf,
+                                                              a_max, rtol, _NEWTON2_MAX, par, tx, tf,
                                                               face, cum, res)
                 it += it2
             if status == PINNED_INNER and not tried_newton:
-                h0, it2, rel, status = empty_film_equilibrium(h0, w_applied, w_ref, q_target, a_max, h_floor,
+                h0, it2, rel, status = empty_film_equilibrium(h0, w_applied, w_ref, q_target, a_max,
                                                               h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
                 it += it2
             elif tried_newton or not (status == CONVERGED and 0.0 < a_new < a_max):
                 h0, it2, rel, status, _ = starved_equilibrium(h_flooded, q_flooded, a_guess * a_max, h_prev,
-                                                              w_applied, w_ref, q_target, a_max, h_floor,
+                                                              w_applied, w_ref, q_target, a_max,
                                                               h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
                 it += it2
             starved = True
-    if status == NO_BRACKET and par[E_COMP] > 0.0 and par[EBS] > 0.0:
-        # contact limit: no film h0 > h_floor balances the ring (the Greenwood–Tripp
-        # pressure saturates as H -> 0 and the back pressure exceeds what asperities,
-        # film and face gas pressures give). The ring rests on its asperities at the
-        # floor film; the unbalanced load is reported as the step's residual.
-        status = CONVERGED
+    elif flooded_supply and status == CONVERGED:
+        h_flooded = h0
+    if collapsed or status == COLLAPSED:
+        # lifted off the liner: the groove root holds the ring at the clearance
+        _collapsed(h_ceil, v_avail, dt, a_max, par, tx, tf, face, cum, res)
+        h0, rel, status, starved, collapsed, h_flooded = h_ceil, 0.0, CONVERGED, True, True, 0.0
+        it += 1
     out[O_IT] = it
     out[O_REL] = rel
     if status != CONVERGED:
@@ -207,7 +255,9 @@ def solve_ring_kernel(h_prev, sv0, sv1, sliding_speed, direction, eta, p_above, 
     # forces in +s act toward BDC when oil enters at the top edge (s = x, x downward)
     sign = 1.0 if rev else -1.0
     u = abs(sliding_speed)
+    sigma = par[SIGMA]
     out[O_H0] = h0
+    out[O_HGAP] = sigma * expected_gap(h0 / sigma) if sigma > 0.0 else h0
     out[O_XIN] = l0 - a if rev else a
     out[O_XEND] = l0 - b if rev else b
     out[O_HA] = h0 + film_shape(a, par, tx, tf)
@@ -221,9 +271,10 @@ def solve_ring_kernel(h_prev, sv0, sv1, sliding_speed, direction, eta, p_above, 
     out[O_FOIL] = sign * f_oil_s
     out[O_FASP] = sign * f_asp_s
     out[O_STARVED] = 1.0 if starved else 0.0
-    out[O_REGIME] = regime
+    out[O_COLLAPSED] = 1.0 if collapsed else 0.0
+    out[O_REGIME] = REGIME_ASPERITY if res[R_WASP] > 0.5 * w_applied else REGIME_FLOODED
     out[O_HFLOOD] = h_flooded
-    out[O_AFRAC] = a / a_max if (starved and a_max > 0.0) else 0.0
+    out[O_AFRAC] = a / a_max if (starved and not collapsed and a_max > 0.0) else 0.0
     return status
 
 

@@ -44,7 +44,7 @@ def _values(system, n: int) -> dict:
               "RingPack.V_injected": 3e-9 * t, "RingPack.budget_error": 1e-12,
               "RingPack.ring[1].x_cav": math.nan if n % 7 == 0 else 1e-3})
     for k in system.rings:
-        v[f"RingPack.ring[{k}].h_min"] = 1e-6 * (2 + math.sin(theta) + k)
+        v[f"RingPack.ring[{k}].h_gap"] = 1e-6 * (2 + math.sin(theta) + k)  # the summary's smallest film
         v[f"RingPack.ring[{k}].F_fric_asp"] = 1.0
         v[f"RingPack.ring[{k}].P_fric"] = 2.0
     return v

@@ -14,10 +14,10 @@ import fmpy
 ENGINE_OUT = ["crank_angle", "crank_speed", "piston_position", "piston_velocity", "piston_acceleration",
               "p_cyl", "p_scav", "T_liner_top", "T_liner_bottom", "shaft_power", "cycle", "load_actual"]
 LUB_OUT = ["q_inj", "V_injected", "injections", "feed_rate", "cycles_per_injection", "V_pending", "E_shaft"]
-RING_OUT = ["h_min", "h_inlet", "h_cav", "h_out", "x_inlet", "x_cav", "p_max", "W_oil", "W_asp", "F_fric_oil",
-            "F_fric_asp", "F_fric", "P_fric", "V_acc", "starved", "iterations"]
+RING_OUT = ["h_min", "h_gap", "h_inlet", "h_cav", "h_out", "x_inlet", "x_cav", "p_max", "W_oil", "W_asp",
+            "F_fric_oil", "F_fric_asp", "F_fric", "P_fric", "V_acc", "V_passed", "starved", "regime", "iterations"]
 PACK_OUT = ["F_fric", "P_fric", "E_fric", "V_liner", "V_acc_total", "V_under_rings", "V_consumed", "V_drained",
-            "V_injected", "budget_error"]
+            "V_injected", "V_supplied", "budget_error"]
 RP_IN = ["crank_angle", "crank_speed", "p_cyl", "p_scav", "T_liner_top", "T_liner_bottom", "q_inj"]
 
 
