@@ -286,10 +286,16 @@ def run_studies(names: list[str], quick: bool = False, out: Path = DEFAULT_OUT, 
             def lost(i, exc):
                 return [_failed_row(task, exc) for task, _ in batches[i][1]]
 
-            with dask_client(scheduler, workers, len(batches)) as client:
-                run_tasks(client, run_points, [([task for task, _ in items],) for _, items in batches],
-                          progress=progress, desc="study", unit="task", key="twin-study", on_result=done,
-                          on_error=lost)
+            calls = [([task for task, _ in items],) for _, items in batches]
+            if workers == 0 and not scheduler:      # in this process, no cluster (debugging, tiny studies)
+                from tqdm import tqdm
+
+                for i, call in enumerate(tqdm(calls, unit="task", disable=not progress, desc="study")):
+                    done(i, run_points(*call))
+            else:
+                with dask_client(scheduler, workers, len(batches)) as client:
+                    run_tasks(client, run_points, calls, progress=progress, desc="study", unit="task",
+                              key="twin-study", on_result=done, on_error=lost)
     finally:
         rows_of = {id(r): r.close() for r in runs}
     wall = time.perf_counter() - t0
@@ -299,9 +305,9 @@ def run_studies(names: list[str], quick: bool = False, out: Path = DEFAULT_OUT, 
         points = r.spec.points()
         ctx = StudyContext(r.spec, r.folder, rows, r.folder / "traces", sets,
                            {a.id: sensitivity_points(r.spec, points, a) for a in r.spec.assumptions})
-        module = registry.MODULES[r.spec.name]
+        module = registry.module_for(r.spec.name)
         report = module.report(ctx)
-        path = write_report(ctx, report, list(module.SENSITIVITY_METRICS))
+        path = write_report(ctx, report, list(module.SENSITIVITY_METRICS or r.spec.metrics[:3]))
         summaries.append({"name": r.spec.name, "spec": r.spec, "folder": r.folder, "report_path": path,
                           "report": report, "points": len(rows), "reused": r.reused,
                           "failed": sum(1 for x in rows if x.get("status") != "ok"),
@@ -319,7 +325,8 @@ def add_arguments(parser):
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"output folder (default {DEFAULT_OUT})")
     parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
                         help="existing dask.distributed scheduler (default: a local cluster)")
-    parser.add_argument("--workers", type=int, default=None, help="local cluster worker processes (default: cores)")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="local cluster worker processes (default: cores; 0: run in this process, no cluster)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="override a model parameter or run key for every point (repeatable), e.g. "
                              "--set ring[1].width=0.003; results go beside the thesis's (OUT/NAME+KEY=VALUE)")
@@ -346,8 +353,8 @@ def run(args) -> int:
     if args.docs is not None and args.action != "all":
         raise ValueError("--docs goes with twin study all")
     names = study_names() if args.action == "all" else args.names
-    if args.workers is not None and args.workers < 1:
-        raise ValueError(f"--workers must be >= 1, got {args.workers}")
+    if args.workers is not None and args.workers < 0:
+        raise ValueError(f"--workers must be >= 0, got {args.workers}")
     t0 = time.perf_counter()
     summaries = run_studies(names, quick=args.quick, out=args.out, scheduler=args.scheduler, workers=args.workers,
                             sets=parse_study_sets(args.set), fresh=args.fresh, progress=not args.no_progress)
@@ -356,13 +363,15 @@ def run(args) -> int:
         print(f"{s['name']:20s} {s['points']:4d} points ({s['reused']} reused, {s['failed']} failed), "
               f"{s['worker_s']:7.1f} s in workers; {s['report_path']}")
     if args.action == "all":
-        from .studies.validation_doc import write_validation
+        from .studies.validation_doc import record_timing, write_validation
 
-        timing = {"total_s": total, "workers": args.workers, "scheduler": args.scheduler, "quick": args.quick}
-        path = write_validation(summaries, Path(args.out), timing)
+        timing = {"total_s": total, "workers": args.workers, "scheduler": args.scheduler, "quick": args.quick,
+                  "computed": sum(s["points"] - s["reused"] for s in summaries)}
+        timings = record_timing(Path(args.out), timing, sum(s["points"] for s in summaries))
+        path = write_validation(summaries, Path(args.out), timing, timings=timings)
         print(f"validation summary: {path}")
         if args.docs is not None:
-            path = write_validation(summaries, Path(args.docs), timing, docs=True)
+            path = write_validation(summaries, Path(args.docs), timing, docs=True, timings=timings)
             print(f"docs: {path}")
     print(f"{total:.1f} s wall")
     failed = sum(s["failed"] for s in summaries)

@@ -110,7 +110,8 @@ def report(ctx) -> Report:
         e76 = float(np.exp(np.interp(np.log(76.0), np.log(nx), np.log(err))))
         v["err_76"] = Value(e76, f"{e76:.3f} %" + ("" if 76.0 in nx else " (interpolated)"))
         last = inc[-1]
-        v["p_max"] = Value(last["p_max_MPa"], f"{last['p_max_MPa']:.4f} MPa (analytic {p_an / 1e6:.4f})")
+        v["p_max"] = Value(last["p_max_MPa"], f"{last['p_max_MPa']:.4f} MPa at nx = {last['nx']:.0f} "
+                                              f"(analytic {p_an / 1e6:.4f})")
         v["x_pmax"] = Value(last["x_pmax_rel"], f"{last['x_pmax_rel']:.4f} (analytic {x_an:.4f})")
         v["load"] = Value(last["load_kN_m"], f"{last['load_kN_m']:.4f} kN/m")
     r10, r50 = ctx.find(case="incline", nx=10.0), ctx.find(case="incline", nx=50.0)

@@ -2,10 +2,11 @@
 
 Extra metrics (ring 1, the analysed revolution, crank angle θ_B from BDC as
 the thesis plots it; the upstroke is θ_B 0–180°): θ of the h0 maximum in each
-stroke, the turning point (h0 minimum) in θ_B 180–270°, mean h0 per stroke,
-the largest |F| within 20° of BDC, the largest oil volume in front of the
-ring per stroke [mm³], and the mid-upstroke cavitation position in the
-thesis's location coordinate (1 = top edge).
+stroke, after its turning point (the h0 minimum after the dead centre), the turning
+point in θ_B 180–270°, mean h0 per stroke, the largest |F| within 20° of BDC,
+the oil scraped up in front of the ring per stroke (what the flooded supply
+took back, [mm³]), and the mid-upstroke cavitation position in the thesis's
+location coordinate (1 = top edge).
 """
 from __future__ import annotations
 
@@ -43,10 +44,21 @@ def _bdc_force(run) -> float:
     return float(np.abs(run.ring("F_fric")[sel, 0]).max())
 
 
-def _acc(run, lo, hi) -> float:
+def _scraped(run, lo, hi) -> float:
+    """Oil the flooded supply took back in a stroke (what arrived and the ring did not pass). [mm³]
+
+    The flooded supply books its net gift as ``V_supplied``: a fall of it over
+    the stroke is the oil scraped up in front of the ring (the accumulation of
+    a starved ring).
+    """
     th = _bdc(run)
-    sel = (th > lo) & (th < hi)
-    return float(1e9 * run.ring("V_acc")[sel, 0].max())
+    sel = np.flatnonzero((th > lo) & (th <= hi))
+    supplied = run.pack("V_supplied")
+    return float(1e9 * max(supplied[sel[0]] - supplied[sel[-1]], 0.0))
+
+
+def _turn(run, lo, hi) -> float:
+    return _argmax_in(run, lo, hi, sign=-1.0)
 
 
 def _x_cav_mid(run) -> float:
@@ -57,14 +69,14 @@ def _x_cav_mid(run) -> float:
 
 
 METRICS = {
-    "theta_hmax_up_deg": lambda r: _argmax_in(r, 0.0, 180.0),
-    "theta_hmax_down_deg": lambda r: _argmax_in(r, 180.0, 360.0),
-    "theta_turn_deg": lambda r: _argmax_in(r, 180.0, 270.0, sign=-1.0),
+    "theta_hmax_up_deg": lambda r: _argmax_in(r, _turn(r, 0.0, 90.0), 180.0),
+    "theta_hmax_down_deg": lambda r: _argmax_in(r, _turn(r, 180.0, 270.0), 360.0),
+    "theta_turn_deg": lambda r: _turn(r, 180.0, 270.0),
     "h_up_um": lambda r: _mean_in(r, 0.0, 180.0),
     "h_down_um": lambda r: _mean_in(r, 180.0, 360.0),
     "F_bdc_N": _bdc_force,
-    "acc_up_mm3": lambda r: _acc(r, 0.0, 180.0),
-    "acc_down_mm3": lambda r: _acc(r, 180.0, 360.0),
+    "acc_up_mm3": lambda r: _scraped(r, 0.0, 180.0),
+    "acc_down_mm3": lambda r: _scraped(r, 180.0, 360.0),
     "x_cav_mid_rel": _x_cav_mid,
 }
 
@@ -145,9 +157,9 @@ def report(ctx) -> Report:
                            "; ".join(f"{r['rpm']:.0f}: {r['acc_down_mm3']:.2f} vs {r['acc_up_mm3']:.2f} mm³" for r in rows))
     xc = [r["x_cav_mid_rel"] for r in rows]
     v["cav_speed"] = Value(max(xc) - min(xc), f"X_cav {min(xc):.2f}–{max(xc):.2f} at θ_B 80–100°")
-    lost = [r["Q_lost_cm3"] for r in rows]
-    v["scraped"] = Value(all(a > b for a, b in zip(lost, lost[1:])), " → ".join(f"{x * 1e3:.2f}" for x in lost)
-                         + " mm³ per revolution (lost at the reversals)")
+    scraped = [r["acc_up_mm3"] + r["acc_down_mm3"] for r in rows]
+    v["scraped"] = Value(all(a > b for a, b in zip(scraped, scraped[1:])), " → ".join(f"{x:.2f}" for x in scraped)
+                         + " mm³ per revolution (scraped up, up + down)")
     v["p_vs_measured"] = Value(None, "simulated: " + ", ".join(f"{p:.1f}" for p in power) + " W")
     v["ripple"] = Value(None, "measurement (not modelled)")
     model = ringpack.load_model(ctx.spec.model)

@@ -3,8 +3,8 @@
 Extra metrics (ring 1, analysed revolution, θ_B from BDC; the upstroke is
 θ_B 0–180°, oil entering at the top edge): h0 at 90°, its minimum after TDC
 (180–270°), its mean within 2° of the dead centres; starvation onsets after
-BDC (0–90°) and after TDC (180–270°); the end of the accumulation and of its
-use after BDC; inlet and cavitation locations at 90° in the thesis's
+BDC (0–90°) and after TDC (180–270°) and the end of the accumulation and of
+its use after BDC, from the solver's ``regime`` output; inlet and cavitation locations at 90° in the thesis's
 coordinate (1 = top edge) and the wetted share there and at the dead centres.
 """
 from __future__ import annotations
@@ -36,36 +36,40 @@ def _first(run, mask, lo, hi) -> float:
     return float(th[hit[0]]) if hit.size else math.nan
 
 
-def _acc_end(run) -> float:
-    v = run.ring("V_acc")[:, 0]
-    dv = np.diff(np.concatenate(([v[0]], v)))
+def _runs(run, code: int, lo: float, hi: float) -> list[tuple[float, float]]:
+    """(start, end) θ_B of the runs of ``regime == code`` inside (lo, hi)."""
     th = _th(run)
-    growing = np.flatnonzero((dv > 0) & (th < 90))
-    return float(th[growing[-1]]) if growing.size else math.nan
+    sel = (th > lo) & (th < hi)
+    mask = (run.ring("regime")[:, 0] == code) & sel
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], mask.astype(int), [0]))))
+    return [(float(th[a]), float(th[b - 1])) for a, b in zip(edges[::2], edges[1::2])]
+
+
+def _acc_end(run) -> float:
+    """End of the first accumulation after BDC (regime 1 = accumulating)."""
+    runs = _runs(run, 1, 0.0, 90.0)
+    return runs[0][1] if runs else math.nan
 
 
 def _use_end(run) -> float:
-    v = run.ring("V_acc")[:, 0]
-    th = _th(run)
+    """End of the use of the accumulated oil after BDC (regime 2 = consuming), after the accumulation."""
     start = _acc_end(run)
-    if math.isnan(start):
-        return math.nan
-    hit = np.flatnonzero((v <= 0.0) & (th > start) & (th < 90))
-    return float(th[hit[0]]) if hit.size else math.nan
+    runs = [r for r in _runs(run, 2, 0.0, 90.0) if math.isnan(start) or r[0] >= start]
+    return runs[0][1] if runs else math.nan
 
 
 def _wetted(run, lo, hi) -> float:
     th = _th(run)
     sel = (th >= lo) & (th <= hi)
     width = run.model.rings[0].width
-    return float(100.0 * np.mean((run.ring("x_cav")[sel, 0] - run.ring("x_inlet")[sel, 0]) / width))
+    return float(100.0 * np.mean(np.abs(run.ring("x_cav")[sel, 0] - run.ring("x_inlet")[sel, 0]) / width))
 
 
 def _wetted_dc(run) -> float:
     th = _th(run)
     width = run.model.rings[0].width
     sel = (th <= 2.0) | (th >= 358.0) | (np.abs(th - 180.0) <= 2.0)
-    return float(100.0 * np.min((run.ring("x_cav")[sel, 0] - run.ring("x_inlet")[sel, 0]) / width))
+    return float(100.0 * np.min(np.abs(run.ring("x_cav")[sel, 0] - run.ring("x_inlet")[sel, 0]) / width))
 
 
 def _loc(run, name) -> float:
@@ -78,8 +82,8 @@ METRICS = {
     "h90_um": lambda r: 1e6 * _at(r, "h_min", 88.0, 92.0),
     "h_turn_um": lambda r: 1e6 * _at(r, "h_min", 180.0, 270.0, np.min),
     "h_dc_um": lambda r: 1e6 * float(np.mean([_at(r, "h_min", 178.0, 182.0), _at(r, "h_min", 0.0, 2.0)])),
-    "starve_onset_deg": lambda r: _first(r, r.ring("starved")[:, 0] > 0.5, 0.0, 90.0),
-    "starve_tdc_deg": lambda r: _first(r, r.ring("starved")[:, 0] > 0.5, 180.0, 270.0),
+    "starve_onset_deg": lambda r: _first(r, r.ring("regime")[:, 0] == 3, 0.0, 90.0),
+    "starve_tdc_deg": lambda r: _first(r, r.ring("regime")[:, 0] == 3, 180.0, 270.0),
     "acc_end_deg": _acc_end,
     "use_end_deg": _use_end,
     "x_in90_rel": lambda r: _loc(r, "x_inlet"),

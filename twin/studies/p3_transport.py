@@ -4,8 +4,8 @@ Extra metrics: ``consumption_pct`` (oil lost at TDC and BDC in % of the oil
 initially over the stroke, πD·S·h + the triangle), ``s1_pct`` … ``s6_pct``
 (each stroke's share of that loss), ``down_pct`` (share lost at BDC, i.e. at
 the end of downstrokes), ``h_mean_um``. The ring's state per step for the
-timelines is read from its outputs: starved flag, else accumulating /
-consuming by the change of the oil in front of it, else flooded.
+timelines is the solver's ``regime`` output (flooded, accumulating,
+consuming, starved; collapsed and asperity-dominated shown as starved).
 """
 from __future__ import annotations
 
@@ -54,7 +54,10 @@ METRICS = {"consumption_pct": _consumption, "down_pct": _down,
 
 
 def states(tr: dict) -> np.ndarray:
-    """Ring 1's state per step, an index into STATES (from the starved flag and V_acc)."""
+    """Ring 1's state per step, an index into STATES: the solver's ``regime`` output (codes 0-3 are
+    STATES; collapsed and asperity-dominated count as starved), else from the starved flag and V_acc."""
+    if "regime" in tr:
+        return np.minimum(tr["regime"][:, 0].astype(int), 3)
     starved = tr["starved"][:, 0] > 0.5
     v = tr["V_acc"][:, 0]
     dv = np.diff(np.concatenate(([0.0], v)))

@@ -43,6 +43,7 @@ class Report:
     key_figure: str = ""
     notes: list = field(default_factory=list)         # paragraphs after the verdict table
     tables: list = field(default_factory=list)        # (title, header list, rows) study-specific tables
+    summary: str = ""                                 # one line for validation.md (default: first disagreements)
 
 
 @dataclass
@@ -112,11 +113,11 @@ def _thesis_text(p) -> str:
 
 def verdict(p, v: Value | None) -> str:
     """'agrees' / 'disagrees (...)' / 'not computed' / 'shown' for one published entry."""
+    if p.check == "info" and v is not None and (v.value is not None or v.text):
+        return "shown"
     if v is None or v.value is None or (isinstance(v.value, float) and not math.isfinite(v.value)):
         return "not computed"
     x = v.value
-    if p.check == "info":
-        return "shown"
     if p.check == "trend":
         return "agrees" if bool(x) == bool(p.thesis if isinstance(p.thesis, bool) else True) else "disagrees"
     t = p.thesis

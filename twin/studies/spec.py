@@ -7,7 +7,7 @@ an alternative that its sensitivity row reruns) and the published numbers the
 report compares with. Layout::
 
     name = "ch5-maps"              # = the file's stem
-    title = "..."   source = "..."   purpose = "..."
+    title = "..."   cite = "thesis Ch.5"   source = "..."   purpose = "..."
     kind = "cycle"                 # "cycle" (ringpack.simulate) or "film" (ringpack.solve_film)
     model = "../4t50mex_2ring.toml"   # cycle studies; relative to the study file
     metrics = ["Q_lost_cm3", ...]  # columns of points.csv (see twin.studies.metrics)
@@ -22,7 +22,8 @@ report compares with. Layout::
     trace_at = [{...}, ...]        # points whose traces are kept (default: every point)
     sensitivity_at = [{...}, ...]  # the points each assumption's alternative reruns
                                    # (both: the nearest grid point with the same keys, within 10 %)
-    [quick]      run / overrides / grid / trace_at / sensitivity_at replacing the above (--quick)
+    [quick]      run / overrides / grid / trace_at / sensitivity_at replacing the above (--quick;
+                 its sensitivity_at also replaces every assumption's ``at``)
     [[assumption]]  id, text, basis, alternative = {...}, alternative_text, at = [{...}] (default sensitivity_at)
     [[published]]   id, quantity, thesis, unit, tag ("T", "S", "A", "D"), check, note
 
@@ -56,6 +57,8 @@ RUN_KEYS = ("cycles", "step_deg", "rpm", "pressure", "load", "engine", "pressure
 #: Keys a film study's points may set (arguments of ringpack.solve_film and its profile).
 FILM_KEYS = ("profile", "width", "radius", "xh0", "shape", "h0", "h_in", "h_out", "sliding_speed",
              "viscosity", "nx", "cavitation", "method", "p_lead", "p_trail")
+#: Keys whose values are words (any other grid key takes numbers, unless it is a case parameter).
+TEXT_KEYS = ("profile", "shape", "cavitation", "method", "pressure", "window", "engine")
 KINDS = ("cycle", "film")
 WINDOWS = ("all", "last-cycle", "last-stroke")
 TAGS = ("T", "S", "A", "D")
@@ -105,6 +108,7 @@ class StudySpec:
     name: str
     path: Path
     title: str
+    cite: str
     source: str
     purpose: str
     kind: str
@@ -248,11 +252,13 @@ def _published(t: Table) -> Published:
     return p
 
 
-def _assumption(t: Table, kind: str) -> Assumption:
+def _assumption(t: Table, kind: str, reset_at: bool = False) -> Assumption:
+    """One [[assumption]]; ``reset_at``: [quick] sets sensitivity_at, which then replaces every ``at``."""
     alt = t.table("alternative", None)
+    at = _selectors(t, "at")
     a = Assumption(t.str("id"), t.str("text"), t.str("basis", "assumed"),
                    _settings(alt, kind, "an alternative") if alt is not None else {}, t.str("alternative_text", ""),
-                   _selectors(t, "at"))
+                   None if reset_at else at)
     if alt is not None and not a.alternative:
         raise t.error("alternative", "is empty")
     t.finish()
@@ -309,7 +315,7 @@ def load_study(name: str, quick: bool = False) -> StudySpec:
             for v in values:
                 if key in cases and v not in cases[key]:
                     raise root.error(f"grid.{key}", f"value {v!r} has no [cases.{key}.{v}] entry")
-                if isinstance(v, str) and key not in cases and key not in FILM_KEYS + RUN_KEYS:
+                if isinstance(v, str) and key not in cases and key not in TEXT_KEYS:
                     raise root.error(f"grid.{key}", f"string value {v!r} needs a [cases.{key}] table")
     for settings in [run, overrides] + [c for param in cases.values() for c in param.values()]:
         if "engine" in settings:             # a file, relative to the study file
@@ -330,12 +336,13 @@ def load_study(name: str, quick: bool = False) -> StudySpec:
             sub.finish()
         press_t.finish()
     spec = StudySpec(
-        name=stem, path=path, title=root.str("title"), source=root.str("source"), purpose=root.str("purpose", ""),
+        name=stem, path=path, title=root.str("title"), cite=root.str("cite", stem), source=root.str("source"), purpose=root.str("purpose", ""),
         kind=kind, model=model, run=run, overrides=overrides, grid=grid, cases=cases, pressures=pressures,
         metrics=root.str_list("metrics"), traces=root.str_list("traces", ()),
         trace_at=_selectors(pick("trace_at"), "trace_at") if root.has("traces") else (),
         sensitivity_at=_selectors(pick("sensitivity_at"), "sensitivity_at") or (),
-        assumptions=tuple(_assumption(t, kind) for t in root.tables("assumption")),
+        assumptions=tuple(_assumption(t, kind, reset_at=quick and quick_t is not None
+                                      and quick_t.has("sensitivity_at")) for t in root.tables("assumption")),
         published=tuple(_published(t) for t in root.tables("published")),
         quick=quick, extra=dict(root.raw("extra", {})))
     for key in ("run", "grid", "trace_at", "sensitivity_at"):   # replaced by [quick] ones: still legal keys
