@@ -30,7 +30,7 @@ TRENDS = [
     ("ch5-maps", 1, "trend_f"), ("ch5-maps", 2, "trend_qmin"), ("ch5-maps", 3, "trend_small_r"),
     ("ch5-maps", 4, "f56_10"), ("ch5-maps", 4, "f56_15"), ("ch5-maps", 5, "trend_no_both"),
     ("ch6-rig", 1, "trend_h_load"), ("ch6-rig", 2, "trend_10rpm"), ("ch6-rig", 3, "trend_40rpm"),
-    ("ch6-rig", 4, "trend_p"), ("ch6-rig", 5, "trend_sym"),
+    ("ch6-rig", 4, "trend_p"),
 ]
 
 # Known disagreements (the study reports say by how much and why).
@@ -75,3 +75,13 @@ def test_ch2_coulomb_friction_at_bdc(quick_studies):
 def test_ch6_asperity_friction_bounded_by_coulomb(quick_studies):
     # studies.md §7 trend 2: at 10 RPM bounded by mu_s F = 6 N at 30 N (plus the tau0 share, < 5 %)
     assert value(quick_studies, "ch6-rig", "bound_6n").value < 6.0 * 1.05
+
+
+def test_ch6_stroke_symmetry_within_a_few_um(quick_studies):
+    # studies.md §7 trend 5: departures from stroke symmetry are only a few um (30 N, 60 RPM)
+    assert value(quick_studies, "ch6-rig", "trend_sym").value < 3.0
+
+
+def test_ch2_cavitation_point_barely_speed_dependent(quick_studies):
+    # studies.md §2 results: the cavitation point barely depends on the speed (mid-upstroke location)
+    assert value(quick_studies, "ch2-rig", "cav_speed").value < 0.1

@@ -75,6 +75,12 @@ def write_validation(summaries: list[dict], out: Path, timing: dict, docs: bool 
     lines += ["Verdicts: *agrees* within the tolerance the study file states for that number (or on the stated side of "
               "a bound, or the trend sentence holds); *disagrees (…)* gives by how much and, where known, why; "
               "*shown* rows are context without a verdict. No free parameter is fitted per point.", ""]
+    lines += ["How to run: `twin study list`; `twin study run NAME... [--quick] [--out DIR] [--workers N | "
+              "--scheduler ADDRESS] [--set KEY=VALUE] [--fresh]`; `twin study all --docs docs` rewrites this page. "
+              "A study file (`models/studies/NAME.toml`, layout in `twin/studies/spec.py`) names the model, the "
+              "overrides, the grid, cycles and step, the metrics, the assumptions for what the source leaves unstated "
+              "(each with an alternative, rerun as its sensitivity row) and the published numbers with their tag and "
+              "check. Points already in `points.csv` with the same settings and solver source are reused.", ""]
     if timings:
         lines += ["Time of `twin study all` on this machine (2 cores shared with other work):", "",
                   _md_table(["grid", "workers", "points (computed)", "wall [s]", "date"],
