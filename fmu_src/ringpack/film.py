@@ -15,8 +15,12 @@ Stiffness ``dW/dh0`` by the perturbation method in its linearised form
 perturbed pressure ``p_Δ = ∂p/∂h0`` solves the once-integrated equation with the
 differentiated right-hand side and homogeneous end conditions, so
 ``∂(p_{m+1}-p_m) = Δ[(c' + E' - q')/G - (c + E - q) G'/G²]`` with ``q'`` fixed by
-``p_Δ(b) = 0``; ``Kz = ∫ p_Δ ds + dW_asp/dh0``. Moving a and b contributes
-nothing to first order (dry pressures equal the film pressures there).
+``p_Δ(b) = 0``; ``Kz = ∫ p_Δ ds + dW_asp/dh0``. Moving a contributes nothing
+to first order (the dry pressure equals the film pressure there), nor does
+moving b where the film ruptures at the dry-part pressure; where it does not
+(adverse gas gradient, :func:`rupture_shift_load`) the jump times db/dh0 is
+added, so the stiffness is the residual's derivative and the Newton converges
+quadratically.
 """
 from __future__ import annotations
 
@@ -26,7 +30,7 @@ import numpy as np
 
 from ._jit import njit
 from .cavitation import (CAVITATION_CODES, HALF_SOMMERFELD, REGIME_EMPTY, REGIME_RUPTURE,
-                         dry_trailing_pressure, solve_span)
+                         dry_trailing_pressure, rupture_pressure, solve_span)
 from .errors import InputError, check_finite
 from .friction import film_friction
 from .facegrid import face_precompute, face_profile, wetted_cells, wetted_nodes
@@ -46,8 +50,9 @@ def load_pass(cells, p_lead, q_a, p_clip, clip):
     """Pressure, load, its linearised perturbation and outlet flux on a wetted grid.
 
     Returns (p, W_oil [N/m], dW_oil/dh0 [N/m²], q_b [m²/s], dq_a/dh0 [m/s],
-    B = Σ Δ/G [m·Pa s/m³], ∫_a^b B(a, s) ds); with ``clip`` pressures below
-    ``p_clip`` count as ``p_clip`` (half-Sommerfeld).
+    B = Σ Δ/G [m·Pa s/m³], ∫_a^b B(a, s) ds, dE/dh0 [m/s] with E = ∫_a^b e ds the
+    squeeze flux over the span); with ``clip`` pressures below ``p_clip`` count
+    as ``p_clip`` (half-Sommerfeld).
     """
     n = cells.shape[1]
     p = flux_pressure(cells, p_lead, q_a)
@@ -95,7 +100,35 @@ def load_pass(cells, p_lead, q_a, p_clip, clip):
         b_next = bcum + d / G
         ib += 0.5 * d * (bcum + b_next)
         bcum = b_next
-    return p, W, dW, q_a - E, dq, Bs, ib
+    return p, W, dW, q_a - E, dq, Bs, ib, dE
+
+
+@njit
+def rupture_shift_load(h0, b, dq, de_span, par, tx, tf):
+    """The load's change with h0 through the rupture point's movement, ``(p_r - p_dry) db/dh0``. [N/m²]
+
+    Zero where the film ruptures at the dry-part pressure (Reynolds with
+    ``p_r = p_cav``, open-end at p_sat). With an adverse gas gradient the
+    Reynolds film ruptures at ``p_r = p_lead < p_cav`` and the face jumps to
+    ``p_dry = p_cav`` behind b, so moving b changes the load at first order.
+    ``db/dh0`` from differentiating the rupture condition ``c(b) + E(b) - q = 0``
+    at the new h0 (continuous limit; the pressure condition fixes ``dq/dh0``):
+    ``db/dh0 = -(∂c/∂h0 + ∂E/∂h0 - dq/dh0) / (∂c/∂s + e)`` at b.
+    """
+    p_r = rupture_pressure(par)
+    p_d = dry_trailing_pressure(par)
+    if p_r == p_d:
+        return 0.0
+    l0 = par[L0]
+    ds = 1e-4 * l0
+    hb = h0 + film_shape(b, par, tx, tf)
+    _, _, e, _, dc, _ = cell_coefficients(hb, par[SV0] + par[SV1] * h0, par)
+    slope = (film_shape(min(b + ds, l0), par, tx, tf) - film_shape(max(b - ds, 0.0), par, tx, tf)) / (
+        min(b + ds, l0) - max(b - ds, 0.0))
+    denom = dc * slope + e   # d(c + E)/ds at b: dc/dh = dc/dh0, dE/ds = e
+    if denom == 0.0:
+        return 0.0
+    return (p_r - p_d) * (-(dc + de_span - dq) / denom)
 
 
 @njit
@@ -131,8 +164,10 @@ def evaluate_span(h0, mode, q_target, a_max, par, tx, tf, face, cum, res):
         dqa, dwa = 0.0, 0.0
     else:
         cells = wetted_cells(a, b, h0, par, tx, tf, face)
-        p, w_oil, dw_oil, q_b, dq, bsum, ib = load_pass(cells, par[P_LEAD], q_a, par[P_CAV], clip)
+        p, w_oil, dw_oil, q_b, dq, bsum, ib, de_span = load_pass(cells, par[P_LEAD], q_a, par[P_CAV], clip)
         p_max = p.max()
+        if regime == REGIME_RUPTURE:
+            dw_oil += rupture_shift_load(h0, b, dq, de_span, par, tx, tf)
         # inlet derivatives at fixed h0 (flux form, continuous limit; the rupture point's
         # movement drops out at first order): dq_a/da and dW/da
         g_a, c_a, e_a, _, _, _ = cell_coefficients(h0 + film_shape(a, par, tx, tf),
@@ -322,7 +357,7 @@ def _film_result(nodes, h0, par, tx, tf, q_a, regime, b, p=None):
         return FilmResult(x, x, x, 0.0, 0.0, l0, l0, q_a, q_a, par[P_LEAD], _REGIME_NAMES[regime], True)
     cells = grid_cells(nodes, h0, par, tx, tf)
     clip = int(par[BC]) == HALF_SOMMERFELD
-    p_flux, w, _, q_b, _, _, _ = load_pass(cells, par[P_LEAD], q_a, par[P_CAV], clip)
+    p_flux, w, _, q_b, _, _, _, _ = load_pass(cells, par[P_LEAD], q_a, par[P_CAV], clip)
     p = p_flux if p is None else p
     if p is not p_flux:
         pc = np.maximum(p, par[P_CAV]) if clip else p

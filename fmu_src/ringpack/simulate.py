@@ -11,7 +11,7 @@ so the injected total is exact.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from operator import attrgetter
 
 import numpy as np
@@ -70,7 +70,7 @@ def injection_volumes(theta0: np.ndarray, theta1: np.ndarray, quill) -> np.ndarr
 
 
 def simulate(model, cycles, rpm, pressure=None, step_deg=0.5, p_scav=None, T_liner=None,
-             inject=True) -> SimulationResult:
+             inject=True, pressure_below=None, land_pressures=None) -> SimulationResult:
     """Run ``cycles`` revolutions at ``rpm`` with a step of ``step_deg`` crank degrees.
 
     Parameters
@@ -82,7 +82,7 @@ def simulate(model, cycles, rpm, pressure=None, step_deg=0.5, p_scav=None, T_lin
         Constant crank speed, > 0. [1/min]
     pressure : callable, optional
         ``pressure(theta) -> p_cyl`` [Pa] with theta the crank angle [rad];
-        None: no gas load (p_cyl = p_scav).
+        None: no gas load (p_cyl = the pressure below the pack).
     step_deg : float
         Crank-angle step. [deg]
     p_scav : float, optional
@@ -92,6 +92,19 @@ def simulate(model, cycles, rpm, pressure=None, step_deg=0.5, p_scav=None, T_lin
         model's ``liner.T_top``, ``liner.T_bottom``. [K]
     inject : bool
         Apply the model's quill injections.
+    pressure_below : callable, optional
+        ``pressure_below(theta) -> p`` [Pa], the gas pressure below the last
+        ring (the pack's ``p_scav`` input), e.g. ``lambda th: 0.67 *
+        pressure(th)`` for P3's one ring with a 33 % pressure drop; default
+        the constant ``p_scav``.
+    land_pressures : sequence of callable, optional
+        ``N - 1`` callables ``theta -> p`` [Pa]: the pressures between the
+        rings, used instead of the model's pressure-drop model (as
+        ``[gas] land_pressure_from_inputs = true``).
+
+    Notes
+    -----
+    Pressures are evaluated at the start of each step and held over it.
     """
     rpm = check_finite("rpm", rpm, "1/min")
     step_deg = check_finite("step_deg", step_deg, "deg")
@@ -111,6 +124,15 @@ def simulate(model, cycles, rpm, pressure=None, step_deg=0.5, p_scav=None, T_lin
     theta0 = steps * dtheta
     theta1 = (steps + 1) * dtheta
     v_inj = injection_volumes(theta0, theta1, model.quill) if inject else np.zeros(n)
+    if land_pressures is not None:
+        land_pressures = tuple(land_pressures)
+        if len(land_pressures) != model.n_rings - 1 or not all(callable(f) for f in land_pressures):
+            raise InputError(f"land_pressures must be {model.n_rings - 1} callables theta -> Pa (one per "
+                             f"space between the {model.n_rings} rings), got {land_pressures!r}")
+        model = replace(model, gas=replace(model.gas, land_pressure_from_inputs=True))
+    for name, f in (("pressure", pressure), ("pressure_below", pressure_below)):
+        if f is not None and not callable(f):
+            raise InputError(f"{name} must be a callable theta -> Pa, got {f!r}")
     sim = PackSimulator(model)
     nr, m = sim.n_rings, sim.n_liner_samples
     ring_names = [name for name, _, _ in RING_OUTPUTS]
@@ -119,8 +141,11 @@ def simulate(model, cycles, rpm, pressure=None, step_deg=0.5, p_scav=None, T_lin
     pack_rows = np.empty((n, len(pack_names)))
     liner_h = np.empty((n, m))
     for i in range(n):
-        p_cyl = p_scav if pressure is None else float(pressure(theta0[i]))
-        out = sim.step(PackInputs(theta0[i], omega, p_cyl, p_scav, t_top, t_bot, v_inj[i] / dt), dt)
+        th = theta0[i]
+        p_below = p_scav if pressure_below is None else float(pressure_below(th))
+        p_cyl = p_below if pressure is None else float(pressure(th))
+        lands = None if land_pressures is None else tuple(float(f(th)) for f in land_pressures)
+        out = sim.step(PackInputs(th, omega, p_cyl, p_below, t_top, t_bot, v_inj[i] / dt, lands), dt)
         ring_rows[i] = [astuple(r) for r in out.rings]
         pack_rows[i] = [getattr(out, name) for name in pack_names]
         liner_h[i] = out.liner_h
