@@ -27,6 +27,7 @@ from fmi_support.interface import (Variable, parameter, real_input, real_output,
                                    string_parameter)
 from fmi_support.slave import SupportSlave  # noqa: E402
 from fmi_support.substep import substep_angles, substep_count  # noqa: E402
+from pythonfmu.enums import Fmi2Status  # noqa: E402
 from ringpack.errors import ModelFileError  # noqa: E402
 from ringpack.model_io import load_model  # noqa: E402
 from ringpack.model_overrides import apply_overrides, override_names  # noqa: E402
@@ -158,6 +159,7 @@ class RingPack(SupportSlave):
         angles, dt = substep_angles(theta, omega, step_size, n)
         sim = self.sim
         snapshot = sim.checkpoint()  # no copy: a failed sub-step rolls the whole doStep back
+        retries = snapshot.retries
         try:
             for k, angle in enumerate(angles):
                 self._where = (current_time + k * dt, angle, k, n)
@@ -168,6 +170,10 @@ class RingPack(SupportSlave):
             raise
         self._write_outputs(out)
         self._where = None
+        if out.retries != retries:
+            self.log(f"doStep at t = {current_time:.9g} s (crank angle {math.degrees(theta):.4f} deg): "
+                     f"{out.retries - retries} sub-step(s) needed the solver's retries (smaller sub-steps, "
+                     f"then a relaxed force tolerance); solved", Fmi2Status.warning)
 
     def _write_outputs(self, out):
         """Copy a PackOutputs into the output variables (value-reference order)."""

@@ -50,6 +50,7 @@ class ConvergenceError(RingPackError, RuntimeError):
         self.crank_angle = float(crank_angle)
         self.residual = float(residual)
         self.iterations = int(iterations)
+        self.message = message
         super().__init__(
             f"{message} (ring {self.ring}, crank angle {math.degrees(self.crank_angle):.3f} deg, "
             f"relative residual {self.residual:.3e}, {self.iterations} iterations)"

@@ -48,6 +48,7 @@ PACK_OUTPUTS = (
     ("V_drained", "m3", "Cumulative oil drained to the scavenge space [m3]"),
     ("V_injected", "m3", "Cumulative oil injected by the lubricator [m3]"),
     ("V_supplied", "m3", "Cumulative net oil given by a flooded supply (0 with the film supply) [m3]"),
+    ("retries", "1", "Cumulative number of steps the solver retried (sub-steps, then a relaxed tolerance) [1]"),
     ("budget_error", "1", "Oil budget error relative to initial plus injected oil [1]"),
 )
 
@@ -123,6 +124,7 @@ class PackOutputs(NamedTuple):
     V_drained: float
     V_injected: float
     V_supplied: float
+    retries: int
     budget_error: float
     liner_y: np.ndarray
     liner_h: np.ndarray

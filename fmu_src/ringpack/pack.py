@@ -44,6 +44,8 @@ from .viscosity import Lubricant
 
 _BACKWARD_TOL = 1e-3  # rad: tolerated crank-angle mismatch against the direction of rotation
 _SPLIT_MIN = 0.01     # a dead centre closer than this fraction to a step's end is left at that end
+_RETRY_SUBSTEPS = (2, 4, 8)  # sub-steps of a failed step's retries, in this order
+_RELAXED_RTOL = 1e-6  # the last retry's force tolerance (the stall tolerance of the force balance)
 
 
 def dead_centre_split(theta0: float, dtheta: float) -> float | None:
@@ -104,6 +106,7 @@ class PackState:
     v_supplied: float
     v_initial: float
     e_fric: float
+    retries: int
     last_ring_outputs: tuple
 
     def copy(self) -> "PackState":
@@ -191,7 +194,7 @@ class PackSimulator:
         n = self.n_rings
         self._state = PackState(0, 0.0, crank_angle, 1.0, False, h0, h0.copy(), 0.0, 0.0, np.zeros(n), v_under,
                                 np.zeros(n), np.zeros(n), np.zeros(n), np.zeros((2, n)), np.zeros((2, n)), y_top,
-                                liner, 0.0, 0.0, 0.0, 0.0, v0, 0.0, ())
+                                liner, 0.0, 0.0, 0.0, 0.0, v0, 0.0, 0, ())
 
     def get_state(self) -> PackState:
         """A deep copy of the current state."""
@@ -300,19 +303,51 @@ class PackSimulator:
         dt, theta0, omega, q_inj, p_above, p_below = self._check(inputs, dt)
         if not self._state.started and abs(theta0 - self._state.crank_angle) > _BACKWARD_TOL:
             self.reset(theta0)  # the first step starts elsewhere: seat the rings there
-        frac = dead_centre_split(theta0, omega * dt)
-        if frac is None:
-            self._advance(inputs, theta0, omega, dt, q_inj, p_above, p_below)
-            return
         checkpoint = self._state
+        args = (inputs, q_inj, p_above, p_below)
         try:
-            self._advance(inputs, theta0, omega, frac * dt, q_inj, p_above, p_below)
-            self._advance(inputs, theta0 + frac * omega * dt, omega, (1.0 - frac) * dt, q_inj, p_above, p_below)
+            self._advance_parts(1, theta0, omega, dt, self._numerics, *args)
+            return
+        except ConvergenceError as exc:
+            failure = exc
+            self._state = checkpoint
         except BaseException:
             self._state = checkpoint  # a failed step changes nothing
             raise
+        # retries (physics.md: a physical input never ends a run): halve the sub-steps, then
+        # accept the stall tolerance with a larger iteration cap; a failure after that is raised
+        h0_tol, _, max_iter = self._numerics
+        ladder = [(n, self._numerics) for n in _RETRY_SUBSTEPS]
+        ladder.append((_RETRY_SUBSTEPS[-1], (h0_tol, _RELAXED_RTOL, 4 * max_iter)))
+        for n, numerics in ladder:
+            try:
+                self._advance_parts(n, theta0, omega, dt, numerics, *args)
+            except ConvergenceError:
+                self._state = checkpoint
+                continue
+            except BaseException:
+                self._state = checkpoint
+                raise
+            self._state = replace(self._state, retries=checkpoint.retries + 1)
+            return
+        raise ConvergenceError(f"{failure.message} (also with {_RETRY_SUBSTEPS[-1]} sub-steps and a relaxed "
+                               f"tolerance {_RELAXED_RTOL:g})", ring=failure.ring, crank_angle=failure.crank_angle,
+                               residual=failure.residual, iterations=failure.iterations)
 
-    def _advance(self, inputs, theta0, omega, dt, q_inj, p_above, p_below) -> None:
+    def _advance_parts(self, n, theta0, omega, dt, numerics, inputs, q_inj, p_above, p_below) -> None:
+        """``n`` equal sub-steps of the step, each split at a dead centre it contains."""
+        h = dt / n
+        for j in range(n):
+            start = theta0 + j * omega * h
+            frac = dead_centre_split(start, omega * h)
+            if frac is None:
+                self._advance(inputs, start, omega, h, q_inj, p_above, p_below, numerics)
+            else:
+                self._advance(inputs, start, omega, frac * h, q_inj, p_above, p_below, numerics)
+                self._advance(inputs, start + frac * omega * h, omega, (1.0 - frac) * h, q_inj, p_above, p_below,
+                              numerics)
+
+    def _advance(self, inputs, theta0, omega, dt, q_inj, p_above, p_below, numerics) -> None:
         """One step (or part of a step) within which the sliding direction does not change."""
         s = self._state
         grid = self.grid
@@ -365,7 +400,7 @@ class PackSimulator:
             a_prev[:] = 0.0
         spacing = s.eval_lag + 0.5 * dt
         squeeze = np.array(squeeze_coefficients(spacing, s.eval_gap))
-        h0_tol, rtol, max_iter = self._numerics
+        h0_tol, rtol, max_iter = numerics
         failed = ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, self._widths, self._xh0s,
                            self._p_spring, np.asarray(p_above, dtype=float), np.asarray(p_below, dtype=float),
                            inputs.T_liner_top, inputs.T_liner_bottom - inputs.T_liner_top, self._offsets[0],
@@ -382,7 +417,7 @@ class PackSimulator:
         self._state = PackState(s.step + 1, s.time + dt, theta1, direction, True, h0, h0_old, 0.5 * dt, spacing,
                                 v_acc, v_under, v_passed, a_frac, a_prev, h_flood, deposit, y_top_new, liner, v_cons,
                                 v_drain, s.v_injected + v_inj, float(books[0]), s.v_initial, s.e_fric + p_total * dt,
-                                rings)
+                                s.retries, rings)
 
     def _ring_outputs(self, v: float, v_acc: np.ndarray, v_passed: np.ndarray) -> tuple:
         """Ring outputs of the step just solved (rows of the kernels' ``out``).
@@ -415,7 +450,7 @@ class PackSimulator:
             time=s.time, crank_angle=s.crank_angle, rings=s.last_ring_outputs, F_fric=f_total, P_fric=p_total,
             E_fric=s.e_fric, V_liner=v_liner * circ, V_acc_total=v_acc * circ, V_under_rings=v_under * circ,
             V_consumed=s.v_consumed * circ, V_drained=s.v_drained * circ, V_injected=s.v_injected * circ,
-            V_supplied=s.v_supplied * circ, budget_error=budget, liner_y=self.liner_sample_heights, liner_h=s.liner_h[self._sample_cells])
+            V_supplied=s.v_supplied * circ, retries=s.retries, budget_error=budget, liner_y=self.liner_sample_heights, liner_h=s.liner_h[self._sample_cells])
 
     def outputs(self) -> PackOutputs:
         """Outputs of the current state without stepping.

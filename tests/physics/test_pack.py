@@ -155,9 +155,11 @@ def test_second_order_in_nx(two_ring):
 
 
 def test_first_order_or_better_in_crank_step(two_ring):
-    # implicit (backward Euler) squeeze term: first order in the crank step. The top ring
-    # runs starved on the film the second ring leaves, whose liner cells add a small
-    # step-independent part, so the order is taken over the whole sequence.
+    # the ring outputs hold at the midpoint of the last step (t - dt/2), so h_min read at a
+    # fixed end time differs by the half step: first order (the transport itself is second
+    # order, tests/physics/test_transport.py). The top ring runs starved on the film the
+    # second ring leaves, whose liner cells add a small step-independent part, so the order
+    # is taken over the whole sequence.
     vals = []
     for step in (2.0, 1.0, 0.5, 0.25):
         r = simulate(_flooded_model(two_ring, 100), 0.25, RPM, step_deg=step, inject=False)

@@ -1,0 +1,160 @@
+"""Edge states of a ring that a measured trace drives it into: collapse under a reversed gas
+gradient (physics.md §5), heavy asperity contact (§7), and the solver's retries (§5: never
+hang, never end a run on a physical input)."""
+import math
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ringpack.pack as pack_module
+from ringpack import ConvergenceError, PackInputs, PackSimulator, load_model
+from ringpack.forcebalance import COLLAPSED, CONVERGED, equilibrium
+from ringpack.film import MODE_FLOODED, R_DW, R_W, evaluate
+from ringpack.reynolds import ETA, H_CEIL, P_CAV, P_LEAD, P_TRAIL, REV, SV0, SV1, USPEED
+from ringpack.ring import REGIME_COLLAPSED, RingKernel
+
+MODELS = Path(__file__).resolve().parents[2] / "models"
+
+
+@pytest.fixture(scope="module")
+def pack4():
+    return load_model(MODELS / "4t50mex_pack4.toml")
+
+
+def reversed_trace(theta):
+    """p_cyl 0.1 MPa below a 0.3 MPa scavenge pressure for 80° around BDC, else a firing cycle. [Pa]"""
+    deg = math.degrees(theta) % 360.0
+    if 140.0 <= deg <= 220.0:
+        return 2e5
+    return 3e5 + 9e6 * math.exp(-(((deg + 180.0) % 360.0 - 180.0 - 8.0) / 20.0) ** 2)
+
+
+@pytest.mark.parametrize("omega", [10.1, -10.1], ids=["ahead", "astern"])
+def test_reversed_gas_gradient_collapses_the_ring_and_it_returns(pack4, omega):
+    sim = PackSimulator(pack4)
+    dt = math.radians(0.5) / abs(omega)
+    regimes, h = [], []
+    for i in range(2 * 720):
+        theta = i * math.radians(0.5) * math.copysign(1.0, omega)
+        out = sim.step(PackInputs(theta, omega, reversed_trace(theta), 3e5, 470.0, 390.0), dt)
+        regimes.append([r.regime for r in out.rings])
+        h.append([r.h_min for r in out.rings])
+        assert abs(out.budget_error) < 1e-12
+    regimes, h = np.array(regimes), np.array(h)
+    ring1 = regimes[:, 0]
+    collapsed = ring1 == REGIME_COLLAPSED
+    assert collapsed.any() and not collapsed.all()            # it lifts off ...
+    assert np.all(h[collapsed, 0] == pack4.rings[0].groove_clearance)  # ... to the groove root
+    returns = np.flatnonzero(np.diff(collapsed.astype(int)) == -1)
+    assert returns.size >= 2                                   # ... and lands again, every cycle
+    assert np.all(h[~collapsed, 0] < 1e-4)                     # on a film, once the load is back
+
+
+@pytest.mark.parametrize("ring", [1, 2, 3, 4])
+def test_every_ring_collapses_under_its_own_reversed_gradient(pack4, ring):
+    # the pressures between the rings as inputs: reverse the gradient across one ring only
+    model = replace(pack4, gas=replace(pack4.gas, land_pressure_from_inputs=True))
+    sim = PackSimulator(model)
+    omega, dt = 10.1, math.radians(0.5) / 10.1
+    seen = 0
+    for i in range(720):
+        theta = i * math.radians(0.5)
+        p = [3e5, 3e5, 3e5, 3e5, 3e5]                 # above ring 1 ... below ring 4
+        if 60.0 < math.degrees(theta) % 360.0 < 120.0:
+            p[ring] = 8e5                               # the gas below ring k exceeds the gas above it
+        out = sim.step(PackInputs(theta, omega, p[0], p[4], 470.0, 390.0, 0.0, tuple(p[1:4])), dt)
+        seen += out.rings[ring - 1].regime == REGIME_COLLAPSED
+        assert abs(out.budget_error) < 1e-12
+    assert seen > 0
+
+
+def _kernel(model):
+    kern = RingKernel(model.rings[0], model)
+    par = kern.par
+    par[REV], par[USPEED], par[ETA] = 0.0, 5.0, 0.01
+    par[SV0], par[SV1] = 0.0, 0.0
+    return kern, par
+
+
+def test_equilibrium_reports_collapse_at_the_groove_clearance(pack4):
+    kern, par = _kernel(pack4)
+    par[P_LEAD], par[P_TRAIL], par[P_CAV] = 3e5, 8e5, 8e5   # face pressures far above the back pressure
+    w_applied = (3e5 + 1e4) * kern.width
+    h, _, _, status = equilibrium(2e-6, w_applied, w_applied, MODE_FLOODED, 0.0, 0.0, 1e-12, 1e-9, 60, par,
+                                  kern.tx, kern.tf, kern.face, kern.cum, kern.res)
+    assert status == COLLAPSED and h == par[H_CEIL]
+
+
+def test_flooded_newton_converges_quadratically(pack4):
+    kern, par = _kernel(pack4)
+    for p_lead, p_trail in ((3e5, 3e5), (3e5, 2e6), (5e6, 3e5)):  # equal, adverse, favourable gradient
+        par[P_LEAD], par[P_TRAIL], par[P_CAV] = p_lead, p_trail, p_trail
+        # the load at 2 um, then the force balance from 0.1 % off
+        evaluate(2e-6, MODE_FLOODED, 0.0, 0.0, par, kern.tx, kern.tf, kern.face, kern.cum, kern.res)
+        w = kern.res[R_W]
+        # stiffness consistent with the residual: against a central difference
+        k = kern.res[R_DW]
+        evaluate(2e-6 * (1 + 1e-6), MODE_FLOODED, 0.0, 0.0, par, kern.tx, kern.tf, kern.face, kern.cum, kern.res)
+        w_hi = kern.res[R_W]
+        evaluate(2e-6 * (1 - 1e-6), MODE_FLOODED, 0.0, 0.0, par, kern.tx, kern.tf, kern.face, kern.cum, kern.res)
+        assert k == pytest.approx((w_hi - kern.res[R_W]) / 4e-12, rel=2e-3)
+        rel = []
+        for n in (1, 2, 3):
+            _, _, r, _ = equilibrium(2.002e-6, w, w, MODE_FLOODED, 0.0, 0.0, 1e-12, 0.0, n, par, kern.tx,
+                                     kern.tf, kern.face, kern.cum, kern.res)
+            rel.append(r)
+        # Newton: each residual below a constant times the square of the one before
+        assert rel[0] < 5e-3 and rel[1] < 10.0 * rel[0] ** 2 + 1e-13 and rel[2] < 1e-9, rel
+        _, it, r, status = equilibrium(2.002e-6, w, w, MODE_FLOODED, 0.0, 0.0, 1e-12, 1e-9, 60, par, kern.tx,
+                                       kern.tf, kern.face, kern.cum, kern.res)
+        assert status == CONVERGED and it <= 3, (p_lead, p_trail, it)
+
+
+class _FailUntil:
+    """Replace PackSimulator._advance: raise ConvergenceError while ``fails(dt, numerics)`` holds."""
+
+    def __init__(self, original, fails):
+        self.original, self.fails, self.calls = original, fails, []
+
+    def __call__(self, sim, inputs, theta0, omega, dt, q_inj, p_above, p_below, numerics):
+        self.calls.append((dt, numerics[1]))
+        if self.fails(dt, numerics):
+            raise ConvergenceError("forced", ring=1, crank_angle=theta0, residual=1.0, iterations=60)
+        return self.original(sim, inputs, theta0, omega, dt, q_inj, p_above, p_below, numerics)
+
+
+STEP = PackInputs(0.3, 10.1, 2e5, 1.5e5, 470.0, 390.0)
+DT = math.radians(1.0) / 10.1
+
+
+@pytest.mark.parametrize("substeps", [2, 4, 8])
+def test_a_failed_step_is_retried_with_smaller_sub_steps(pack4, monkeypatch, substeps):
+    patched = _FailUntil(PackSimulator._advance, lambda dt, num: dt > DT / substeps * (1 + 1e-12))
+    monkeypatch.setattr(PackSimulator, "_advance", lambda self, *a: patched(self, *a))
+    sim = PackSimulator(pack4)
+    out = sim.step(STEP, DT)
+    assert out.retries == 1
+    monkeypatch.undo()
+    ref = PackSimulator(pack4)
+    for k in range(substeps):  # the same as stepping the sub-steps directly
+        ref.advance(replace(STEP, crank_angle=STEP.crank_angle + k * STEP.crank_speed * DT / substeps), DT / substeps)
+    assert np.array_equal(sim.get_state().liner_h, ref.get_state().liner_h)
+    assert sim.outputs().rings[0].h_min == ref.outputs().rings[0].h_min
+
+
+def test_the_last_retry_relaxes_the_tolerance_and_then_gives_up_cleanly(pack4, monkeypatch):
+    relaxed = pack_module._RELAXED_RTOL
+    patched = _FailUntil(PackSimulator._advance, lambda dt, num: num[1] != relaxed)
+    monkeypatch.setattr(PackSimulator, "_advance", lambda self, *a: patched(self, *a))
+    sim = PackSimulator(pack4)
+    out = sim.step(STEP, DT)
+    assert out.retries == 1 and patched.calls[-1][1] == relaxed
+    # a step that fails every way raises, names the retries, and changes nothing
+    patched.fails = lambda dt, num: True
+    before = sim.get_state()
+    with pytest.raises(ConvergenceError, match="relaxed tolerance"):
+        sim.step(replace(STEP, crank_angle=STEP.crank_angle + STEP.crank_speed * DT), DT)
+    after = sim.get_state()
+    assert after.step == before.step and np.array_equal(after.liner_h, before.liner_h)

@@ -1,0 +1,137 @@
+"""Oil transport of the pack (physics.md §6): second order in the crank step, start-up oil
+counted once, dead centres split exactly, a flooded supply, monotone regime switching.
+
+Case: P3 (thesis Table 4.1), one ring, no gas load, 3 revolutions from TDC without further
+supply, as the thesis's Ch.4 runs it.
+"""
+import math
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ringpack import PackInputs, PackSimulator, apply_overrides, load_model, simulate
+from ringpack.pack import dead_centre_split
+from ringpack.ring import REGIME_ACCUMULATING, REGIME_CONSUMING, film_volume
+
+MODELS = Path(__file__).resolve().parents[2] / "models"
+STEPS = (1.0, 0.5, 0.25, 0.125)
+REFERENCE_STEP = 0.0625
+
+
+@pytest.fixture(scope="module")
+def p3():
+    return load_model(MODELS / "large_bore_p3.toml")
+
+
+def stroke_losses(result, strokes=6):
+    """Oil lost (consumed + drained) in each stroke [m³], booked at the stroke's closing dead centre."""
+    lost = result.pack["V_consumed"] + result.pack["V_drained"]
+    deg = np.degrees(result.crank_angle)
+    ends = [lost[min(np.searchsorted(deg, 180.0 * (s + 1) + 1e-9), lost.size - 1)] for s in range(strokes)]
+    return np.diff([0.0] + ends)
+
+
+@pytest.mark.parametrize("rpm", [40, 100])
+def test_stroke_losses_second_order_in_crank_step(p3, rpm):
+    # 3 revolutions (and a little, so the 6th stroke's dead centre is booked)
+    runs = [stroke_losses(simulate(p3, 3.02, rpm, step_deg=s, inject=False)) for s in (*STEPS, REFERENCE_STEP)]
+    runs = np.array(runs)
+    ref, coarse = runs[-1], runs[:-1]
+    total = ref.sum()
+    share = ref / total
+    err = np.abs(coarse - ref)
+    for s in np.flatnonzero(share > 0.03):
+        # strokes carrying more than 3 % of the loss: least-squares slope of log error vs log step
+        slope = np.polyfit(np.log(STEPS), np.log(err[:, s]), 1)[0]
+        assert slope >= 1.8, (rpm, s + 1, err[:, s], slope)
+    # the small strokes (each below 3 % of the loss) sit at the liner grid's noise floor: their
+    # errors stay below 1e-3 of the whole loss at every step up to 1 deg
+    assert np.all(err[:, share <= 0.03] <= 1e-3 * total), err / total
+    # the whole loss: within 3e-3 of itself at 1 deg, 1e-4 at 0.125 deg
+    assert abs(coarse[0].sum() - total) <= 3e-3 * total and abs(coarse[-1].sum() - total) <= 1e-4 * total
+
+
+def test_start_up_oil_is_counted_once(p3):
+    sim = PackSimulator(p3)
+    out = sim.outputs()
+    grid, circ = sim.grid, math.pi * p3.geometry.bore
+    ring = p3.rings[0]
+    h0 = sim.get_state().h0[0]
+    # the liner holds the flat film except under the ring's footprint, the ring its own full film
+    liner = p3.liner.h_initial * (grid.n * grid.dy - ring.width)
+    assert out.V_liner == pytest.approx(liner * circ, rel=1e-12)
+    assert out.V_under_rings == pytest.approx(film_volume(sim._kernels[0], h0) * circ, rel=1e-12)
+    # and nothing of the start-up is lost: a run that starts elsewhere seats the ring there
+    sim.step(PackInputs(1.0, 4.0, 1e5, 1e5, 340.0, 340.0), 1e-3)
+    s = sim.get_state()
+    cells = grid.cells_of(np.array([s.y_top[0] + 0.5 * ring.width - 0.2 * grid.dy]))
+    assert s.liner_h[cells[0]] < 0.5 * p3.liner.h_initial   # the footprint moved with the ring
+
+
+def test_dead_centre_split_is_exact_and_continuous():
+    assert dead_centre_split(math.pi - 0.01, 0.02) == pytest.approx(0.5)
+    assert dead_centre_split(-0.01, 0.02) == pytest.approx(0.5)               # TDC, ahead
+    assert dead_centre_split(0.01, -0.02) == pytest.approx(0.5)               # TDC, astern
+    assert dead_centre_split(0.1, 0.5) is None                                 # no dead centre inside
+    assert dead_centre_split(math.pi - 1e-5, 0.02) is None                     # within 1 % of an end
+
+
+@pytest.mark.parametrize("side", [-1, 1])
+def test_reversal_an_ulp_either_side_of_the_dead_centre_gives_the_same_outputs(side):
+    model = load_model(MODELS / "4t50mex_2ring.toml")
+    omega = 10.0
+    dth = math.radians(0.5)
+
+    def run(shift):
+        sim = PackSimulator(model)
+        theta = math.pi - 20 * dth
+        for k in range(40):
+            start = theta + k * dth
+            end = theta + (k + 1) * dth
+            if k == 19:  # this step ends at the dead centre, or an ulp beside it
+                end = math.nextafter(math.pi, math.pi + shift) if shift else math.pi
+            elif k == 20:
+                start = math.nextafter(math.pi, math.pi + shift) if shift else math.pi
+            out = sim.step(PackInputs(start, omega, 2e5, 1.5e5, 450.0, 380.0), (end - start) / omega)
+        return np.array([list(r) for r in out.rings]), out
+
+    ref, out_ref = run(0)
+    got, out = run(side)
+    assert np.allclose(got, ref, rtol=1e-9, atol=1e-12)
+    assert out.F_fric == pytest.approx(out_ref.F_fric, rel=1e-9, abs=1e-9)
+
+
+def test_flooded_supply_keeps_the_inlet_at_the_leading_edge_and_books_the_supply(p3):
+    flooded = apply_overrides(p3, {"liner.supply": 1})
+    r = simulate(flooded, 1.0, 70, step_deg=0.5, inject=False)
+    width = p3.rings[0].width
+    down = np.sin(r.crank_angle - math.radians(0.25)) > 0.05
+    up = np.sin(r.crank_angle - math.radians(0.25)) < -0.05
+    x_in = r.ring["x_inlet"][:, 0]
+    assert np.all(x_in[up] == 0.0) and np.allclose(x_in[down], width, rtol=0, atol=1e-15)
+    assert np.all(r.ring["regime"][:, 0] == 0) and np.all(r.ring["V_acc"] == 0.0)
+    assert np.all(np.abs(r.pack["budget_error"]) < 1e-12)
+    assert r.pack["V_supplied"][-1] != 0.0
+    # flooded is independent of the liner film it runs on (once the start-up film, which is the
+    # initial liner film, has been squeezed to its running value: from the second stroke on)
+    thin = simulate(apply_overrides(flooded, {"liner.h_initial": 1e-6}), 1.0, 70, step_deg=0.5, inject=False)
+    assert np.allclose(thin.ring["h_min"][360:], r.ring["h_min"][360:], rtol=1e-6)
+    # ... and never thinner than the mass-conserving ring on a 1 um film
+    starved = simulate(apply_overrides(p3, {"liner.h_initial": 1e-6}), 1.0, 70, step_deg=0.5, inject=False)
+    assert np.all(starved.ring["h_min"][5:, 0] <= r.ring["h_min"][5:, 0] * (1 + 1e-6))
+
+
+def test_accumulation_switches_monotonically_at_the_dead_centres(p3):
+    # near a dead centre the ring first accumulates (the arriving oil cannot pass) and does not
+    # alternate between accumulating and consuming from step to step
+    r = simulate(p3, 2.0, 40, step_deg=0.25, inject=False)
+    deg = np.degrees(r.crank_angle - math.radians(0.125)) % 360.0
+    regime = r.ring["regime"][:, 0]
+    for centre in (0.0, 180.0):
+        near = np.abs(((deg - centre + 180.0) % 360.0) - 180.0) < 15.0
+        seq = regime[near]
+        flooded = seq[(seq == REGIME_ACCUMULATING) | (seq == REGIME_CONSUMING)]
+        switches = np.count_nonzero(np.diff(flooded) != 0)
+        assert switches <= 2 * 2, (centre, seq)  # at most acc -> cons once per passage (2 cycles)
