@@ -131,6 +131,10 @@ class FmuInstance:
             told = tuple(text for _, level, text in self.messages[self._cursor:] if level != "ok")
             raise FMUError(self.name, function, label, self.time, told)
 
+    def log_note(self, level: str, text: str) -> None:
+        """Add a message of the master's own about this instance (it reaches /log with the FMU's)."""
+        self.messages.append((time.time(), level, text))
+
     def has_new_messages(self) -> bool:
         return len(self.messages) > self._cursor
 

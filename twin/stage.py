@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from typing import Sequence
 
+from .errors import FMUError
 from .fmu import FmuInstance, ReadPlan, WritePlan
 from .scenario import VarRef
 from .system import System
@@ -47,6 +48,7 @@ class Stage:
         self.wanted = wanted
         self.fmus: dict[str, FmuInstance] = {}
         self._written: dict[str, list] = {}   # the last row written to each FMU's inputs
+        self.retries = 0   # discarded steps solved again as two half steps
 
     # -- lifecycle ------------------------------------------------------------------
     def open(self) -> None:
@@ -185,14 +187,64 @@ class Stage:
             for name in self.order:
                 self._set_inputs(name, new, old)
             for name in self.order:
-                self.fmus[name].do_step(t, h)
+                self._do_step(name, t, h)
             for name in self.order:
                 self._read(name, n + 1, new)
         else:
             for name in self.order:
                 self._set_inputs(name, new, old)
-                self.fmus[name].do_step(t, h)
+                self._do_step(name, t, h)
                 self._read(name, n + 1, new)
+
+    def _do_step(self, name: str, t: float, h: float) -> None:
+        """``fmi2DoStep``; a discarded step is retried once as two half steps, and the retry logged.
+
+        FMI 2.0 lets an FMU refuse a step with ``fmi2Discard`` (RingPack.fmu does so only when its
+        own retries fail) and leave its state at the step's start, as RingPack.fmu documents. The
+        master then steps it over ``h/2`` twice with the same inputs, except that inputs fed from
+        the run's crank angle (``run.crank_angle``) start the second half advanced by
+        ``crank_speed * h/2`` (the clock's own rule). The FMU's message and the master's note go
+        to ``/log``; a second failure raises the first one's error with the retry's outcome.
+        """
+        inst = self.fmus[name]
+        try:
+            inst.do_step(t, h)
+            return
+        except FMUError as exc:
+            if exc.status != "discard":
+                raise
+            first = exc
+        half = 0.5 * h
+        inst.log_note("warning", f"master: {name} discarded the step at t = {t:.9g} s; retrying it as two "
+                                 f"half steps of {half:.9g} s")
+        try:
+            inst.do_step(t, half)
+            self._advance_clock_inputs(name, half)
+            inst.do_step(t + half, half)
+        except FMUError as exc:
+            raise FMUError(first.instance, first.function, first.status, first.time,
+                           first.messages + (f"master: the retry as two half steps failed too: "
+                                             f"{'; '.join(exc.messages) or exc.status}",)) from None
+        self.retries += 1
+        inst.log_note("warning", f"master: {name} solved the step at t = {t:.9g} s as two half steps")
+
+    def _advance_clock_inputs(self, name: str, dt: float) -> None:
+        """Advance the inputs of ``name`` fed by the run's crank angle by ``crank_speed * dt`` [rad]."""
+        if name not in self._inputs:
+            return
+        run = self.system.scenario.run
+        plan, sources = self._inputs[name]
+        row = list(self._written[name])
+        keys = [key for key, _ in sources]
+        speed_key, angle_key = str(run.crank_speed), str(run.crank_angle)
+        if angle_key not in keys or speed_key not in keys:
+            return
+        speed = row[keys.index(speed_key)]
+        for i, key in enumerate(keys):
+            if key == angle_key:
+                row[i] += speed * dt
+        self.fmus[name].write(plan, row)
+        self._written[name] = row
 
     def new_messages(self) -> list[tuple[str, list]]:
         """``[(instance, messages)]`` the FMUs logged since the last call (only those with any)."""
