@@ -7,7 +7,7 @@ STAMP  := $(VENV)/.installed
 MODEL  ?= models/4t50mex_pack4.toml
 SCENARIO ?= models/scenario_default.toml
 
-.PHONY: venv demo demo-solver test fmus check bench bench-twin clean
+.PHONY: venv demo demo-solver test soak fmus check bench bench-twin clean
 
 $(STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "error: $(PYTHON) not found (Python 3.11 is required)"; exit 1; }
@@ -31,6 +31,10 @@ demo-solver: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest -q
+
+# long runs (2,000 cycles of the default scenario, 300 at 0.25 deg sub-steps): about an hour
+soak: $(STAMP)
+	$(PY) -m pytest -q -m soak tests/soak
 
 fmus: $(STAMP)
 	$(PY) -m twin build --model $(MODEL)
