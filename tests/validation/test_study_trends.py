@@ -43,14 +43,8 @@ DISAGREE = {
     ("ch5-maps", "f56_10"): "the injected oil is met in the upstroke and reaches TDC at every I: half of it "
                             "is lost there, the rest at BDC, whatever I",
     ("ch6-rig", "trend_p"): "the power-loss minimum is at 20-40 RPM, not 60 RPM",
-    ("p2-large-bore", "trend_mid"): "r 100 mm flooded fails to converge near TDC with open-end cavitation "
-                                    "at 1° (ConvergenceError, reported to the solver's maintainer)",
-    ("p2-large-bore", "trend_ends"): "as trend 1: the r 100 mm flooded point fails",
-    ("p2-large-bore", "trend_starved_r"): "as trend 1: the r 100 mm flooded point fails",
-    ("p2-large-bore", "trend_inlet"): "as trend 1: the r 100 mm flooded point fails",
-    ("p2-large-bore", "trend_p"): "as trend 1: the r 100 mm flooded point fails",
-    ("p2-large-bore", "trend_power"): "as trend 1: the r 100 mm flooded point fails",
-    ("p2-large-bore", "trend_iter"): "as trend 1: the r 100 mm flooded point fails",
+    ("p2-large-bore", "trend_p"): "starved rings peak mid-stroke (1.2-1.5 MPa on the narrow wetted band) above "
+                                  "their dead-centre peaks (0.9-1.2 MPa); flooded rings peak at the dead centres",
 }
 
 

@@ -107,8 +107,10 @@ def report(ctx) -> Report:
             f"{x:.3f}" for x in locs))
         pdc = all(r["p_dc_MPa"] > r["p_mid_MPa"] for r in every)
         pst = [r["p_mid_MPa"] for r in starved]
-        v["trend_p"] = Value(pdc and pst[0] > pst[1] > pst[2], "dead centre > mid-stroke in every case; starved "
-                             "mid-stroke peak " + " > ".join(f"{x:.3f}" for x in pst) + " MPa")
+        v["trend_p"] = Value(pdc and pst[0] > pst[1] > pst[2], "peak pressure near the dead centres / mid-stroke "
+                             "[MPa]: " + ", ".join(f"{r['supply'][0]}{r['ring[1].radius'] * 1e3:.0f} "
+                                                   f"{r['p_dc_MPa']:.2f}/{r['p_mid_MPa']:.2f}" for r in every)
+                             + "; starved mid-stroke peak " + " > ".join(f"{x:.3f}" for x in pst) + " MPa")
         pf, ps = [r["P_fric_mean_W"] for r in flooded], [r["P_fric_mean_W"] for r in starved]
         v["trend_power"] = Value(pf[0] < pf[1] < pf[2] and ps[0] < ps[1] < ps[2],
                                  "flooded " + " < ".join(f"{x / 1e3:.2f}" for x in pf) + " kW; starved "
