@@ -320,7 +320,8 @@ def run_studies(names: list[str], quick: bool = False, out: Path = DEFAULT_OUT, 
 def add_arguments(parser):
     parser.add_argument("action", choices=("list", "run", "all"),
                         help="list the studies, run the named ones, or run all (and write validation.md)")
-    parser.add_argument("names", nargs="*", metavar="NAME", help="study names (for run)")
+    parser.add_argument("names", nargs="*", metavar="NAME",
+                        help="study names (for run; twin study list shows them) or study files (.toml)")
     parser.add_argument("--quick", action="store_true", help="the coarse grids (CI)")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"output folder (default {DEFAULT_OUT})")
     parser.add_argument("--scheduler", default=None, metavar="ADDRESS",

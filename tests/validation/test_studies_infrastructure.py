@@ -178,7 +178,8 @@ def test_driver_from_tdc_equals_simulate_and_starts_anywhere():
     for name in a.pack:
         np.testing.assert_array_equal(a.pack[name], b.pack[name])
     c = run_cycles(model, 1.0, 60.0, start_deg=180.0, step_deg=4.0)
-    assert math.degrees(c.crank_angle[0]) == pytest.approx(184.0) and math.degrees(c.crank_angle[-1]) == pytest.approx(540.0)
+    assert math.degrees(c.crank_angle[0]) == pytest.approx(184.0)
+    assert math.degrees(c.crank_angle[-1]) == pytest.approx(540.0)
     assert abs(c.pack["budget_error"]).max() < 1e-9
     # the losses of the strokes add up to the window's, every reversal booked once
     run = CycleRun(c, model, {}, window_slice(c.time.size, 4.0, "all"), np.ones(c.time.size))

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from .report import Report, Value, fmt, pyplot, save
+from .report import Report, Value, fmt, pyplot
 
 __all__ = ["METRICS", "SENSITIVITY_METRICS", "report", "incline_pressure"]
 
@@ -69,7 +69,7 @@ def _q_var(run) -> float:
     """Max |q/q(X_m) − 1| between the pressure peak and the film end, in %."""
     if run.settings.get("profile") == "incline":
         return math.nan
-    xm, q = flux(run.film.x, run.film.p, run.settings)
+    _, q = flux(run.film.x, run.film.p, run.settings)
     i = int(np.argmax(run.film.p))
     seg = q[i:]
     return float(100.0 * np.max(np.abs(seg / seg[0] - 1.0)))
@@ -171,11 +171,8 @@ def _figures(ctx, rep: Report, inc: list, p_an: float) -> None:
         ax[1].axvline(75, color="r", lw=0.8, ls="--")
     ax[1].set(xlim=(1, 1e3), ylim=(1e-4, 1e2), xlabel="nx", ylabel="ε [% of p_max,an]", title="Fig A1.4: error vs nx")
     ax[1].legend(fontsize=8)
-    fig.tight_layout()
-    save(fig, out / "fig_a1_3_4.png", out / "small" / "key.png")
-    rep.figures.append(("fig_a1_3_4.png", "Fig A1.3/A1.4 in the thesis's windows: p(x) against eq. A1.1.1 and "
-                                          "the log–log error with its fitted slope"))
-    rep.key_figure = "fig_a1_3_4.png"
+    rep.add_figure(fig, out, "fig_a1_3_4.png", "Fig A1.3/A1.4 in the thesis's windows: p(x) against eq. A1.1.1 and "
+                                               "the log–log error with its fitted slope", key=True)
     # Fig A1.6: q(x)/q(X_m) for both conditions on the incline-decline slider; Fig 1.3-1.5 symmetric slider
     from .points import resolve
 
@@ -191,14 +188,12 @@ def _figures(ctx, rep: Report, inc: list, p_an: float) -> None:
         r = ctx.find(case="symmetric", cavitation=cav)
         tr = ctx.traces(r) if r else None
         if tr is not None:
-            ax[1].plot(tr["x"] / s0["width"], tr["p"] / 1e6, style, label=f"{cav}" + (" (before clipping = full "
-                                                                             "Sommerfeld)" if cav != "reynolds" else ""))
+            label = cav + (" (before clipping = full Sommerfeld)" if cav != "reynolds" else "")
+            ax[1].plot(tr["x"] / s0["width"], tr["p"] / 1e6, style, label=label)
     ax[0].set(xlabel="X", ylabel="q / q(X_m)", title="Fig A1.6: flow, incline–decline slider")
     ax[1].set(xlabel="X", ylabel="p [MPa]", title="§1.3: symmetric slider")
     ax[1].axhline(0, color="k", lw=0.5)
     for a in ax:
         a.legend(fontsize=8)
-    fig.tight_layout()
-    save(fig, out / "fig_a1_6.png")
-    rep.figures.append(("fig_a1_6.png", "Flux q(x)/q(X_m) under both conditions (Fig A1.6) and the symmetric "
-                                        "slider's pressures (Figs 1.3–1.5)"))
+    rep.add_figure(fig, out, "fig_a1_6.png", "Flux q(x)/q(X_m) under both conditions (Fig A1.6) and the symmetric "
+                                             "slider's pressures (Figs 1.3–1.5)")

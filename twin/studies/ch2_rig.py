@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from .report import Report, Value, bdc_axis, last_cycle, pyplot, save, thesis_friction
+from .report import Report, Value, bdc_axis, explain, last_cycle, pyplot, thesis_friction, window
 
 __all__ = ["METRICS", "SENSITIVITY_METRICS", "report"]
 
@@ -93,6 +93,18 @@ def _bells(h: np.ndarray) -> int:
     return int(np.sum((d[:-1] > 0) & (d[1:] < 0)))
 
 
+WHY = {
+    "bdc_300": "at BDC the squeeze film still carries part of the spring load (h0 ≈ 2.4 µm ≈ 1.5 σ with σ = "
+               "1.1·√2·Ra = 1.56 µm); the σ convention is unstated (σ = 1.1 Ra: sensitivity row)",
+    "window_h": "η is 15.3 mPa s at every speed; Table 2.1's 12.9–15.3 mPa s at 80–86 °C suggests hotter, thinner "
+                "films at the higher speeds (12.9 mPa s: sensitivity row)",
+    "window_p": "1200 RPM exceeds 30 W with η 15.3 mPa s at every speed (no viscous heating, as in the thesis, but "
+                "its faster runs were likely hotter: 12.9 mPa s is the sensitivity row)",
+    "scraped": "the solver's flooded supply keeps the inlet at the leading edge but the ring sweeps the film it left "
+               "itself (5 µm only at the start), so the downstroke scrapes the thicker upstroke film, more at higher "
+               "N; the thesis's fresh 5 µm in every stroke is not reproduced",
+}
+
 def report(ctx) -> Report:
     import ringpack
 
@@ -120,7 +132,7 @@ def report(ctx) -> Report:
     v["window_h"] = Value(all(2.0 <= r["h_min_um"] and r["h_min_max_um"] <= 10.0 for r in rows),
                           "; ".join(f"{r['rpm']:.0f}: {r['h_min_um']:.2f}–{r['h_min_max_um']:.2f} µm" for r in rows))
     inside, texts = True, []
-    bells, turns_ok = True, []
+    bells = True
     for r in rows:
         tr = ctx.traces(r)
         if tr is None:
@@ -148,13 +160,15 @@ def report(ctx) -> Report:
                            "lag " + " → ".join(f"{x:.0f}" for x in lags) + "°")
     v["trend_up"] = Value(all(r["h_up_um"] > r["h_down_um"] for r in rows),
                           "; ".join(f"{r['rpm']:.0f}: {r['h_up_um']:.2f} vs {r['h_down_um']:.2f} µm" for r in rows))
-    v["trend_power"] = Value(all(a < b for a, b in zip(power, power[1:])), " → ".join(f"{p:.1f}" for p in power) + " W")
+    v["trend_power"] = Value(all(a < b for a, b in zip(power, power[1:])),
+                             " → ".join(f"{p:.1f}" for p in power) + " W")
     shares = [r["asp_share_pct"] for r in rows]
     v["trend_share"] = Value(shares[0] > 25.0 and all(by[n]["asp_share_pct"] < 5.0 for n in (900.0, 1200.0) if n in by)
                              and all(a >= b for a, b in zip(shares, shares[1:])),
                              " → ".join(f"{s:.1f}" for s in shares) + " %")
     v["trend_acc"] = Value(all(r["acc_down_mm3"] > r["acc_up_mm3"] for r in rows),
-                           "; ".join(f"{r['rpm']:.0f}: {r['acc_down_mm3']:.2f} vs {r['acc_up_mm3']:.2f} mm³" for r in rows))
+                           "; ".join(f"{r['rpm']:.0f}: {r['acc_down_mm3']:.2f} vs {r['acc_up_mm3']:.2f} mm³"
+                                     for r in rows))
     xc = [r["x_cav_mid_rel"] for r in rows]
     v["cav_speed"] = Value(max(xc) - min(xc), f"X_cav {min(xc):.2f}–{max(xc):.2f} at θ_B 80–100°")
     scraped = [r["acc_up_mm3"] + r["acc_down_mm3"] for r in rows]
@@ -172,6 +186,7 @@ def report(ctx) -> Report:
                        [[f"{r['rpm']:.0f}", f"{r['theta_hmax_up_deg']:.0f}/{r['theta_hmax_down_deg']:.0f}",
                          f"{r['theta_turn_deg']:.0f}", f"{r['P_fric_mean_W']:.2f}", f"{r['asp_share_pct']:.1f}",
                          f"{r['F_bdc_N']:.1f}"] for r in rows]))
+    explain(v, WHY)
     _figures(ctx, rep, rows)
     return rep
 
@@ -206,17 +221,19 @@ def _figures(ctx, rep, rows) -> None:
         ax_h.axvline(x, color="r", lw=0.6, ls="--")
     ax_h.legend(fontsize=7)
     speeds = [r["rpm"] for r in rows]
-    ax_p.plot(speeds, [r["P_fric_mean_W"] for r in rows], "o-")
-    ax_p.set(ylim=(0, 30), xlabel="N [RPM]", ylabel="mean power loss [W]", title="Fig 2.5")
-    ax_s.plot(speeds, [r["asp_share_pct"] for r in rows], "o-")
+    power = [r["P_fric_mean_W"] for r in rows]
+    ax_p.plot(speeds, power, "o-")
+    window(ax_p, 0, 30, power)
+    ax_p.set(xlabel="N [RPM]", ylabel="mean power loss [W]", title="Fig 2.5")
+    shares = [r["asp_share_pct"] for r in rows]
+    ax_s.plot(speeds, shares, "o-")
     ax_s.plot([300], [45], "r*", ms=10, label="thesis 45 %")
-    ax_s.set(ylim=(0, 50), xlabel="N [RPM]", ylabel="asperity share of the power loss [%]", title="Fig 2.6")
+    window(ax_s, 0, 50, shares)
+    ax_s.set(xlabel="N [RPM]", ylabel="asperity share of the power loss [%]", title="Fig 2.6")
     ax_s.legend(fontsize=7)
-    fig.tight_layout()
-    save(fig, ctx.out / "fig_2_2_2_6.png", ctx.out / "small" / "key.png")
-    rep.figures.append(("fig_2_2_2_6.png", "Figs 2.2, 2.4–2.6 in the thesis's windows and conventions (θ from BDC, "
-                                           "friction on the liner + toward TDC)"))
-    rep.key_figure = "fig_2_2_2_6.png"
+    rep.add_figure(fig, ctx.out, "fig_2_2_2_6.png",
+                   "Figs 2.2, 2.4–2.6 in the thesis's windows and conventions (θ from BDC, "
+                   "friction on the liner + toward TDC)", key=True)
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.5), sharey=True)
     for ax, n in zip(axes, (300.0, 1200.0)):
         r = next((x for x in rows if x["rpm"] == n), None)
@@ -232,9 +249,7 @@ def _figures(ctx, rep, rows) -> None:
         ax.set(xlim=(0, 360), ylim=(0, 1), xlabel="θ [deg] from BDC", title=f"P1 Fig 8: {n:.0f} RPM",
                ylabel="location (1 = top edge)")
         ax.legend(fontsize=7)
-    fig.tight_layout()
-    save(fig, ctx.out / "fig_p1_8.png")
-    rep.figures.append(("fig_p1_8.png", "P1 Fig 8: inlet and cavitation locations (1 = top edge)"))
+    rep.add_figure(fig, ctx.out, "fig_p1_8.png", "P1 Fig 8: inlet and cavitation locations (1 = top edge)")
 
 
 def ringpack_width(ctx) -> float:

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from .report import Report, Value, bdc_axis, last_cycle, pyplot, save
+from .report import Report, Value, bdc_axis, explain, last_cycle, pyplot
 
 __all__ = ["METRICS", "SENSITIVITY_METRICS", "report"]
 
@@ -111,6 +111,16 @@ def _trace(ctx, row):
                                                         "V_acc", "starved")}
 
 
+WHY = {
+    "acc_end": "with the 2.74 µm film little oil arrives right after BDC: the ring accumulates for ≈10° only (the "
+               "thesis's 30° needs a thicker arriving film, unstated; it also gives the starvation onset as 30°)",
+    "use_end": "the small store is used within a degree of the accumulation's end",
+    "onset_tdc": "the post-TDC sequence starts 28° after TDC, not 50°: the downstroke meets the film the upstroke "
+                 "left near TDC; the thesis's 20° squeeze delay after TDC is not reproduced",
+    "onset_lag": "see the post-TDC onset: no squeeze delay after TDC in this project",
+    "humps": "a hump after the BDC onset, none after the TDC onset",
+}
+
 def report(ctx) -> Report:
     import ringpack
 
@@ -190,6 +200,7 @@ def report(ctx) -> Report:
                          f"{r.get('acc_end_deg', math.nan):.0f}/{r.get('use_end_deg', math.nan):.0f}",
                          f"{r['x_in90_rel']:.2f}, {r['x_cav90_rel']:.2f}", f"{r['wetted90_pct']:.0f}",
                          f"{r['h90_um']:.2f}", f"{r['h_turn_um']:.2f}"] for r in rows_f + rows_s]))
+    explain(v, WHY)
     _figures(ctx, rep, fl, st, width)
     return rep
 
@@ -227,8 +238,5 @@ def _figures(ctx, rep, fl, st, width) -> None:
         ax.set(xlim=(0, 360), ylim=(0, 1), title=f"Fig 3.4{'ab'[supply == 'starved']}: r 300 mm, {supply}",
                xlabel="θ [deg] from BDC", ylabel="location (1 = top edge)")
         ax.legend(fontsize=7)
-    fig.tight_layout()
-    save(fig, ctx.out / "fig_3_2_3_4.png", ctx.out / "small" / "key.png")
-    rep.figures.append(("fig_3_2_3_4.png", "Figs 3.2–3.4: films (r 300 mm), h0 for three radii, inlet and "
-                                           "cavitation locations; θ from BDC, thesis windows"))
-    rep.key_figure = "fig_3_2_3_4.png"
+    rep.add_figure(fig, ctx.out, "fig_3_2_3_4.png", "Figs 3.2–3.4: films (r 300 mm), h0 for three radii, inlet and "
+                                                    "cavitation locations; θ from BDC, thesis windows", key=True)

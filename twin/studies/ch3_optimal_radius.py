@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from .report import Report, Value, pyplot, save
+from .report import Report, Value, pyplot
 
 __all__ = ["METRICS", "SENSITIVITY_METRICS", "report", "optimum"]
 
@@ -119,8 +119,5 @@ def _figure(ctx, rep: Report) -> None:
             axes[0, j].legend(fontsize=7)
         fig.suptitle(f"Steady barrel slider, h0 {h0 * 1e6:.0f} µm, u 5 m/s, η 50 mPa s: load and peak pressure vs r"
                      + (" (thesis windows)" if h0 == 10e-6 else " (not plotted in the thesis)"), fontsize=9)
-        fig.tight_layout()
-        save(fig, ctx.out / name, ctx.out / "small" / "key.png" if h0 == 10e-6 else None)
-        rep.figures.append((name, f"F_z,hyd and p_max vs r per l0 at h0 = {h0 * 1e6:.0f} µm; optimum ▼, "
-                                  "Table 3.3 in red"))
-    rep.key_figure = "fig_3_5.png"
+        rep.add_figure(fig, ctx.out, name, f"F_z,hyd and p_max vs r per l0 at h0 = {h0 * 1e6:.0f} µm; optimum ▼, "
+                                           "Table 3.3 in red", key=h0 == 10e-6)

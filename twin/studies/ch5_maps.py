@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from .report import Report, Value, bdc_axis, pyplot, save
+from .report import Report, Value, bdc_axis, explain, pyplot
 
 __all__ = ["METRICS", "SENSITIVITY_METRICS", "report", "maps", "combined"]
 
@@ -90,6 +90,26 @@ def _value_at(rows, radius, position, xh0=0.6, metric="Q_lost_cm3", off=False):
     return None
 
 
+WHY = {
+    "qmin_i": "Q_lost varies < 0.1 % along I: it is dominated by the 10 µm liner film (≈ 35 cm³), against 0.7 cm³ "
+              "injected",
+    "f_ratio": "the asperity friction is a few N only (see the colour-bar row): a ratio of small numbers",
+    "comb_r": "follows from the two maps; the friction map spans a few N only",
+    "comb_i": "follows from the two maps; the friction map spans a few N only",
+    "best_xh0": "follows from the maps at each Xh0 (friction of a few N, Q_lost set by the liner film)",
+    "window_q": "the rings lose 40–60 % of the oil in 3 cycles (thesis 9–14 %): from BDC the top ring scrapes the "
+                "10 µm film up to TDC and loses it there, and in thesis mode both rings' accumulations drain at "
+                "every BDC",
+    "window_f": "the film carries the gas load hydrodynamically; the asperities carry load only within ≈ ±5° of "
+                "firing TDC (h0 down to ≈ 0.5 µm = 0.6 σ); 150–300 N needs contact over much of the cycle, i.e. "
+                "thinner films than the unstated viscosity map and liner film give here",
+    "f56_25_tdc": "about half of each injection reaches TDC whatever I: the ring meets the triangle in the upstroke "
+                  "and carries what it scrapes up to TDC; the rest drains at BDC",
+    "f56_10": "as for I = 0.25: the split between TDC and BDC hardly depends on I",
+    "trend_f": "F_asp,mean is flat along I to ≈ 1 % (contact only near TDC); it falls with r as stated",
+    "trend_qmin": "Q_lost falls toward the smallest radius of the grid (50 mm): no interior minimum",
+}
+
 def report(ctx) -> Report:
     rep = Report()
     v = rep.values
@@ -107,7 +127,7 @@ def report(ctx) -> Report:
     v["q_ratio"] = Value(float(np.nanmax(q) / q_min), f"{np.nanmax(q) / q_min:.3f}")
     v["f_ratio"] = Value(float(np.nanmax(f) / f_min), f"{np.nanmax(f) / f_min:.3f}")
     c = combined(q, f)
-    r_c, i_c, c_min = _argmin(rs, qs, c)
+    r_c, i_c, _ = _argmin(rs, qs, c)
     v["comb_r"] = Value(r_c * 1e3, f"{r_c * 1e3:.0f} mm")
     v["comb_i"] = Value(i_c, f"{i_c:.2f}")
     inside_q = 3.0 <= np.nanmin(q) and np.nanmax(q) <= 4.5
@@ -155,6 +175,7 @@ def report(ctx) -> Report:
                        [[f"{qq:.2f}"] + [f"{x:.3f}" for x in q[i]] for i, qq in enumerate(qs)]))
     rep.tables.append(("F_asp,mean [N] at Xh0 0.6", ["I"] + [f"{r * 1e3:.0f}" for r in rs],
                        [[f"{qq:.2f}"] + [f"{x:.1f}" for x in f[i]] for i, qq in enumerate(qs)]))
+    explain(v, WHY)
     _figures(ctx, rep, rs, qs, q, f, c, (r_q, i_q), (r_f, i_f), (r_c, i_c), sweep)
     return rep
 
@@ -291,27 +312,29 @@ def _checks(ctx, v) -> None:
 
 def _figures(ctx, rep, rs, qs, q, f, c, opt_q, opt_f, opt_c, sweep) -> None:
     plt = pyplot()
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.3))
+    fig, axes = plt.subplots(2, 3, figsize=(15, 8))
     marks = {"Q_lost minimum": ((75, 0.25), opt_q), "F_asp minimum": ((400, 0.05), opt_f),
              "combined optimum": ((200, 0.05), opt_c)}
-    for ax, z, title, label, (vmin, vmax), mark in (
-            (axes[0], q, "Fig 5.3: Q_lost, 3 cycles", "Q_lost [cm³]", (3.0, 4.5), "Q_lost minimum"),
-            (axes[1], f, "Fig 5.4: F_asp,mean", "F_asp,mean [N]", (150.0, 300.0), "F_asp minimum"),
-            (axes[2], c, "Fig 5.5: combined (normalised)", "combined [-]", (0.3, 0.6), "combined optimum")):
-        mesh = ax.pcolormesh(rs * 1e3, qs, z, shading="nearest", cmap="viridis", vmin=vmin, vmax=vmax)
-        fig.colorbar(mesh, ax=ax, label=f"{label} (thesis window)", extend="both")
-        (tr, ti), (sr, si) = marks[mark]
-        ax.plot(tr, ti, "r*", ms=14, label="thesis")
-        ax.plot(sr * 1e3, si, "wo", ms=8, mec="k", label="this project")
-        ax.set(xlabel="r1 [mm]", ylabel="I [-] (quill height / stroke)", title=title)
-        ax.legend(fontsize=7, loc="upper right")
-    fig.suptitle("4T50ME-X, 50 % load, Xh0 0.6: colour bars fixed to the thesis's windows", fontsize=9)
-    fig.tight_layout()
-    save(fig, ctx.out / "fig_5_3_5_5.png", ctx.out / "small" / "key.png")
-    rep.figures.append(("fig_5_3_5_5.png", "Figs 5.3–5.5: Q_lost, F_asp,mean and their combination over r1 × I at "
-                                           "Xh0 0.6, colour bars fixed to the thesis's windows (values outside "
-                                           "saturate); thesis optima ★, this project's ○"))
-    rep.key_figure = "fig_5_3_5_5.png"
+    panels = ((q, "Fig 5.3: Q_lost, 3 cycles", "Q_lost [cm³]", (3.0, 4.5), "Q_lost minimum"),
+              (f, "Fig 5.4: F_asp,mean", "F_asp,mean [N]", (150.0, 300.0), "F_asp minimum"),
+              (c, "Fig 5.5: combined (normalised)", "combined [-]", (0.3, 0.6), "combined optimum"))
+    for row, own in ((0, False), (1, True)):
+        for ax, (z, title, label, window, mark) in zip(axes[row], panels):
+            vmin, vmax = (np.nanmin(z), np.nanmax(z)) if own else window
+            mesh = ax.pcolormesh(rs * 1e3, qs, z, shading="nearest", cmap="viridis", vmin=vmin, vmax=vmax)
+            fig.colorbar(mesh, ax=ax, label=label + (" (this project's range)" if own else " (thesis window)"),
+                         extend="neither" if own else "both")
+            (tr, ti), (sr, si) = marks[mark]
+            ax.plot(tr, ti, "r*", ms=14, label="thesis")
+            ax.plot(sr * 1e3, si, "wo", ms=8, mec="k", label="this project")
+            ax.set(xlabel="r1 [mm]", ylabel="I [-] (quill height / stroke)", title=title)
+            ax.legend(fontsize=7, loc="upper right")
+    fig.suptitle("4T50ME-X, 50 % load, Xh0 0.6: top, colour bars fixed to the thesis's windows (values outside "
+                 "saturate); bottom, this project's own ranges", fontsize=9)
+    rep.add_figure(fig, ctx.out, "fig_5_3_5_5.png",
+                   "Figs 5.3–5.5: Q_lost, F_asp,mean and their combination over r1 × I at Xh0 0.6; top row in "
+                   "the thesis's colour-bar windows (values outside saturate), bottom row in this project's own "
+                   "ranges; thesis optima ★, this project's ○", key=True)
     # Fig 5.6: V_acc of ring 1 over the injection cycle (BDC origin), four cases
     fig, ax = plt.subplots(figsize=(7, 4))
     curves = []
@@ -335,28 +358,22 @@ def _figures(ctx, rep, rs, qs, q, f, c, opt_q, opt_f, opt_c, sweep) -> None:
         ax.axvline(x, color="k", lw=0.5)
         ax.text(x, 0.95, name, fontsize=7, ha="right")
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    save(fig, ctx.out / "fig_5_6.png")
-    rep.figures.append(("fig_5_6.png", "Fig 5.6: oil accumulated in front of ring 1 over the cycle with an "
-                                       "injection, four cases (normalised by the largest value)"))
+    rep.add_figure(fig, ctx.out, "fig_5_6.png", "Fig 5.6: oil accumulated in front of ring 1 over the cycle with an "
+                                                "injection, four cases (normalised by the largest value)")
     if sweep:
         xs, opt_r, opt_i, rel_q, f_opt, scraps = sweep
-        fig, axes = plt.subplots(1, 3, figsize=(14, 3.8))
-        axes[0].plot(xs, opt_r, "o-", label="r_opt [mm]")
-        axes[0].set(ylim=(150, 300), xlabel="Xh0", ylabel="r_opt [mm]", title="Fig 5.7a (thesis windows)")
-        ax2 = axes[0].twinx()
-        ax2.plot(xs, opt_i, "s--r", label="I_opt")
-        ax2.set(ylim=(0.05, 0.1), ylabel="I_opt")
-        axes[1].plot(xs, rel_q, "o-", label="Q_lost [% of oil]")
-        axes[1].set(ylim=(9, 14), xlabel="Xh0", ylabel="Q_lost [% of liner + injected]", title="Fig 5.7b")
-        ax3 = axes[1].twinx()
-        ax3.plot(xs, f_opt, "s--r")
-        ax3.set(ylim=(50, 150), ylabel="F_asp,mean [N]")
-        axes[2].plot(xs, scraps, "o-")
-        axes[2].set(ylim=(0, 12), xlabel="Xh0", ylabel="Q_scrap [% of oil]", title="Fig 5.8")
-        for a in axes:
-            a.axvline(0.725, color="g", lw=0.8)
-        fig.tight_layout()
-        save(fig, ctx.out / "fig_5_7_5_8.png")
-        rep.figures.append(("fig_5_7_5_8.png", "Figs 5.7–5.8 against Xh0 (thesis windows; green: the thesis's best "
-                                               "Xh0 0.725); values outside a window fall off the axis"))
+        fig, axes = plt.subplots(1, 5, figsize=(18, 3.6))
+        for ax, y, label, window, title in (
+                (axes[0], opt_r, "r_opt [mm]", (150, 300), "Fig 5.7a: optimal r"),
+                (axes[1], opt_i, "I_opt [-]", (0.05, 0.1), "Fig 5.7a: optimal I"),
+                (axes[2], rel_q, "Q_lost [% of liner + injected]", (9, 14), "Fig 5.7b"),
+                (axes[3], f_opt, "F_asp,mean [N]", (50, 150), "Fig 5.7b"),
+                (axes[4], scraps, "Q_scrap [% of liner + injected]", (0, 12), "Fig 5.8")):
+            ax.axhspan(*window, color="0.88", label="thesis window")
+            ax.plot(xs, y, "o-", label="this project")
+            ax.axvline(0.725, color="g", lw=0.8, label="thesis best Xh0")
+            ax.set(xlabel="Xh0", ylabel=label, title=title)
+        axes[0].legend(fontsize=7)
+        rep.add_figure(fig, ctx.out, "fig_5_7_5_8.png",
+                       "Figs 5.7–5.8: the combined optimum against Xh0, its Q_lost, F_asp,mean and scraped oil; "
+                       "the thesis's axis windows shaded, its best Xh0 0.725 in green")

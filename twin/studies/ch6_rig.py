@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from .report import Report, Value, last_cycle, pyplot, save, thesis_friction
+from .report import Report, Value, explain, last_cycle, pyplot, thesis_friction, window
 
 __all__ = ["METRICS", "SENSITIVITY_METRICS", "report"]
 
@@ -62,6 +62,13 @@ METRICS = {
     "asp_cover_pct": _cover,
 }
 
+WHY = {
+    "p_min_rpm": "the asperity share falls faster with speed than in the thesis (≈ 33 % at 40 RPM): the minimum "
+                 "moves to 20–40 RPM; E, ν and the σ convention that set the contact are unstated (σ = 1.1 Ra: "
+                 "sensitivity row)",
+    "trend_p": "the minimum is at 20–40 RPM (see the speed row)",
+}
+
 def report(ctx) -> Report:
     import ringpack
 
@@ -97,7 +104,8 @@ def report(ctx) -> Report:
         v["load_per_b"] = Value(max(loads) / (math.pi * model.geometry.bore) / 1e3,
                                 f"{min(loads) / (math.pi * model.geometry.bore) / 1e3:.2f}–"
                                 f"{max(loads) / (math.pi * model.geometry.bore) / 1e3:.2f} kN/m")
-    v["speed_10"] = Value(2 * model.geometry.stroke * 10 / 60 * 100, f"{2 * model.geometry.stroke * 10 / 60 * 100:.3g} cm/s")
+    speed = 2 * model.geometry.stroke * 10 / 60 * 100
+    v["speed_10"] = Value(speed, f"{speed:.3g} cm/s")
     if at30:
         rpm = [r["rpm"] for r in at30]
         power = [r["P_fric_mean_W"] * 1e3 for r in at30]
@@ -139,6 +147,7 @@ def report(ctx) -> Report:
                         for f, r in zip(loads, by_load)]))
     v["lif_error"] = Value(None, "measurement uncertainty (≈ 7–25 %), not a model output")
     v["debris"] = Value(None, "measurement effect, not modelled")
+    explain(v, WHY)
     _figures(ctx, rep, by_load, loads, at30)
     return rep
 
@@ -171,17 +180,15 @@ def _figures(ctx, rep, by_load, loads, at30) -> None:
         ax.set(xlim=(0, 360), ylim=(-10, 10), xlabel="θ [deg]", ylabel="friction [N] (thesis sign)",
                title=f"Fig 6.7: 30 N, {rpm:.0f} RPM")
         ax.legend(fontsize=7)
-    fig.tight_layout()
-    save(fig, ctx.out / "fig_6_6_6_7.png", ctx.out / "small" / "key.png")
-    rep.figures.append(("fig_6_6_6_7.png", "Figs 6.6/6.7 in the thesis's windows: h0(θ) per load at 60 RPM, "
-                                           "friction per speed at 30 N (force on the liner, + toward TDC)"))
-    rep.key_figure = "fig_6_6_6_7.png"
+    rep.add_figure(fig, ctx.out, "fig_6_6_6_7.png",
+                   "Figs 6.6/6.7 in the thesis's windows: h0(θ) per load at 60 RPM, friction per speed at 30 N "
+                   "(force on the liner, + toward TDC)", key=True)
     fig, ax = plt.subplots(figsize=(5.5, 4))
-    if at30:
-        ax.plot([r["rpm"] for r in at30], [r["P_fric_mean_W"] * 1e3 for r in at30], "o-", label="this project")
+    power = [r["P_fric_mean_W"] * 1e3 for r in at30]
+    ax.plot([r["rpm"] for r in at30], power, "o-", label="this project")
     ax.axvline(60, color="r", lw=0.8, label="thesis minimum (60 RPM)")
-    ax.set(ylim=(40, 140), xlabel="N [RPM]", ylabel="mean power loss [mW]", title="Fig 6.8: 30 N")
+    window(ax, 40, 140, power)
+    ax.set(xlabel="N [RPM]", ylabel="mean power loss [mW]", title="Fig 6.8: 30 N")
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    save(fig, ctx.out / "fig_6_8.png")
-    rep.figures.append(("fig_6_8.png", "Fig 6.8: cycle-mean power loss vs speed at 30 N (thesis window 40–140 mW)"))
+    rep.add_figure(fig, ctx.out, "fig_6_8.png",
+                   "Fig 6.8: cycle-mean power loss vs speed at 30 N (thesis window 40–140 mW)")

@@ -13,6 +13,7 @@ a ``ringpack.SimulationResult``; from TDC it equals ``simulate`` bit for bit
 from __future__ import annotations
 
 import math
+from operator import attrgetter
 
 import numpy as np
 
@@ -72,6 +73,7 @@ def run_cycles(model, cycles: float, rpm: float, start_deg: float = 0.0, pressur
     sim = ringpack.PackSimulator(model)
     ring_names = [name for name, _, _ in ringpack.RING_OUTPUTS]
     pack_names = [name for name, _, _ in ringpack.PACK_OUTPUTS]
+    ring_values, pack_values = attrgetter(*ring_names), attrgetter(*pack_names)
     ring_rows = np.empty((n, sim.n_rings, len(ring_names)))
     pack_rows = np.empty((n, len(pack_names)))
     liner_h = np.empty((n, sim.n_liner_samples))
@@ -80,8 +82,8 @@ def run_cycles(model, cycles: float, rpm: float, start_deg: float = 0.0, pressur
         below = p_scav if pressure_below is None else float(pressure_below(theta0[i]))
         p_cyl = below if pressure is None else float(pressure(theta0[i]))
         out = sim.step(ringpack.PackInputs(theta0[i], omega, p_cyl, below, t_top, t_bot, v_inj[i] / dt), dt)
-        ring_rows[i] = [[getattr(r, name) for name in ring_names] for r in out.rings]
-        pack_rows[i] = [getattr(out, name) for name in pack_names]
+        ring_rows[i] = [ring_values(r) for r in out.rings]
+        pack_rows[i] = pack_values(out)
         liner_h[i] = out.liner_h
     ring = {name: ring_rows[:, :, j].copy() for j, name in enumerate(ring_names)}
     pack = {name: pack_rows[:, j].copy() for j, name in enumerate(pack_names)}

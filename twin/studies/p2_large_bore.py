@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from .report import Report, Value, pyplot, save
+from .report import Report, Value, explain, pyplot
 
 __all__ = ["METRICS", "SENSITIVITY_METRICS", "report"]
 
@@ -62,6 +62,11 @@ METRICS = {
 }
 
 
+WHY = {
+    "trend_p": "starved rings peak mid-stroke (1.2–1.5 MPa on their narrow wetted band) above their dead-centre "
+               "peaks (0.9–1.2 MPa); flooded rings do peak at the dead centres, and starved pressures fall with r",
+}
+
 def report(ctx) -> Report:
     rep = Report()
     v = rep.values
@@ -95,7 +100,8 @@ def report(ctx) -> Report:
         mid = [r["h_mid_um"] for r in flooded]
         v["trend_mid"] = Value(mid[0] > mid[1] > mid[2], " > ".join(f"{x:.2f}" for x in mid) + " µm at 90°")
         ends = [0.5 * (r["h5_um"] + r["h175_um"]) for r in flooded]
-        v["trend_ends"] = Value(ends[2] == max(ends), "mean of 5°/175°: " + ", ".join(f"{x:.2f}" for x in ends) + " µm")
+        v["trend_ends"] = Value(ends[2] == max(ends),
+                                "mean of 5°/175°: " + ", ".join(f"{x:.2f}" for x in ends) + " µm")
     if len(flooded) == 3 and len(starved) == 3:
         sm = [r["h_mid_um"] for r in starved]
         drop = [f["h_mid_um"] - s["h_mid_um"] for f, s in zip(flooded, starved)]
@@ -119,14 +125,15 @@ def report(ctx) -> Report:
                                 "max iterations flooded/starved " + ", ".join(
                                     f"{f['iterations_max']:.0f}/{s['iterations_max']:.0f}"
                                     for f, s in zip(flooded, starved)))
-    rep.tables.append(("Per case", ["r [mm]", "supply", "h0 at 90° [µm]", "h0 at 5°/175° [µm]", "starvation onset [°]",
-                                    "mean power [kW]", "max iterations"],
+    rep.tables.append(("Per case", ["r [mm]", "supply", "h0 at 90° [µm]", "h0 at 5°/175° [µm]",
+                                    "starvation onset [°]", "mean power [kW]", "max iterations"],
                        [[f"{r['ring[1].radius'] * 1e3:.0f}", r["supply"], f"{r['h_mid_um']:.2f}",
                          f"{r['h5_um']:.2f}/{r['h175_um']:.2f}", f"{r.get('starve_onset_deg', math.nan):.0f}",
                          f"{r['P_fric_mean_W'] / 1e3:.3f}", f"{r['iterations_max']:.0f}"] for r in every]))
     rep.notes.append("Friction here is the wetted film's shear only (the solver's stated simplification); P2 "
                      "integrates the Couette shear over the whole width, cavitated part included, so its power "
                      "loss is higher by the cavitated share.")
+    explain(v, WHY)
     _figures(ctx, rep, fl, st)
     return rep
 
@@ -162,8 +169,6 @@ def _figures(ctx, rep, fl, st) -> None:
                          xlabel="stroke angle [deg]")
         for a in axes[col]:
             a.legend(fontsize=7)
-    fig.tight_layout()
-    save(fig, ctx.out / "fig_p2.png", ctx.out / "small" / "key.png")
-    rep.figures.append(("fig_p2.png", "P2 Figs 10–15, 20: h0, inlet location and power loss over the stroke, "
-                                      "flooded (top) and starved (bottom), thesis windows"))
-    rep.key_figure = "fig_p2.png"
+    rep.add_figure(fig, ctx.out, "fig_p2.png",
+                   "P2 Figs 10–15, 20: h0, inlet location and power loss over the stroke, "
+                   "flooded (top) and starved (bottom), thesis windows", key=True)

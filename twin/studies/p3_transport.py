@@ -14,12 +14,15 @@ import math
 import numpy as np
 
 from .metrics import stroke_losses, window_lost
-from .report import Report, Value, pyplot, save
+from .report import Report, Value, explain, pyplot
 
 __all__ = ["METRICS", "SENSITIVITY_METRICS", "report", "states", "STATES"]
 
 SENSITIVITY_METRICS = ("consumption_pct", "s1_pct", "down_pct", "h_mean_um")
 STATES = ("flooded", "accumulating", "consuming", "starved")
+#: consumption after 3 revolutions [%], thesis Ch.4 / P3 [S]
+THESIS = {("flat", "none", 40.0): "10", ("flat", "none", 100.0): "5", ("flat", "combustion", 40.0): "36",
+          ("flat", "combustion", 100.0): "16"}
 
 
 def initial_oil(run) -> float:
@@ -88,6 +91,24 @@ def _timeline(tr: dict, first: float = 0.0, last: float = 360.0) -> str:
                 parts.append((a, f"{name} {a:.0f}–{b:.0f}°"))
     return "; ".join(p for _, p in sorted(parts))
 
+
+WHY = {
+    "c_flat_none_40": "without gas load the ring passes ≈ 97 % of the oil; the loss is what it scrapes up in front "
+                      "at the dead centres; the thesis's Reynolds + open-end condition is not the default here "
+                      "(open-end: sensitivity row, ≈ +40 %)",
+    "c_flat_none_100": "as at 40 RPM: less scraped at the reversals than in the thesis",
+    "c_flat_comb_40": "under the combustion trace (tabulated from the figure's shape; the numbers are unstated) the "
+                      "first downstroke floods and loses its whole accumulation at BDC",
+    "c_flat_comb_100": "the loss falls faster with speed than the thesis's 36 → 16 % (same trace at every speed)",
+    "third_comb": "under combustion the first downstroke floods and scrapes everything ahead to BDC, triangle or "
+                  "not: the 1/3 profile changes nothing",
+    "tl_comb_starve": "starved from 27° after BDC, not 50°: the upstroke meets the thin film the flooded downstroke "
+                      "left",
+    "tl_third_flood_end": "the triangle's oil lasts ≈ 13° longer than the thesis's 80° (its height and split are "
+                          "unstated: base 0.62 m is the sensitivity row)",
+    "trend_stroke1": "stroke 1 dominates as stated, but without gas load revolution 3 loses 6–30 % less than "
+                     "revolution 2 (the film keeps thinning)",
+}
 
 def report(ctx) -> Report:
     rep = Report()
@@ -159,10 +180,10 @@ def report(ctx) -> Report:
                                                                     "thesis [%]", "down share [%]",
                                                                     "strokes 1–6 [% of loss]"],
                        [[r["profile"], r["load"], f"{r['rpm']:.0f}", f"{r['consumption_pct']:.1f}",
-                         {("flat", "none", 40.0): "10", ("flat", "none", 100.0): "5", ("flat", "combustion", 40.0): "36",
-                          ("flat", "combustion", 100.0): "16"}.get((r["profile"], r["load"], r["rpm"]), "–"),
+                         THESIS.get((r["profile"], r["load"], r["rpm"]), "–"),
                          f"{r.get('down_pct', math.nan):.0f}",
                          " / ".join(f"{r.get(f's{k}_pct', math.nan):.0f}" for k in range(1, 7))] for r in rows]))
+    explain(v, WHY)
     _figures(ctx, rep, row, rows, speeds)
     return rep
 
@@ -251,9 +272,8 @@ def _figures(ctx, rep, row, rows, speeds) -> None:
         ax.legend(fontsize=7, loc="upper right")
     for ax in axes[1]:
         ax.set_xlabel("θ [deg] from TDC (shaded: blue accumulating, yellow consuming, red starved)")
-    fig.tight_layout()
-    save(fig, ctx.out / "fig_4_2.png")
-    rep.figures.append(("fig_4_2.png", "Fig 4.2: films of the first revolution at 40 RPM, the ring's state shaded"))
+    rep.add_figure(fig, ctx.out, "fig_4_2.png",
+                   "Fig 4.2: films of the first revolution at 40 RPM, the ring's state shaded")
     fig, axes = plt.subplots(1, 2, figsize=(12, 4), sharey=True)
     for ax, load in zip(axes, ("none", "combustion")):
         for n, colour in zip(speeds, ("C0", "C1", "C2")):
@@ -269,13 +289,10 @@ def _figures(ctx, rep, row, rows, speeds) -> None:
         ax.set(xlim=(0, 3.72), ylim=(0, 60), xlabel="liner height below TDC [m]", ylabel="liner film [µm]",
                title=f"Fig 4.3: liner film after 3 revolutions, {load} load")
         ax.legend(fontsize=6, ncol=2)
-    fig.tight_layout()
-    save(fig, ctx.out / "fig_4_3.png")
-    rep.figures.append(("fig_4_3.png", "Fig 4.3: the liner film initially and after 3 revolutions"))
+    rep.add_figure(fig, ctx.out, "fig_4_3.png", "Fig 4.3: the liner film initially and after 3 revolutions")
     fig, axes = plt.subplots(1, 3, figsize=(15, 4))
     labels, sim, thesis = [], [], []
-    ref = {("flat", "none", 40.0): 10, ("flat", "none", 100.0): 5, ("flat", "combustion", 40.0): 36,
-           ("flat", "combustion", 100.0): 16}
+    ref = {key: float(text) for key, text in THESIS.items()}
     for r in rows:
         labels.append(f"{r['profile'][0]}/{r['load'][0]}/{r['rpm']:.0f}")
         sim.append(r["consumption_pct"])
@@ -301,8 +318,6 @@ def _figures(ctx, rep, row, rows, speeds) -> None:
     axes[2].set(xticks=x, ylim=(0, 100), ylabel="[%]", title="Fig 4.6: down/up split")
     axes[2].set_xticklabels(labels, rotation=90, fontsize=7)
     axes[2].legend(fontsize=7)
-    fig.tight_layout()
-    save(fig, ctx.out / "fig_4_4_4_6.png", ctx.out / "small" / "key.png")
-    rep.figures.append(("fig_4_4_4_6.png", "Figs 4.4–4.6: consumption after 3 revolutions against the thesis "
-                                           "(profile/load/RPM), per stroke, and down/up"))
-    rep.key_figure = "fig_4_4_4_6.png"
+    rep.add_figure(fig, ctx.out, "fig_4_4_4_6.png",
+                   "Figs 4.4–4.6: consumption after 3 revolutions against the thesis "
+                   "(profile/load/RPM), per stroke, and down/up", key=True)

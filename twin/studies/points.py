@@ -24,7 +24,8 @@ from .driver import run_cycles
 from .metrics import CYCLE_METRICS, FILM_METRICS, CycleRun, FilmRun, window_slice
 from .spec import FILM_KEYS, RUN_KEYS, StudySpec, point_key
 
-__all__ = ["PointTask", "resolve", "run_point", "run_points", "point_id", "periodic_pressure", "film_profile", "FILM_PROFILES"]
+__all__ = ["PointTask", "resolve", "run_point", "run_points", "point_id", "periodic_pressure", "film_profile",
+           "FILM_PROFILES"]
 
 FILM_PROFILES = ("barrel", "incline", "incline-decline")
 

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["Value", "Report", "StudyContext", "verdict", "write_report", "bdc_axis", "thesis_friction", "pyplot",
-           "fmt", "save", "sensitivity_rows", "last_cycle"]
+           "fmt", "save", "sensitivity_rows", "last_cycle", "explain", "window"]
 
 
 @dataclass(frozen=True)
@@ -44,6 +44,14 @@ class Report:
     notes: list = field(default_factory=list)         # paragraphs after the verdict table
     tables: list = field(default_factory=list)        # (title, header list, rows) study-specific tables
     summary: str = ""                                 # one line for validation.md (default: first disagreements)
+
+    def add_figure(self, fig, folder: Path, name: str, caption: str, key: bool = False) -> None:
+        """Lay ``fig`` out, write ``folder/name`` (the key figure also small, for the docs) and list it."""
+        fig.tight_layout()
+        save(fig, folder / name, folder / "small" / "key.png" if key else None)
+        self.figures.append((name, caption))
+        if key:
+            self.key_figure = name
 
 
 @dataclass
@@ -80,6 +88,15 @@ class StudyContext:
 
     def column(self, rows: list[dict], name: str) -> np.ndarray:
         return np.array([float(r.get(name, math.nan)) for r in rows])
+
+
+def explain(values: dict, why: dict) -> None:
+    """Attach the study's explanation of a disagreement (``why[id]``) to the values computed."""
+    from dataclasses import replace
+
+    for key, text in why.items():
+        if key in values and not values[key].why:
+            values[key] = replace(values[key], why=text)
 
 
 def _same(a, b) -> bool:
@@ -246,6 +263,15 @@ def save(fig, path: Path, small: Path | None = None) -> None:
         small.parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(small, dpi=55)
     pyplot().close(fig)
+
+
+def window(ax, low: float, high: float, values) -> None:
+    """The thesis's axis window on ``ax``: shaded, and the axis widened where this project's values leave it."""
+    finite = [float(x) for x in np.ravel(values) if np.isfinite(x)]
+    lo, hi = min([low] + finite), max([high] + finite)
+    pad = 0.05 * (hi - lo) if (lo < low or hi > high) else 0.0
+    ax.axhspan(low, high, color="0.9", zorder=0, label="thesis window")
+    ax.set_ylim(lo - pad if lo < low else low, hi + pad if hi > high else high)
 
 
 def last_cycle(traces: dict, degrees: float = 360.0) -> np.ndarray:

@@ -336,7 +336,8 @@ def load_study(name: str, quick: bool = False) -> StudySpec:
             sub.finish()
         press_t.finish()
     spec = StudySpec(
-        name=stem, path=path, title=root.str("title"), cite=root.str("cite", stem), source=root.str("source"), purpose=root.str("purpose", ""),
+        name=stem, path=path, title=root.str("title"), cite=root.str("cite", stem), source=root.str("source"),
+        purpose=root.str("purpose", ""),
         kind=kind, model=model, run=run, overrides=overrides, grid=grid, cases=cases, pressures=pressures,
         metrics=root.str_list("metrics"), traces=root.str_list("traces", ()),
         trace_at=_selectors(pick("trace_at"), "trace_at") if root.has("traces") else (),
