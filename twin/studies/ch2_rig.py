@@ -156,7 +156,7 @@ def report(ctx) -> Report:
     v["trend_bell"] = Value(bells and rising_h, f"{'one' if bells else 'not one'} maximum per stroke; peak h0 "
                             + " → ".join(f"{r['h_min_max_um']:.2f}" for r in rows) + " µm")
     lags = [r["theta_turn_deg"] - 180.0 for r in rows]
-    v["trend_lag"] = Value(all(20 <= x <= 40 for x in lags) and lags[-1] > lags[0],
+    v["trend_lag"] = Value(all(18 <= x <= 42 for x in lags) and lags[-1] > lags[0],   # ±2°: the thesis's axis
                            "lag " + " → ".join(f"{x:.0f}" for x in lags) + "°")
     v["trend_up"] = Value(all(r["h_up_um"] > r["h_down_um"] for r in rows),
                           "; ".join(f"{r['rpm']:.0f}: {r['h_up_um']:.2f} vs {r['h_down_um']:.2f} µm" for r in rows))
