@@ -27,18 +27,17 @@ import math
 from dataclasses import astuple, dataclass, fields
 from typing import Any, Mapping
 
-from ringpack.errors import InputError, check_finite
 from ringpack.kinematics import piston_acceleration, piston_position, piston_velocity
 
 from enginemodel.cylinder_pressure import CylinderPressureModel
 from enginemodel.operating_point import liner_temperatures, scavenge_pressure, shaft_power_per_cylinder
 from enginemodel.parameters import EngineParams
+from enginemodel._state import check_state, state_number
 from enginemodel.speed import check_load, lag_step, operating_load, speed_setpoint
 
 __all__ = ["EngineOutputs", "EngineSimulator"]
 
 _TWO_PI = 2.0 * math.pi
-_STATE_KEYS = ("crank_angle", "crank_speed", "load")
 
 
 @dataclass(frozen=True)
@@ -169,19 +168,15 @@ class EngineSimulator:
                 "crank_angle": self._theta, "crank_speed": self._omega, "load": self._load}
 
     def set_state(self, state: Mapping[str, Any]) -> None:
-        """Restore a state from :meth:`get_state`.
+        """Restore a state from :meth:`get_state`; nothing changes if it is refused.
 
         Raises
         ------
         ringpack.errors.InputError
-            A key is missing or a value is not a finite number / legal load.
+            Not an engine state, a key missing, a value not a finite number or not a legal load.
         """
-        if state.get("model") != "EngineSimulator":
-            raise InputError(f"state is not an EngineSimulator state: model = {state.get('model')!r}")
-        missing = [k for k in _STATE_KEYS if k not in state]
-        if missing:
-            raise InputError(f"engine state lacks {missing}")
-        theta = check_finite("state crank_angle", state["crank_angle"], "rad")
-        omega = check_finite("state crank_speed", state["crank_speed"], "rad/s")
-        load = check_load(state["load"])
+        check_state(state, "EngineSimulator", 1)
+        theta = state_number(state, "crank_angle", "rad")
+        omega = state_number(state, "crank_speed", "rad/s")
+        load = check_load(state_number(state, "load", "-"))
         self._theta, self._omega, self._load = theta, omega, load

@@ -40,6 +40,7 @@ from typing import Any, Mapping
 from ringpack.errors import InputError, check_finite
 
 from enginemodel.lubricator_parameters import LubricatorParams
+from enginemodel._state import check_state, state_count, state_number
 from enginemodel.speed import check_load
 
 __all__ = ["LubricatorOutputs", "LubricatorSimulator", "feed_rate", "cycles_per_injection"]
@@ -259,26 +260,33 @@ class LubricatorSimulator:
                 "pulse": None if self._pulse is None else list(self._pulse), "load": self._load}
 
     def set_state(self, state: Mapping[str, Any]) -> None:
-        """Restore a state from :meth:`get_state`.
+        """Restore a state from :meth:`get_state`; nothing changes if it is refused.
 
         Raises
         ------
         ringpack.errors.InputError
-            Not a lubricator state or a key missing.
+            Not a lubricator state, a key missing, or a value of the wrong kind,
+            not finite or out of range (volumes and energy >= 0, the open pulse
+            ``[zeta start, volume, delivered]`` with 0 <= delivered <= volume).
         """
-        if state.get("model") != "LubricatorSimulator":
-            raise InputError(f"state is not a LubricatorSimulator state: model = {state.get('model')!r}")
-        try:
-            zeta = state["zeta"]
-            self._zeta = None if zeta is None else check_finite("state zeta", zeta, "rad")
-            self._energy = check_finite("state energy", state["energy"], "J")
-            self._owed = check_finite("state owed", state["owed"], "m3")
-            self._scheduled = check_finite("state scheduled", state["scheduled"], "m3")
-            self._injected = check_finite("state injected", state["injected"], "m3")
-            self._injections = int(state["injections"])
-            self._counter = int(state["counter"])
-            pulse = state["pulse"]
-            self._pulse = None if pulse is None else [float(x) for x in pulse]
-            self._load = check_load(state["load"])
-        except KeyError as exc:
-            raise InputError(f"lubricator state lacks {exc.args[0]!r}") from None
+        check_state(state, "LubricatorSimulator", 1)
+        zeta = None if state.get("zeta", 0.0) is None else state_number(state, "zeta", "rad")
+        energy = state_number(state, "energy", "J", 0.0)
+        owed, scheduled, injected = (state_number(state, k, "m3", 0.0) for k in ("owed", "scheduled", "injected"))
+        injections, counter = state_count(state, "injections"), state_count(state, "counter")
+        if "pulse" not in state:
+            raise InputError("state lacks 'pulse'")
+        pulse = state["pulse"]
+        if pulse is not None:
+            if not isinstance(pulse, list) or len(pulse) != 3:
+                raise InputError(f"state pulse must be null or [zeta start, volume, delivered], got "
+                                 f"{str(pulse)[:80]}")
+            named = dict(zip(("pulse start", "pulse volume", "pulse delivered"), pulse))
+            pulse = [state_number(named, "pulse start", "rad"), state_number(named, "pulse volume", "m3", 0.0),
+                     state_number(named, "pulse delivered", "m3", 0.0)]
+            if pulse[2] > pulse[1]:
+                raise InputError(f"state pulse delivered {pulse[2]!r} m3, more than its volume {pulse[1]!r} m3")
+        load = check_load(state_number(state, "load", "-"))
+        (self._zeta, self._energy, self._owed, self._scheduled, self._injected, self._injections,
+         self._counter, self._pulse, self._load) = (zeta, energy, owed, scheduled, injected, injections,
+                                                    counter, pulse, load)

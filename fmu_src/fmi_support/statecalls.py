@@ -5,13 +5,15 @@ pythonfmu calls ``_get_fmu_state``/``_set_fmu_state`` on the instance and
 may raise (an escaping exception is ``fmi2Fatal``).  The state holds the
 variable values, the slave's bookkeeping and the solver's full state
 (:meth:`solver_state`); see :mod:`fmi_support.state` for the byte format.
+A state that does not belong to this instance is refused with a message of
+status ``fmi2Error`` naming what is wrong, and the instance keeps its state.
 """
 from __future__ import annotations
 
 from pythonfmu.enums import Fmi2Status
 
 from .guard import describe_exception
-from .state import FmuState, StateError, state_from_bytes, state_to_bytes
+from .state import EncodedSolver, FmuState, StateError, check_restorable, decode_solver, state_from_bytes, state_to_bytes
 
 __all__ = ["FmuStateCalls"]
 
@@ -31,18 +33,18 @@ class FmuStateCalls:
 
     def _set_fmu_state(self, state):
         try:
-            if not isinstance(state, FmuState):
-                raise StateError(f"not an FMU state of this FMU: {type(state).__name__}")
-            if "error" in state.extra:
-                raise StateError(f"the FMU state is unusable: {state.extra['error']}")
-            if state.model_identifier != self.modelName or state.guid != self.guid:
-                raise StateError(f"FMU state of {state.model_identifier} {state.guid} cannot be set "
-                                 f"on {self.modelName} {self.guid}")
-            if len(state.values) != len(self.values):
-                raise StateError(f"FMU state has {len(state.values)} values, expected {len(self.values)}")
+            check_restorable(state, self.modelName, self.guid, self.variables, self.values)
             if state.solver is not None:
-                self.restore_solver_state(state.solver)
-            self.values[:] = state.values
+                solver = state.solver
+                if isinstance(solver, EncodedSolver):   # read from bytes: check against this instance
+                    reference = self.solver_state()
+                    if reference is None:
+                        raise StateError("the FMU state holds a solver state but this instance is not "
+                                         "initialised (initialise it with the same parameters first)")
+                    solver = decode_solver(solver, reference)
+                self.restore_solver_state(solver)   # checks, then commits: nothing changed if it raises
+            values = [float(v) if var.type == "Real" else v for v, var in zip(state.values, self.variables)]
+            self.values[:] = values
             extra = state.extra
             self.mode, self.initialized = extra["mode"], extra["initialized"]
             self.init_error, self.step_count = extra["init_error"], extra["step_count"]

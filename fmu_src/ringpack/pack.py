@@ -172,31 +172,22 @@ class PackSimulator:
         self._state = checkpoint
 
     def serialize(self) -> bytes:
-        """The state as bytes (numpy .npz), for FMU state serialisation."""
-        s = self._state
-        buf = io.BytesIO()
-        scalars = np.array([s.step, s.time, s.crank_angle, s.direction, float(s.started), s.v_consumed,
-                            s.v_drained, s.v_injected, s.v_initial, s.e_fric])
-        rings = (np.array([[getattr(r, f) for f in RingOutputs._fields] for r in s.last_ring_outputs])
-                 if s.last_ring_outputs else np.zeros((0, len(RingOutputs._fields))))
-        np.savez(buf, scalars=scalars, h0=s.h0, v_acc=s.v_acc, v_under=s.v_under, a_frac=s.a_frac, h_flood=s.h_flood, prev=s.prev,
-                 y_top=s.y_top,
-                 liner_h=s.liner_h, rings=rings)
-        return buf.getvalue()
+        """The state as plain data (JSON header + raw arrays, :mod:`ringpack.state_codec`)."""
+        from .state_codec import state_to_bytes
+
+        return state_to_bytes(self._state)
 
     def deserialize(self, data: bytes) -> None:
-        """Restore a state written by :meth:`serialize`."""
-        try:
-            z = np.load(io.BytesIO(data))
-            sc = z["scalars"]
-            rings = tuple(RingOutputs(*map(float, row)) for row in z["rings"])
-            state = PackState(int(sc[0]), float(sc[1]), float(sc[2]), float(sc[3]), bool(sc[4]),
-                              z["h0"], z["v_acc"], z["v_under"], z["a_frac"], z["h_flood"], z["prev"],
-                              z["y_top"], z["liner_h"],
-                              float(sc[5]), float(sc[6]), float(sc[7]), float(sc[8]), float(sc[9]), rings)
-        except Exception as exc:  # noqa: BLE001 - any corruption is reported the same way
-            raise InputError(f"cannot read serialized pack state: {exc}") from exc
-        self.set_state(state)
+        """Restore a state written by :meth:`serialize`, checked against this simulator's state.
+
+        Raises
+        ------
+        ringpack.state_codec.StateFormatError
+            (an :class:`InputError`) naming what does not match; the state is then unchanged.
+        """
+        from .state_codec import state_from_bytes
+
+        self.set_state(state_from_bytes(data, self._state))
 
     # ---------------------------------------------------------------- step
     def _check(self, inputs: PackInputs, dt: float):
