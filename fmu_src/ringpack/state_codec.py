@@ -29,6 +29,7 @@ must be listed in :data:`RECORDS`).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 import struct
@@ -121,12 +122,17 @@ def _scalar_dtype(value) -> str | None:
     return None
 
 
+@functools.lru_cache(maxsize=None)
+def _column_dtypes(record_type) -> dict:
+    """``{column: dtype}`` of a NamedTuple from its annotations (bool, int or float)."""
+    hints = typing.get_type_hints(record_type)
+    return {name: {bool: "|b1", int: "<i8", float: "<f8"}.get(hints.get(name)) for name in record_type._fields}
+
+
 def _column_dtype(record_type, name: str) -> str:
-    hint = typing.get_type_hints(record_type).get(name)
-    dtype = {bool: "|b1", int: "<i8", float: "<f8"}.get(hint)
+    dtype = _column_dtypes(record_type)[name]
     if dtype is None:
-        raise TypeError(f"{record_type.__name__}.{name}: type {hint!r} cannot be serialized "
-                        "(bool, int or float)")
+        raise TypeError(f"{record_type.__name__}.{name}: only bool, int or float columns can be serialized")
     return dtype
 
 
@@ -182,6 +188,10 @@ def encode_fields(state) -> tuple[list[dict], bytes]:
 
 
 # ------------------------------------------------------------------ decoding
+def _known_dtype(value) -> bool:
+    return isinstance(value, str) and value in DTYPES
+
+
 def _is_count(value) -> bool:
     return type(value) is int and 0 <= value
 
@@ -214,7 +224,7 @@ def declared_size(fields, what: str = "state") -> int:
             raise StateFormatError(f"{what}: field {spec['name'][:80]!r}: bad shape {str(shape)[:80]}")
         if dtype is None:
             continue
-        if dtype not in DTYPES:
+        if not _known_dtype(dtype):
             raise StateFormatError(f"{what}: field {spec['name'][:80]!r}: dtype {str(dtype)[:20]!r} is not "
                                    f"one of {', '.join(DTYPES)}")
         total += DTYPES[dtype] * math.prod(shape)
