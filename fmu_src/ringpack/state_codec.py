@@ -237,9 +237,9 @@ def _check_values(name: str, values: np.ndarray) -> None:
     if values.dtype.kind == "b" and values.size and values.view(np.uint8).max() > 1:
         raise StateFormatError(f"state field {name}: a boolean byte is neither 0 nor 1")
     if name in NONNEGATIVE and values.size and values.min() < 0:
-        raise StateFormatError(f"state field {name} is negative ({values.min()!r}); it must be >= 0")
+        raise StateFormatError(f"state field {name} is negative ({float(values.min())!r}); it must be >= 0")
     if name in ALLOWED and not np.all(np.isin(values, ALLOWED[name])):
-        raise StateFormatError(f"state field {name} = {values.ravel()[0]!r} is not one of {ALLOWED[name]}")
+        raise StateFormatError(f"state field {name} is not one of {ALLOWED[name]}")
 
 
 class _Body:

@@ -5,10 +5,19 @@ are identical (tolerance 0), also when the serialized state is restored into
 a second, fresh instance.  The state must hold the liner film and the
 accumulated volumes -- pythonfmu's default (registered variables only) would
 restore the outputs but not the film, and the rerun would differ.
+
+Serialized states are untrusted input (they travel in files and bug reports):
+crafted ones (pickles, huge claims, cuts, seeded mutants) go through fmpy in
+a subprocess (``state_fuzz_driver.py``) and must each be refused with an
+fmi2Error-level message, the instance keeping its state, or be a state that steps.
 """
 from __future__ import annotations
 
+import json
 import math
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 from fmuhelp import OMEGA, Slave, ring_inputs
@@ -105,3 +114,59 @@ def test_engine_and_lubricator_state(fmus, name, inputs):
     finally:
         slave.free()
     assert first == second
+
+
+# ------------------------------------------------------------------ untrusted serialized states
+FUZZ_MUTANTS = 1000   # RingPack; a third of it for Engine and Lubricator
+
+
+@pytest.fixture(scope="module")
+def fuzzed(fmus, tmp_path_factory):
+    """state_fuzz_driver.py over the three FMUs, in a subprocess (a crash cannot take pytest down)."""
+    out = tmp_path_factory.mktemp("state_fuzz")
+    here = Path(__file__).parent
+    proc = subprocess.run([sys.executable, str(here / "state_fuzz_driver.py"), str(out), "20240613",
+                           str(FUZZ_MUTANTS), str(fmus["RingPack"]), str(fmus["Engine"]), str(fmus["Lubricator"])],
+                          capture_output=True, text=True, timeout=600, cwd=here)
+    lines = [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]
+    assert proc.returncode == 0, f"host process died ({proc.returncode}): {proc.stderr[-2000:]}"
+    assert lines and lines[-1]["fmu"] == "end", proc.stderr[-2000:]
+    return {r["fmu"]: r for r in lines}, out
+
+
+@pytest.mark.parametrize("name", ["RingPack", "Engine", "Lubricator"])
+def test_crafted_and_mutated_states_are_refused_or_step(fuzzed, name):
+    """Pickles, random bytes, huge claims, cuts and seeded mutants: logged fmi2Error or a usable state."""
+    results, out = fuzzed
+    r = results[name]
+    assert r["anomalies"] == [], r["anomalies"][:5]
+    assert r["cases"] >= FUZZ_MUTANTS // 3 and r["refused"] > r["cases"] // 2
+    assert r["accepted"] > 0 and set(r["steps"]) <= {"0", "2"}      # accepted mutants step (ok or discard)
+    assert r["refusal_messages"] > 20                                 # messages say what is wrong
+    assert not list(out.iterdir())                                    # no pickle wrote its file
+
+
+def test_fuzzing_stays_in_bounded_memory(fuzzed):
+    # headers claiming terabytes are refused before allocating: the driver's peak stays near
+    # an ordinary FMU process (numba, three FMUs), far below what one claim would need
+    assert fuzzed[0]["end"]["maxrss_kib"] < 1 << 20, fuzzed[0]["end"]
+
+
+def test_refused_state_keeps_the_instance_and_names_the_problem(ringpack_fmu):
+    a, b = Slave(ringpack_fmu, "keep_a"), Slave(ringpack_fmu, "keep_b")
+    try:
+        assert a.initialize() == 0 and b.initialize({"oil.nu40": 2.0e-4}) == 0
+        _steps(a, 0, 5)
+        _steps(b, 0, 3)
+        data = a.fmu.serializeFMUstate(a.fmu.getFMUstate())
+        before = b.outputs()
+        state = b.fmu.deSerializeFMUstate(data)
+        assert b.call(b.fmu.setFMUstate, state) == 0        # pythonfmu 0.7.0: fmi2Error only as a message
+        b.fmu.freeFMUstate(state)
+        errors = [m for s, m in b.messages if s == 3]
+        assert errors and "parameter oil.nu40" in errors[0], errors
+        assert b.outputs() == before
+        _steps(b, 3, 5)
+    finally:
+        a.free()
+        b.free()
