@@ -14,12 +14,12 @@ FMU parameter), the SI name and the range in SI.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
 from ringpack.errors import ModelFileError
+from ringpack.filelimits import MAX_MODEL_BYTES, parse_toml, read_text
 
 __all__ = ["Field", "FILE_UNITS", "check_value", "read_toml_fields", "load_fields", "flat_items",
            "unflatten", "validator"]
@@ -177,12 +177,12 @@ def read_toml_fields(path: str | Path, fields: tuple[Field, ...]) -> dict[str, A
     """
     path = Path(path)
     try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
+        text = read_text(path, MAX_MODEL_BYTES)
     except FileNotFoundError:
         raise ModelFileError(f"{path}: model file not found") from None
-    except (OSError, tomllib.TOMLDecodeError) as exc:
+    except (OSError, ValueError) as exc:
         raise ModelFileError(f"{path}: cannot read model file: {exc}") from None
+    data = parse_toml(text, str(path))
     by_location = {(f.section, f.key): f for f in fields}
     sections = {f.section for f in fields if f.section}
     values: dict[str, Any] = {}

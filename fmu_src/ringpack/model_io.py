@@ -5,7 +5,7 @@ File layout (units in the key suffix; SI after loading)::
     name = "..."                     source = "thesis Table 5.1"
     [geometry]  bore_mm  crank_radius_mm  rod_length_mm
     [[ring]]    name  width_mm  radius_mm  xh0  shape ("circular"|"parabolic")
-                | profile_file (x mm, height µm; relative to the model file)
+                | profile_file (x mm, height µm; below the model file's directory, or absolute)
                 | profile_x_mm + profile_height_um (inline table)
                 p_spring_kPa | tangential_force_N | radial_load_N
                 offset_mm  pressure_drop (fraction, required except for the last ring)
@@ -25,26 +25,39 @@ Table 2.1) or from a total radial load ``p_sp = F/(π D l0)`` (Table 6.1 segment
 Roughness from Ra uses σ = 1.1 Ra (thesis §1.6).  Omitted optional keys take the
 dataclass defaults of :mod:`ringpack.model`.  Every error is a
 :class:`~ringpack.errors.ModelFileError` naming the file, the key and the range.
+
+Model files are untrusted input (they travel; an FMU reads one through its
+``model_file`` parameter), so reading is bounded (:mod:`ringpack.filelimits`:
+file sizes, regular files only) and so is what a file can ask for
+(:data:`MAX_RINGS`, :data:`MAX_LINER_CELLS`; ``nx``, ``n_samples`` and the
+iteration counts have their ranges in :mod:`ringpack.model_limits`).  A
+relative ``profile_file`` must lie below the model file's directory (no
+``..``, no symbolic link leading out); an absolute one is read as given.
 """
 from __future__ import annotations
 
 import dataclasses
 import math
 import os
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
 from ringpack.errors import InputError, ModelFileError
+from ringpack.filelimits import MAX_MODEL_BYTES, parse_toml, read_text
 from ringpack.model import (ContactSpec, CrankGeometry, GasSpec, LinerSpec, NumericsSpec, OilSpec,
                             PackModel, QuillSpec, RangeError, RingSpec, SurfaceSpec, make_barrel)
 from ringpack.profile import BarrelProfile, TabulatedProfile
 
-__all__ = ["load_model", "model_from_toml_string", "model_to_dict", "RA_TO_SIGMA"]
+__all__ = ["load_model", "model_from_toml_string", "model_to_dict", "RA_TO_SIGMA", "MAX_RINGS",
+           "MAX_LINER_CELLS"]
 
 #: σ = 1.1 Ra, the thesis's conversion of arithmetic-mean to RMS roughness.
 RA_TO_SIGMA = 1.1
+#: Most rings a pack file may define (a real pack has 2-6). [-]
+MAX_RINGS = 16
+#: Most liner cells over the rings' travel, (stroke + pack height) / cell_size. [-]
+MAX_LINER_CELLS = 200_000
 _REQUIRED = object()
 _DEG = math.pi / 180.0
 _C0 = 273.15
@@ -207,9 +220,23 @@ class _Reader:
                 raise self.fail(f"{prefix}profile_x_mm, {prefix}profile_height_um: {exc}") from None
         name = self.typed(table, prefix, "profile_file", str)
         try:
-            return TabulatedProfile.from_file(self.base_dir / name)
+            return TabulatedProfile.from_file(self.profile_path(prefix, name))
         except InputError as exc:
             raise self.fail(f"{prefix}profile_file: {exc}") from None
+
+    def profile_path(self, prefix: str, name: str) -> Path:
+        """A profile file: absolute as given, or relative below the model's directory (not ``..``)."""
+        path = Path(name)
+        if "\0" in name or not name.strip():
+            raise self.fail(f"{prefix}profile_file {name!r} is not a file name")
+        if path.is_absolute():
+            return path
+        base = self.base_dir.resolve()
+        inside = base / path
+        if ".." in path.parts or not inside.resolve().is_relative_to(base):
+            raise self.fail(f"{prefix}profile_file {name!r} lies outside the model's directory {base}; "
+                            f"give a path below it, or an absolute path")
+        return inside
 
     def ring(self, table, k: int, n: int, bore: float) -> RingSpec:
         prefix = f"ring[{k}]."
@@ -243,9 +270,21 @@ class _Reader:
         specs = tuple(self.ring(t, k, len(rings), parts["geometry"].bore)
                       for k, t in enumerate(rings, start=1))
         try:
-            return PackModel(name=name, source=source, path=path, rings=specs, **parts)
+            model = PackModel(name=name, source=source, path=path, rings=specs, **parts)
         except ModelFileError as exc:
             raise self.restate(exc) from None
+        self.check_size(model)
+        return model
+
+    def check_size(self, model: PackModel) -> None:
+        """The limits that keep a pack's memory bounded: :data:`MAX_RINGS`, :data:`MAX_LINER_CELLS`."""
+        if model.n_rings > MAX_RINGS:
+            raise self.fail(f"{model.n_rings} [[ring]] tables, at most {MAX_RINGS} are allowed")
+        last = model.rings[-1]
+        cells = (model.geometry.stroke + last.offset + last.width) / model.liner.cell_size
+        if cells > MAX_LINER_CELLS:
+            raise self.fail(f"liner.cell_size_mm = {model.liner.cell_size * 1e3:.6g} gives {cells:.3g} liner "
+                            f"cells over the rings' travel, at most {MAX_LINER_CELLS} are allowed")
 
 
 def model_from_toml_string(text: str, source_name: str = "<string>",
@@ -267,10 +306,10 @@ def model_from_toml_string(text: str, source_name: str = "<string>",
     ModelFileError
         Not TOML, unknown/missing key, wrong type or a value out of range.
     """
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ModelFileError(f"{source_name}: not valid TOML: {exc}") from None
+    if len(text) > MAX_MODEL_BYTES:
+        raise ModelFileError(f"{source_name}: model text of {len(text)} characters exceeds the limit of "
+                             f"{MAX_MODEL_BYTES} bytes")
+    data = parse_toml(text, source_name)
     base = Path(base_dir) if base_dir is not None else Path(source_name).parent
     return _Reader(source_name, base).model(data, source_name)
 
@@ -290,10 +329,10 @@ def load_model(path: str | os.PathLike) -> PackModel:
     """
     name = os.fspath(path)
     try:
-        text = Path(name).read_text(encoding="utf-8")
+        text = read_text(name, MAX_MODEL_BYTES)
     except FileNotFoundError:
         raise ModelFileError(f"{name}: model file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
+    except (OSError, ValueError) as exc:
         raise ModelFileError(f"{name}: model file cannot be read: {exc}") from None
     return model_from_toml_string(text, name, Path(name).parent)
 

@@ -25,6 +25,7 @@ import numpy as np
 
 from ringpack._jit import njit
 from ringpack.errors import InputError, check_finite
+from ringpack.filelimits import MAX_PROFILE_BYTES, read_text
 
 __all__ = ["BarrelProfile", "TabulatedProfile", "profile_height", "profile_slope",
            "KIND_CIRCULAR", "KIND_PARABOLIC", "KIND_TABLE", "SHAPES"]
@@ -175,10 +176,11 @@ class TabulatedProfile:
         """
         name = os.fspath(path)
         try:
-            with open(name, encoding="utf-8") as fh:
-                lines = fh.readlines()
+            lines = read_text(name, MAX_PROFILE_BYTES).splitlines()
         except OSError as exc:
             raise InputError(f"profile file {name!r} cannot be read: {exc.strerror or exc}") from None
+        except ValueError as exc:
+            raise InputError(f"profile file {name!r} cannot be read: {exc}") from None
         xs, fs = [], []
         for number, line in enumerate(lines, start=1):
             text = line.split("#", 1)[0].replace(",", " ").replace(";", " ").split()

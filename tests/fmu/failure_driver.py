@@ -10,11 +10,14 @@ from __future__ import annotations
 import json
 import math
 import sys
+from pathlib import Path
 from ctypes import c_double as ctypes_double, c_uint as ctypes_uint
 
 from fmuhelp import OMEGA, Slave, ring_inputs
 
 H = math.radians(1.0) / OMEGA
+#: Crafted model files the calling test writes next to the strict model (model_file parameter cases).
+CRAFTED_MODELS = ("profile_escapes", "deep_nesting", "too_many_cells")
 
 
 def good(slave, k):
@@ -67,6 +70,7 @@ def bad_value_reference(slave):
 
 
 def main(fmu, strict_model):
+    crafted = Path(strict_model).parent   # the caller writes CRAFTED_MODELS there
     cases = {
         "nan_pressure": bad_input("p_cyl", math.nan),
         "negative_pressure": bad_input("p_scav", -1.0),
@@ -78,6 +82,9 @@ def main(fmu, strict_model):
         "missing_model_file": parameter({"model_file": "/nonexistent/pack.toml"}),
         "percent_in_message": parameter({"model_file": "/nonexistent/%s%n%d.toml"}),
         "convergence": convergence(strict_model),
+        **{f"model_file_{name}": parameter({"model_file": str(crafted / f"{name}.toml")})
+           for name in CRAFTED_MODELS},
+        "model_file_device": parameter({"model_file": "/dev/zero"}),
         "bad_step_size": bad_step_size,
         "bad_value_reference": bad_value_reference,
     }

@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from failure_driver import CRAFTED_MODELS
 
 from twin.build import REPO
 
@@ -27,6 +28,13 @@ def results(ringpack_fmu, tmp_path_factory):
     text = (REPO / "models" / "4t50mex_pack4.toml").read_text(encoding="utf-8")
     strict = tmp_path_factory.mktemp("strict") / "strict_pack.toml"
     strict.write_text(text.replace("[numerics]", "[numerics]\nmax_iterations = 1"), encoding="utf-8")
+    rig = (REPO / "models" / "floating_liner_rig.toml").read_text(encoding="utf-8")
+    crafted = {"profile_escapes": rig.replace('"profiles/p1_top_ring.csv"', '"../../etc/hostname"'),
+               "deep_nesting": "name = " + "[" * 3000 + "]" * 3000,
+               "too_many_cells": re.sub(r"cell_size_mm = [0-9.]+", "cell_size_mm = 0.005", text)}
+    assert set(crafted) == set(CRAFTED_MODELS)
+    for name, content in crafted.items():
+        (strict.parent / f"{name}.toml").write_text(content, encoding="utf-8")
     proc = subprocess.run([sys.executable, str(HERE / "failure_driver.py"), str(ringpack_fmu), str(strict)],
                           capture_output=True, text=True, timeout=300, cwd=HERE)
     lines = [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]
@@ -66,6 +74,11 @@ def test_crank_angle_jumping_backwards(results):
     ("missing_model_file", ["/nonexistent/pack.toml", "not found"]),
     # the host's logger treats the text as a printf format: '%' must arrive escaped
     ("percent_in_message", ["/nonexistent/%s%n%d.toml", "not found"]),
+    # model files are untrusted: bounded reads, profiles kept below the model's folder
+    ("model_file_profile_escapes", ["profile_file", "../../etc/hostname", "outside the model's directory"]),
+    ("model_file_deep_nesting", ["deep_nesting.toml", "nested too deeply"]),
+    ("model_file_too_many_cells", ["too_many_cells.toml", "liner cells", "at most"]),
+    ("model_file_device", ["/dev/zero", "not a regular file"]),
 ])
 def test_bad_parameters_fail_initialisation(results, case, words):
     r = results[case]
