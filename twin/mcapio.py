@@ -1,19 +1,33 @@
-"""Reading recorded runs, also truncated ones, and making a truncated file whole.
+"""Reading recorded runs, also truncated or damaged ones, and making a truncated file whole.
 
-:func:`read_run` first uses mcap's seeking reader (summary and indexes at the
-end of the file). A run killed with SIGKILL has no summary and ends inside a
-chunk; the seeking reader fails on it, so the fallback reads the file from the
-start, record by record, keeps every chunk whose CRC checks, and stops at the
-first broken record. :func:`recover` writes what was readable into a new,
-valid file (plus a ``recovery`` metadata record).
+A run file may come from elsewhere (a colleague, a bug report), so it is read
+as untrusted input, front to back, record by record, never through its index
+(a summary section that lies cannot send the reader anywhere):
+
+* a record may not claim more bytes than the file has left, and no read asks
+  the operating system for more than that (:class:`_Bounded`);
+* a chunk may not declare more than :attr:`ReadLimits.max_chunk_bytes`
+  uncompressed, all chunks of a file together not more than
+  :attr:`ReadLimits.max_total_bytes`, nor hold more than
+  :attr:`ReadLimits.max_messages` messages; a chunk is decompressed in pieces
+  and refused as soon as it yields more than it declared (a decompression
+  bomb never gets further than its claim), and its CRC is checked.
+
+Reading stops at the first record that is broken or over a limit and keeps
+what came before, with a note saying where and why -- which is also how a
+run killed with SIGKILL (no summary, ending inside a chunk) is read.
+:func:`recover` writes what was readable into a new, valid file (plus a
+``recovery`` metadata record).
 """
 from __future__ import annotations
 
+import dataclasses
+import io
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from mcap.reader import SeekingReader
 from mcap.records import Attachment, Channel, Chunk, Footer, Header, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import CompressionType, Writer
@@ -21,7 +35,105 @@ from mcap.writer import CompressionType, Writer
 from .errors import RecordingError
 from .schemas import decode
 
-__all__ = ["RunFile", "read_run", "recover"]
+__all__ = ["RunFile", "ReadLimits", "read_run", "recover"]
+
+_PIECE = 1 << 20   # decompression step [bytes]
+
+
+@dataclass(frozen=True)
+class ReadLimits:
+    """What one run file may make the reader hold (the defaults read any file the twin writes).
+
+    Parameters
+    ----------
+    max_chunk_bytes : int
+        Uncompressed size one chunk may declare (the recorder writes chunks of at
+        most ``record.chunk_kib`` <= 1 GiB). [bytes]
+    max_total_bytes : int
+        Uncompressed size of all chunks of the file together. [bytes]
+    max_messages : int
+        Messages kept from the file. [-]
+    """
+
+    max_chunk_bytes: int = 1 << 30
+    max_total_bytes: int = 4 << 30
+    max_messages: int = 50_000_000
+
+
+class _Bounded:
+    """A binary file whose reads never ask for more than what is left of it.
+
+    (Not an ``io.RawIOBase``: mcap would wrap that in a ``BufferedReader``,
+    whose ``read(n)`` allocates ``n`` bytes before reading.)
+    """
+
+    def __init__(self, fh, size: int):
+        self._fh, self._size = fh, size
+
+    def read(self, n: int = -1) -> bytes:
+        left = max(self._size - self._fh.tell(), 0)
+        return self._fh.read(left if n is None or n < 0 else min(n, left))
+
+    def tell(self) -> int:
+        return self._fh.tell()
+
+
+class _Budget:
+    """The limits left for the rest of one file."""
+
+    def __init__(self, limits: ReadLimits):
+        self.limits = limits
+        self.bytes = limits.max_total_bytes
+        self.messages = limits.max_messages
+
+    def chunk(self, chunk: Chunk) -> None:
+        size = chunk.uncompressed_size
+        if size > self.limits.max_chunk_bytes:
+            raise RecordingError(f"a chunk declares {size} bytes uncompressed, more than the limit of "
+                                 f"{self.limits.max_chunk_bytes}")
+        if size > self.bytes:
+            raise RecordingError(f"the chunks declare more than the limit of {self.limits.max_total_bytes} "
+                                 "bytes uncompressed in all")
+        self.bytes -= size
+
+    def message(self) -> None:
+        self.messages -= 1
+        if self.messages < 0:
+            raise RecordingError(f"more than the limit of {self.limits.max_messages} messages")
+
+
+def _inflate(chunk: Chunk) -> bytes:
+    """The chunk's records, decompressed in pieces: never more than it declares, CRC checked."""
+    size = chunk.uncompressed_size
+    if chunk.compression == "":
+        reader = io.BytesIO(chunk.data)
+    elif chunk.compression == "zstd":
+        import zstandard
+        reader = zstandard.ZstdDecompressor().stream_reader(io.BytesIO(chunk.data))
+    elif chunk.compression == "lz4":
+        import lz4.frame
+        reader = lz4.frame.LZ4FrameFile(io.BytesIO(chunk.data))
+    else:
+        raise RecordingError(f"a chunk has the unknown compression {chunk.compression[:40]!r}")
+    pieces, n = [], 0
+    while n <= size:
+        piece = reader.read(min(_PIECE, size + 1 - n))
+        if not piece:
+            break
+        pieces.append(piece)
+        n += len(piece)
+    if n != size:
+        raise RecordingError(f"a chunk decompresses to {'more than' if n > size else n} bytes, it declares {size}")
+    data = b"".join(pieces)
+    if chunk.uncompressed_crc != 0 and zlib.crc32(data) != chunk.uncompressed_crc:
+        raise RecordingError("a chunk's CRC does not match its content")
+    return data
+
+
+def _chunk_records(chunk: Chunk, budget: _Budget) -> list:
+    budget.chunk(chunk)
+    plain = dataclasses.replace(chunk, compression="", data=_inflate(chunk))
+    return breakup_chunk(plain, validate_crc=False)
 
 
 @dataclass
@@ -63,23 +175,9 @@ class RunFile:
         return out
 
 
-def _read_seeking(path: Path) -> RunFile:
-    with open(path, "rb") as fh:
-        reader = SeekingReader(fh, validate_crcs=True)
-        summary = reader.get_summary()
-        if summary is None:
-            raise RecordingError("no summary section")
-        run = RunFile(path=path, complete=True, header=reader.get_header())
-        run.schemas = dict(summary.schemas)
-        run.channels = dict(summary.channels)
-        run.messages = [m for _, _, m in reader.iter_messages(log_time_order=True)]
-        run.metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
-        run.attachments = list(reader.iter_attachments())
-    return run
-
-
-def _read_linear(path: Path, note: str) -> RunFile:
-    run = RunFile(path=path, complete=False, note=note)
+def _read(path: Path, limits: ReadLimits) -> RunFile:
+    run = RunFile(path=path, complete=False)
+    budget = _Budget(limits)
 
     def take(record) -> None:
         if isinstance(record, Header):
@@ -89,6 +187,7 @@ def _read_linear(path: Path, note: str) -> RunFile:
         elif isinstance(record, Channel):
             run.channels[record.id] = record
         elif isinstance(record, Message):
+            budget.message()
             run.messages.append(record)
         elif isinstance(record, Metadata):
             run.metadata[record.name] = dict(record.metadata)
@@ -97,55 +196,58 @@ def _read_linear(path: Path, note: str) -> RunFile:
         elif isinstance(record, Footer):
             run.complete = True
 
+    size = path.stat().st_size
     with open(path, "rb") as fh:
-        records = StreamReader(fh, emit_chunks=True, validate_crcs=False).records
+        stream = _Bounded(fh, size)
+        records = StreamReader(stream, emit_chunks=True, validate_crcs=False, record_size_limit=size).records
         while True:
+            at = stream.tell()
             try:
                 record = next(records)
+                for r in (_chunk_records(record, budget) if isinstance(record, Chunk) else (record,)):
+                    take(r)
             except StopIteration:
                 break
-            except Exception as exc:   # a truncated record: keep what came before
-                run.note += f"; stopped at byte {fh.tell()} of {path.stat().st_size}: {type(exc).__name__}"
+            except Exception as exc:   # a truncated or damaged record, or a limit: keep what came before
+                why = str(exc) if isinstance(exc, RecordingError) else type(exc).__name__
+                run.note = f"read linearly; stopped at the record at byte {at} of {size}: {why}"
+                run.complete = False
                 break
-            if isinstance(record, Chunk):
-                try:
-                    inner = breakup_chunk(record, validate_crc=True)
-                except Exception as exc:
-                    run.note += f"; dropped a damaged chunk: {type(exc).__name__}"
-                    break
-                for r in inner:
-                    take(r)
-            else:
-                take(record)
     if run.header is None:
-        raise RecordingError(f"{path}: not an MCAP file, or nothing readable in it ({run.note.strip('; ')})")
+        raise RecordingError(f"{path}: not an MCAP file, or nothing readable in it ({run.note})")
+    if not run.complete and not run.note:
+        run.note = "read linearly; the file ends without its footer"
     run.messages.sort(key=lambda m: (m.log_time, m.sequence))
     return run
 
 
-def read_run(path: str | Path) -> RunFile:
-    """Read a run file; fall back to a linear read if the file has no valid summary.
+def read_run(path: str | Path, limits: ReadLimits = ReadLimits()) -> RunFile:
+    """Read a run file (also a truncated or damaged one; see the module docstring).
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.mcap`` file.
+    limits : ReadLimits
+        What the file may make the reader hold.
 
     Raises
     ------
     RecordingError
-        Not an MCAP file, or not even its header is readable.
+        No such file, not an MCAP file, or not even its header is readable.
     """
     path = Path(path)
     if not path.is_file():
         raise RecordingError(f"{path}: no such file")
-    try:
-        return _read_seeking(path)
-    except Exception as exc:
-        return _read_linear(path, note=f"seeking read failed ({type(exc).__name__}: {exc}); read linearly")
+    return _read(path, limits)
 
 
-def recover(source: str | Path, target: str | Path) -> RunFile:
+def recover(source: str | Path, target: str | Path, limits: ReadLimits = ReadLimits()) -> RunFile:
     """Rewrite the readable part of ``source`` into a valid MCAP file ``target``.
 
-    Returns the :class:`RunFile` read from ``source``.
+    Returns the :class:`RunFile` read from ``source`` (with ``limits``).
     """
-    run = read_run(source)
+    run = read_run(source, limits)
     target = Path(target)
     if target.resolve() == Path(source).resolve():
         raise RecordingError(f"{target}: recover into a new file, not over the damaged one")
