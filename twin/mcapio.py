@@ -68,14 +68,16 @@ class _Bounded:
     """
 
     def __init__(self, fh, size: int):
-        self._fh, self._size = fh, size
+        self._fh, self._size, self._pos = fh, size, 0
 
     def read(self, n: int = -1) -> bytes:
-        left = max(self._size - self._fh.tell(), 0)
-        return self._fh.read(left if n is None or n < 0 else min(n, left))
+        left = self._size - self._pos
+        data = self._fh.read(left if n is None or n < 0 or n > left else n)
+        self._pos += len(data)
+        return data
 
     def tell(self) -> int:
-        return self._fh.tell()
+        return self._pos
 
 
 class _Budget:
@@ -161,7 +163,17 @@ class RunFile:
         """(log times [ns], decoded messages) of ``topic``, in log-time order."""
         ids = {cid for cid, c in self.channels.items() if c.topic == topic}
         chosen = sorted((m for m in self.messages if m.channel_id in ids), key=lambda m: (m.log_time, m.sequence))
-        return np.array([m.log_time for m in chosen], dtype=np.int64), [decode(m.data) for m in chosen]
+        return np.array([m.log_time for m in chosen], dtype=np.int64), [self._decode(topic, m) for m in chosen]
+
+    def _decode(self, topic: str, message: Message) -> dict:
+        try:
+            decoded = decode(message.data)
+        except (ValueError, RecursionError, AttributeError) as exc:   # (UnicodeDecodeError is a ValueError)
+            decoded = exc
+        if not isinstance(decoded, dict):
+            raise RecordingError(f"{self.path}: the message on {topic} at log time {message.log_time} ns is not "
+                                 f"a JSON object of the twin ({str(decoded)[:80]})")
+        return decoded
 
     def series(self, topic: str, name: str) -> tuple[np.ndarray, np.ndarray]:
         """(log times [ns], values) of field ``name`` of ``topic``; arrays come as 2-D."""
@@ -209,8 +221,9 @@ def _read(path: Path, limits: ReadLimits) -> RunFile:
             except StopIteration:
                 break
             except Exception as exc:   # a truncated or damaged record, or a limit: keep what came before
-                why = str(exc) if isinstance(exc, RecordingError) else type(exc).__name__
-                run.note = f"read linearly; stopped at the record at byte {at} of {size}: {why}"
+                why = str(exc) if isinstance(exc, RecordingError) else f"{type(exc).__name__} {str(exc)[:100]}"
+                run.note = (f"read linearly; stopped at the record at byte {at} of {size}: {why}"
+                            if at < size else "")
                 run.complete = False
                 break
     if run.header is None:

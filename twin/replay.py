@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -80,6 +81,13 @@ def summary_text(run: RunFile) -> str:
     return "\n".join(lines)
 
 
+def _file_name(topic: str) -> str:
+    """A file name for a topic: ``/ringpack/ring1`` -> ``ringpack_ring1`` (a recording's topics are
+    untrusted: anything but letters, digits, ``_ . -`` becomes ``_``, at most 100 characters)."""
+    name = re.sub(r"[^A-Za-z0-9_.-]", "_", topic.strip("/"))[:100]
+    return name if name.strip(".") else "topic"
+
+
 def export_csv(run: RunFile, directory: str | Path) -> list[Path]:
     """One CSV per topic (``engine.csv``, ``ringpack_ring1.csv``, ...): time [s] and every field.
 
@@ -100,7 +108,7 @@ def export_csv(run: RunFile, directory: str | Path) -> list[Path]:
             else:
                 header.append(f)
             cols.append(f)
-        path = directory / (topic.strip("/").replace("/", "_") + ".csv")
+        path = directory / (_file_name(topic) + ".csv")
         with open(path, "w", newline="") as fh:
             out = csv.writer(fh)
             out.writerow(header)
