@@ -10,6 +10,13 @@ importer drives the ``load`` inputs itself; :func:`run_libcosim` does that for
 libcosim with an override manipulator, evaluating the same profile at the
 start of every step from the Engine's crank angle, as the fmpy master does.
 
+An archive read back (:func:`read_ssp`; :func:`run_libcosim` does so before
+libcosim unpacks it) is untrusted input: its entry names must be relative
+paths inside the archive (no ``..``, no absolute or drive paths, no symbolic
+links, no duplicates), their number and declared sizes are bounded
+(:data:`SSP_LIMITS`), the SSD is read with a size limit and without a DTD, and
+every component's ``source`` must name an entry of the archive.
+
 libcosim couples Jacobi-style (all FMUs step from inputs set after the
 previous step). With ``run.algorithm = "jacobi"`` the fmpy master makes the
 same calls with the same values in the same order, so the two agree to
@@ -20,15 +27,19 @@ from __future__ import annotations
 
 import json
 import math
+import re
+import stat
 import zipfile
+from dataclasses import dataclass
 from pathlib import Path
+from xml.etree import ElementTree
 from xml.sax.saxutils import quoteattr
 
 from .errors import ScenarioError
 from .scenario import LOAD_SOURCE
 from .system import System
 
-__all__ = ["ssd_xml", "write_ssp", "run_libcosim", "add_arguments", "run"]
+__all__ = ["ssd_xml", "write_ssp", "read_ssp", "SspArchive", "SSP_LIMITS", "run_libcosim", "add_arguments", "run"]
 
 _NS = ('xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
        'xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
@@ -156,6 +167,122 @@ def write_ssp(system: System, out: str | Path, step_ns: int, stop_s: float | Non
     return out
 
 
+#: Limits of an archive read back: entries, declared uncompressed bytes in all, SSD and JSON text
+#: [bytes], and the largest compression ratio of one entry.
+SSP_LIMITS = {"entries": 1000, "total_bytes": 8 << 30, "text_bytes": 16 << 20, "ratio": 1000}
+_SSD = "{http://ssp-standard.org/SSP1/SystemStructureDescription}"
+
+
+@dataclass(frozen=True)
+class SspArchive:
+    """What :func:`read_ssp` found in an archive (nothing is extracted).
+
+    Parameters
+    ----------
+    path : Path
+        The archive.
+    entries : tuple of str
+        Its entry names.
+    ssd : str
+        The text of ``SystemStructure.ssd``.
+    components : dict
+        ``{component name: source entry}`` (``resources/RingPack.fmu``).
+    load_profile : dict or None
+        ``resources/twin_load_profile.json`` when present.
+    """
+
+    path: Path
+    entries: tuple[str, ...]
+    ssd: str
+    components: dict
+    load_profile: dict | None
+
+
+def _bad_name(name: str) -> str | None:
+    """Why an entry name (or a component source) is not a plain relative path inside the archive."""
+    parts = re.split(r"[/\\]", name)
+    if not name or "\0" in name:
+        return "is empty or holds a NUL character"
+    if name.startswith(("/", "\\")) or re.match(r"^[A-Za-z]:", name):
+        return "is an absolute path"
+    if ".." in parts:
+        return "climbs out with '..'"
+    if re.match(r"^[A-Za-z][A-Za-z0-9+.-]*:", name):
+        return "is a URI, not a path inside the archive"
+    return None
+
+
+def _text(zf: zipfile.ZipFile, name: str, where: Path) -> str:
+    with zf.open(name) as fh:
+        data = fh.read(SSP_LIMITS["text_bytes"] + 1)
+    if len(data) > SSP_LIMITS["text_bytes"]:
+        raise ScenarioError(f"{where}: {name} is larger than {SSP_LIMITS['text_bytes']} bytes")
+    return data.decode("utf-8")
+
+
+def _check_entries(infos: list, where: Path) -> None:
+    if len(infos) > SSP_LIMITS["entries"]:
+        raise ScenarioError(f"{where}: {len(infos)} entries, at most {SSP_LIMITS['entries']} are read")
+    seen, total = set(), 0
+    for info in infos:
+        why = _bad_name(info.filename)
+        if why is None and stat.S_ISLNK(info.external_attr >> 16):
+            why = "is a symbolic link"
+        if why is None and info.filename in seen:
+            why = "appears twice"
+        if why is None and info.compress_size and info.file_size > SSP_LIMITS["ratio"] * info.compress_size:
+            why = f"expands {info.file_size // info.compress_size}-fold (a zip bomb?)"
+        if why:
+            raise ScenarioError(f"{where}: entry {info.filename[:200]!r} {why}")
+        seen.add(info.filename)
+        total += info.file_size
+    if total > SSP_LIMITS["total_bytes"]:
+        raise ScenarioError(f"{where}: entries declare {total} bytes uncompressed, at most "
+                            f"{SSP_LIMITS['total_bytes']} are read")
+
+
+def read_ssp(path: str | Path) -> SspArchive:
+    """Read back an SSP archive (this twin's or anyone's), checking it as untrusted input.
+
+    Raises
+    ------
+    ScenarioError
+        Not a zip archive, an entry name that is absolute, climbs out with
+        ``..``, is a link or appears twice, too many or too large entries, no
+        readable ``SystemStructure.ssd`` (a DTD is refused), or a component
+        whose ``source`` is not an entry of the archive.
+    """
+    where = Path(path)
+    try:
+        with zipfile.ZipFile(where) as zf:
+            infos = zf.infolist()
+            _check_entries(infos, where)
+            names = tuple(i.filename for i in infos)
+            if "SystemStructure.ssd" not in names:
+                raise ScenarioError(f"{where}: no SystemStructure.ssd in the archive")
+            ssd = _text(zf, "SystemStructure.ssd", where)
+            profile = (json.loads(_text(zf, "resources/twin_load_profile.json", where))
+                       if "resources/twin_load_profile.json" in names else None)
+    except ScenarioError:
+        raise
+    except Exception as exc:   # zipfile, zlib, json and decoding errors of a damaged archive
+        raise ScenarioError(f"{where}: not a readable SSP archive ({type(exc).__name__}: {str(exc)[:200]})") from None
+    if "<!DOCTYPE" in ssd or "<!ENTITY" in ssd:
+        raise ScenarioError(f"{where}: SystemStructure.ssd declares a DTD or entities, which SSP does not use")
+    try:
+        root = ElementTree.fromstring(ssd)
+    except ElementTree.ParseError as exc:
+        raise ScenarioError(f"{where}: SystemStructure.ssd is not XML: {exc}") from None
+    components = {}
+    for comp in root.iter(f"{_SSD}Component"):
+        name, source = comp.get("name", ""), comp.get("source", "")
+        why = _bad_name(source) or (None if source in names else "is not an entry of the archive")
+        if why:
+            raise ScenarioError(f"{where}: component {name[:80]!r}: source {source[:200]!r} {why}")
+        components[name] = source
+    return SspArchive(path=where, entries=names, ssd=ssd, components=components, load_profile=profile)
+
+
 def run_libcosim(system: System, ssp_path: str | Path, step_ns: int, steps: int,
                  record: dict[str, list[str]], theta0: float = 0.0) -> dict[str, list[list[float]]]:
     """Run the archive in libcosim for ``steps`` steps, driving the load like the master.
@@ -179,6 +306,7 @@ def run_libcosim(system: System, ssp_path: str | Path, step_ns: int, steps: int,
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
 
     log_output_level(CosimLogLevel.WARNING)
+    read_ssp(ssp_path)   # checked before libcosim unpacks it
     s = system.scenario
     execution = CosimExecution.from_ssp_file(str(Path(ssp_path).resolve()), step_size=step_ns)
     index = {name: execution.slave_index_from_instance_name(name) for name in system.fmus}
