@@ -14,7 +14,9 @@ FMU as absolute paths.
 """
 from __future__ import annotations
 
+import os
 import re
+import stat
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,6 +33,8 @@ ALGORITHMS = ("gauss-seidel", "jacobi")
 #: Name of the load-profile signal as a connection source.
 LOAD_SOURCE = "load"
 COMPRESSIONS = ("zstd", "lz4", "none")
+#: Largest scenario file read. [bytes]
+MAX_SCENARIO_BYTES = 1 << 20
 
 
 @dataclass(frozen=True)
@@ -148,6 +152,24 @@ class Scenario:
         raise KeyError(name)
 
 
+def _read_text(file: Path) -> str:
+    """The scenario's text: a regular file (a device or FIFO never ends) of at most MAX_SCENARIO_BYTES."""
+    try:
+        fd = os.open(file, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+        with open(fd, "rb") as fh:
+            if not stat.S_ISREG(os.fstat(fd).st_mode):
+                raise ScenarioError(f"{file}: cannot read scenario file (not a regular file)")
+            data = fh.read(MAX_SCENARIO_BYTES + 1)
+    except OSError as exc:
+        raise ScenarioError(f"{file}: cannot read scenario file ({exc.strerror})") from None
+    if len(data) > MAX_SCENARIO_BYTES:
+        raise ScenarioError(f"{file}: scenario file larger than the limit of {MAX_SCENARIO_BYTES} bytes")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{file}: scenario file is not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+
+
 def load_scenario(path: str | Path) -> Scenario:
     """Read and check a scenario file.
 
@@ -170,14 +192,13 @@ def load_scenario(path: str | Path) -> Scenario:
                                  parse_summary)
 
     file = Path(path)
-    try:
-        text = file.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ScenarioError(f"{file}: cannot read scenario file ({exc.strerror})") from None
+    text = _read_text(file)
     try:
         data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{file}: not valid TOML: {exc}") from None
+    except ValueError as exc:   # TOMLDecodeError, or an integer of more than 4300 digits
+        raise ScenarioError(f"{file}: not valid TOML: {str(exc)[:300]}") from None
+    except RecursionError:
+        raise ScenarioError(f"{file}: not valid TOML: arrays or tables nested too deeply") from None
     root = Table(data, file)
     head = root.table("scenario")
     name = head.str("name")

@@ -28,7 +28,17 @@ def _varref(table: Table, key: str, text: str, instances: set[str]) -> VarRef:
     return VarRef(instance, variable)
 
 
+def _path(table: Table, key: str, default=None) -> str:
+    """A file path string (no NUL character, which no file system takes)."""
+    text = table.str(key) if default is None else table.str(key, default)
+    if "\0" in text:
+        raise table.error(key, f"must be a file path, got {text[:80]!r}")
+    return text
+
+
 def _seconds_to_ns(table: Table, key: str, seconds: float) -> int:
+    if not seconds * 1e9 < 2 ** 63:
+        raise table.error(key, f"must be below {2 ** 63 / 1e9:.4g} s (int64 nanoseconds), got {seconds:g} s")
     ns = round(seconds * 1e9)
     if seconds > 0 and ns <= 0:
         raise table.error(key, f"must be at least 1 ns, got {seconds:g} s")
@@ -43,7 +53,7 @@ def parse_fmus(root: Table, base: Path) -> tuple[FmuSpec, ...]:
             raise fmu_table.error(name, "instance names are identifiers (letters, digits, _) "
                                         f"other than {LOAD_SOURCE!r}")
         entry = fmu_table.table(name)
-        path = (base / entry.str("file")).resolve()
+        path = (base / _path(entry, "file")).resolve()
         params = []
         if entry.has("parameters"):
             ptable = entry.table("parameters")
@@ -51,7 +61,7 @@ def parse_fmus(root: Table, base: Path) -> tuple[FmuSpec, ...]:
                 ptable.raw(pname)
                 if isinstance(value, dict):
                     sub = ptable.table(pname)
-                    value = str((base / sub.str("path")).resolve())
+                    value = str((base / _path(sub, "path")).resolve())
                     sub.finish()
                 elif isinstance(value, float) and not math.isfinite(value):
                     raise ptable.error(pname, f"must be finite, got {value!r}")
@@ -150,7 +160,7 @@ def parse_channels(root: Table, instances: set[str]) -> tuple[ChannelSpec, ...]:
 
 def parse_record(root: Table, name: str) -> RecordSpec:
     record = root.table("record", {}) if root.has("record") else Table({}, root.file, "record")
-    path = Path(record.str("file", f"runs/{name}.mcap").replace("{name}", name))
+    path = Path(_path(record, "file", f"runs/{name}.mcap").replace("{name}", name))
     chunk_kib = record.int("chunk_kib", 1024, minimum=1, maximum=1 << 20)
     compression = record.str("compression", "zstd", choices=COMPRESSIONS)
     flush_each_cycle = record.bool("flush_each_cycle", True)

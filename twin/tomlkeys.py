@@ -6,7 +6,7 @@ Unknown keys are errors too: a typo must not silently fall back to a default.
 """
 from __future__ import annotations
 
-import math
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -76,7 +76,8 @@ class Table:
         value = self.raw(name, default)
         if value is default and default is not MISSING:
             return value
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        # (abs(v) <= max compares exactly: no overflow for TOML's arbitrary-size integers; NaN fails it)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not abs(value) <= sys.float_info.max:
             raise self.error(name, f"must be a finite number, got {value!r}")
         value = float(value)
         low_bad = minimum is not None and (value <= minimum if exclusive_minimum else value < minimum)

@@ -50,7 +50,7 @@ def parse_toml(text: str, where: str) -> dict:
     """``tomllib.loads(text)``; any syntax error, also nesting too deep, as :class:`ModelFileError`."""
     try:
         return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ModelFileError(f"{where}: not valid TOML: {exc}") from None
+    except ValueError as exc:   # TOMLDecodeError, or an integer of more than 4300 digits
+        raise ModelFileError(f"{where}: not valid TOML: {str(exc)[:300]}") from None
     except RecursionError:
         raise ModelFileError(f"{where}: not valid TOML: arrays or tables nested too deeply") from None

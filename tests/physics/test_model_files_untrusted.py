@@ -81,13 +81,15 @@ def test_files_over_the_size_limit_are_refused(tmp_path):
         load_model(_rig(tmp_path, str(huge_profile)))
 
 
-@pytest.mark.parametrize("text", ["a = " + "[" * 5000 + "]" * 5000, "a = " + "{b = " * 3000 + "1" + "}" * 3000])
-def test_deep_nesting_is_a_syntax_error(tmp_path, text):
-    with pytest.raises(ModelFileError, match="nested too deeply"):
+@pytest.mark.parametrize("text,words", [("a = " + "[" * 5000 + "]" * 5000, "nested too deeply"),
+                                        ("a = " + "{b = " * 3000 + "1" + "}" * 3000, "nested too deeply"),
+                                        ("a = " + "9" * 5000, "4300 digits")])
+def test_toml_the_parser_cannot_take_is_a_syntax_error(tmp_path, text, words):
+    with pytest.raises(ModelFileError, match=f"not valid TOML: .*{words}"):
         model_from_toml_string(text, "deep.toml")
     path = tmp_path / "deep.toml"
     path.write_text(text, encoding="utf-8")
-    with pytest.raises(ModelFileError, match="nested too deeply"):
+    with pytest.raises(ModelFileError, match=words):
         load_engine_params(path)
 
 
