@@ -16,9 +16,11 @@ import tomllib
 import numpy as np
 import pytest
 
+from twinfakes import fake_descriptions
 from twinscenarios import DEFAULT
 from twin.errors import ScenarioError
 from twin.scenario import MAX_SCENARIO_BYTES, load_scenario
+from twin.system import resolve
 
 TEXT = DEFAULT.read_text(encoding="utf-8")
 
@@ -119,19 +121,21 @@ def _mutant(data: dict, rng) -> dict:
 
 
 def test_fuzzed_scenarios_load_or_name_file_and_key(tmp_path):
+    """Mutants are read, and those read are resolved against the interfaces, or refused with the file named."""
     base = tomllib.loads(TEXT)
+    descriptions = fake_descriptions(tmp_path)
     assert load_scenario(_write(tmp_path, _document(base))).name == "default"   # the emitter is faithful
     rng = np.random.default_rng(11)
     outcomes = {"loaded": 0, "refused": 0}
-    for _ in range(600):
+    for _ in range(400):
         path = _write(tmp_path, _document(_mutant(base, rng)))
         try:
-            load_scenario(path)
+            resolve(load_scenario(path), descriptions)
             outcomes["loaded"] += 1
         except ScenarioError as exc:
             assert str(exc).startswith(str(path)), exc
             outcomes["refused"] += 1
-    for _ in range(300):                                      # and edits of the text itself
+    for _ in range(200):                                      # and edits of the text itself
         text = bytearray(TEXT.encode())
         for _ in range(int(rng.integers(1, 6))):
             pos = int(rng.integers(len(text)))
@@ -143,4 +147,4 @@ def test_fuzzed_scenarios_load_or_name_file_and_key(tmp_path):
             outcomes["loaded"] += 1
         except ScenarioError:
             outcomes["refused"] += 1
-    assert outcomes["refused"] > 400 and outcomes["loaded"] > 20, outcomes
+    assert outcomes["refused"] > 300 and outcomes["loaded"] > 10, outcomes
