@@ -19,7 +19,7 @@ the reference's kind, records of the known type with the known columns and
 either none or as many as the reference's ``records`` row count (one per
 ring). Only then is anything read, with :func:`numpy.frombuffer` (copied, so
 the state owns its arrays), and the values are checked: finite everywhere,
-the volumes and films in :data:`NONNEGATIVE` ``>= 0``, ``direction`` one of
+the volumes and films in :data:`NONNEGATIVE` ``>= 0`` (to :data:`ROUNDING`), ``direction`` one of
 :data:`ALLOWED`. Sizes come from the reference, never from the header, so a
 header that claims more bytes than it carries is refused before anything is
 allocated. The codec follows the dataclass's fields, so fields that
@@ -42,7 +42,8 @@ from .errors import InputError
 from .outputs import RingOutputs
 
 __all__ = ["StateFormatError", "frame", "unframe", "encode_fields", "decode_fields", "declared_size",
-           "state_to_bytes", "state_from_bytes", "RECORDS", "NONNEGATIVE", "ALLOWED", "MAX_HEADER_BYTES"]
+           "state_to_bytes", "state_from_bytes", "RECORDS", "NONNEGATIVE", "ROUNDING", "ALLOWED",
+           "MAX_HEADER_BYTES"]
 
 MAGIC = b"RPSTATE\x01"
 FORMAT = "ringpack-state"
@@ -56,6 +57,9 @@ RECORDS = {"last_ring_outputs": (RingOutputs, "h0")}
 #: Volumes [m³/m], films [m], counters and the time that can never be negative.
 NONNEGATIVE = frozenset({"v_acc", "v_under", "liner_h", "v_consumed", "v_drained", "v_injected",
                          "v_initial", "e_fric", "step", "time"})
+#: How far below 0 a NONNEGATIVE value may lie: the conservative liner updates leave films of
+#: order -1e-19 m by rounding. [SI: m, m³/m]
+ROUNDING = 1e-15
 #: Fields with a fixed set of legal values.
 ALLOWED = {"direction": (-1.0, 1.0)}
 #: The only dtypes a header may name (little endian), with their item sizes [bytes].
@@ -236,7 +240,7 @@ def _check_values(name: str, values: np.ndarray) -> None:
         raise StateFormatError(f"state field {name} is not finite (NaN or infinity)")
     if values.dtype.kind == "b" and values.size and values.view(np.uint8).max() > 1:
         raise StateFormatError(f"state field {name}: a boolean byte is neither 0 nor 1")
-    if name in NONNEGATIVE and values.size and values.min() < 0:
+    if name in NONNEGATIVE and values.size and values.min() < -ROUNDING:
         raise StateFormatError(f"state field {name} is negative ({float(values.min())!r}); it must be >= 0")
     if name in ALLOWED and not np.all(np.isin(values, ALLOWED[name])):
         raise StateFormatError(f"state field {name} is not one of {ALLOWED[name]}")

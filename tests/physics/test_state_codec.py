@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 from ringpack import PackInputs, PackSimulator, load_model
-from ringpack.state_codec import (ALLOWED, MAGIC, NONNEGATIVE, StateFormatError, frame, state_from_bytes,
+from ringpack.state_codec import (ALLOWED, MAGIC, NONNEGATIVE, ROUNDING, StateFormatError, frame, state_from_bytes,
                                   state_to_bytes, unframe)
 
 MODELS = Path(__file__).resolve().parents[2] / "models"
@@ -185,7 +185,8 @@ def test_h0_at_or_below_zero_is_accepted(stepped):
     (lambda h, b: (_set(h, "liner_h", shape=[1 << 40]), b), ("declare",)),
     (lambda h, b: (_set(h, "h0", shape=[1 << 31, 1 << 31, 1 << 31]), b), ("declare",)),
     (lambda h, b: (_set(h, "last_ring_outputs", count=1 << 60), b), ("declare",)),
-    (lambda h, b: (_set(h, "last_ring_outputs", count=1), b[:-8 * 17]), ("last_ring_outputs", "records")),
+    (lambda h, b: (_set(h, "last_ring_outputs", count=1), b[:-8 * len(_field(h, "last_ring_outputs")["columns"])]),
+     ("last_ring_outputs", "records")),
     (lambda h, b: (_set(h, "liner_h", extra="x"), b), ("liner_h",)),
     (lambda h, b: ([1, 2, 3], b), ("JSON object",)),
 ])
@@ -298,7 +299,7 @@ def _valid(sim, reference) -> None:
         else:
             assert isinstance(v, (bool, int, float)) and math.isfinite(v)
         if f.name in NONNEGATIVE:
-            assert np.all(np.asarray(v) >= 0)
+            assert np.all(np.asarray(v) >= -ROUNDING)
     assert state.direction in (-1.0, 1.0)
 
 
