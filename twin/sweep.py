@@ -6,7 +6,9 @@ is one short run of the scenario (a few cycles, no recording) in a Dask task;
 a local cluster (one single-threaded worker process per core) is started
 unless ``--scheduler ADDRESS`` names an existing ``dask.distributed``
 scheduler, whose workers must see the same scenario and FMU paths (a shared
-file system). A failed point is kept in the table with its error message.
+file system). Whatever answers at that address runs the tasks and sends back
+pickled results, so use a private network or ``tls://`` (docs/security.md).
+A failed point is kept in the table with its error message.
 
 Each point reports the per-cycle summary (see :mod:`twin.cycles`) of its last
 whole cycle. Results: ``sweep.csv`` and one heat map per metric
@@ -174,7 +176,9 @@ def add_arguments(parser):
     parser.add_argument("--fmu-dir", type=Path, default=None, help="folder with the built FMUs")
     parser.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default=None)
     parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                        help="existing dask.distributed scheduler, e.g. tcp://10.0.0.5:8786 (default: local cluster)")
+                        help="existing dask.distributed scheduler, e.g. tcp://10.0.0.5:8786 (default: local cluster); "
+                             "whatever answers there runs the tasks and returns pickled results: use tls:// or "
+                             "a private network (docs/security.md)")
     parser.add_argument("--workers", type=int, default=None, help="local cluster worker processes (default: cores)")
     parser.add_argument("--metric", action="append", default=None,
                         help=f"metric to map (repeatable; default: {', '.join(DEFAULT_METRICS)})")
