@@ -126,7 +126,6 @@ def test_a_state_of_another_pack_or_grid_is_refused(two_ring, stepped):
     sim, blob, _ = stepped
     four = PackSimulator(load_model(MODELS / "4t50mex_pack4.toml"))
     _refused(four, blob, "h0", "shape")
-    from ringpack import apply_overrides
     finer = PackSimulator(dataclasses.replace(two_ring, liner=dataclasses.replace(
         two_ring.liner, cell_size=two_ring.liner.cell_size / 2)))
     _refused(finer, blob, "liner_h")

@@ -23,6 +23,7 @@ import zstandard
 from mcap.data_stream import RecordBuilder
 from mcap.records import Channel, Chunk, Header, Message, Schema
 
+from twinfuzz import byte_mutants
 from twinrecords import record_synthetic
 from twin.cli import main
 from twin.errors import RecordingError
@@ -185,32 +186,13 @@ def test_messages_that_are_not_the_twins_json_are_a_recording_error(tmp_path):
         read_run(path).topic("/engine")
 
 
-def _mutants(data: bytes, rng, n: int):
-    for i in range(n):
-        out = bytearray(data)
-        kind = i % 4
-        if kind == 0:
-            for _ in range(int(rng.integers(1, 9))):
-                pos = int(rng.integers(len(out)))
-                out[pos] ^= 1 << int(rng.integers(8))
-        elif kind == 1:
-            out = out[:int(rng.integers(len(out)))]
-        elif kind == 2:
-            pos = int(rng.integers(len(out)))
-            out[pos:pos + 8] = struct.pack("<Q", int(rng.integers(1 << 62)))   # a length, anywhere
-        else:
-            pos = int(rng.integers(len(out)))
-            out[pos:pos + 32] = rng.bytes(32)
-        yield bytes(out)
-
-
 def test_fuzzed_recordings_replay_or_fail_in_one_line(tmp_path, capsys):
     _, path, _, _, _ = record_synthetic(tmp_path, steps=60, chunk_kib=4, background=False)
     data = path.read_bytes()
     rng = np.random.default_rng(13)
     statuses = {0: 0, 1: 0}
     target = tmp_path / "mutant.mcap"
-    for k, mutant in enumerate(_mutants(data, rng, 120)):
+    for k, mutant in enumerate(byte_mutants(data, rng, 120)):
         target.write_bytes(mutant)
         argv = ["replay", str(target)] + (["--csv", str(tmp_path / "csv")] if k % 4 == 0 else [])
         if k % 10 == 1:

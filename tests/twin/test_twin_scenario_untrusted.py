@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from twinfakes import fake_descriptions
+from twinfuzz import outcomes
 from twinscenarios import DEFAULT
 from twin.errors import ScenarioError
 from twin.scenario import MAX_SCENARIO_BYTES, load_scenario
@@ -126,25 +127,22 @@ def test_fuzzed_scenarios_load_or_name_file_and_key(tmp_path):
     descriptions = fake_descriptions(tmp_path)
     assert load_scenario(_write(tmp_path, _document(base))).name == "default"   # the emitter is faithful
     rng = np.random.default_rng(11)
-    outcomes = {"loaded": 0, "refused": 0}
+    counts = {"read": 0, "refused": 0}
     for _ in range(400):
         path = _write(tmp_path, _document(_mutant(base, rng)))
         try:
             resolve(load_scenario(path), descriptions)
-            outcomes["loaded"] += 1
+            counts["read"] += 1
         except ScenarioError as exc:
             assert str(exc).startswith(str(path)), exc
-            outcomes["refused"] += 1
+            counts["refused"] += 1
+    texts = []
     for _ in range(200):                                      # and edits of the text itself
         text = bytearray(TEXT.encode())
         for _ in range(int(rng.integers(1, 6))):
             pos = int(rng.integers(len(text)))
             text[pos:pos + 1] = bytes([int(rng.choice(list(b"\"'[]{}=#.\n\\ 0x,")))])
-        path = tmp_path / "models" / "s.toml"
-        path.write_bytes(bytes(text))
-        try:
-            load_scenario(path)
-            outcomes["loaded"] += 1
-        except ScenarioError:
-            outcomes["refused"] += 1
-    assert outcomes["refused"] > 300 and outcomes["loaded"] > 10, outcomes
+        texts.append(bytes(text))
+    edited = outcomes(tmp_path / "models" / "s.toml", texts, load_scenario, ScenarioError)
+    counts = {k: counts[k] + edited[k] for k in counts}
+    assert counts["refused"] > 300 and counts["read"] > 10, counts

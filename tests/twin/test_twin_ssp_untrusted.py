@@ -9,7 +9,6 @@ written. Seeded mutations of a genuine archive are read or refused, nothing else
 """
 from __future__ import annotations
 
-import io
 import stat
 import zipfile
 
@@ -17,6 +16,7 @@ import numpy as np
 import pytest
 
 from twinfakes import fake_descriptions
+from twinfuzz import byte_mutants, outcomes
 from twinscenarios import DEFAULT
 from twin.errors import ScenarioError
 from twin.scenario import load_scenario
@@ -124,25 +124,7 @@ def test_not_a_zip_is_a_scenario_error(tmp_path):
 
 def test_fuzzed_archives_are_read_or_refused(tmp_path, ssd):
     data = _archive(tmp_path / "twin.ssp", _genuine(ssd)).read_bytes()
-    rng = np.random.default_rng(7)
-    target = tmp_path / "mutant.ssp"
-    outcomes = {"read": 0, "refused": 0}
-    for i in range(300):
-        out = bytearray(data)
-        if i % 3 == 0:
-            for _ in range(int(rng.integers(1, 9))):
-                pos = int(rng.integers(len(out)))
-                out[pos] ^= 1 << int(rng.integers(8))
-        elif i % 3 == 1:
-            out = out[:int(rng.integers(len(out)))]
-        else:
-            pos = int(rng.integers(len(out)))
-            out[pos:pos + 4] = rng.bytes(4)
-        target.write_bytes(bytes(out))
-        try:
-            read_ssp(target)
-            outcomes["read"] += 1
-        except ScenarioError:
-            outcomes["refused"] += 1
-    assert outcomes["read"] > 10 and outcomes["refused"] > 100, outcomes
+    counts = outcomes(tmp_path / "mutant.ssp", byte_mutants(data, np.random.default_rng(7), 300), read_ssp,
+                      ScenarioError)
+    assert counts["read"] > 10 and counts["refused"] > 100, counts
     assert sorted(p.name for p in tmp_path.iterdir()) == ["mutant.ssp", "twin.ssp"]   # nothing extracted
