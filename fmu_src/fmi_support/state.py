@@ -200,8 +200,10 @@ def check_restorable(state, model_identifier: str, guid: str, variables, current
                          f"on {model_identifier} {guid}")
     _check_values(state.values, variables)
     _check_extra(state.extra, variables)
-    if state.solver is None or not state.extra["initialized"]:
+    if not state.extra["initialized"]:
         return   # (a solver built during initialisation mode is rebuilt when it ends)
+    if state.solver is None and state.extra["init_error"] is None:
+        raise StateError("FMU state: initialised without an error, but without its solver state")
     for vr, var in enumerate(variables):
         if var.causality == "parameter" and not _same(state.values[vr], current_values[vr]):
             raise StateError(f"the FMU state was taken with parameter {var.name} = "
