@@ -25,7 +25,6 @@ committed only when every ring has converged.
 """
 from __future__ import annotations
 
-import io
 import math
 from dataclasses import dataclass, fields, replace
 

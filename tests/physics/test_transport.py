@@ -5,7 +5,6 @@ Case: P3 (thesis Table 4.1), one ring, no gas load, 3 revolutions from TDC witho
 supply, as the thesis's Ch.4 runs it.
 """
 import math
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
