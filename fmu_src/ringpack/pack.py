@@ -25,7 +25,6 @@ committed only when every ring has converged.
 """
 from __future__ import annotations
 
-import io
 import math
 from dataclasses import dataclass, fields, replace
 
@@ -220,35 +219,22 @@ class PackSimulator:
         self._state = checkpoint
 
     def serialize(self) -> bytes:
-        """The state as bytes (numpy .npz, no pickle), for FMU state serialisation."""
-        s = self._state
-        buf = io.BytesIO()
-        arrays = {f.name: getattr(s, f.name) for f in fields(s) if isinstance(getattr(s, f.name), np.ndarray)}
-        scalars = np.array([float(getattr(s, f.name)) for f in fields(s)
-                            if f.name not in arrays and f.name != "last_ring_outputs"])
-        rings = (np.array([list(r) for r in s.last_ring_outputs])
-                 if s.last_ring_outputs else np.zeros((0, len(RingOutputs._fields))))
-        np.savez(buf, scalars=scalars, rings=rings, **arrays)
-        return buf.getvalue()
+        """The state as plain data (JSON header + raw arrays, :mod:`ringpack.state_codec`)."""
+        from .state_codec import state_to_bytes
+
+        return state_to_bytes(self._state)
 
     def deserialize(self, data: bytes) -> None:
-        """Restore a state written by :meth:`serialize`."""
-        try:
-            z = np.load(io.BytesIO(data), allow_pickle=False)
-            scalars = iter(z["scalars"].tolist())
-            values = {}
-            for f in fields(PackState):
-                if f.name == "last_ring_outputs":
-                    values[f.name] = tuple(RingOutputs(*map(float, row)) for row in z["rings"])
-                elif f.name in z.files:
-                    values[f.name] = z[f.name]
-                else:
-                    kind = type(getattr(self._state, f.name))
-                    values[f.name] = kind(next(scalars))
-            state = PackState(**values)
-        except Exception as exc:  # noqa: BLE001 - any corruption is reported the same way
-            raise InputError(f"cannot read serialized pack state: {exc}") from exc
-        self.set_state(state)
+        """Restore a state written by :meth:`serialize`, checked against this simulator's state.
+
+        Raises
+        ------
+        ringpack.state_codec.StateFormatError
+            (an :class:`InputError`) naming what does not match; the state is then unchanged.
+        """
+        from .state_codec import state_from_bytes
+
+        self.set_state(state_from_bytes(data, self._state))
 
     # ---------------------------------------------------------------- step
     def _check(self, inputs: PackInputs, dt: float):
