@@ -10,7 +10,8 @@ as Dask tasks on the sweep machinery of :mod:`twin.sweep` (a local cluster, or
 settings and solver source (``--fresh`` recomputes them); a failed point is
 kept with its message and retried on the next run. ``all`` also writes
 ``OUT/validation.md`` and, with ``--docs DIR``, ``DIR/validation.md`` with small
-PNGs in ``DIR/validation/``.
+PNGs in ``DIR/validation/``. ``--scheduler`` trusts whatever answers at the
+address as ``twin sweep`` does (docs/security.md, Dask sweeps).
 """
 from __future__ import annotations
 
@@ -70,13 +71,15 @@ def _source_hash() -> str:
 
 
 def _model_text(path: Path | None) -> str:
+    """The model file's text and its profile tables' (what a point's results depend on)."""
+    from ringpack.filelimits import MAX_MODEL_BYTES, MAX_PROFILE_BYTES, parse_toml, read_text
+
     if path is None:
         return ""
-    text = path.read_text(encoding="utf-8")
-    data = tomllib.loads(text)
-    for ring in data.get("ring", []):
+    text = read_text(path, MAX_MODEL_BYTES)
+    for ring in parse_toml(text, str(path)).get("ring", []):
         if "profile_file" in ring:
-            text += (path.parent / ring["profile_file"]).read_text(encoding="utf-8")
+            text += read_text(path.parent / ring["profile_file"], MAX_PROFILE_BYTES)
     return text
 
 
@@ -325,7 +328,8 @@ def add_arguments(parser):
     parser.add_argument("--quick", action="store_true", help="the coarse grids (CI)")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"output folder (default {DEFAULT_OUT})")
     parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                        help="existing dask.distributed scheduler (default: a local cluster)")
+                        help="existing dask.distributed scheduler, trusted with the tasks and their results (see "
+                             "docs/security.md; default: a local cluster)")
     parser.add_argument("--workers", type=int, default=None,
                         help="local cluster worker processes (default: cores; 0: run in this process, no cluster)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",

@@ -36,7 +36,6 @@ from __future__ import annotations
 
 import itertools
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -273,13 +272,15 @@ def load_study(name: str, quick: bool = False) -> StudySpec:
     ScenarioError
         Missing file, bad TOML, unknown or ill-typed key (names the file and key).
     """
+    from ringpack.filelimits import MAX_MODEL_BYTES, parse_toml, read_text
+
     path = study_path(name)
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        data = parse_toml(read_text(path, MAX_MODEL_BYTES), str(path))
     except FileNotFoundError:
         raise ScenarioError(f"{path}: no such study (studies: {', '.join(study_names())})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    except (OSError, ValueError) as exc:     # unreadable, not a regular file, too large, not TOML
+        raise ScenarioError(str(exc) if str(path) in str(exc) else f"{path}: {exc}") from None
     root = Table(data, path)
     stem = root.str("name")
     if stem != path.stem:

@@ -76,7 +76,8 @@ def write_validation(summaries: list[dict], out: Path, timing: dict, docs: bool 
               "a bound, or the trend sentence holds); *disagrees (…)* gives by how much and, where known, why; "
               "*shown* rows are context without a verdict. No free parameter is fitted per point.", ""]
     lines += ["How to run: `twin study list`; `twin study run NAME... [--quick] [--out DIR] [--workers N | "
-              "--scheduler ADDRESS] [--set KEY=VALUE] [--fresh]`; `twin study all --docs docs` rewrites this page. "
+              "--scheduler ADDRESS] [--set KEY=VALUE] [--fresh]` (a scheduler is trusted with the tasks: "
+              "[security.md](security.md#dask-sweeps)); `twin study all --docs docs` rewrites this page. "
               "A study file (`models/studies/NAME.toml`, layout in `twin/studies/spec.py`) names the model, the "
               "overrides, the grid, cycles and step, the metrics, the assumptions for what the source leaves unstated "
               "(each with an alternative, rerun as its sensitivity row) and the published numbers with their tag and "
