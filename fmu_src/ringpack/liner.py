@@ -9,10 +9,10 @@ volume between the liner and a named store, so nothing appears or vanishes:
 * :func:`take` — a ring's leading edge sweeping from ``y_from`` to ``y_to``
   takes up all the oil in the band (each cell loses the fraction of its
   volume lying on the swept part of what the edge had not swept yet);
-* :func:`put` — the film left behind the trailing edge, a volume spread
-  uniformly over the band the trailing edge swept (the conservative remap
-  between the ring's band and the grid); a zero-length band puts it into
-  the cell holding that point;
+* :func:`put` — the film left behind the trailing edge, a volume spread over
+  the band the trailing edge swept, linearly varying from the previous
+  deposit (the conservative remap between the ring's band and the grid); a
+  zero-length band puts it into the cell holding that point;
 * :func:`remove_band` — the initial film under a ring's footprint, which the
   ring holds as its own store;
 * :func:`inject_triangle` — a lubricator volume spread as a triangle of base
@@ -72,32 +72,6 @@ def take(h, y0, dy, y_from, y_to):
     return vol
 
 
-@njit
-def put(h, y0, dy, y_a, y_b, vol):
-    """Spread ``vol`` [m³/m] uniformly over [y_a, y_b] onto the cell films ``h``."""
-    if vol == 0.0:
-        return
-    if y_b < y_a:
-        y_a, y_b = y_b, y_a
-    n = h.shape[0]
-    if y_b - y_a <= 1e-15 * dy:
-        c, _ = _cell_range(y_a, y_a, y0, dy, n)
-        h[c] += vol / dy
-        return
-    c0, c1 = _cell_range(y_a, y_b, y0, dy, n)
-    length = y_b - y_a
-    placed = 0.0
-    for c in range(c0, c1 + 1):
-        lo = max(y_a, y0 + c * dy)
-        hi = min(y_b, y0 + (c + 1) * dy)
-        if hi > lo:
-            dv = vol * (hi - lo) / length
-            h[c] += dv / dy
-            placed += dv
-    if placed != vol:  # rounding of the overlap sum, or part of the band outside the grid
-        h[c1] += (vol - placed) / dy
-
-
 def remove_band(h, y0, dy, y_a, y_b):
     """Empty the liner over [y_a, y_b]: each cell keeps the part of its film outside the band.
 
@@ -120,29 +94,31 @@ def remove_band(h, y0, dy, y_a, y_b):
 
 
 @njit
-def put_linear(h, y0, dy, y_a, y_b, vol, slope):
-    """Spread ``vol`` [m³/m] over [y_a, y_b] as a film varying linearly along y.
+def put(h, y0, dy, y_a, y_b, vol, slope=0.0):
+    """Spread ``vol`` [m³/m] over [y_a, y_b], uniformly or as a film varying linearly along y.
 
     The film is ``vol/L + slope (y - y_mid)`` over the band of length L
     (``slope`` [m/m], limited to ``|slope| <= 2 vol/L²`` so the film stays
-    >= 0); cell integrals are exact, so the volume added is ``vol``.  With
-    ``slope`` the change of the outlet film from the previous deposit, the
-    film left behind a ring is piecewise linear along its travel instead of
-    piecewise constant per step (second order in the step).
+    >= 0); cell integrals are exact, so the volume added is ``vol``; a
+    zero-length band puts it into the cell holding that point. With ``slope``
+    the change of the outlet film from the previous deposit, the film left
+    behind a ring is piecewise linear along its travel instead of piecewise
+    constant per step (second order in the step).
     """
     if vol == 0.0:
         return
     if y_b < y_a:
         y_a, y_b = y_b, y_a
+    n = h.shape[0]
     length = y_b - y_a
-    if length <= 1e-15 * dy or slope == 0.0:
-        put(h, y0, dy, y_a, y_b, vol)
+    if length <= 1e-15 * dy:
+        c, _ = _cell_range(y_a, y_a, y0, dy, n)
+        h[c] += vol / dy
         return
     mean = vol / length
     s_max = 2.0 * mean / length
     s = min(max(slope, -s_max), s_max)
     y_mid = 0.5 * (y_a + y_b)
-    n = h.shape[0]
     c0, c1 = _cell_range(y_a, y_b, y0, dy, n)
     placed = 0.0
     for c in range(c0, c1 + 1):

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from ._jit import njit
 from .forcebalance import CONVERGED
-from .liner import put_linear, take
+from .liner import put, take
 from .ring import (O_AFRAC, O_COLLAPSED, O_H0, O_HFLOOD, O_QA, O_QB, O_REGIME, O_STARVED, REGIME_ACCUMULATING,
                    REGIME_ASPERITY, REGIME_COLLAPSED, REGIME_CONSUMING, REGIME_FLOODED, REGIME_STARVED,
                    solve_ring_kernel)
@@ -159,7 +159,7 @@ def ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths
         slope = 0.0
         if deposit[1, k] != 0.0 and y_mid != deposit[1, k] and length > 0.0:
             slope = (h_dep - deposit[0, k]) / (y_mid - deposit[1, k])
-        put_linear(liner, y0, dy, trail0, trail1, v_dep, slope)
+        put(liner, y0, dy, trail0, trail1, v_dep, slope)
         v_passed[k] += v_dep
         deposit[0, k] = h_dep
         deposit[1, k] = y_mid if length > 0.0 else 0.0
