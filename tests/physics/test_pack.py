@@ -190,3 +190,22 @@ def test_checkpoint_is_not_changed_by_later_steps(two_ring):
     assert sim.serialize() == frozen
     again = run(sim, (10 + np.arange(20)) * math.radians(0.5), OMEGA)
     assert [o.as_dict() for o in again] == [o.as_dict() for o in later]
+
+
+def test_simulate_takes_the_pressure_below_a_one_ring_pack_and_the_land_pressures(two_ring):
+    # P3's combustion case: one ring, the gas below it at 2/3 of the cylinder's (PD1 = 33 %)
+    p3 = load_model(MODELS / "large_bore_p3.toml")
+    below = lambda th: 1e5 + 0.67 * (p_cyl(th) - 1e5)  # noqa: E731
+    r = simulate(p3, 0.2, 40, pressure=p_cyl, pressure_below=below, step_deg=1.0, inject=False)
+    sim = PackSimulator(p3)
+    omega, dth = 40 * math.pi / 30, math.radians(1.0)
+    for i in range(r.time.size):
+        th = i * dth
+        out = sim.step(PackInputs(th, omega, p_cyl(th), below(th), p3.liner.T_top, p3.liner.T_bottom), dth / omega)
+    assert out.rings[0].h_min == r.ring["h_min"][-1, 0] and out.V_consumed == r.pack["V_consumed"][-1]
+    # land pressures as callables: used instead of the pressure-drop model
+    lands = simulate(two_ring, 0.1, RPM, pressure=p_cyl, land_pressures=[lambda th: 2e5], step_deg=1.0)
+    drops = simulate(two_ring, 0.1, RPM, pressure=p_cyl, step_deg=1.0)
+    assert not np.allclose(lands.ring["h_min"][:, 1], drops.ring["h_min"][:, 1])
+    with pytest.raises(InputError, match="land_pressures must be 1 callables"):
+        simulate(two_ring, 0.1, RPM, land_pressures=[2e5, 1e5])
