@@ -96,7 +96,7 @@ def write_validation(summaries: list[dict], out: Path, timing: dict, docs: bool 
             if docs and small.is_file():
                 target = out / "validation" / f"{s['name']}.png"
                 target.parent.mkdir(parents=True, exist_ok=True)
-                shutil.copyfile(small, target)
+                _small_copy(small, target)
                 lines += [f"![{spec.name}](validation/{s['name']}.png)", ""]
             elif not docs:
                 rel = Path(s["folder"].name) / report.key_figure
@@ -107,6 +107,17 @@ def write_validation(summaries: list[dict], out: Path, timing: dict, docs: bool 
     path = out / "validation.md"
     path.write_text("\n".join(lines), encoding="utf-8")
     return path
+
+
+def _small_copy(source: Path, target: Path) -> None:
+    """Copy a key figure for the docs as a 64-colour palette PNG (a third of the size, to commit)."""
+    try:
+        from PIL import Image
+    except ImportError:            # matplotlib brings Pillow; without it, copy as it is
+        shutil.copyfile(source, target)
+        return
+    with Image.open(source) as image:
+        image.convert("RGB").quantize(colors=64, method=Image.Quantize.MEDIANCUT).save(target, optimize=True)
 
 
 def _first_disagreements(s) -> str:
