@@ -196,9 +196,9 @@ class _StudyRun:
         (self.folder / "traces").mkdir(exist_ok=True)
         old = {} if fresh else {r["point_id"]: r for r in read_rows(self.folder / "points.csv")}
         todo = []
-        for task, digest in self.tasks:
-            from .studies.points import point_id
+        from .studies.points import point_id
 
+        for task, digest in self.tasks:
             pid = point_id(task.point, task.variant)
             row = old.get(pid)
             trace_ok = task.traces is None or (self.folder / "traces" / f"{pid}.npz").is_file()
@@ -218,7 +218,9 @@ class _StudyRun:
     def add(self, row: dict, traces: dict, digest: str) -> None:
         import numpy as np
 
-        row = dict(row, settings_hash=digest)
+        # a metric that does not apply to a point (NaN) is an empty cell
+        row = {k: ("" if isinstance(v, float) and math.isnan(v) else v) for k, v in row.items()}
+        row["settings_hash"] = digest
         if traces:
             np.savez_compressed(self.folder / "traces" / f"{row['point_id']}.npz", **traces)
         self.rows[row["point_id"]] = row

@@ -135,19 +135,21 @@ def report(ctx) -> Report:
     if s3:
         for key, name in (("acc_end", "acc_end_deg"), ("use_end", "use_end_deg"), ("onset", "starve_onset_deg"),
                           ("onset_tdc", "starve_tdc_deg")):
-            v[key] = Value(s3[name], f"{s3[name]:.0f}°")
-        v["onset_lag"] = Value(s3["starve_tdc_deg"] - 180.0 - s3["starve_onset_deg"],
-                               f"{s3['starve_tdc_deg'] - 180.0 - s3['starve_onset_deg']:.0f}°")
+            x = s3.get(name, math.nan)
+            v[key] = Value(x, f"{x:.0f}°")
+        lag = s3.get("starve_tdc_deg", math.nan) - 180.0 - s3.get("starve_onset_deg", math.nan)
+        v["onset_lag"] = Value(lag, f"{lag:.0f}°")
         t = _trace(ctx, s3)
         if t is not None:
             th, c = t
             humps = []
-            for lo in (s3["starve_onset_deg"], s3["starve_tdc_deg"]):
+            for lo in (s3.get("starve_onset_deg", math.nan), s3.get("starve_tdc_deg", math.nan)):
                 sel = (th > lo) & (th < lo + 40)
                 h = c["h_min"][sel]
                 humps.append(bool(h.size > 5 and _maxima(h) >= 1))
-            v["humps"] = Value(all(humps), f"after {s3['starve_onset_deg']:.0f}°: {'yes' if humps[0] else 'no'}; "
-                                           f"after {s3['starve_tdc_deg']:.0f}°: {'yes' if humps[1] else 'no'}")
+            v["humps"] = Value(all(humps), f"after {s3.get('starve_onset_deg', math.nan):.0f}°: "
+                                           f"{'yes' if humps[0] else 'no'}; after "
+                                           f"{s3.get('starve_tdc_deg', math.nan):.0f}°: {'yes' if humps[1] else 'no'}")
     if f3:
         v["inlet90"] = Value(f3["x_in90_rel"], f"{f3['x_in90_rel']:.2f}")
         v["cav90"] = Value(f3["x_cav90_rel"], f"{f3['x_cav90_rel']:.2f}")
