@@ -22,8 +22,9 @@ def step_ns_of(scenario: Scenario, values: dict) -> int:
         return run.step_ns
     omega = abs(values[str(run.crank_speed)])
     if not omega > 0.0:
-        raise ScenarioError(f"{scenario.file}: key 'run.step_deg': the crank speed after "
-                            f"initialisation is {omega} rad/s; give run.step_s for a stopped engine")
+        raise ScenarioError(f"{scenario.file}: key 'run.step_deg': {run.crank_speed} is {omega} rad/s after "
+                            f"initialisation (the engine is not turning: is its initial load 0?); a step in "
+                            f"crank degrees needs a turning engine, give run.step_s for a stopped one")
     return max(1, round(run.step_angle / omega * 1e9))
 
 
@@ -58,6 +59,14 @@ class RunClock:
             omega = abs(values[str(run.crank_speed)]) or 1e-3
             max_steps = int(20 * run.cycles * 2 * math.pi / (omega * step_ns * 1e-9)) + 100
         return cls(scenario, values[str(run.crank_angle)], step_ns, max_steps)
+
+    def expected_steps(self, values: dict) -> int:
+        """About how many steps the run takes: exact for a duration, at the initial speed for cycles."""
+        run = self.scenario.run
+        if run.duration_ns is not None:
+            return self.max_steps
+        omega = abs(values[str(run.crank_speed)])
+        return math.ceil(run.cycles * 2 * math.pi / (omega * self.step_ns * 1e-9)) if omega > 0 else self.max_steps
 
     def t_ns(self, n: int) -> int:
         return self.scenario.run.start_ns + n * self.step_ns

@@ -32,8 +32,9 @@ CYCLE_FIELDS = (
     ("speed_mean_rpm", "rpm", "mean crank speed"),
     ("E_fric", "J", "ring-pack friction energy"),
     ("P_fric_mean", "W", "mean ring-pack friction power"),
-    ("h_min", "m", "smallest minimum film of any ring"),
-    ("h_min_ring", "-", "ring with that smallest film (1 = top ring)"),
+    ("film_min", "m", "smallest film of any ring: the expected film gap ring[k].h_gap where the ring pack "
+                      "has it, else the minimum film ring[k].h_min (the /cycle channel's metadata says which)"),
+    ("film_ring", "-", "ring with that smallest film (1 = top ring)"),
     ("asperity_share", "-", "asperity share of the friction energy, sum_k |F_asp,k v| / sum_k P_fric,k"),
     ("E_shaft", "J", "shaft work of the cylinder"),
     ("V_injected", "m3", "oil injected into the ring pack"),
@@ -46,15 +47,19 @@ CYCLE_FIELDS = (
 
 _ENGINE = ("cycle", "shaft_power", "piston_velocity")
 _PACK = ("E_fric", "V_consumed", "V_drained", "V_injected", "budget_error")
-_RING = ("h_min", "F_fric_asp", "P_fric")
+_RING = ("F_fric_asp", "P_fric")
 
 
-def summary_variables(summary: SummarySpec, run: RunSpec, rings: Iterable[int]) -> list[tuple[str, VarRef]]:
-    """(scenario key, variable) pairs the per-cycle summary reads every step."""
+def summary_variables(summary: SummarySpec, run: RunSpec, rings: Iterable[int],
+                      film: str = "h_min") -> list[tuple[str, VarRef]]:
+    """(scenario key, variable) pairs the per-cycle summary reads every step.
+
+    ``film``: the ring output reported as the smallest film (``h_gap`` or ``h_min``).
+    """
     refs = [(f"summary.engine ({name})", VarRef(summary.engine, name)) for name in _ENGINE]
     refs += [(f"summary.ringpack ({name})", VarRef(summary.ringpack, name)) for name in _PACK]
     refs += [(f"summary.ringpack (ring[{k}].{name})", VarRef(summary.ringpack, f"ring[{k}].{name}"))
-             for k in rings for name in _RING]
+             for k in rings for name in (film,) + _RING]
     refs.append(("run.crank_speed", run.crank_speed))
     return refs
 
@@ -70,8 +75,8 @@ class _Acc:
     n: int = 0
     load: float = 0.0
     speed: float = 0.0
-    h_min: float = math.inf
-    h_min_ring: int = 0
+    film_min: float = math.inf
+    film_ring: int = 0
     e_asp: float = 0.0
     e_fric_rings: float = 0.0
     e_shaft: float = 0.0
@@ -98,10 +103,13 @@ class CycleObserver:
         self._rings = system.rings
         self._k = {name: str(VarRef(self._s.engine, name)) for name in _ENGINE}
         self._k.update({name: str(VarRef(self._s.ringpack, name)) for name in _PACK})
-        self._ring_keys = [(k, *(f"{self._s.ringpack}.ring[{k}].{n}" for n in _RING)) for k in self._rings]
+        self.film = system.film
+        self._ring_keys = [(k, *(f"{self._s.ringpack}.ring[{k}].{n}" for n in (system.film,) + _RING))
+                           for k in self._rings]
         self._speed = str(s.run.crank_speed)
         self._angle = str(s.run.crank_angle)
-        return [(ref, 1) for _, ref in summary_variables(self._s, s.run, self._rings)] + [(s.run.crank_angle, 1)]
+        return ([(ref, 1) for _, ref in summary_variables(self._s, s.run, self._rings, system.film)]
+                + [(s.run.crank_angle, 1)])
 
     def start(self, info: RunInfo) -> None:
         if self._s.oil_density is not None:
@@ -141,8 +149,8 @@ class CycleObserver:
         acc.budget = max(acc.budget, abs(values[k["budget_error"]]))
         for ring, kh, kasp, kp in self._ring_keys:
             hm = values[kh]
-            if hm < acc.h_min:
-                acc.h_min, acc.h_min_ring = hm, ring
+            if hm < acc.film_min:
+                acc.film_min, acc.film_ring = hm, ring
             acc.e_asp += abs(values[kasp] * v) * h
             acc.e_fric_rings += values[kp] * h
         for name in acc.last:
@@ -160,7 +168,7 @@ class CycleObserver:
             "load_mean": acc.load / acc.n,
             "speed_mean_rpm": acc.speed / acc.n * 30.0 / math.pi,
             "E_fric": d["E_fric"], "P_fric_mean": d["E_fric"] / duration if duration > 0 else math.nan,
-            "h_min": acc.h_min, "h_min_ring": acc.h_min_ring,
+            "film_min": acc.film_min, "film_ring": acc.film_ring,
             "asperity_share": acc.e_asp / acc.e_fric_rings if acc.e_fric_rings > 0 else math.nan,
             "E_shaft": acc.e_shaft,
             "V_injected": d["V_injected"], "V_consumed": d["V_consumed"], "V_drained": d["V_drained"],

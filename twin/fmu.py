@@ -156,7 +156,16 @@ class FmuInstance:
         self._call("fmi2EnterInitializationMode", self.slave.enterInitializationMode)
 
     def exit_initialization(self) -> None:
+        """``fmi2ExitInitializationMode``; an error the FMU logs there fails it, whatever status it returns.
+
+        (An FMU whose initialisation failed may return fmi2OK and refuse every
+        step after; the run must stop here, before anything is recorded.)
+        """
+        seen = len(self.messages)
         self._call("fmi2ExitInitializationMode", self.slave.exitInitializationMode)
+        errors = tuple(text for _, level, text in self.messages[seen:] if level in ("error", "fatal"))
+        if errors:
+            raise FMUError(self.name, "fmi2ExitInitializationMode", "error", self.time, errors)
 
     def do_step(self, t: float, h: float) -> None:
         self.time = t

@@ -146,7 +146,8 @@ class Master:
             step_ns = clock.step_ns
             info = RunInfo(system=self.system, start_ns=run.start_ns, step_ns=step_ns, parameters=parameters,
                            guids={k: f.guid for k, f in self.system.fmus.items()},
-                           algorithm=run.algorithm, order=tuple(run.order), pipelined=head is not None)
+                           algorithm=run.algorithm, order=tuple(run.order), pipelined=head is not None,
+                           expected_steps=clock.expected_steps(values))
             for obs in self.observers:
                 obs.start(info)
                 started.append(obs)

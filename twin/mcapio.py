@@ -9,6 +9,7 @@ valid file (plus a ``recovery`` metadata record).
 """
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -19,7 +20,7 @@ from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import CompressionType, Writer
 
 from .errors import RecordingError
-from .schemas import decode
+from .schemas import NONFINITE, decode
 
 __all__ = ["RunFile", "read_run", "recover"]
 
@@ -45,11 +46,48 @@ class RunFile:
     def topics(self) -> list[str]:
         return [c.topic for c in self.channels.values()]
 
+    @property
+    def offset_ns(self) -> int:
+        """What was added to the simulation time to form ``log_time`` (the wall-clock start, or 0). [ns]"""
+        return int(self.metadata.get("recording", {}).get("log_time_offset_ns", "0") or 0)
+
+    def _channel(self, topic: str) -> Channel | None:
+        return next((c for c in self.channels.values() if c.topic == topic), None)
+
+    def schema_name(self, topic: str) -> str:
+        """The schema name of ``topic`` ("" if it has none)."""
+        channel = self._channel(topic)
+        schema = self.schemas.get(channel.schema_id) if channel is not None else None
+        return schema.name if schema is not None else ""
+
+    def fields(self, topic: str) -> list[str]:
+        """The fields of ``topic``'s messages in the schema's order, constant fields included."""
+        channel = self._channel(topic)
+        if channel is None:
+            return []
+        names = []
+        schema = self.schemas.get(channel.schema_id)
+        if schema is not None and schema.encoding == "jsonschema":
+            names = [n for n in json.loads(schema.data).get("properties", {}) if n != NONFINITE]
+        constants = json.loads(channel.metadata.get("constants", "{}"))
+        order = json.loads(channel.metadata.get("variables", "{}"))
+        return [n for n in order if n in names or n in constants] if order else names
+
     def topic(self, topic: str) -> tuple[np.ndarray, list[dict]]:
-        """(log times [ns], decoded messages) of ``topic``, in log-time order."""
+        """(times since the run start [ns], decoded messages) of ``topic``, in log-time order.
+
+        Fields recorded once (the channel's ``constants``) are put into every message.
+        """
         ids = {cid for cid, c in self.channels.items() if c.topic == topic}
         chosen = sorted((m for m in self.messages if m.channel_id in ids), key=lambda m: (m.log_time, m.sequence))
-        return np.array([m.log_time for m in chosen], dtype=np.int64), [decode(m.data) for m in chosen]
+        channel = self._channel(topic)
+        constants = json.loads(channel.metadata.get("constants", "{}")) if channel is not None else {}
+        msgs = [decode(m.data) for m in chosen]
+        if constants:
+            for m in msgs:
+                m.update(constants)
+        times = np.array([m.log_time for m in chosen], dtype=np.int64) - self.offset_ns
+        return times, msgs
 
     def series(self, topic: str, name: str) -> tuple[np.ndarray, np.ndarray]:
         """(log times [ns], values) of field ``name`` of ``topic``; arrays come as 2-D."""
@@ -68,7 +106,7 @@ def _read_seeking(path: Path) -> RunFile:
         reader = SeekingReader(fh, validate_crcs=True)
         summary = reader.get_summary()
         if summary is None:
-            raise RecordingError("no summary section")
+            raise RecordingError("no summary section: the recording ended early, e.g. on a full disk")
         run = RunFile(path=path, complete=True, header=reader.get_header())
         run.schemas = dict(summary.schemas)
         run.channels = dict(summary.channels)

@@ -33,6 +33,7 @@ class RunInfo:
     algorithm: str
     order: tuple[str, ...]
     pipelined: bool = False   # the FMUs ahead of the last ones stepped in a second process
+    expected_steps: int | None = None   # about how many steps the run takes (at the initial speed)
 
 
 @dataclass

@@ -6,9 +6,24 @@
   ``/ringpack/pack``, ``/ringpack/ring<k>``, ``/liner/film`` decimated), the
   per-cycle summary ``/cycle`` and ``/log`` (FMU warnings and errors and the
   run outcome, as ``foxglove.Log``).
-- Metadata records ``scenario``, ``parameters``, ``fmus``, ``versions`` at
-  the start and ``outcome`` at the end; the scenario file (and any file a
-  path parameter names) as attachments.
+- A channel whose scenario entry has a ``grid`` also publishes its array as a
+  ``foxglove.Grid`` (``/liner/grid``), see :mod:`twin.foxglove`.
+- Fields that cannot change during the run (parameters, calculated
+  parameters: the liner heights of a newer RingPack) are read once, after
+  initialisation, and recorded once, in the channel's metadata
+  (``constants``); :func:`twin.mcapio.read_run` puts them back into every
+  message.
+- Metadata records ``scenario``, ``parameters``, ``fmus``, ``versions``,
+  ``recording`` (wall-clock start, what ``log_time`` counts) at the start and
+  ``outcome`` at the end; the scenario file (and any file a path parameter
+  names) as attachments.
+- ``log_time`` = simulation time since the run start [ns], or with
+  ``record.log_time = "wall"`` (``twin run --log-time wall``) that plus the
+  wall-clock time of the start (Unix epoch), so that players show dates.
+- Before the file is created, the recording's size is estimated and a run
+  whose recording cannot fit the free disk space is refused, saying how much
+  it needs; a disk that fills up anyway ends the file cleanly at its last
+  whole chunk (:mod:`twin.mcapsink`) and the run stops with a message.
 - Chunked (zstd by default). The file is written without a user-space buffer
   and each chunk is handed to the OS when it is complete (and after every
   engine cycle), so a run killed with SIGKILL leaves every finished chunk
@@ -28,21 +43,32 @@ from __future__ import annotations
 import hashlib
 import json
 import platform
+import shutil
 import sys
+import time
+from datetime import datetime, timezone
 from importlib import metadata as importlib_metadata
 from operator import itemgetter
 from pathlib import Path
 
 from .cycles import CycleObserver
 from .errors import RecordingError
-from .mcapsink import ChannelSetup, McapSink, RowLayout, SinkSetup, writer_process
+from .mcapsink import ChannelSetup, GridSetup, McapSink, RowLayout, SinkSetup, writer_process
 from .observers import Outcome, RunInfo
 from .reaper import reap, reap_later
 from .scenario import VarRef
-from .schemas import LOG_SCHEMA, channel_schema, cycle_schema
-from .system import System
+from .schemas import LOG_SCHEMA, channel_schema, cycle_schema, grid_schema
+from .system import Channel, System
 
-__all__ = ["McapRecorder", "package_versions"]
+__all__ = ["McapRecorder", "package_versions", "estimate_bytes", "COMPRESSION_FACTOR"]
+
+#: Bytes the estimate of a recording's size assumes per number in a JSON message (a double's repr
+#: with its key is ~10-30 characters), per message (MCAP record and index), and the least the
+#: compression (zstd, lz4) divides the JSON by. Measured on the default scenario: 37 bytes per
+#: message of JSON text compress 4.6x (zstd) and 3.0x (lz4); 2 keeps the estimate on the safe side.
+BYTES_PER_NUMBER = 26
+BYTES_PER_MESSAGE = 60
+COMPRESSION_FACTOR = {"zstd": 2.0, "lz4": 2.0, "none": 1.0}
 
 _LEVEL = {"ok": 2, "warning": 3, "discard": 4, "error": 4, "fatal": 5, "pending": 2}
 _PACKAGES = ("ringpack-twin", "fmpy", "pythonfmu", "mcap", "numpy", "scipy", "numba", "jsonschema",
@@ -70,6 +96,26 @@ def _sha256(path: Path) -> str:
     return h.hexdigest()
 
 
+def estimate_bytes(system: System, steps: int, cycles: float, compression: str) -> int:
+    """About how many bytes the recording of ``steps`` steps and ``cycles`` engine cycles takes.
+
+    JSON text of every channel's messages (:data:`BYTES_PER_NUMBER` per value plus
+    :data:`BYTES_PER_MESSAGE` per message; a grid: 4 bytes per cell in base64),
+    divided by :data:`COMPRESSION_FACTOR`, plus the attachments and one ``/cycle``
+    message per cycle. An estimate on the safe side, not a bound.
+    """
+    per_step = 0.0
+    for ch in system.channels:
+        numbers = sum(len(f.variables) for f in ch.fields if not f.constant)
+        size = BYTES_PER_MESSAGE + BYTES_PER_NUMBER * numbers
+        if ch.grid is not None:
+            size += BYTES_PER_MESSAGE + 400 + 4 * 4 / 3 * len(ch.field(ch.grid.field).variables)
+        per_step += size / ch.every
+    cycle = BYTES_PER_MESSAGE + 40 * 20
+    data = (per_step * steps + cycle * max(cycles, 1.0)) / COMPRESSION_FACTOR.get(compression, 1.0)
+    return int(data) + len(system.scenario.text) + 64 * 1024
+
+
 class McapRecorder:
     """Observer that records a run to ``path``.
 
@@ -85,67 +131,123 @@ class McapRecorder:
         False writes in this process.
     batch : int
         Steps sent to the writer process at once.
+    check_space : bool
+        Refuse to start when the estimated recording does not fit the free disk space.
     """
 
-    def __init__(self, path: Path, cycles: CycleObserver, background: bool = True, batch: int = 64):
+    def __init__(self, path: Path, cycles: CycleObserver, background: bool = True, batch: int = 64,
+                 check_space: bool = True):
         self.path = Path(path)
         self.cycles = cycles
         cycles.on_cycle.append(self._write_cycle)
         self.background = background
         self.batch = batch
+        self.check_space = check_space
         self.bytes_written = 0
+        self.started = False
         self._sink = None      # McapSink in this process, or
         self._conn = None      # the pipe to the writer process
         self._proc = None
         self._pending: list = []
+        self._offset = 0
 
     def wants(self, system: System):
         self.system = system
         wanted = []
         for ch in system.channels:
             for f in ch.fields:
-                wanted.extend((VarRef(ch.instance, v), ch.every) for v in f.variables)
+                if not f.constant:
+                    wanted.extend((VarRef(ch.instance, v), ch.every) for v in f.variables)
         return wanted
 
     # -- lifecycle ----------------------------------------------------------------
+    def _constants(self, ch: Channel, info: RunInfo) -> dict:
+        """The fixed fields of ``ch``, as the FMU reported them after initialisation."""
+        out = {}
+        for f in ch.fields:
+            if f.constant:
+                got = [info.parameters.get(f"{ch.instance}.{v}") for v in f.variables]
+                out[f.name] = got if f.is_array else got[0]
+        return out
+
     def _setup(self, info: RunInfo) -> SinkSetup:
         s = self.system.scenario
-        channels = []
+        channels, grids = [], []
         by_rate: dict[int, tuple[list[str], list]] = {}   # every -> (flat keys, [(channel, field slices)])
         for i, ch in enumerate(self.system.channels):
+            constants = self._constants(ch, info)
             meta = {"fmu": ch.instance, "every": str(ch.every),
                     "variables": json.dumps({f.name: list(f.variables) if f.is_array else f.variables[0]
                                              for f in ch.fields}),
                     "units": json.dumps({f.name: f.unit for f in ch.fields})}
-            channels.append(ChannelSetup(ch.topic, channel_schema(ch), meta,
-                                         tuple(f.name for f in ch.fields)))
-            keys, layout = by_rate.setdefault(ch.every, ([], []))
-            fields = []
-            for f in ch.fields:
-                fields.append((len(keys), len(f.variables) if f.is_array else -1))
-                keys.extend(f"{ch.instance}.{v}" for v in f.variables)
-            layout.append((i, tuple(fields)))
+            if constants:
+                meta["constants"] = json.dumps(constants)
+            moving = [f for f in ch.fields if not f.constant]
+            channels.append(ChannelSetup(ch.topic, channel_schema(ch), meta, tuple(f.name for f in moving)))
+            if moving:
+                keys, layout = by_rate.setdefault(ch.every, ([], []))
+                fields = []
+                for f in moving:
+                    fields.append((len(keys), len(f.variables) if f.is_array else -1))
+                    keys.extend(f"{ch.instance}.{v}" for v in f.variables)
+                layout.append((i, tuple(fields)))
+        for i, ch in enumerate(self.system.channels):
+            if ch.grid is not None and not ch.field(ch.grid.field).constant:
+                grids.append((i, ch))
+        grid_setups = []
+        for i, ch in grids:
+            positions = self._constants(ch, info).get(ch.grid.positions)
+            grid_setups.append(GridSetup(source=i, field=ch.grid.field, target=len(channels),
+                                         frame_id=ch.grid.frame_id, positions_field=ch.grid.positions,
+                                         positions=None if positions is None else tuple(positions)))
+            channels.append(ChannelSetup(ch.grid.topic, grid_schema(), {
+                "source": ch.topic, "field": ch.grid.field, "positions": ch.grid.positions,
+                "unit": ch.field(ch.grid.field).unit, "frame_id": ch.grid.frame_id}, ()))
         # per step, one C-level itemgetter call per rate picks the row the writer splits into messages
         self._rates = [(every, itemgetter(*keys) if len(keys) > 1 else (lambda v, k=keys[0]: (v[k],)))
                        for every, (keys, _) in by_rate.items()]
         rows = tuple(RowLayout(tuple(layout)) for _, layout in by_rate.values())
         self._cycle_index, self._log_index = len(channels), len(channels) + 1
-        channels.append(ChannelSetup("/cycle", cycle_schema(), {}, ()))
+        channels.append(ChannelSetup("/cycle", cycle_schema(), {"film": f"ring[k].{self.system.film}"}, ()))
         channels.append(ChannelSetup("/log", LOG_SCHEMA, {}, ()))
         return SinkSetup(path=str(self.path), chunk_bytes=s.record.chunk_bytes, compression=s.record.compression,
                          flush_each_cycle=s.record.flush_each_cycle, channels=tuple(channels), rows=rows,
-                         metadata=tuple(self._metadata(info)), attachments=tuple(self._attachments()))
+                         metadata=tuple(self._metadata(info)), attachments=tuple(self._attachments()),
+                         grids=tuple(grid_setups), log_offset_ns=self._offset)
+
+    def _check_space(self, info: RunInfo) -> None:
+        """Refuse a recording that cannot fit the free space of its disk (see :func:`estimate_bytes`)."""
+        run = self.system.scenario.run
+        if info.expected_steps is None:
+            return
+        cycles = run.cycles if run.cycles is not None else 0.0
+        need = estimate_bytes(self.system, info.expected_steps, cycles, self.system.scenario.record.compression)
+        folder = self.path.parent
+        free = shutil.disk_usage(folder).free
+        if need > free:
+            raise RecordingError(
+                f"{self.path}: the recording needs about {need / 2**20:.1f} MiB ({info.expected_steps} steps), "
+                f"but only {free / 2**20:.1f} MiB are free on {folder}; free some space, record a shorter run "
+                f"(--cycles) or fewer channels, or run with --no-record")
 
     def start(self, info: RunInfo) -> None:
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise RecordingError(f"{self.path}: cannot create its folder ({exc.strerror})") from None
         self._t0 = info.start_ns
         self._last_ns = info.start_ns
         self._flush_each_cycle = self.system.scenario.record.flush_each_cycle
+        if self.check_space:
+            self._check_space(info)
+        self._wall_ns = time.time_ns()
+        self._offset = self._wall_ns if self.system.scenario.record.log_time == "wall" else 0
         setup = self._setup(info)
         import multiprocessing
 
         if not self.background or multiprocessing.current_process().daemon:   # daemons have no children
             self._sink = McapSink(setup)
+            self.started = True
             return
 
         ctx = multiprocessing.get_context("spawn")
@@ -153,10 +255,16 @@ class McapRecorder:
         self._proc = ctx.Process(target=writer_process, args=(child, setup), name="twin-mcap-writer")
         self._proc.start()
         child.close()
-        status, detail = self._conn.recv()
+        try:
+            status, detail = self._conn.recv()
+        except (EOFError, OSError):
+            status, detail = "error", f"the writer process ended (exit status {self._proc.exitcode})"
         if status != "ready":
             self._proc.join()
-            raise RecordingError(f"{self.path}: cannot start the recording: {detail}")
+            self._conn = None
+            raise RecordingError(detail if detail.startswith(str(self.path)) else
+                                 f"{self.path}: cannot start the recording: {detail}")
+        self.started = True
 
     def _metadata(self, info: RunInfo) -> list[tuple[str, dict]]:
         s = self.system.scenario
@@ -181,6 +289,15 @@ class McapRecorder:
                          f"{name}.generation_date": f.generation_date})
         out.append(("fmus", fmus))
         out.append(("versions", package_versions()))
+        wall = datetime.fromtimestamp(self._wall_ns / 1e9, tz=timezone.utc)
+        out.append(("recording", {
+            "wall_clock_start": wall.isoformat(timespec="milliseconds").replace("+00:00", "Z"),
+            "wall_clock_start_ns": str(self._wall_ns),
+            "log_time": s.record.log_time,
+            "log_time_offset_ns": str(self._offset),
+            "log_time_meaning": ("simulation time since the run start [ns]" if self._offset == 0 else
+                                 "wall-clock start (Unix epoch) + simulation time since the run start [ns]"),
+        }))
         return out
 
     def _attachments(self) -> list[tuple[str, str, bytes]]:
@@ -195,12 +312,38 @@ class McapRecorder:
         return out
 
     # -- transport ----------------------------------------------------------------
+    def _writer_failed(self) -> None:
+        """The writer process stopped (a failed write, or it died): raise what it said."""
+        conn, self._conn = self._conn, None
+        said = None
+        try:
+            if conn.poll(10):
+                said = conn.recv()
+        except (EOFError, OSError):
+            pass
+        conn.close()
+        reap(self._proc)
+        if said is not None and said[0] == "failed":
+            raise RecordingError(said[1])
+        raise RecordingError(f"{self.path}: the MCAP writer process ended unexpectedly "
+                             f"(exit status {self._proc.exitcode}); the file may be incomplete "
+                             "(`twin replay --recover` makes it whole)")
+
     def _send(self, command: str, args) -> None:
         if self._sink is not None:
-            {"steps": self._sink.steps, "flush": lambda _: self._sink.flush(),
-             "message": lambda a: self._sink.message(*a)}[command](args)
+            try:
+                {"steps": self._sink.steps, "flush": lambda _: self._sink.flush(),
+                 "message": lambda a: self._sink.message(*a)}[command](args)
+            except RecordingError:
+                self._sink = None         # the sink has closed the file
+                raise
         elif self._conn is not None:
-            self._conn.send((command, args))
+            try:
+                if self._conn.poll():        # the writer speaks only when it has stopped
+                    self._writer_failed()
+                self._conn.send((command, args))
+            except (BrokenPipeError, ConnectionResetError, EOFError):
+                self._writer_failed()
 
     def _drain(self) -> None:
         if self._pending:
@@ -208,7 +351,7 @@ class McapRecorder:
             self._send("steps", batch)
 
     def step(self, n: int, t_ns: int, values: dict[str, float]) -> None:
-        log_ns = t_ns - self._t0
+        log_ns = t_ns - self._t0 + self._offset
         self._last_ns = t_ns
         rows = [(r, pick(values)) for r, (every, pick) in enumerate(self._rates) if n % every == 0]
         self._pending.append((n, log_ns, rows))
@@ -219,7 +362,7 @@ class McapRecorder:
         """Write one ``/log`` message (simulation time ``t_ns``)."""
         if self._sink is None and self._conn is None:
             return
-        log_ns = max(0, t_ns - self._t0)
+        log_ns = max(0, t_ns - self._t0) + self._offset
         data = {"timestamp": {"sec": log_ns // 1_000_000_000, "nsec": log_ns % 1_000_000_000},
                 "level": level, "message": message, "name": name, "file": "", "line": 0}
         self._drain()
@@ -229,7 +372,7 @@ class McapRecorder:
         if self._sink is None and self._conn is None:
             return
         self._drain()
-        self._send("message", (self._cycle_index, round(row["t_end"] * 1e9) - self._t0, row))
+        self._send("message", (self._cycle_index, round(row["t_end"] * 1e9) - self._t0 + self._offset, row))
         if self._flush_each_cycle:
             self._send("flush", None)
 
@@ -246,22 +389,30 @@ class McapRecorder:
                  (f": {outcome.message}" if outcome.message else ""))
         self._drain()
         meta = {"status": outcome.status, "message": outcome.message, "steps": str(outcome.steps),
-                "end_log_time_ns": str(outcome.end_ns - self._t0), "wall_s": repr(outcome.wall_s),
+                "end_log_time_ns": str(outcome.end_ns - self._t0 + self._offset), "wall_s": repr(outcome.wall_s),
                 "dostep_s": json.dumps(outcome.dostep_s)}
         if self._sink is not None:
             sink, self._sink = self._sink, None
             self.bytes_written = sink.finish(meta)
             return
-        conn, self._conn = self._conn, None
+        if self._conn is None:        # the writer stopped while the last messages went out (raised there)
+            return
         done = False
         try:
-            conn.send(("finish", meta))
-            status, size = conn.recv()
+            try:
+                self._conn.send(("finish", meta))
+                status, size = self._conn.recv()
+            except (BrokenPipeError, ConnectionResetError, EOFError):
+                self._writer_failed()
+            if status == "failed":
+                raise RecordingError(size)
             self.bytes_written = int(size)
             done = True
         finally:
-            conn.close()
-            if done:   # the file is complete: let the writer's interpreter shut down off the run's clock
-                reap_later(self._proc, "twin-mcap-reaper")
-            else:
-                reap(self._proc)
+            if self._conn is not None:
+                self._conn.close()
+                self._conn = None
+                if done:   # the file is complete: let the writer's interpreter shut down off the run's clock
+                    reap_later(self._proc, "twin-mcap-reaper")
+                else:
+                    reap(self._proc)

@@ -66,8 +66,12 @@ def summary_text(run: RunFile) -> str:
         lines.append(f"outcome     {outcome.get('status')}" + (f": {outcome['message']}" if outcome.get("message") else ""))
     else:
         lines.append("outcome     unknown (the run did not finish its file)")
-    last = max((m.log_time for m in run.messages), default=0)
+    last = max((m.log_time for m in run.messages), default=run.offset_ns) - run.offset_ns
     lines.append(f"simulated   {last * 1e-9:.4f} s, {len(run.messages)} messages")
+    recording = run.metadata.get("recording", {})
+    if recording:
+        lines.append(f"recorded    {recording.get('wall_clock_start', '?')} (wall clock at the start); log time = "
+                     f"{'wall clock' if run.offset_ns else 'simulation time'}")
     lines.append("")
     counts = run.counts()
     lines.append(format_table(["topic", "messages", "schema"],
@@ -89,10 +93,12 @@ def export_csv(run: RunFile, directory: str | Path) -> list[Path]:
     directory.mkdir(parents=True, exist_ok=True)
     written = []
     for topic in dict.fromkeys(run.topics()):
-        times, msgs = run.topic(topic)
-        if not msgs or topic == "/log":
+        if topic == "/log" or run.schema_name(topic) == "foxglove.Grid":   # the grid is /liner/film's array again
             continue
-        fields = list(msgs[0])
+        times, msgs = run.topic(topic)
+        if not msgs:
+            continue
+        fields = [f for f in (run.fields(topic) or list(msgs[0])) if f in msgs[0]]
         header, cols = ["time_s"], []
         for f in fields:
             if isinstance(msgs[0][f], list):

@@ -14,6 +14,7 @@ FMU as absolute paths.
 """
 from __future__ import annotations
 
+import math
 import re
 import tomllib
 from dataclasses import dataclass
@@ -23,14 +24,21 @@ from .errors import ScenarioError
 from .loadprofile import LoadProfile, parse_load
 from .tomlkeys import Table
 
-__all__ = ["VarRef", "Connection", "ChannelSpec", "FmuSpec", "RunSpec", "RecordSpec",
-           "SummarySpec", "Scenario", "load_scenario", "with_overrides", "ALGORITHMS", "LOAD_SOURCE"]
+__all__ = ["VarRef", "Connection", "GridSpec", "ChannelSpec", "FmuSpec", "RunSpec", "RecordSpec",
+           "SummarySpec", "Scenario", "load_scenario", "with_overrides", "ALGORITHMS", "LOAD_SOURCE",
+           "LOG_TIMES", "MAX_CYCLES", "MAX_DURATION_S"]
 
 #: Coupling algorithms of the master: sequential (Gauss-Seidel) or parallel (Jacobi).
 ALGORITHMS = ("gauss-seidel", "jacobi")
 #: Name of the load-profile signal as a connection source.
 LOAD_SOURCE = "load"
 COMPRESSIONS = ("zstd", "lz4", "none")
+#: What an MCAP ``log_time`` counts: simulation time since the run start, or that plus the wall-clock start.
+LOG_TIMES = ("simulation", "wall")
+#: Longest run a scenario may ask for: 1e6 engine revolutions (about 135 h of engine time at
+#: 123 rpm) or 1e6 s; beyond that a run is a mistake, not a study.
+MAX_CYCLES = 1e6
+MAX_DURATION_S = 1e6
 
 
 @dataclass(frozen=True)
@@ -54,13 +62,31 @@ class Connection:
 
 
 @dataclass(frozen=True)
+class GridSpec:
+    """An array field of a channel also published as a ``foxglove.Grid`` (an image in Foxglove's 3D panel).
+
+    One column of cells, one cell per array element, placed along the channel's
+    ``positions`` array (equally spaced, e.g. liner heights below TDC [m]),
+    deepest first, so that the top of the image is the top of the liner.
+    """
+
+    topic: str
+    field: str       # the array shown
+    positions: str   # the array of the cells' centres [m]
+    frame_id: str
+    key: str
+
+
+@dataclass(frozen=True)
 class ChannelSpec:
     """One MCAP topic (or a family ``/ringpack/ring{k}``) before expansion.
 
     ``variables`` are scalar fields; a ``{k}`` in the topic and the names runs
     over the rings the FMU has; the field name drops a leading ``name[{k}].``.
-    ``arrays`` maps a field name to a template with ``[*]`` (``liner.h[*]``),
-    recorded as one JSON array. ``every`` decimates the channel (steps).
+    ``optional`` are more scalar fields, recorded if the FMU has them (outputs a
+    newer FMU adds). ``arrays`` maps a field name to a template with ``[*]``
+    (``liner.h[*]``), recorded as one JSON array. ``every`` decimates the
+    channel (steps).
     """
 
     topic: str
@@ -69,6 +95,8 @@ class ChannelSpec:
     arrays: tuple[tuple[str, str], ...]
     every: int
     key: str
+    optional: tuple[str, ...] = ()
+    grid: GridSpec | None = None
 
 
 @dataclass(frozen=True)
@@ -79,6 +107,12 @@ class FmuSpec:
     path: Path
     parameters: tuple[tuple[str, object], ...]
     key: str
+    set_by_command: tuple[str, ...] = ()   # parameters given with --set (named so in errors)
+    path_parameters: tuple[str, ...] = ()  # string parameters given as { path = ... } (files, checked)
+
+    def parameter_key(self, name: str) -> str:
+        """Where parameter ``name`` was given: ``fmu.Engine.parameters.x`` or ``--set Engine.x``."""
+        return f"--set {self.name}.{name}" if name in self.set_by_command else f"{self.key}.parameters.{name}"
 
 
 @dataclass(frozen=True)
@@ -106,12 +140,13 @@ class RunSpec:
 
 @dataclass(frozen=True)
 class RecordSpec:
-    """MCAP output: file, chunking, compression; flush after every cycle."""
+    """MCAP output: file, chunking, compression; flush after every cycle; what ``log_time`` counts."""
 
     path: Path
     chunk_bytes: int
     compression: str
     flush_each_cycle: bool
+    log_time: str = "simulation"   # or "wall": simulation time + the wall-clock start (Unix epoch)
 
 
 @dataclass(frozen=True)
@@ -148,6 +183,22 @@ class Scenario:
         raise KeyError(name)
 
 
+def read_text_file(file: Path, what: str, error: type[Exception]) -> str:
+    """The UTF-8 text of ``file``; ``error`` naming the file if it is missing, a folder, binary or unreadable."""
+    if file.is_dir():
+        raise error(f"{file}: is a directory, not a {what}")
+    try:
+        data = file.read_bytes()
+    except OSError as exc:
+        reason = "no such file" if isinstance(exc, FileNotFoundError) else exc.strerror
+        raise error(f"{file}: cannot read {what} ({reason})") from None
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise error(f"{file}: not a text (UTF-8) {what}: byte 0x{data[exc.start]:02x} at offset "
+                    f"{exc.start}") from None
+
+
 def load_scenario(path: str | Path) -> Scenario:
     """Read and check a scenario file.
 
@@ -170,10 +221,7 @@ def load_scenario(path: str | Path) -> Scenario:
                                  parse_summary)
 
     file = Path(path)
-    try:
-        text = file.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ScenarioError(f"{file}: cannot read scenario file ({exc.strerror})") from None
+    text = read_text_file(file, "scenario file", ScenarioError)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -204,7 +252,7 @@ def load_scenario(path: str | Path) -> Scenario:
 def with_overrides(scenario: Scenario, parameters: dict[str, dict[str, object]] | None = None,
                    fmu_dir: Path | None = None, cycles: float | None = None,
                    record_path: Path | None = None, algorithm: str | None = None,
-                   pipeline: bool | None = None) -> Scenario:
+                   pipeline: bool | None = None, log_time: str | None = None) -> Scenario:
     """A copy of ``scenario`` with parameters, FMU folder, length or output replaced.
 
     Parameters
@@ -221,21 +269,37 @@ def with_overrides(scenario: Scenario, parameters: dict[str, dict[str, object]] 
         ``"gauss-seidel"`` or ``"jacobi"``.
     pipeline : bool, optional
         Whether the master may step the head FMUs in a second process.
+    log_time : str, optional
+        ``"simulation"`` or ``"wall"`` (see :class:`RecordSpec`).
+
+    Raises
+    ------
+    ScenarioError
+        An unknown instance, a non-finite parameter value, a run length that is
+        not a finite number in (0, 1e6]; the message names the option.
     """
     from dataclasses import replace
 
     fmus = []
     for spec in scenario.fmus:
+        given = (parameters or {}).get(spec.name, {})
+        for name, value in given.items():
+            if isinstance(value, float) and not math.isfinite(value):
+                raise ScenarioError(f"--set {spec.name}.{name}: must be finite, got {value!r}")
         params = dict(spec.parameters)
-        params.update((parameters or {}).get(spec.name, {}))
+        params.update(given)
         path = spec.path if fmu_dir is None else Path(fmu_dir).resolve() / spec.path.name
-        fmus.append(replace(spec, parameters=tuple(params.items()), path=path))
+        fmus.append(replace(spec, parameters=tuple(params.items()), path=path,
+                            set_by_command=tuple(dict.fromkeys(spec.set_by_command + tuple(given)))))
     unknown = set(parameters or {}) - {spec.name for spec in scenario.fmus}
     if unknown:
         raise ScenarioError(f"{scenario.file}: parameter override for unknown FMU instance "
                             f"{sorted(unknown)[0]!r}")
     run = scenario.run
     if cycles is not None:
+        if not (isinstance(cycles, (int, float)) and math.isfinite(cycles) and 0 < cycles <= MAX_CYCLES):
+            raise ScenarioError(f"--cycles: must be a finite number of engine revolutions > 0 and "
+                                f"<= {MAX_CYCLES:g}, got {cycles!r}")
         run = replace(run, cycles=float(cycles), duration_ns=None)
     if algorithm is not None:
         if algorithm not in ALGORITHMS:
@@ -244,5 +308,9 @@ def with_overrides(scenario: Scenario, parameters: dict[str, dict[str, object]] 
     if pipeline is not None:
         run = replace(run, pipeline=bool(pipeline))
     record = scenario.record if record_path is None else replace(scenario.record, path=Path(record_path))
+    if log_time is not None:
+        if log_time not in LOG_TIMES:
+            raise ScenarioError(f"--log-time: must be one of {', '.join(LOG_TIMES)}, got {log_time!r}")
+        record = replace(record, log_time=log_time)
     return replace(scenario, fmus=tuple(fmus), run=run, record=record)
 

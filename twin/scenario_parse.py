@@ -9,8 +9,8 @@ import math
 import re
 from pathlib import Path
 
-from .scenario import (ALGORITHMS, COMPRESSIONS, LOAD_SOURCE, ChannelSpec, Connection, FmuSpec, RecordSpec,
-                       RunSpec, SummarySpec, VarRef)
+from .scenario import (ALGORITHMS, COMPRESSIONS, LOAD_SOURCE, LOG_TIMES, MAX_CYCLES, MAX_DURATION_S, ChannelSpec,
+                       Connection, FmuSpec, GridSpec, RecordSpec, RunSpec, SummarySpec, VarRef)
 from .tomlkeys import Table
 
 __all__ = ["parse_fmus", "parse_run", "parse_connections", "parse_channels", "parse_record", "parse_summary"]
@@ -44,14 +44,18 @@ def parse_fmus(root: Table, base: Path) -> tuple[FmuSpec, ...]:
                                         f"other than {LOAD_SOURCE!r}")
         entry = fmu_table.table(name)
         path = (base / entry.str("file")).resolve()
-        params = []
+        params, paths = [], []
         if entry.has("parameters"):
             ptable = entry.table("parameters")
             for pname, value in ptable.data.items():
                 ptable.raw(pname)
                 if isinstance(value, dict):
                     sub = ptable.table(pname)
-                    value = str((base / sub.str("path")).resolve())
+                    given = sub.str("path")
+                    if not given.strip():
+                        raise sub.error("path", "must name a file, got an empty string")
+                    value = str((base / given).resolve())
+                    paths.append(pname)
                     sub.finish()
                 elif isinstance(value, float) and not math.isfinite(value):
                     raise ptable.error(pname, f"must be finite, got {value!r}")
@@ -60,7 +64,8 @@ def parse_fmus(root: Table, base: Path) -> tuple[FmuSpec, ...]:
                                               f"{{ path = ... }}, got {value!r}")
                 params.append((pname, value))
         entry.finish()
-        specs.append(FmuSpec(name=name, path=path, parameters=tuple(params), key=entry.path))
+        specs.append(FmuSpec(name=name, path=path, parameters=tuple(params), key=entry.path,
+                             path_parameters=tuple(paths)))
     if not specs:
         raise root.error("fmu", "must name at least one FMU ([fmu.<Instance>] with file = ...)")
     return tuple(specs)
@@ -78,9 +83,9 @@ def parse_run(root: Table, instances: set[str]) -> RunSpec:
     has_cycles, has_duration = run.has("cycles"), run.has("duration_s")
     if has_cycles == has_duration:
         raise run.error("cycles", "give exactly one of cycles (engine revolutions) or duration_s [s]")
-    cycles = run.float("cycles", minimum=0.0, exclusive_minimum=True) if has_cycles else None
+    cycles = run.float("cycles", minimum=0.0, exclusive_minimum=True, maximum=MAX_CYCLES) if has_cycles else None
     duration_ns = (_seconds_to_ns(run, "duration_s", run.float("duration_s", minimum=0.0,
-                                                               exclusive_minimum=True))
+                                                               exclusive_minimum=True, maximum=MAX_DURATION_S))
                    if has_duration else None)
     start_ns = _seconds_to_ns(run, "start_s", run.float("start_s", 0.0, minimum=0.0))
     algorithm = run.str("algorithm", "gauss-seidel", choices=ALGORITHMS)
@@ -126,6 +131,7 @@ def parse_channels(root: Table, instances: set[str]) -> tuple[ChannelSpec, ...]:
             raise entry.error("fmu", f"unknown FMU instance {instance!r} "
                                      f"(instances: {', '.join(sorted(instances))})")
         variables = entry.str_list("variables", ())
+        optional = entry.str_list("optional", ())
         arrays: tuple[tuple[str, str], ...] = ()
         if entry.has("arrays"):
             atable = entry.table("arrays")
@@ -137,15 +143,35 @@ def parse_channels(root: Table, instances: set[str]) -> tuple[ChannelSpec, ...]:
         if not variables and not arrays:
             raise entry.error("variables", "a channel needs variables or arrays")
         per_ring = "{k}" in topic
-        for name in variables + tuple(t for _, t in arrays):
+        for name in variables + optional + tuple(t for _, t in arrays):
             if ("{k}" in name) != per_ring:
                 raise entry.error("variables", f"'{{k}}' must appear in the topic and in every "
                                                f"variable or in neither, got {name!r} on {topic!r}")
         every = entry.int("every", 1, minimum=1)
+        grid = _parse_grid(entry, dict(arrays), topics) if entry.has("grid") else None
         entry.finish()
         channels.append(ChannelSpec(topic=topic, instance=instance, variables=variables,
-                                    arrays=arrays, every=every, key=entry.path))
+                                    arrays=arrays, every=every, key=entry.path, optional=optional, grid=grid))
     return tuple(channels)
+
+
+def _parse_grid(entry: Table, arrays: dict[str, str], topics: set[str]) -> GridSpec:
+    """``grid = { topic = "/liner/grid", field = "h", positions = "y" }`` of a channel with arrays."""
+    table = entry.table("grid")
+    topic = table.str("topic")
+    if not topic.startswith("/") or topic in topics:
+        raise table.error("topic", f"must start with '/' and be unique, got {topic!r}")
+    topics.add(topic)
+    names = {}
+    for key in ("field", "positions"):
+        names[key] = table.str(key)
+        if names[key] not in arrays:
+            raise table.error(key, f"must name one of the channel's arrays ({', '.join(arrays) or 'none'}), "
+                                   f"got {names[key]!r}")
+    frame_id = table.str("frame_id", "liner")
+    table.finish()
+    return GridSpec(topic=topic, field=names["field"], positions=names["positions"], frame_id=frame_id,
+                    key=table.path)
 
 
 def parse_record(root: Table, name: str) -> RecordSpec:
@@ -154,9 +180,10 @@ def parse_record(root: Table, name: str) -> RecordSpec:
     chunk_kib = record.int("chunk_kib", 1024, minimum=1, maximum=1 << 20)
     compression = record.str("compression", "zstd", choices=COMPRESSIONS)
     flush_each_cycle = record.bool("flush_each_cycle", True)
+    log_time = record.str("log_time", "simulation", choices=LOG_TIMES)
     record.finish()
     return RecordSpec(path=path, chunk_bytes=chunk_kib * 1024, compression=compression,
-                      flush_each_cycle=flush_each_cycle)
+                      flush_each_cycle=flush_each_cycle, log_time=log_time)
 
 
 def parse_summary(root: Table, instances: set[str]) -> SummarySpec:

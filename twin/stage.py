@@ -166,10 +166,10 @@ class Stage:
             self._set_inputs(name, current, current)
 
     def parameters(self) -> dict[str, object]:
-        """``{"Instance.parameter": value}`` after initialisation."""
+        """``{"Instance.parameter": value}`` after initialisation: parameters, calculated parameters, constants."""
         out = {}
         for name, inst in self.fmus.items():
-            names = [v.name for v in inst.info.parameters()]
+            names = [v.name for v in inst.info.fixed_variables()]
             for k, v in inst.get_values(names).items():
                 out[f"{name}.{k}"] = v
         return out

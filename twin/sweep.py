@@ -23,7 +23,7 @@ import numpy as np
 
 __all__ = ["parse_values", "grid", "run_point", "run_sweep", "heat_maps", "add_arguments", "run"]
 
-DEFAULT_METRICS = ("consumption", "E_fric", "h_min", "asperity_share")
+DEFAULT_METRICS = ("consumption", "E_fric", "film_min", "asperity_share")
 
 
 def parse_values(text: str) -> tuple[str, list[float]]:

@@ -10,14 +10,16 @@ key, and list what the FMU does offer.
 """
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
 
 from .errors import ScenarioError
-from .scenario import ChannelSpec, Connection, Scenario, VarRef
+from .scenario import ChannelSpec, Connection, GridSpec, Scenario, VarRef
 
-__all__ = ["Variable", "FmuInfo", "Field", "Channel", "System", "resolve", "read_fmu_info"]
+__all__ = ["Variable", "FmuInfo", "Field", "Channel", "System", "resolve", "read_fmu_info", "file_problem",
+           "array_description"]
 
 _TYPES = ("Real", "Integer", "Boolean", "String")
 
@@ -34,6 +36,16 @@ class Variable:
     unit: str
     description: str
     start: object
+    min: float | None = None
+    max: float | None = None
+
+    @property
+    def fixed(self) -> bool:
+        """Whether the value cannot change during a run (a parameter, or a constant).
+
+        The twin sets no parameter during a run, so a ``tunable`` one is fixed too.
+        """
+        return self.causality in ("parameter", "calculatedParameter") or self.variability == "constant"
 
 
 @dataclass(frozen=True)
@@ -58,6 +70,10 @@ class FmuInfo:
     def parameters(self) -> list[Variable]:
         return [v for v in self.variables.values() if v.causality == "parameter"]
 
+    def fixed_variables(self) -> list[Variable]:
+        """Parameters, calculated parameters and constants: read once, after initialisation."""
+        return [v for v in self.variables.values() if v.fixed]
+
 
 @dataclass(frozen=True)
 class Field:
@@ -69,16 +85,21 @@ class Field:
     type: str
     unit: str
     description: str
+    constant: bool = False       # every variable is fixed during the run: read once, recorded once
 
 
 @dataclass(frozen=True)
 class Channel:
-    """One expanded MCAP topic."""
+    """One expanded MCAP topic (``grid``: an array field also published as a ``foxglove.Grid``)."""
 
     topic: str
     instance: str
     fields: tuple[Field, ...]
     every: int
+    grid: GridSpec | None = None
+
+    def field(self, name: str) -> Field:
+        return next(f for f in self.fields if f.name == name)
 
 
 @dataclass(frozen=True)
@@ -90,6 +111,7 @@ class System:
     connections: tuple[Connection, ...]
     channels: tuple[Channel, ...]
     rings: tuple[int, ...]
+    film: str = "h_min"          # the ring output the per-cycle summary reports as the film: h_gap if there
 
     def variable(self, ref: VarRef) -> Variable:
         return self.fmus[ref.instance].variables[ref.variable]
@@ -116,13 +138,25 @@ def read_fmu_info(instance: str, path: Path, description=None) -> FmuInfo:
         unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None) or ""
         variables[v.name] = Variable(
             name=v.name, vr=int(v.valueReference), type=str(v.type), causality=str(v.causality),
-            variability=str(v.variability), unit=unit, description=v.description or "", start=v.start)
+            variability=str(v.variability), unit=unit, description=v.description or "", start=v.start,
+            min=_bound(v, "min"), max=_bound(v, "max"))
     return FmuInfo(instance=instance, path=Path(path), guid=description.guid,
                    model_name=description.modelName, generation_tool=description.generationTool or "",
                    generation_date=description.generationDateAndTime or "",
                    model_identifier=(description.coSimulation.modelIdentifier
                                      if description.coSimulation is not None else description.modelName),
                    variables=variables)
+
+
+def _bound(v, which: str) -> float | None:
+    """The ``min``/``max`` of a variable (its own, else its declared type's) as a float, or None."""
+    text = getattr(v, which, None)
+    if text is None and getattr(v, "declaredType", None) is not None:
+        text = getattr(v.declaredType, which, None)
+    try:
+        return None if text is None else float(text)
+    except (TypeError, ValueError):
+        return None
 
 
 def _close_names(name: str, names: list[str], limit: int = 8) -> str:
@@ -161,22 +195,81 @@ def _check_connections(scenario: Scenario, fmus: dict[str, FmuInfo]) -> None:
                                 f"but {conn.target} is {target.type}")
 
 
+def _param_error(scenario: Scenario, spec, name: str, message: str) -> ScenarioError:
+    """An error about parameter ``name`` of ``spec``, naming where it was given (file and key, or --set)."""
+    if name in spec.set_by_command:
+        return ScenarioError(f"{spec.parameter_key(name)}: {message}")
+    return ScenarioError(f"{scenario.file}: key '{spec.parameter_key(name)}': {message}")
+
+
 def _check_parameters(scenario: Scenario, fmus: dict[str, FmuInfo]) -> None:
+    """Every parameter exists, is settable, has the FMU's type and lies in the FMU's [min, max]."""
     connected = {c.target for c in scenario.connections}
     for spec in scenario.fmus:
         for name, value in spec.parameters:
-            key = f"{spec.key}.parameters.{name}"
+            key = spec.parameter_key(name)
+            if name in spec.set_by_command and name not in fmus[spec.name].variables:
+                info = fmus[spec.name]
+                names = [v.name for v in info.variables.values() if v.causality in ("parameter", "input")]
+                raise _param_error(scenario, spec, name, f"{info.path.name} has no variable {name!r} (closest "
+                                   f"parameters/inputs: {_close_names(name, names)})")
             var = _lookup(scenario, fmus, key, VarRef(spec.name, name), ("parameter", "input"))
             if VarRef(spec.name, name) in connected:
-                raise ScenarioError(f"{scenario.file}: key '{key}': {spec.name}.{name} is a connected "
-                                    "input; its value comes from the connection")
+                raise _param_error(scenario, spec, name, f"{spec.name}.{name} is a connected input; its value "
+                                   "comes from the connection")
             ok = {"Real": isinstance(value, (int, float)) and not isinstance(value, bool),
                   "Integer": isinstance(value, int) and not isinstance(value, bool),
                   "Boolean": isinstance(value, bool),
                   "String": isinstance(value, str)}.get(var.type, False)
             if not ok:
-                raise ScenarioError(f"{scenario.file}: key '{key}': {spec.name}.{name} is "
-                                    f"{var.type}, got {value!r}")
+                raise _param_error(scenario, spec, name, f"{spec.name}.{name} is {var.type}, got {value!r}")
+            if var.type in ("Real", "Integer"):
+                if not math.isfinite(value):
+                    raise _param_error(scenario, spec, name, f"{spec.name}.{name} must be finite, got {value!r}")
+                if (var.min is not None and value < var.min) or (var.max is not None and value > var.max):
+                    lo = "-inf" if var.min is None else f"{var.min:g}"
+                    hi = "inf" if var.max is None else f"{var.max:g}"
+                    raise _param_error(scenario, spec, name, f"{spec.name}.{name} = {value!r} is outside "
+                                       f"[{lo}, {hi}] {var.unit or '-'} ({fmus[spec.name].path.name}'s "
+                                       "modelDescription)")
+            if var.type == "String" and _names_a_file(name, value, spec):
+                problem = file_problem(Path(value))
+                if problem:
+                    raise _param_error(scenario, spec, name, f"{spec.name}.{name}: {value}: {problem}")
+
+
+def _names_a_file(name: str, value: str, spec) -> bool:
+    """A string parameter that names a file: ``model_file``, ``*_file``, or given as ``{ path = ... }``."""
+    return bool(value.strip()) and (name.endswith("_file") or name in spec.path_parameters)
+
+
+def file_problem(path: Path) -> str:
+    """What keeps ``path`` from being a model file the FMU can read ("" if nothing).
+
+    The twin checks the file itself (there, a regular file, not empty, UTF-8
+    TOML); the FMU checks its content (keys, ranges) when it is initialised.
+    """
+    import tomllib
+
+    if not path.exists():
+        return "no such file"
+    if path.is_dir():
+        return "is a directory, not a model file"
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        return f"cannot read it ({exc.strerror})"
+    if not data.strip():
+        return "the file is empty"
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        return f"not a text (UTF-8) file: byte 0x{data[exc.start]:02x} at offset {exc.start}"
+    try:
+        tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        return f"not valid TOML: {exc}"
+    return ""
 
 
 def _ring_indices(info: FmuInfo, template: str) -> tuple[int, ...]:
@@ -191,17 +284,40 @@ def _array_elements(info: FmuInfo, template: str) -> tuple[str, ...]:
     return tuple(name for _, name in found)
 
 
+def array_description(descriptions: list[str]) -> str:
+    """One description for the elements of an array: the element number replaced by ``j``.
+
+    ``["Height of sample 1 [m]", "Height of sample 2 [m]", ...]`` -> ``"Height of sample j [m]"``
+    (checked against the second element); else the first, as "element 1: ...".
+    """
+    first = descriptions[0]
+    if len(descriptions) == 1:
+        return first
+    pattern = r"(?<![\d.])1(?!\d)"
+    template = re.sub(pattern, "\x00", first)
+    if "\x00" in template and template.replace("\x00", "2") == descriptions[1]:
+        text, unit = re.match(r"^(.*?)((?: \[[^\]]*\])?)$", template.replace("\x00", "j")).groups()
+        return f"{text} (j = 1..{len(descriptions)}){unit}"
+    return f"element 1 of {len(descriptions)}: {first}"
+
+
 def _field(scenario: Scenario, info: FmuInfo, key: str, name: str, variables: tuple[str, ...],
            is_array: bool) -> Field:
-    var = None
+    found = []
     for vname in variables:
         var = _lookup(scenario, {info.instance: info}, key, VarRef(info.instance, vname),
                       ("output", "input", "parameter", "calculatedParameter", "local"))
         if var.type not in ("Real", "Integer", "Boolean"):
             raise ScenarioError(f"{scenario.file}: key '{key}': {info.instance}.{vname} is {var.type}; "
                                 "only numbers and booleans can be recorded")
-    return Field(name=name, variables=variables, is_array=is_array, type=var.type, unit=var.unit,
-                 description=var.description)
+        if found and (var.type, var.unit) != (found[0].type, found[0].unit):
+            raise ScenarioError(f"{scenario.file}: key '{key}': {info.instance}.{vname} is {var.type} "
+                                f"[{var.unit}] but {found[0].name} is {found[0].type} [{found[0].unit}]; "
+                                "an array needs one type and unit")
+        found.append(var)
+    description = array_description([v.description for v in found]) if is_array else found[0].description
+    return Field(name=name, variables=variables, is_array=is_array, type=found[0].type, unit=found[0].unit,
+                 description=description, constant=all(v.fixed for v in found))
 
 
 def _expand_channel(scenario: Scenario, info: FmuInfo, spec: ChannelSpec) -> list[Channel]:
@@ -215,25 +331,41 @@ def _expand_channel(scenario: Scenario, info: FmuInfo, spec: ChannelSpec) -> lis
         def sub(text: str) -> str:
             return text if k is None else text.replace("{k}", str(k))
         fields = []
-        for template in spec.variables:
+        for template in spec.variables + spec.optional:
             vname = sub(template)
+            if template in spec.optional and vname not in info.variables:
+                continue   # an output this FMU does not have (yet)
             fname = re.sub(r"^.*\[\{k\}\]\.", "", template) if k is not None else template
-            fields.append(_field(scenario, info, f"{spec.key}.variables", fname, (vname,), False))
+            where = "variables" if template in spec.variables else "optional"
+            fields.append(_field(scenario, info, f"{spec.key}.{where}", fname, (vname,), False))
         for fname, template in spec.arrays:
             elements = _array_elements(info, sub(template))
             if not elements:
                 raise ScenarioError(f"{scenario.file}: key '{spec.key}.arrays.{fname}': "
                                     f"{info.path.name} has no variables matching {sub(template)!r}")
             fields.append(_field(scenario, info, f"{spec.key}.arrays.{fname}", fname, elements, True))
+        if spec.grid is not None:
+            _check_grid(scenario, spec, {f.name: f for f in fields})
         channels.append(Channel(topic=sub(spec.topic), instance=spec.instance, fields=tuple(fields),
-                                every=spec.every))
+                                every=spec.every, grid=spec.grid))
     return channels
 
 
-def _check_summary(scenario: Scenario, fmus: dict[str, FmuInfo], rings: tuple[int, ...]) -> None:
+def _check_grid(scenario: Scenario, spec: ChannelSpec, fields: dict[str, Field]) -> None:
+    grid = spec.grid
+    shown, at = fields[grid.field], fields[grid.positions]
+    if len(shown.variables) != len(at.variables):
+        raise ScenarioError(f"{scenario.file}: key '{grid.key}.positions': {grid.positions} has "
+                            f"{len(at.variables)} elements, {grid.field} {len(shown.variables)}")
+    if at.unit not in ("m", ""):
+        raise ScenarioError(f"{scenario.file}: key '{grid.key}.positions': the cells' positions must be "
+                            f"lengths [m], {grid.positions} is [{at.unit}]")
+
+
+def _check_summary(scenario: Scenario, fmus: dict[str, FmuInfo], rings: tuple[int, ...], film: str) -> None:
     from .cycles import summary_variables
 
-    for key, ref in summary_variables(scenario.summary, scenario.run, rings):
+    for key, ref in summary_variables(scenario.summary, scenario.run, rings, film):
         _lookup(scenario, fmus, key, ref, ("output",))
     if scenario.summary.oil_density_from is not None:
         _lookup(scenario, fmus, "summary.oil_density_from", scenario.summary.oil_density_from,
@@ -278,7 +410,8 @@ def resolve(scenario: Scenario, descriptions: dict | None = None) -> System:
         channels.extend(_expand_channel(scenario, fmus[spec.instance], spec))
     rp = fmus[scenario.summary.ringpack]
     rings = _ring_indices(rp, "ring[{k}].h_min")
-    _check_summary(scenario, fmus, rings)
+    film = "h_gap" if rings and all(f"ring[{k}].h_gap" in rp.variables for k in rings) else "h_min"
+    _check_summary(scenario, fmus, rings, film)
     return System(scenario=scenario, fmus=fmus, connections=scenario.connections,
-                  channels=tuple(channels), rings=rings)
+                  channels=tuple(channels), rings=rings, film=film)
 

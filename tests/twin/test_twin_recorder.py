@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
+from foxglove_rules import problems
 from twinscenarios import DEFAULT, assert_replay_equals_memory
 from twinfakes import fake_descriptions
 from twin.cycles import CycleObserver
@@ -22,11 +23,12 @@ from twin.observers import MemoryObserver, Outcome, RunInfo
 from twin.plots import make_plots
 from twin.recorder import McapRecorder
 from twin.replay import export_csv, summary_text
-from twin.scenario import load_scenario, with_overrides
+from twin.scenario import VarRef, load_scenario, with_overrides
 from twin.system import resolve
 
 STEP_NS = 2_000_000       # 2 ms
 OMEGA = 10.0              # rad/s: one revolution in ~0.628 s = 314 steps
+STEPS_FULL = 1600          # a run whose file (~0.4 MB) does not fit the "disk" of the full-disk tests
 
 
 def _values(system, n: int) -> dict:
@@ -43,27 +45,39 @@ def _values(system, n: int) -> dict:
               "RingPack.E_fric": 100.0 * t, "RingPack.V_consumed": 1e-9 * t, "RingPack.V_drained": 2e-9 * t,
               "RingPack.V_injected": 3e-9 * t, "RingPack.budget_error": 1e-12,
               "RingPack.ring[1].x_cav": math.nan if n % 7 == 0 else 1e-3})
+    for j in range(1, 4):
+        v[f"RingPack.liner.y[{j}]"] = 0.5 + 0.25 * (j - 1)         # equally spaced liner heights [m]
     for k in system.rings:
         v[f"RingPack.ring[{k}].h_min"] = 1e-6 * (2 + math.sin(theta) + k)
+        v[f"RingPack.ring[{k}].h_gap"] = 1e-6 * (3 + math.sin(theta) + k)
+        if system.variable(VarRef("RingPack", f"ring[{k}].starved")).type == "Boolean":   # a newer FMU
+            v[f"RingPack.ring[{k}].starved"] = n % 3 == 0
+            v[f"RingPack.ring[{k}].iterations"] = n % 5
+            v[f"RingPack.ring[{k}].regime"] = n % 6
         v[f"RingPack.ring[{k}].F_fric_asp"] = 1.0
         v[f"RingPack.ring[{k}].P_fric"] = 2.0
     return v
 
 
-def _record(tmp_path, steps=800, finish=True, chunk_kib=8, background=True):
+def _record(tmp_path, steps=800, finish=True, chunk_kib=8, background=True, liner_fixed=False, newer=False,
+            log_time=None, expected_steps=None):
     scenario = load_scenario(DEFAULT)
-    scenario = with_overrides(scenario, record_path=tmp_path / "synthetic.mcap")
+    scenario = with_overrides(scenario, record_path=tmp_path / "synthetic.mcap", log_time=log_time)
     from dataclasses import replace
     scenario = replace(scenario, record=replace(scenario.record, chunk_bytes=chunk_kib * 1024))
-    system = resolve(scenario, fake_descriptions(tmp_path, rings=2, liner=3))
+    system = resolve(scenario, fake_descriptions(tmp_path, rings=2, liner=3, liner_fixed=liner_fixed, newer=newer))
     cycles = CycleObserver()
     recorder = McapRecorder(scenario.record.path, cycles, background=background)
     memory = MemoryObserver()
     observers = [cycles, recorder, memory]
     for obs in observers:
         obs.wants(system)
-    info = RunInfo(system=system, start_ns=0, step_ns=STEP_NS, parameters={"Lubricator.oil_density": 900.0},
-                   guids={}, algorithm="gauss-seidel", order=("Engine", "Lubricator", "RingPack"))
+    parameters = {"Lubricator.oil_density": 900.0}
+    if liner_fixed:
+        parameters.update({f"RingPack.liner.y[{j}]": 0.5 + 0.25 * (j - 1) for j in range(1, 4)})
+    info = RunInfo(system=system, start_ns=0, step_ns=STEP_NS, parameters=parameters,
+                   guids={}, algorithm="gauss-seidel", order=("Engine", "Lubricator", "RingPack"),
+                   expected_steps=expected_steps)
     for obs in observers:
         obs.start(info)
     for n in range(steps + 1):
@@ -76,30 +90,94 @@ def _record(tmp_path, steps=800, finish=True, chunk_kib=8, background=True):
     return system, scenario.record.path, memory, cycles, recorder
 
 
+def _strict_json(data: bytes):
+    """json.loads that refuses NaN/Infinity (what JavaScript's JSON.parse refuses)."""
+    def refuse(token):
+        raise ValueError(f"non-JSON number {token}")
+    return json.loads(data, parse_constant=refuse)
+
+
 def test_every_channel_has_its_jsonschema_and_messages_validate(tmp_path):
     system, path, _, _, _ = _record(tmp_path)
     with open(path, "rb") as fh:
         reader = make_reader(fh)
         summary = reader.get_summary()
         topics = {c.topic: c for c in summary.channels.values()}
-        expected = {c.topic for c in system.channels} | {"/cycle", "/log"}
+        expected = {c.topic for c in system.channels} | {"/liner/grid", "/cycle", "/log"}
         assert set(topics) == expected
         validators = {}
         for sid, schema in summary.schemas.items():
             assert schema.encoding == "jsonschema"
-            validators[sid] = jsonschema.Draft202012Validator(json.loads(schema.data))
-        counts = {}
+            data = json.loads(schema.data)
+            assert problems(data) == [], schema.name          # what Foxglove's/Lichtblick's parser accepts
+            validators[sid] = jsonschema.Draft202012Validator(data)
+        counts, sequences = {}, {}
         for schema, channel, message in reader.iter_messages():
             assert channel.message_encoding == "json"
-            validators[schema.id].validate(json.loads(message.data))
+            validators[schema.id].validate(_strict_json(message.data))
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            sequences.setdefault(channel.topic, []).append(message.sequence)
         meta = {m.name: m.metadata for m in reader.iter_metadata()}
         attachments = [a.name for a in reader.iter_attachments()]
     assert counts["/engine"] == 801 and counts["/liner/film"] == 161      # every 5th step
+    assert counts["/liner/grid"] == counts["/liner/film"]
     assert counts["/cycle"] == 3                                         # 2 whole revolutions + the partial last
-    assert set(meta) == {"scenario", "parameters", "fmus", "versions", "outcome"}
+    for topic, seq in sequences.items():                                 # each channel counts its messages
+        assert seq == list(range(1, len(seq) + 1)), topic
+    assert set(meta) == {"scenario", "parameters", "fmus", "versions", "recording", "outcome"}
     assert meta["outcome"]["status"] == "completed" and "fmpy" in meta["versions"]
+    assert meta["recording"]["log_time"] == "simulation" and meta["recording"]["log_time_offset_ns"] == "0"
+    assert meta["recording"]["wall_clock_start"].endswith("Z")
     assert attachments == ["scenario_default.toml"]
+
+
+def test_schemas_give_each_unit_once_and_arrays_a_generic_description(tmp_path):
+    system, path, _, _, _ = _record(tmp_path)
+    run = read_run(path)
+    schemas = {run.schema_name(c.topic): json.loads(run.schemas[c.schema_id].data) for c in run.channels.values()}
+    ring = schemas["twin.ringpack.ring"]["properties"]
+    assert ring["h_min"]["type"] == "number" and ring["h_min"]["description"].count("[m]") == 1
+    film = schemas["twin.liner.film"]["properties"]
+    assert film["h"]["description"] == "Liner oil film thickness at liner.y[j] (j = 1..3) [m]"
+    assert "sample j" in film["y"]["description"] and "sample 3" not in film["y"]["description"]
+    cycle = schemas["twin.cycle"]["properties"]
+    assert cycle["consumption"]["description"].endswith("[g/kWh]") and cycle["complete"]["type"] == "boolean"
+    for schema in schemas.values():                                     # no type arrays anywhere
+        assert all(isinstance(p.get("type", "x"), str) for p in schema["properties"].values())
+
+
+def test_foxglove_rules_reject_what_the_parser_rejects():
+    """The checker is not vacuous: the old ["number", "null"] fields fail it, and so do its other cases."""
+    ok = {"type": "object", "properties": {"a": {"type": "number"}, "b": {"type": "array", "items": {"type": "integer"}},
+                                           "c": {"type": "string", "contentEncoding": "base64"},
+                                           "d": {"oneOf": [{"const": 1}, {"const": 2}]}}}
+    assert problems(ok) == []
+    assert problems({"type": "object", "properties": {"x": {"type": ["number", "null"]}}}) == [
+        "x: unsupported type ['number', 'null']"]
+    assert problems({"type": "object", "properties": {"x": {"type": "array", "items": {"type": ["number", "null"]}}}})
+    assert problems({"type": "object", "properties": {"x": {"type": "object"}}})         # no properties
+    assert problems({"type": "object", "properties": {"x": {"type": "null"}}})
+    assert problems({"type": "object", "properties": {"x": {"oneOf": [{"const": "a"}]}}})
+
+
+def test_non_finite_values_are_left_out_and_named(tmp_path):
+    """JSON has no NaN: a NaN field is absent from the message and named in `nonfinite`; decode restores it."""
+    from twin.schemas import decode, encode
+
+    data = encode({"a": 1.5, "b": math.nan, "c": [1.0, math.inf, -2.0], "d": -math.inf, "n": 3, "f": True})
+    raw = _strict_json(data)
+    assert raw == {"a": 1.5, "n": 3, "f": True, "nonfinite": ["b=nan", "c=[1.0,inf,-2.0]", "d=-inf"]}
+    back = decode(data)
+    assert math.isnan(back["b"]) and back["c"][1] == math.inf and back["d"] == -math.inf and back["n"] == 3
+    assert encode({"a": 1.0}) == b'{"a":1.0}'                             # finite messages carry no extra field
+    system, path, _, _, _ = _record(tmp_path, steps=20)
+    with open(path, "rb") as fh:
+        for _, channel, message in make_reader(fh).iter_messages(topics=["/ringpack/ring1"]):
+            raw = _strict_json(message.data)
+            if message.sequence % 7 == 1:                                 # steps 0, 7, 14: x_cav is NaN
+                assert "x_cav" not in raw and raw["nonfinite"] == ["x_cav=nan"]
+            else:
+                assert "nonfinite" not in raw and raw["x_cav"] == 1e-3
 
 
 def test_replayed_values_equal_the_observed_ones_nan_included(tmp_path):
@@ -119,7 +197,7 @@ def test_cycle_rows_book_every_step_once(tmp_path):
     assert sum(r["V_consumed"] for r in rows) == pytest.approx(1e-9 * t_end, rel=1e-12)
     # consumption = rho V / E: 900 kg/m3 * 1e-9 m3/s / (1 MW) in g/kWh
     assert rows[1]["consumption"] == pytest.approx(900 * 1e-9 * 1e3 / (1e6 / 3.6e6), rel=1e-9)
-    assert rows[1]["h_min"] == pytest.approx(1e-6 * 2, rel=1e-3) and rows[1]["h_min_ring"] == 1
+    assert rows[1]["film_min"] == pytest.approx(1e-6 * 2, rel=1e-3) and rows[1]["film_ring"] == 1
     assert rows[1]["asperity_share"] == pytest.approx(np.mean(np.abs(np.sin(np.linspace(0, 2 * np.pi, 2000)))) / 2,
                                                       rel=1e-2)
 
@@ -206,3 +284,151 @@ def test_ring_pack_crank_angle_follows_the_coupling_order(tmp_path):
     run.metadata["scenario"]["algorithm"] = "jacobi"
     jac = ringpack_crank_angle(run, t_eng)
     np.testing.assert_allclose(jac[1:], theta[:-1] + omega[:-1] * h, rtol=0, atol=1e-12)
+
+
+def test_fixed_liner_heights_are_read_once_and_put_back_on_replay(tmp_path):
+    """A RingPack whose liner.y[j] are calculated parameters: recorded once (channel metadata), not per message."""
+    system, path, memory, _, recorder = _record(tmp_path, steps=60, liner_fixed=True)
+    film = next(c for c in system.channels if c.topic == "/liner/film")
+    assert film.field("y").constant and not film.field("h").constant
+    wanted = {str(ref) for ref, _ in recorder.wants(system)}
+    assert "RingPack.liner.y[1]" not in wanted and "RingPack.liner.h[1]" in wanted      # never read per step
+    run = read_run(path)
+    channel = next(c for c in run.channels.values() if c.topic == "/liner/film")
+    assert json.loads(channel.metadata["constants"]) == {"y": [0.5, 0.75, 1.0]}
+    schema = json.loads(run.schemas[channel.schema_id].data)
+    assert set(schema["properties"]) == {"h", "nonfinite"}
+    with open(path, "rb") as fh:
+        raw = [json.loads(m.data) for _, _, m in make_reader(fh).iter_messages(topics=["/liner/film"])]
+    assert all(set(m) == {"h"} for m in raw)
+    _, msgs = run.topic("/liner/film")
+    assert all(m["y"] == [0.5, 0.75, 1.0] for m in msgs) and run.fields("/liner/film") == ["y", "h"]
+    grid = [json.loads(m.data) for m in run.messages if run.channels[m.channel_id].topic == "/liner/grid"]
+    assert len(grid) == len(msgs) and grid[0]["cell_size"]["y"] == pytest.approx(0.25, rel=1e-12)
+
+
+def test_integer_and_boolean_outputs_are_json_integers_and_booleans(tmp_path):
+    system, path, memory, cycles, _ = _record(tmp_path, steps=60, newer=True)
+    assert system.film == "h_gap"                                # the per-cycle film is h_gap when there
+    assert cycles.rows[0]["film_min"] == pytest.approx(min(1e-6 * (3 + math.sin(OMEGA * n * STEP_NS / 1e9) + 1)
+                                                           for n in range(1, 61)), rel=1e-12)
+    run = read_run(path)
+    channel = next(c for c in run.channels.values() if c.topic == "/ringpack/ring1")
+    props = json.loads(run.schemas[channel.schema_id].data)["properties"]
+    assert (props["starved"]["type"], props["iterations"]["type"], props["regime"]["type"]) == (
+        "boolean", "integer", "integer")
+    assert props["h_gap"]["type"] == "number"
+    with open(path, "rb") as fh:
+        raw = [json.loads(m.data) for _, _, m in make_reader(fh).iter_messages(topics=["/ringpack/ring1"])]
+    assert [m["starved"] for m in raw[:4]] == [True, False, False, True]
+    assert [m["iterations"] for m in raw[:6]] == [0, 1, 2, 3, 4, 0] and isinstance(raw[1]["iterations"], int)
+    assert_replay_equals_memory(system, run, memory)
+
+
+def test_wall_log_time_starts_at_the_wall_clock_and_replays_from_zero(tmp_path):
+    import time
+
+    before = time.time_ns()
+    system, path, memory, _, _ = _record(tmp_path, steps=40, log_time="wall")
+    run = read_run(path)
+    start = int(run.metadata["recording"]["wall_clock_start_ns"])
+    assert before <= start <= time.time_ns() and run.offset_ns == start
+    assert min(m.log_time for m in run.messages) == start       # the first step is at the wall-clock start
+    times, _ = run.topic("/engine")
+    assert times[0] == 0 and times[-1] == 40 * STEP_NS          # replay counts from the run start again
+    assert_replay_equals_memory(system, run, memory)
+    with open(path, "rb") as fh:
+        logs = [json.loads(m.data) for _, _, m in make_reader(fh).iter_messages(topics=["/log"])]
+    assert logs[-1]["timestamp"]["sec"] == (start + 40 * STEP_NS) // 10**9
+
+
+def _fill_up(monkeypatch, limit: int):
+    """os.write fails with ENOSPC once the file would pass ``limit`` bytes (a disk that is full)."""
+    import errno
+    import os
+
+    import twin.mcapsink as sink
+
+    real, real_truncate = os.write, os.ftruncate
+    written = {"n": 0}
+
+    def write(fd, data):
+        room = limit - written["n"]
+        if room <= 0:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        n = real(fd, bytes(data[:room]))
+        written["n"] += n
+        return n
+
+    def truncate(fd, size):
+        written["n"] = size
+        real_truncate(fd, size)
+
+    monkeypatch.setattr(sink.os, "write", write)
+    monkeypatch.setattr(sink.os, "ftruncate", truncate)
+
+
+@pytest.mark.parametrize("room, ending", [(60_000, "closed with its outcome and a footer"),   # 578 bytes left
+                                           (200_000, "closed with a footer only")])          # 119 bytes left
+def test_a_full_disk_ends_the_file_at_its_last_whole_chunk(tmp_path, monkeypatch, room, ending):
+    """In-process writer on a 'disk' that fills up: one RecordingError, the file valid up to the last chunk."""
+    (tmp_path / "whole").mkdir()
+    _, whole, memory, _, _ = _record(tmp_path / "whole", steps=STEPS_FULL, background=False)
+    size = whole.stat().st_size
+    assert size > room
+    _fill_up(monkeypatch, room)
+    with pytest.raises(RecordingError) as info:
+        _record(tmp_path, steps=STEPS_FULL, background=False)
+    message = str(info.value)
+    assert "synthetic.mcap: the disk is full (No space left on device)" in message
+    assert "its last whole chunk" in message and ending in message and "\n" not in message
+    monkeypatch.undo()
+    path = tmp_path / "synthetic.mcap"
+    assert path.stat().st_size <= room
+    run = read_run(path)
+    assert run.complete                                          # a footer: a valid MCAP file without index
+    if "outcome" in ending:
+        assert run.metadata["outcome"]["status"] == "failed" and "No space" in run.metadata["outcome"]["message"]
+    else:
+        assert "outcome" not in run.metadata
+    held = float(message.split("t = ")[1].split(" s")[0])
+    times, msgs = run.topic("/engine")
+    assert held - 1e-9 <= times[-1] * 1e-9 <= held + 0.05 and len(msgs) > 50   # held, and at most one chunk more
+    want = memory.series("Engine.crank_angle")[1][: len(msgs)]
+    np.testing.assert_array_equal([m["crank_angle"] for m in msgs], want)   # what is there is right
+
+
+def test_a_disk_with_no_room_at_all_is_one_line_at_the_start(tmp_path):
+    """/dev/full: every write fails with ENOSPC; the recorder refuses to start, in one line, nothing left over."""
+    import os
+
+    if not os.path.exists("/dev/full"):
+        pytest.skip("no /dev/full on this system")
+    link = tmp_path / "full.mcap"
+    link.symlink_to("/dev/full")
+    scenario = with_overrides(load_scenario(DEFAULT), record_path=link)
+    system = resolve(scenario, fake_descriptions(tmp_path))
+    cycles = CycleObserver()
+    recorder = McapRecorder(link, cycles, check_space=False)
+    for obs in (cycles, recorder):
+        obs.wants(system)
+    info = RunInfo(system=system, start_ns=0, step_ns=STEP_NS, parameters={"Lubricator.oil_density": 900.0},
+                   guids={}, algorithm="gauss-seidel", order=("Engine", "Lubricator", "RingPack"))
+    cycles.start(info)
+    with pytest.raises(RecordingError, match=r"full.mcap: the disk is full \(No space left on device\)"):
+        recorder.start(info)
+    assert not recorder.started
+
+
+def test_a_recording_that_cannot_fit_is_refused_before_the_file_exists(tmp_path, monkeypatch):
+    import shutil
+    from collections import namedtuple
+
+    usage = namedtuple("usage", "total used free")
+    monkeypatch.setattr(shutil, "disk_usage", lambda _: usage(10 * 2**20, 10 * 2**20 - 2**20, 2**20))
+    with pytest.raises(RecordingError) as info:
+        _record(tmp_path, steps=10, expected_steps=10**7)
+    message = str(info.value)
+    assert "synthetic.mcap: the recording needs about" in message and "only 1.0 MiB are free" in message
+    assert "--no-record" in message and not (tmp_path / "synthetic.mcap").exists()
+    _record(tmp_path, steps=10, expected_steps=10)          # a short one fits

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
+from foxglove_rules import problems
 from twinscenarios import REPO, assert_failed_file_names, assert_replay_equals_memory, write_scenario
 from twin.cycles import CycleObserver
 from twin.errors import FMUError
@@ -57,9 +58,11 @@ def test_every_channel_is_recorded_with_its_schema(short_run):
         reader = make_reader(fh)
         summary = reader.get_summary()
         channels = {c.topic: c for c in summary.channels.values()}
-        assert set(channels) == {c.topic for c in system.channels} | {"/cycle", "/log"}
+        assert set(channels) == {c.topic for c in system.channels} | {"/liner/grid", "/cycle", "/log"}
         rings = [t for t in channels if t.startswith("/ringpack/ring")]
         assert len(rings) == len(system.rings) >= 2
+        for s in summary.schemas.values():
+            assert problems(json.loads(s.data)) == [], s.name     # Foxglove's/Lichtblick's parser takes it
         validators = {sid: jsonschema.Draft202012Validator(json.loads(s.data)) for sid, s in summary.schemas.items()}
         seen = set()
         for schema, channel, message in reader.iter_messages():
@@ -70,6 +73,7 @@ def test_every_channel_is_recorded_with_its_schema(short_run):
         counts = summary.statistics.channel_message_counts
         assert counts[channels["/engine"].id] == result.steps + 1
         assert counts[channels["/liner/film"].id] == result.steps // 5 + 1
+        assert counts[channels["/liner/grid"].id] == counts[channels["/liner/film"].id]
         meta = {m.name: m.metadata for m in reader.iter_metadata()}
         attachment = next(reader.iter_attachments())
     assert meta["outcome"]["status"] == "completed"
@@ -111,7 +115,7 @@ def test_cycle_summary_has_the_consumption(short_run):
     rows = read_run(path).topic("/cycle")[1]
     assert rows == cycles.rows
     whole = [r for r in rows if r["complete"]]
-    assert whole and all(r["consumption"] >= 0 and r["E_shaft"] > 0 and r["h_min"] > 0 for r in whole)
+    assert whole and all(r["consumption"] >= 0 and r["E_shaft"] > 0 and r["film_min"] > 0 for r in whole)
     assert rows[0]["load_mean"] == pytest.approx(0.75) and rows[-1]["load_mean"] == pytest.approx(0.5)
 
 

@@ -21,23 +21,51 @@ PACK_OUT = ["F_fric", "P_fric", "E_fric", "V_liner", "V_acc_total", "V_under_rin
 RP_IN = ["crank_angle", "crank_speed", "p_cyl", "p_scav", "T_liner_top", "T_liner_bottom", "q_inj"]
 
 
-def interfaces(rings: int = 2, liner: int = 3) -> dict[str, list[tuple[str, str, str, object]]]:
-    """{model: [(name, causality, type, start)]}."""
+def interfaces(rings: int = 2, liner: int = 3, liner_fixed: bool = False,
+               newer: bool = False) -> dict[str, list[tuple[str, str, str, object]]]:
+    """{model: [(name, causality, type, start)]}.
+
+    ``liner_fixed``: the liner heights are calculated parameters (read once), not outputs.
+    ``newer``: RingPack as issues 8/9 change it: ``ring[k].h_gap`` and an Integer ``ring[k].regime``,
+    ``starved`` Boolean and ``iterations`` Integer.
+    """
     eng = [("load", "input", "Real", 0.75)] + [(n, "output", "Real", None) for n in ENGINE_OUT]
     eng += [("initial_load", "parameter", "Real", 0.75), ("astern", "parameter", "Boolean", False)]
     lub = [(n, "input", "Real", 0.0) for n in ("crank_angle", "shaft_power", "load")]
     lub += [(n, "output", "Real", None) for n in LUB_OUT] + [("oil_density", "parameter", "Real", 930.0)]
     rp = [(n, "input", "Real", 0.0) for n in RP_IN]
-    rp += [(f"ring[{k}].{n}", "output", "Real", None) for k in range(1, rings + 1) for n in RING_OUT]
+    types = {"starved": "Boolean", "iterations": "Integer", "regime": "Integer"} if newer else {}
+    ring_out = RING_OUT + (["h_gap", "regime"] if newer else [])
+    rp += [(f"ring[{k}].{n}", "output", types.get(n, "Real"), None) for k in range(1, rings + 1) for n in ring_out]
     rp += [(n, "output", "Real", None) for n in PACK_OUT]
-    rp += [(f"liner.{a}[{j}]", "output", "Real", None) for a in ("y", "h") for j in range(1, liner + 1)]
+    rp += [(f"liner.y[{j}]", "calculatedParameter" if liner_fixed else "output", "Real", None)
+           for j in range(1, liner + 1)]
+    rp += [(f"liner.h[{j}]", "output", "Real", None) for j in range(1, liner + 1)]
     rp += [("model_file", "parameter", "String", ""), ("nx", "parameter", "Integer", 100),
            ("quill.position", "parameter", "Real", 0.2)]
     rp += [(f"ring[{k}].radius", "parameter", "Real", 0.15) for k in range(1, rings + 1)]
     return {"Engine": eng, "Lubricator": lub, "RingPack": rp}
 
 
-UNITS = {"crank_angle": "rad", "crank_speed": "rad/s", "p_cyl": "Pa", "p_scav": "Pa", "q_inj": "m3/s"}
+UNITS = {"crank_angle": "rad", "crank_speed": "rad/s", "p_cyl": "Pa", "p_scav": "Pa", "q_inj": "m3/s",
+         "h_min": "m", "h_gap": "m", "h_inlet": "m", "h_cav": "m", "h_out": "m", "x_inlet": "m", "x_cav": "m",
+         "F_fric": "N", "P_fric": "W", "E_fric": "J", "y": "m", "h": "m", "position": "1", "radius": "m"}
+RANGES = {"initial_load": (0.0, 1.1), "load": (0.0, 1.1), "nx": (10, 100000), "quill.position": (0.0, 1.0)}
+
+
+def _unit(name: str) -> str:
+    base = name.rsplit(".", 1)[-1].split("[")[0]
+    return UNITS.get(base, "")
+
+
+def _description(name: str) -> str:
+    """Like the real FMUs': the text, then the unit in brackets."""
+    unit = _unit(name) or "-"
+    if name.startswith("liner.y["):
+        return f"Height of liner sample {name[8:-1]} below TDC [{unit}]"
+    if name.startswith("liner.h["):
+        return f"Liner oil film thickness at liner.y[{name[8:-1]}] [{unit}]"
+    return f"{name.replace('_', ' ')} [{unit}]"
 
 
 def model_description_xml(model: str, variables: list[tuple[str, str, str, object]]) -> str:
@@ -49,15 +77,22 @@ def model_description_xml(model: str, variables: list[tuple[str, str, str, objec
     lines += ["  </UnitDefinitions>", "  <ModelVariables>"]
     outputs = []
     for i, (name, causality, typ, start) in enumerate(variables, start=1):
-        variability = ' variability="fixed"' if causality == "parameter" else ""
-        unit = f' unit="{UNITS[name]}"' if name in UNITS else ""
+        variability = {"parameter": ' variability="fixed"',
+                       "calculatedParameter": ' variability="fixed" initial="calculated"'}.get(causality, "")
+        if typ == "Integer" and causality == "output":
+            variability = ' variability="discrete"'
+        if typ == "Boolean" and causality == "output":
+            variability = ' variability="discrete"'
+        unit = f' unit="{_unit(name)}"' if _unit(name) and typ == "Real" else ""
+        lo, hi = RANGES.get(name, (None, None))
+        bounds = "" if lo is None else f' min="{lo}" max="{hi}"'
         if start is None:
-            body = f"<{typ}{unit}/>"
+            body = f"<{typ}{unit}{bounds}/>"
         else:
             value = str(start).lower() if typ == "Boolean" else start
-            body = f'<{typ}{unit} start="{value}"/>'
+            body = f'<{typ}{unit}{bounds} start="{value}"/>'
         lines.append(f'    <ScalarVariable name="{name}" valueReference="{i}" causality="{causality}"'
-                     f'{variability}>{body}</ScalarVariable>')
+                     f'{variability} description="{_description(name)}">{body}</ScalarVariable>')
         if causality == "output":
             outputs.append(i)
     lines += ["  </ModelVariables>", "  <ModelStructure>", "    <Outputs>"]
@@ -66,10 +101,11 @@ def model_description_xml(model: str, variables: list[tuple[str, str, str, objec
     return "\n".join(lines)
 
 
-def fake_descriptions(directory: Path, rings: int = 2, liner: int = 3) -> dict:
-    """{instance: fmpy ModelDescription} read from XML files written into ``directory``."""
+def fake_descriptions(directory: Path, rings: int = 2, liner: int = 3, liner_fixed: bool = False,
+                      newer: bool = False) -> dict:
+    """{instance: fmpy ModelDescription} read from XML files written into ``directory`` (see :func:`interfaces`)."""
     out = {}
-    for model, variables in interfaces(rings, liner).items():
+    for model, variables in interfaces(rings, liner, liner_fixed, newer).items():
         path = Path(directory) / f"{model}.xml"
         path.write_text(model_description_xml(model, variables))
         out[model] = fmpy.read_model_description(str(path))
