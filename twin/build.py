@@ -116,13 +116,35 @@ def _manifest(spec: FmuSpec, model_resource: str, model_path: Path) -> dict:
             "python_env": sys.prefix, "packages": versions}
 
 
+def _check_model(identifier: str, path: Path) -> None:
+    """Load the model file as the FMU will, so that an error names the user's file, not the build copy."""
+    if path.is_dir():
+        raise ValueError(f"{identifier}: model file {path} is a directory, not a model file")
+    if not path.is_file():
+        raise FileNotFoundError(f"{identifier}: model file {path} not found")
+    try:
+        if identifier == "RingPack":
+            from ringpack.model_io import load_model
+            load_model(path)
+        elif identifier == "Engine":
+            from enginemodel.parameters import load_engine_params
+            load_engine_params(path)
+        elif identifier == "Lubricator":
+            from enginemodel.lubricator_parameters import load_lubricator_params
+            load_lubricator_params(path)
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{identifier}: model file {path} is not a text (UTF-8) file: {exc.reason} at "
+                         f"byte {exc.start}") from None
+
+
 def build_fmu(spec: FmuSpec, out_dir: Path, model_path: Path | None = None) -> Path:
     """Build one FMU into ``out_dir``; return the path of the ``.fmu``."""
     from pythonfmu.builder import FmuBuilder
 
     model_path = Path(model_path or REPO / spec.default_model).resolve()
-    if not model_path.is_file():
-        raise FileNotFoundError(f"{spec.identifier}: model file {model_path} not found")
+    if str(FMU_SRC) not in sys.path:
+        sys.path.insert(0, str(FMU_SRC))
+    _check_model(spec.identifier, model_path)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=f"build_{spec.identifier}_") as tmp:
@@ -211,6 +233,10 @@ def build_fmus(out_dir=DEFAULT_OUT, model_path=None, engine_model=None,
         Model identifier -> FMU file.
     """
     models = {"RingPack": model_path, "Engine": engine_model, "Lubricator": lubricator_model}
+    if str(FMU_SRC) not in sys.path:
+        sys.path.insert(0, str(FMU_SRC))
+    for spec in FMUS:      # every model file first: a bad one leaves no FMU built
+        _check_model(spec.identifier, Path(models[spec.identifier] or REPO / spec.default_model).resolve())
     built = {spec.identifier: build_fmu(spec, Path(out_dir), models[spec.identifier]) for spec in FMUS}
     if smoke:
         for fmu in built.values():

@@ -6,13 +6,14 @@ Three independent checkers per FMU:
   values, causality/variability, units);
 * ``fmutool``: the checkers of fmu-manipulation-toolbox (FMI 2.0 XSD and the
   semantic rules the schema cannot express);
-* ``ringpack``: this project's own rules -- every Real has a unit that is
-  defined in ``<UnitDefinitions>``; every description ends with ``[unit]`` (the
-  Real's own unit); ``<Outputs>`` and ``<InitialUnknowns>`` list exactly the
-  outputs; start values lie inside ``min``/``max``; inputs and parameters have a
-  range (warning if not); the GUID is the one derived from the interface; the
-  FMU-state flags are set; the slave module names are unique across the FMUs;
-  the Linux binary carries the exit-crash fix (:mod:`fmi_support.binary`).
+* ``project``: this project's own rules, for each of the three FMUs -- every
+  Real has a unit that is defined in ``<UnitDefinitions>``; every description
+  ends with ``[unit]`` (the Real's own unit); ``<Outputs>`` and
+  ``<InitialUnknowns>`` list exactly the outputs; start values lie inside
+  ``min``/``max``; inputs and parameters have a range (warning if not); the
+  GUID is the one derived from the interface; the FMU-state flags are set; the
+  slave module names are unique across the FMUs; the Linux binary carries the
+  exit-crash fix (:mod:`fmi_support.binary`).
 
 Usage: ``python -m twin check [--fmus build/fmus]``; exit status 1 on any error.
 """
@@ -40,7 +41,7 @@ class Finding:
     fmu : str
         FMU file name.
     checker : str
-        ``fmpy``, ``fmutool`` or ``ringpack``.
+        ``fmpy``, ``fmutool`` or ``project``.
     severity : str
         ``error`` or ``warning``.
     message : str
@@ -98,7 +99,7 @@ def check_model_description(xml: bytes, name: str = "FMU") -> list[Finding]:
     out: list[Finding] = []
 
     def bad(message, severity="error"):
-        out.append(Finding(name, "ringpack", severity, message))
+        out.append(Finding(name, "project", severity, message))
 
     units = {u.get("name") for u in root.iterfind("UnitDefinitions/Unit")}
     cosim = root.find("CoSimulation")
@@ -146,10 +147,10 @@ def _binary(path: Path, zf: zipfile.ZipFile) -> list[Finding]:
             data = zf.read(entry)
             try:
                 if patch_export_library(data) != data:
-                    found.append(Finding(path.name, "ringpack", "error", f"{entry} lacks the exit-crash fix "
+                    found.append(Finding(path.name, "project", "error", f"{entry} lacks the exit-crash fix "
                                          f"(rebuild with twin build)"))
             except PatchError as exc:
-                found.append(Finding(path.name, "ringpack", "error", f"{entry}: {exc}"))
+                found.append(Finding(path.name, "project", "error", f"{entry}: {exc}"))
     return found
 
 
@@ -167,7 +168,7 @@ def run_checks(fmu_dir=DEFAULT_DIR) -> list[Finding]:
     """Check every ``*.fmu`` in ``fmu_dir``; also that their slave module names differ."""
     paths = sorted(Path(fmu_dir).glob("*.fmu"))
     if not paths:
-        return [Finding(str(fmu_dir), "ringpack", "error", "no .fmu files found (run twin build first)")]
+        return [Finding(str(fmu_dir), "project", "error", "no .fmu files found (run twin build first)")]
     findings: list[Finding] = []
     modules: dict[str, str] = {}
     for path in paths:
@@ -175,7 +176,7 @@ def run_checks(fmu_dir=DEFAULT_DIR) -> list[Finding]:
         with zipfile.ZipFile(path) as zf:
             module = zf.read("resources/slavemodule.txt").decode().strip()
         if module in modules:
-            findings.append(Finding(path.name, "ringpack", "error", f"slave module {module!r} is also used by "
+            findings.append(Finding(path.name, "project", "error", f"slave module {module!r} is also used by "
                                     f"{modules[module]}; one process would run only one of them"))
         modules[module] = path.name
     return findings

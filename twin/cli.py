@@ -59,26 +59,29 @@ def load_with_overrides(args, record_path: Path | None = None):
     pipeline = False if getattr(args, "single_process", False) else None
     return with_overrides(scenario, parameters=parse_sets(args.set), fmu_dir=args.fmu_dir,
                           cycles=args.cycles, algorithm=args.algorithm, record_path=record_path,
-                          pipeline=pipeline)
+                          pipeline=pipeline, log_time=getattr(args, "log_time", None))
 
 
 def _run(args) -> int:
-    from .errors import FMUError
-    from .runner import run_scenario
+    from .errors import FMUError, RecordingError, ScenarioError
+    from .runner import TwinRun, check_output
     from .table import cycle_table
 
     scenario = load_with_overrides(args, record_path=args.out)
-    path = scenario.record.path
+    record = not args.no_record
+    if record:
+        check_output(scenario.record.path, overwrite=args.force)
+    run = TwinRun(scenario, record=record, progress=not args.no_progress)
     try:
-        report = run_scenario(scenario, record=not args.no_record, progress=not args.no_progress)
-    except KeyboardInterrupt:
-        print(f"twin run: interrupted; recording finished: {path}", file=sys.stderr)
-        return 130
-    except FMUError as exc:
-        print(f"twin run: {exc}", file=sys.stderr)
-        if not args.no_record:
-            print(f"twin run: recording finished: {path}", file=sys.stderr)
-        return 1
+        report = run.run()
+    except (KeyboardInterrupt, FMUError, ScenarioError, RecordingError) as exc:
+        if run.cycles.rows:                 # what was simulated before it stopped
+            print(cycle_table(run.cycles.rows))
+        interrupted = isinstance(exc, KeyboardInterrupt)
+        print(f"twin run: {'interrupted' if interrupted else exc}", file=sys.stderr)
+        if run.recording is not None and not isinstance(exc, RecordingError):
+            print(f"twin run: recording finished: {run.recording}", file=sys.stderr)
+        return 130 if interrupted else 1
     r = report.result
     print(cycle_table(report.cycles))
     sim = r.steps * r.step_ns * 1e-9
@@ -93,7 +96,7 @@ def _run(args) -> int:
 
 def _replay(args) -> int:
     from .mcapio import read_run, recover
-    from .replay import export_csv, summary_text
+    from .replay import export_csv, summary_text, write_layout
 
     if args.recover is not None:
         run = recover(args.file, args.recover)
@@ -110,6 +113,8 @@ def _replay(args) -> int:
 
         files = make_plots(run, args.plot)
         print(f"plots: {', '.join(str(f) for f in files) or 'none (channels missing)'}")
+    if args.foxglove_layout:
+        print(f"Foxglove layout: {write_layout(run)} (Foxglove: Layouts > Import from file)")
     return 0
 
 
@@ -142,7 +147,11 @@ def build_parser() -> argparse.ArgumentParser:
                                    "record every channel to MCAP and print the per-cycle summary.")
     _scenario_args(p)
     p.add_argument("--out", type=Path, default=None, help="MCAP file (default: the scenario's, runs/<name>.mcap)")
+    p.add_argument("--force", action="store_true", help="overwrite the MCAP file if it exists (default: refuse)")
     p.add_argument("--no-record", action="store_true", help="do not write an MCAP file")
+    p.add_argument("--log-time", choices=("simulation", "wall"), default=None,
+                   help="MCAP log_time: simulation time since the start (default: the scenario's record.log_time), "
+                        "or that plus the wall-clock start, so that players show dates")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--single-process", action="store_true",
                    help="step every FMU in this process (default: the scenario's run.pipeline, on: the "
@@ -158,6 +167,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--csv", type=Path, metavar="DIR", default=None, help="write one CSV per topic into DIR")
     p.add_argument("--recover", type=Path, metavar="OUT", default=None,
                    help="rewrite the readable part of FILE into a valid MCAP file OUT")
+    p.add_argument("--foxglove-layout", action="store_true",
+                   help="write a Foxglove layout for this recording next to it (FILE.foxglove-layout.json)")
     p.set_defaults(_func=_replay)
 
     p = sub.add_parser("check", help="run the FMU compliance checks on the built FMUs",
@@ -192,17 +203,21 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         return int(args._func(args) or 0)
-    except (ScenarioError, RecordingError, FMUError, ValueError, FileNotFoundError) as exc:
+    except (ScenarioError, RecordingError, FMUError, ValueError) as exc:
         print(f"twin {args.command}: {exc}", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
-        print(f"twin {args.command}: interrupted", file=sys.stderr)
-        return 130
     except BrokenPipeError:          # `twin replay ... | head`: stop quietly
         import os
 
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
+    except OSError as exc:           # a file that cannot be read or written: name it, no traceback
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"twin {args.command}: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"twin {args.command}: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -98,7 +98,7 @@ def _split(first: str, second, direction: str, percent: float = 50.0) -> dict:
     return {"first": first, "second": second, "direction": direction, "splitPercentage": percent}
 
 
-def layout(rings: list[int], film_field: str = "h_min", grid_topic: str | None = "/liner/grid",
+def layout(rings: list[int], film_fields: tuple[str, ...] = ("h_min",), grid_topic: str | None = "/liner/grid",
            grid_range: tuple[float, float] = (0.0, 20e-6)) -> dict:
     """A Foxglove/Lichtblick layout (their "import layout" JSON) for a recording.
 
@@ -106,16 +106,17 @@ def layout(rings: list[int], film_field: str = "h_min", grid_topic: str | None =
     ----------
     rings : list of int
         The ring numbers (``/ringpack/ring<k>`` topics).
-    film_field : str
-        The ring field plotted as the film (``h_gap`` if recorded, else ``h_min``).
+    film_fields : tuple of str
+        The ring fields plotted as the film (``h_gap`` and/or ``h_min``).
     grid_topic : str or None
         The ``foxglove.Grid`` topic of the liner film, shown in a 3D panel.
     grid_range : (float, float)
         Colour-map range of the liner film. [m]
     """
-    ring = [(f"/ringpack/ring{k}.{field}", f"ring {k}") for k in rings for field in (film_field,)]
+    ring = [(f"/ringpack/ring{k}.{field}", f"ring {k}" + (f" {field}" if len(film_fields) > 1 else ""))
+            for k in rings for field in film_fields]
     panels = {
-        "Plot!films": _plot(f"Film under each ring ({film_field})", ring, "m"),
+        "Plot!films": _plot(f"Film under each ring ({', '.join(film_fields)})", ring, "m"),
         "Plot!friction": _plot("Friction force", [("/ringpack/pack.F_fric", "pack")]
                                + [(f"/ringpack/ring{k}.F_fric", f"ring {k}") for k in rings], "N"),
         "Plot!oil": _plot("Oil in the pack and leaving it",

@@ -28,7 +28,7 @@ from .scenario import VarRef
 from .stage import Stage
 from .system import System
 
-__all__ = ["split", "HeadProcess", "head_main", "BATCH"]
+__all__ = ["split", "HeadProcess", "head_main", "head_steps", "BATCH"]
 
 #: Communication points sent to the master at once.
 BATCH = 32
@@ -65,6 +65,19 @@ def _rebuild(kind: str, payload) -> BaseException:
     return RuntimeError(f"in the head process: {payload}")
 
 
+def head_steps(stage: Stage, clock: RunClock, values: dict):
+    """Step ``stage`` (the head) from ``values`` to the end of the run; yield ``(n, values at t_n)`` after each step."""
+    n = 0
+    while not clock.done(n, values):
+        t, h = clock.interval(n)
+        new = {"load": clock.load(n, values)}
+        stage.step(n, t, h, new, values)
+        n += 1
+        new["time"] = clock.t_ns(n) / 1e9
+        values = new
+        yield n, values
+
+
 def head_main(conn, system: System, names: Sequence[str], wanted: dict[int, set[VarRef]], rounds: int,
               batch: int = BATCH) -> None:
     """Child-process main: initialise the head, report, then step and stream until done or the pipe closes."""
@@ -84,16 +97,10 @@ def head_main(conn, system: System, names: Sequence[str], wanted: dict[int, set[
             return
         if conn.recv() != "go":
             return
-        n, out = 0, []
+        out = []
         try:
-            while not clock.done(n, values):
-                t, h = clock.interval(n)
-                new = {"load": clock.load(n, values)}
-                stage.step(n, t, h, new, values)
-                n += 1
-                new["time"] = clock.t_ns(n) / 1e9
+            for _, new in head_steps(stage, clock, values):
                 out.append((new, stage.new_messages()))
-                values = new
                 if len(out) >= batch:
                     conn.send(("steps", out, stage.dostep_s()))
                     out = []

@@ -50,7 +50,7 @@ from typing import Sequence
 
 from .clock import RunClock
 from .errors import FMUError
-from .headproc import HeadProcess, split
+from .headproc import HeadProcess, head_steps, split
 from .observers import Observer, Outcome, RunInfo
 from .scenario import VarRef
 from .stage import Stage
@@ -104,9 +104,7 @@ class Master:
 
     def _wanted(self) -> dict[int, set[VarRef]]:
         """``{every: variables}`` to read: the clock and the connections' sources every step, plus the observers'."""
-        run = self.scenario.run
-        wanted: dict[int, set[VarRef]] = {1: {run.crank_angle, run.crank_speed}}
-        wanted[1].update(c.source for c in self.system.connections if c.source is not None)
+        wanted = self._wanted_by(self.system.fmus)
         for obs in self.observers:
             for ref, every in obs.wants(self.system):
                 wanted.setdefault(int(every), set()).add(ref)
@@ -216,6 +214,32 @@ class Master:
             return values, clock.step_ns
         finally:
             stage.close()
+
+    def end_ns(self) -> int | None:
+        """The communication point [ns] at which the run ends, found by stepping only the FMUs that hold
+        the clock (the pipelined head: the engine and the lubricator, fast); None if the system has
+        no such part (something flows back to the clock's FMU)."""
+        parts = split(self.system)
+        if parts is None:
+            return None
+        stage = Stage(self.system, parts[0], self._wanted_by(parts[0]))
+        try:
+            stage.open()
+            values, _ = stage.initialise([{}] * len(self.scenario.fmus), {})
+            clock = RunClock.start(self.scenario, values)
+            n = 0
+            for n, _ in head_steps(stage, clock, values):
+                pass
+            return clock.t_ns(n)
+        finally:
+            stage.close()
+
+    def _wanted_by(self, names) -> dict[int, set[VarRef]]:
+        """What the FMUs ``names`` must read every step for the run to go on: the clock and the connections."""
+        run = self.scenario.run
+        refs = {run.crank_angle, run.crank_speed}
+        refs.update(c.source for c in self.system.connections if c.source is not None and c.source.instance in names)
+        return {1: refs}
 
     def _forward(self, t_ns: int, local: Stage, head: HeadProcess | None, told=(),
                  observers: Sequence[Observer] | None = None) -> None:

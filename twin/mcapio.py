@@ -20,6 +20,7 @@ from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import CompressionType, Writer
 
 from .errors import RecordingError
+from .files import atomic_output
 from .schemas import NONFINITE, decode
 
 __all__ = ["RunFile", "read_run", "recover"]
@@ -170,6 +171,8 @@ def read_run(path: str | Path) -> RunFile:
         Not an MCAP file, or not even its header is readable.
     """
     path = Path(path)
+    if path.is_dir():
+        raise RecordingError(f"{path}: is a directory, not an MCAP file")
     if not path.is_file():
         raise RecordingError(f"{path}: no such file")
     try:
@@ -187,7 +190,7 @@ def recover(source: str | Path, target: str | Path) -> RunFile:
     target = Path(target)
     if target.resolve() == Path(source).resolve():
         raise RecordingError(f"{target}: recover into a new file, not over the damaged one")
-    with open(target, "wb") as fh:
+    with atomic_output(target) as part, open(part, "wb") as fh:
         writer = Writer(fh, compression=CompressionType.ZSTD)
         writer.start(profile=run.header.profile, library=run.header.library)
         schema_map = {sid: writer.register_schema(s.name, s.encoding, s.data) for sid, s in sorted(run.schemas.items())}

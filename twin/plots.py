@@ -17,8 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
+from .files import atomic_output
 from .mcapio import RunFile
-from .replay import cycle_rows, ringpack_crank_angle
+from .replay import cycle_rows, film_field, ring_topics, ringpack_crank_angle
 
 __all__ = ["make_plots"]
 
@@ -30,14 +31,6 @@ def _pyplot():
     import matplotlib.pyplot as plt
 
     return plt
-
-
-def _ring_topics(run: RunFile) -> list[tuple[int, str]]:
-    rings = []
-    for topic in run.topics():
-        if topic.startswith("/ringpack/ring") and topic[len("/ringpack/ring"):].isdigit():
-            rings.append((int(topic[len("/ringpack/ring"):]), topic))
-    return sorted(rings)
 
 
 def _by_cycle(theta: np.ndarray) -> dict[int, np.ndarray]:
@@ -55,14 +48,17 @@ def _by_cycle(theta: np.ndarray) -> dict[int, np.ndarray]:
 
 def _save(fig, plt, path: Path) -> Path:
     """Lay out, write (PNG, 110 dpi) and close a figure; returns its path."""
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    try:
+        fig.tight_layout()
+        with atomic_output(path) as part:
+            fig.savefig(part, dpi=110, format="png")
+    finally:
+        plt.close(fig)
     return path
 
 
 def _films(run: RunFile, plt, out: Path) -> Path | None:
-    rings = _ring_topics(run)
+    rings = ring_topics(run)
     if not rings or "/engine" not in run.topics():
         return None
     n = len(rings)
@@ -93,7 +89,7 @@ def _films(run: RunFile, plt, out: Path) -> Path | None:
 
 
 def _friction(run: RunFile, plt, out: Path) -> Path | None:
-    rings = _ring_topics(run)
+    rings = ring_topics(run)
     if "/ringpack/pack" not in run.topics() or "/engine" not in run.topics():
         return None
     times, total = run.series("/ringpack/pack", "F_fric")

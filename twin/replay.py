@@ -17,10 +17,42 @@ from pathlib import Path
 
 import numpy as np
 
+from .files import atomic_output
 from .mcapio import RunFile
 from .table import cycle_table, format_table
 
-__all__ = ["summary_text", "export_csv", "ringpack_crank_angle", "cycle_rows"]
+__all__ = ["summary_text", "export_csv", "ringpack_crank_angle", "cycle_rows", "film_field", "write_layout",
+           "ring_topics"]
+
+
+def ring_topics(run: RunFile) -> list[tuple[int, str]]:
+    """``[(k, "/ringpack/ring<k>")]`` of the rings in ``run``, in ring order."""
+    rings = []
+    for topic in run.topics():
+        if topic.startswith("/ringpack/ring") and topic[len("/ringpack/ring"):].isdigit():
+            rings.append((int(topic[len("/ringpack/ring"):]), topic))
+    return sorted(rings)
+
+
+def film_field(run: RunFile, topic: str) -> str:
+    """The film a ring channel shows best: ``h_gap`` (expected gap, > 0) if recorded, else ``h_min``."""
+    return "h_gap" if "h_gap" in run.fields(topic) else "h_min"
+
+
+def write_layout(run: RunFile, path: str | Path | None = None) -> Path:
+    """Write the Foxglove layout of ``run`` (:func:`twin.foxglove.layout`) to ``path``.
+
+    Default: next to the recording, ``<name>.foxglove-layout.json``.
+    """
+    from .foxglove import layout
+
+    rings = ring_topics(run)
+    films = (film_field(run, rings[0][1]),) if rings else ("h_min",)
+    grid = next((t for t in run.topics() if run.schema_name(t) == "foxglove.Grid"), None)
+    out = Path(path) if path is not None else run.path.with_suffix(".foxglove-layout.json")
+    with atomic_output(out) as part:
+        part.write_text(json.dumps(layout([k for k, _ in rings], films, grid), indent=1) + "\n", encoding="utf-8")
+    return out
 
 
 def cycle_rows(run: RunFile) -> list[dict]:
@@ -107,7 +139,7 @@ def export_csv(run: RunFile, directory: str | Path) -> list[Path]:
                 header.append(f)
             cols.append(f)
         path = directory / (topic.strip("/").replace("/", "_") + ".csv")
-        with open(path, "w", newline="") as fh:
+        with atomic_output(path) as part, open(part, "w", newline="") as fh:
             out = csv.writer(fh)
             out.writerow(header)
             for t, m in zip(times, msgs):

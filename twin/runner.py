@@ -1,18 +1,25 @@
-"""One twin run from a scenario: resolve, observe, record, step (``twin run``, bench, sweeps)."""
+"""One twin run from a scenario: resolve, observe, record, step (``twin run``, bench, sweeps).
+
+:class:`TwinRun` keeps the per-cycle rows of a run also when it fails, so that
+the command line can show what was simulated before the error;
+:func:`run_scenario` is the one-call form.
+"""
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
 from .cycles import CycleObserver
+from .errors import RecordingError
 from .master import Master, RunResult
 from .observers import Observer, ProgressObserver
 from .recorder import McapRecorder
 from .scenario import Scenario
 from .system import System, resolve
 
-__all__ = ["RunReport", "run_scenario", "DEFAULT_SCENARIO", "REPO"]
+__all__ = ["RunReport", "TwinRun", "run_scenario", "check_output", "DEFAULT_SCENARIO", "REPO"]
 
 REPO = Path(__file__).resolve().parents[1]
 #: The scenario ``twin run`` uses without an argument.
@@ -30,16 +37,37 @@ class RunReport:
     bytes_written: int
 
 
-def run_scenario(scenario: Scenario, record: bool = True, progress: bool = False,
-                 observers: Sequence[Observer] = ()) -> RunReport:
-    """Run ``scenario``; record to ``scenario.record.path`` if ``record``.
+def check_output(path: Path, overwrite: bool) -> None:
+    """Refuse an output file that exists (unless ``overwrite``), is a folder, or cannot be created.
+
+    Raises
+    ------
+    RecordingError
+        Naming the file and what to do.
+    """
+    path = Path(path)
+    if path.is_dir():
+        raise RecordingError(f"{path}: is a directory; give an .mcap file name (--out)")
+    if path.exists() and not overwrite:
+        raise RecordingError(f"{path}: exists (an earlier run?); pass --force to overwrite it, or --out NEW.mcap")
+    folder = path.parent
+    while not folder.exists() and folder != folder.parent:    # the nearest existing folder must take new files
+        folder = folder.parent
+    if not folder.is_dir():
+        raise RecordingError(f"{path}: cannot create it: {folder} is not a folder")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise RecordingError(f"{path}: cannot create it: {folder} is not writable")
+
+
+class TwinRun:
+    """A scenario made ready to run: resolved against its FMUs, observers chosen.
 
     Parameters
     ----------
     scenario : Scenario
         A loaded scenario (see :func:`twin.scenario.load_scenario`).
     record : bool
-        Write the MCAP file.
+        Write the MCAP file ``scenario.record.path``.
     progress : bool
         Show a tqdm progress bar on stderr.
     observers : sequence of Observer
@@ -47,20 +75,43 @@ def run_scenario(scenario: Scenario, record: bool = True, progress: bool = False
 
     Raises
     ------
-    ScenarioError, FMUError, KeyboardInterrupt
-        After the recording has been finished.
+    ScenarioError
+        The scenario does not fit its FMUs (from :func:`twin.system.resolve`).
     """
-    system = resolve(scenario)
-    cycles = CycleObserver()
-    chain: list[Observer] = [cycles]
-    recorder = None
-    if record:
-        recorder = McapRecorder(scenario.record.path, cycles)
-        chain.append(recorder)
-    chain.extend(observers)
-    if progress:
-        chain.append(ProgressObserver())
-    result = Master(system, chain).run()
-    return RunReport(system=system, result=result, cycles=list(cycles.rows),
-                     path=recorder.path if recorder else None,
-                     bytes_written=recorder.bytes_written if recorder else 0)
+
+    def __init__(self, scenario: Scenario, record: bool = True, progress: bool = False,
+                 observers: Sequence[Observer] = ()):
+        self.system = resolve(scenario)
+        self.cycles = CycleObserver()
+        chain: list[Observer] = [self.cycles]
+        self.recorder = McapRecorder(scenario.record.path, self.cycles) if record else None
+        if self.recorder is not None:
+            chain.append(self.recorder)
+        chain.extend(observers)
+        if progress:
+            chain.append(ProgressObserver())
+        self._chain = chain
+
+    @property
+    def recording(self) -> Path | None:
+        """The MCAP file, once the recording has started (None before, or without recording)."""
+        return self.recorder.path if self.recorder is not None and self.recorder.started else None
+
+    def run(self) -> RunReport:
+        """Step the run to its end.
+
+        Raises
+        ------
+        FMUError, ScenarioError, RecordingError, KeyboardInterrupt
+            After the recording has been finished; :attr:`cycles` keeps the rows so far.
+        """
+        result = Master(self.system, self._chain).run()
+        r = self.recorder
+        return RunReport(system=self.system, result=result, cycles=list(self.cycles.rows),
+                         path=r.path if r else None, bytes_written=r.bytes_written if r else 0)
+
+
+def run_scenario(scenario: Scenario, record: bool = True, progress: bool = False,
+                 observers: Sequence[Observer] = ()) -> RunReport:
+    """Run ``scenario``; record to ``scenario.record.path`` if ``record`` (see :class:`TwinRun`)."""
+    return TwinRun(scenario, record=record, progress=progress, observers=observers).run()

@@ -107,12 +107,15 @@ class FmuSpec:
     path: Path
     parameters: tuple[tuple[str, object], ...]
     key: str
-    set_by_command: tuple[str, ...] = ()   # parameters given with --set (named so in errors)
+    set_by_command: tuple[str, ...] = ()   # parameters given on the command line (named so in errors)
     path_parameters: tuple[str, ...] = ()  # string parameters given as { path = ... } (files, checked)
+    option: str = "--set"                  # the command-line option that gave them (--set, --param)
 
     def parameter_key(self, name: str) -> str:
         """Where parameter ``name`` was given: ``fmu.Engine.parameters.x`` or ``--set Engine.x``."""
-        return f"--set {self.name}.{name}" if name in self.set_by_command else f"{self.key}.parameters.{name}"
+        if name in self.set_by_command:
+            return f"{self.option} {self.name}.{name}"
+        return f"{self.key}.parameters.{name}"
 
 
 @dataclass(frozen=True)
@@ -252,7 +255,7 @@ def load_scenario(path: str | Path) -> Scenario:
 def with_overrides(scenario: Scenario, parameters: dict[str, dict[str, object]] | None = None,
                    fmu_dir: Path | None = None, cycles: float | None = None,
                    record_path: Path | None = None, algorithm: str | None = None,
-                   pipeline: bool | None = None, log_time: str | None = None) -> Scenario:
+                   pipeline: bool | None = None, log_time: str | None = None, option: str = "--set") -> Scenario:
     """A copy of ``scenario`` with parameters, FMU folder, length or output replaced.
 
     Parameters
@@ -271,6 +274,8 @@ def with_overrides(scenario: Scenario, parameters: dict[str, dict[str, object]] 
         Whether the master may step the head FMUs in a second process.
     log_time : str, optional
         ``"simulation"`` or ``"wall"`` (see :class:`RecordSpec`).
+    option : str
+        The command-line option that gave ``parameters`` (named in errors).
 
     Raises
     ------
@@ -285,11 +290,11 @@ def with_overrides(scenario: Scenario, parameters: dict[str, dict[str, object]] 
         given = (parameters or {}).get(spec.name, {})
         for name, value in given.items():
             if isinstance(value, float) and not math.isfinite(value):
-                raise ScenarioError(f"--set {spec.name}.{name}: must be finite, got {value!r}")
+                raise ScenarioError(f"{option} {spec.name}.{name}: must be finite, got {value!r}")
         params = dict(spec.parameters)
         params.update(given)
         path = spec.path if fmu_dir is None else Path(fmu_dir).resolve() / spec.path.name
-        fmus.append(replace(spec, parameters=tuple(params.items()), path=path,
+        fmus.append(replace(spec, parameters=tuple(params.items()), path=path, option=option if given else spec.option,
                             set_by_command=tuple(dict.fromkeys(spec.set_by_command + tuple(given)))))
     unknown = set(parameters or {}) - {spec.name for spec in scenario.fmus}
     if unknown:

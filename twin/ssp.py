@@ -25,6 +25,7 @@ from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 from .errors import ScenarioError
+from .files import atomic_output
 from .scenario import LOAD_SOURCE
 from .system import System
 
@@ -148,7 +149,7 @@ def write_ssp(system: System, out: str | Path, step_ns: int, stop_s: float | Non
     """Write the SSP archive ``out`` (a zip: SystemStructure.ssd + resources/*.fmu)."""
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    with zipfile.ZipFile(out, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+    with atomic_output(out) as part, zipfile.ZipFile(part, "w", compression=zipfile.ZIP_DEFLATED) as zf:
         zf.writestr("SystemStructure.ssd", ssd_xml(system, step_ns, stop_s))
         for spec in system.scenario.fmus:
             zf.write(system.fmus[spec.name].path, f"resources/{spec.name}.fmu")
@@ -221,11 +222,15 @@ def run(args) -> int:
 
     scenario = load_with_overrides(args)
     system = resolve(scenario)
-    values, step_ns = Master(system).initial_state()
-    omega0 = values[str(scenario.run.crank_speed)]
-    if scenario.run.duration_ns is not None:
+    master = Master(system)
+    values, step_ns = master.initial_state()
+    end_ns = master.end_ns()    # the engine alone, stepped to the end: the run's exact length
+    if end_ns is not None:
+        stop = end_ns / 1e9
+    elif scenario.run.duration_ns is not None:
         stop = (scenario.run.start_ns + scenario.run.duration_ns) / 1e9
     else:   # cycles at the initial speed: an estimate, the importer decides when to stop
+        omega0 = values[str(scenario.run.crank_speed)]
         stop = scenario.run.start_ns / 1e9 + scenario.run.cycles * 2 * math.pi / abs(omega0)
     path = write_ssp(system, args.ssp, step_ns, stop)
     print(f"wrote {path}: {len(scenario.fmus)} FMUs, {sum(c.source is not None for c in scenario.connections)} "

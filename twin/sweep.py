@@ -10,18 +10,28 @@ file system). A failed point is kept in the table with its error message.
 
 Each point reports the per-cycle summary (see :mod:`twin.cycles`) of its last
 whole cycle. Results: ``sweep.csv`` and one heat map per metric
-(``<metric>.png``) over the first two swept parameters.
+(``<metric>.png``) over the first two swept parameters, axes with the FMU's
+units.
+
+Before Dask starts, :func:`check_params` checks every swept name and value
+against the FMUs (a misspelled parameter is one line, not a map of failed
+points); a sweep whose every point failed writes its table (with the reasons)
+but no maps.
 """
 from __future__ import annotations
 
 import csv
 import itertools
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["parse_values", "grid", "run_point", "run_sweep", "heat_maps", "add_arguments", "run"]
+from .errors import ScenarioError
+from .files import atomic_output
+
+__all__ = ["parse_values", "grid", "check_params", "run_point", "run_sweep", "heat_maps", "add_arguments", "run"]
 
 DEFAULT_METRICS = ("consumption", "E_fric", "film_min", "asperity_share")
 
@@ -45,6 +55,43 @@ def parse_values(text: str) -> tuple[str, list[float]]:
     if not values:
         raise ValueError(f"--param {name}: no values")
     return name.strip(), [float(v) for v in values]
+
+
+def check_params(scenario_path: Path, params: list[tuple[str, list[float]]], fmu_dir: Path | None = None,
+                 cycles: float | None = None) -> tuple[list[tuple[str, list]], dict[str, str]]:
+    """Check every swept parameter and value against the FMUs, as each run would; before any run starts.
+
+    Returns the parameters with values of the FMU's type (an Integer parameter
+    gets ints) and ``{name: unit}``.
+
+    Raises
+    ------
+    ScenarioError
+        Naming ``--param Instance.name``: no such FMU instance or parameter, the
+        wrong type, or a value outside the FMU's [min, max].
+    """
+    import fmpy
+
+    from .scenario import load_scenario, with_overrides
+    from .system import resolve
+
+    base = with_overrides(load_scenario(scenario_path), fmu_dir=fmu_dir, cycles=cycles)
+    system = resolve(base)
+    descriptions = {name: fmpy.read_model_description(str(info.path)) for name, info in system.fmus.items()}
+    typed, units = [], {}
+    for ref, values in params:
+        instance, _, name = ref.partition(".")
+        info = system.fmus.get(instance)
+        var = info.variables.get(name) if info is not None else None
+        if var is not None and var.type == "Integer":
+            if not all(float(v).is_integer() for v in values):
+                raise ScenarioError(f"--param {ref}: {ref} is Integer, got {values}")
+            values = [int(v) for v in values]
+        for value in values:
+            resolve(with_overrides(base, parameters={instance: {name: value}}, option="--param"), descriptions)
+        typed.append((ref, values))
+        units[ref] = var.unit if var is not None and var.unit else "-"
+    return typed, units
 
 
 def grid(params: list[tuple[str, list[float]]]) -> list[dict[str, float]]:
@@ -116,7 +163,7 @@ def write_csv(rows: list[dict], path: Path) -> Path:
     keys: list[str] = []
     for r in rows:
         keys += [k for k in r if k not in keys]
-    with open(path, "w", newline="") as fh:
+    with atomic_output(path) as part, open(part, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=keys)
         w.writeheader()
         for r in rows:
@@ -124,8 +171,12 @@ def write_csv(rows: list[dict], path: Path) -> Path:
     return path
 
 
-def heat_maps(rows: list[dict], params: list[tuple[str, list[float]]], metrics, out: Path) -> list[Path]:
-    """One PNG per metric: a heat map over the first two parameters (a line for one parameter)."""
+def heat_maps(rows: list[dict], params: list[tuple[str, list[float]]], metrics, out: Path,
+              units: dict[str, str] | None = None) -> list[Path]:
+    """One PNG per metric: a heat map over the first two parameters (a line for one parameter).
+
+    ``units``: ``{parameter: unit}`` for the axis labels (the FMU's units, :func:`check_params`).
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -133,7 +184,11 @@ def heat_maps(rows: list[dict], params: list[tuple[str, list[float]]], metrics, 
 
     from .cycles import CYCLE_FIELDS
 
-    units = {n: u for n, u, _ in CYCLE_FIELDS}
+    metric_units = {n: u for n, u, _ in CYCLE_FIELDS}
+
+    def label(name: str) -> str:
+        return f"{name} [{(units or {}).get(name, '-')}]"
+
     written = []
     (p1, v1) = params[0]
     for metric in metrics:
@@ -141,8 +196,8 @@ def heat_maps(rows: list[dict], params: list[tuple[str, list[float]]], metrics, 
         if len(params) == 1:
             y = [r.get(metric, math.nan) if r.get("status") == "ok" else math.nan for r in rows]
             ax.plot(v1, y, "o-")
-            ax.set_xlabel(p1)
-            ax.set_ylabel(f"{metric} [{units.get(metric, '-')}]")
+            ax.set_xlabel(label(p1))
+            ax.set_ylabel(f"{metric} [{metric_units.get(metric, '-')}]")
         else:
             (p2, v2) = params[1]
             z = np.full((len(v2), len(v1)), np.nan)
@@ -150,16 +205,19 @@ def heat_maps(rows: list[dict], params: list[tuple[str, list[float]]], metrics, 
                 if r.get("status") == "ok" and all(r[n] == vals[0] for n, vals in params[2:]):
                     z[v2.index(r[p2]), v1.index(r[p1])] = r.get(metric, math.nan)
             mesh = ax.pcolormesh(v1, v2, z, shading="nearest", cmap="viridis")
-            fig.colorbar(mesh, ax=ax, label=f"{metric} [{units.get(metric, '-')}]")
-            ax.set_xlabel(p1)
-            ax.set_ylabel(p2)
+            fig.colorbar(mesh, ax=ax, label=f"{metric} [{metric_units.get(metric, '-')}]")
+            ax.set_xlabel(label(p1))
+            ax.set_ylabel(label(p2))
             if len(params) > 2:
                 ax.set_title(", ".join(f"{n} = {vals[0]:g}" for n, vals in params[2:]), fontsize=8)
         fig.suptitle(f"{metric}, last whole cycle of each run")
         fig.tight_layout()
         path = out / f"{metric}.png"
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
+        try:
+            with atomic_output(path) as part:
+                fig.savefig(part, dpi=110, format="png")
+        finally:
+            plt.close(fig)
         written.append(path)
     return written
 
@@ -184,14 +242,30 @@ def add_arguments(parser):
 
 
 def run(args) -> int:
+    import os
+
+    from .cycles import CYCLE_FIELDS
+
     params = [parse_values(p) for p in args.param]
+    metrics = args.metric or DEFAULT_METRICS
+    known = {name for name, _, _ in CYCLE_FIELDS}
+    for metric in metrics:
+        if metric not in known:
+            raise ValueError(f"--metric {metric}: not a per-cycle field (one of {', '.join(sorted(known))})")
+    params, units = check_params(args.scenario, params, fmu_dir=args.fmu_dir, cycles=args.cycles)
+    args.out.mkdir(parents=True, exist_ok=True)          # before the runs: an unwritable folder fails here
+    if not os.access(args.out, os.W_OK | os.X_OK):
+        raise OSError(13, "not writable", str(args.out))
     rows = run_sweep(args.scenario, params, fmu_dir=args.fmu_dir, cycles=args.cycles, scheduler=args.scheduler,
                      workers=args.workers, progress=not args.no_progress, algorithm=args.algorithm)
-    args.out.mkdir(parents=True, exist_ok=True)
     table = write_csv(rows, args.out / "sweep.csv")
-    pngs = heat_maps(rows, params, args.metric or DEFAULT_METRICS, args.out)
     failed = [r for r in rows if r.get("status") != "ok"]
-    print(f"{len(rows)} runs, {len(failed)} failed; table {table}; maps {', '.join(map(str, pngs))}")
     for r in failed[:5]:
         print(f"  failed at {', '.join(f'{n}={r[n]:g}' for n, _ in params)}: {r['message']}")
+    if len(failed) == len(rows):
+        print(f"twin sweep: all {len(rows)} runs failed; no maps written; table with the reasons: {table}",
+              file=sys.stderr)
+        return 1
+    pngs = heat_maps(rows, params, metrics, args.out, units)
+    print(f"{len(rows)} runs, {len(failed)} failed; table {table}; maps {', '.join(map(str, pngs))}")
     return 0 if not failed else 1

@@ -229,13 +229,14 @@ def _check_parameters(scenario: Scenario, fmus: dict[str, FmuInfo]) -> None:
                 if (var.min is not None and value < var.min) or (var.max is not None and value > var.max):
                     lo = "-inf" if var.min is None else f"{var.min:g}"
                     hi = "inf" if var.max is None else f"{var.max:g}"
+                    unit = "" if var.unit in ("", "-", "1") else f" {var.unit}"
                     raise _param_error(scenario, spec, name, f"{spec.name}.{name} = {value!r} is outside "
-                                       f"[{lo}, {hi}] {var.unit or '-'} ({fmus[spec.name].path.name}'s "
+                                       f"[{lo}, {hi}]{unit} (the range in {fmus[spec.name].path.name}'s "
                                        "modelDescription)")
             if var.type == "String" and _names_a_file(name, value, spec):
                 problem = file_problem(Path(value))
                 if problem:
-                    raise _param_error(scenario, spec, name, f"{spec.name}.{name}: {value}: {problem}")
+                    raise _param_error(scenario, spec, name, f"{value}: {problem}")
 
 
 def _names_a_file(name: str, value: str, spec) -> bool:

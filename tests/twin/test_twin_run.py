@@ -133,7 +133,7 @@ def test_failing_fmu_stops_the_run_with_its_message_and_a_finished_file(tmp_path
     assert "p_scav" in str(err)
     assert_failed_file_names(system.scenario.record.path, "p_scav")
     # the CLI says the same in one line per fact and exits 1
-    proc = subprocess.run([sys.executable, "-m", "twin", "run", str(path), "--no-progress"], cwd=tmp_path,
+    proc = subprocess.run([sys.executable, "-m", "twin", "run", str(path), "--no-progress", "--force"], cwd=tmp_path,
                           capture_output=True, text=True, env=_env())
     assert proc.returncode == 1 and "p_scav" in proc.stderr and "recording finished" in proc.stderr
 
