@@ -52,18 +52,18 @@ class RunFile:
         """What was added to the simulation time to form ``log_time`` (the wall-clock start, or 0). [ns]"""
         return int(self.metadata.get("recording", {}).get("log_time_offset_ns", "0") or 0)
 
-    def _channel(self, topic: str) -> Channel | None:
+    def channel(self, topic: str) -> Channel | None:
         return next((c for c in self.channels.values() if c.topic == topic), None)
 
     def schema_name(self, topic: str) -> str:
         """The schema name of ``topic`` ("" if it has none)."""
-        channel = self._channel(topic)
+        channel = self.channel(topic)
         schema = self.schemas.get(channel.schema_id) if channel is not None else None
         return schema.name if schema is not None else ""
 
     def fields(self, topic: str) -> list[str]:
         """The fields of ``topic``'s messages in the schema's order, constant fields included."""
-        channel = self._channel(topic)
+        channel = self.channel(topic)
         if channel is None:
             return []
         names = []
@@ -81,7 +81,7 @@ class RunFile:
         """
         ids = {cid for cid, c in self.channels.items() if c.topic == topic}
         chosen = sorted((m for m in self.messages if m.channel_id in ids), key=lambda m: (m.log_time, m.sequence))
-        channel = self._channel(topic)
+        channel = self.channel(topic)
         constants = json.loads(channel.metadata.get("constants", "{}")) if channel is not None else {}
         msgs = [decode(m.data) for m in chosen]
         if constants:

@@ -14,7 +14,7 @@ CYCLE_COLUMNS = (
     ("speed [rpm]", "speed_mean_rpm", 1.0, "{:.2f}"),
     ("E_fric [J]", "E_fric", 1.0, "{:.1f}"),
     ("P_fric [kW]", "P_fric_mean", 1e-3, "{:.3f}"),
-    ("film [um]", "film_min", 1e6, "{:.3g}"),
+    ("film [um]", "film_min", 1e6, "film"),
     ("ring", "film_ring", 1.0, "{:.0f}"),
     ("asperity [%]", "asperity_share", 100.0, "{:.2f}"),
     ("injected [mm3]", "V_injected", 1e9, "{:.2f}"),
@@ -35,11 +35,17 @@ def format_table(headers: Sequence[str], rows: Iterable[Sequence[str]]) -> str:
     return "\n".join(out)
 
 
+#: Films below this are not a physical film (a floor value, contact): shown as "<0.01". [m]
+FILM_SHOWN_FROM = 1e-8
+
+
 def _cell(value, scale, fmt) -> str:
     if isinstance(value, bool):
         return "yes" if value else "no"
     if value is None or (isinstance(value, float) and not math.isfinite(value)):
         return "-"
+    if fmt == "film":
+        return f"<{FILM_SHOWN_FROM * scale:g}" if value < FILM_SHOWN_FROM else f"{value * scale:.3g}"
     return fmt.format(value * scale if scale is not None else value)
 
 

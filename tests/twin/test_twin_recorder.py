@@ -31,9 +31,9 @@ OMEGA = 10.0              # rad/s: one revolution in ~0.628 s = 314 steps
 STEPS_FULL = 1600          # a run whose file (~0.4 MB) does not fit the "disk" of the full-disk tests
 
 
-def _values(system, n: int) -> dict:
+def _values(system, n: int, step_ns: int = STEP_NS) -> dict:
     """Synthetic state at step n: the crank turns uniformly, counters grow."""
-    t = n * STEP_NS / 1e9
+    t = n * step_ns / 1e9
     theta = OMEGA * t
     v = {"load": 0.75, "time": t}
     for ch in system.channels:
@@ -60,7 +60,7 @@ def _values(system, n: int) -> dict:
 
 
 def _record(tmp_path, steps=800, finish=True, chunk_kib=8, background=True, liner_fixed=False, newer=False,
-            log_time=None, expected_steps=None):
+            log_time=None, expected_steps=None, step_ns=STEP_NS, values=_values):
     scenario = load_scenario(DEFAULT)
     scenario = with_overrides(scenario, record_path=tmp_path / "synthetic.mcap", log_time=log_time)
     from dataclasses import replace
@@ -75,18 +75,18 @@ def _record(tmp_path, steps=800, finish=True, chunk_kib=8, background=True, line
     parameters = {"Lubricator.oil_density": 900.0}
     if liner_fixed:
         parameters.update({f"RingPack.liner.y[{j}]": 0.5 + 0.25 * (j - 1) for j in range(1, 4)})
-    info = RunInfo(system=system, start_ns=0, step_ns=STEP_NS, parameters=parameters,
+    info = RunInfo(system=system, start_ns=0, step_ns=step_ns, parameters=parameters,
                    guids={}, algorithm="gauss-seidel", order=("Engine", "Lubricator", "RingPack"),
                    expected_steps=expected_steps)
     for obs in observers:
         obs.start(info)
     for n in range(steps + 1):
-        values = _values(system, n)
+        state = values(system, n, step_ns)
         for obs in observers:
-            obs.step(n, n * STEP_NS, values)
+            obs.step(n, n * step_ns, state)
     if finish:
         for obs in observers:
-            obs.finish(Outcome(status="completed", steps=steps, end_ns=steps * STEP_NS))
+            obs.finish(Outcome(status="completed", steps=steps, end_ns=steps * step_ns))
     return system, scenario.record.path, memory, cycles, recorder
 
 
@@ -432,3 +432,96 @@ def test_a_recording_that_cannot_fit_is_refused_before_the_file_exists(tmp_path,
     assert "synthetic.mcap: the recording needs about" in message and "only 1.0 MiB are free" in message
     assert "--no-record" in message and not (tmp_path / "synthetic.mcap").exists()
     _record(tmp_path, steps=10, expected_steps=10)          # a short one fits
+
+
+def _contact(system, n: int, step_ns: int) -> dict:
+    """Like _values, but ring 1's minimum film goes to 0 and below (heavy contact, as issue 8's FMU reports)."""
+    v = _values(system, n, step_ns)
+    theta = v["Engine.crank_angle"]
+    v["RingPack.ring[1].h_min"] = 2e-6 * math.cos(theta) if n % 9 else 0.0
+    return v
+
+
+def test_plots_scale_to_long_runs_and_never_take_the_log_of_nothing(tmp_path):
+    """14 cycles, a film <= 0: the four plots are written without a warning; cycles get a colour bar."""
+    import warnings
+
+    from twin.plots import LEGEND_CYCLES, STROKE_BARS_CYCLES, oil_leaving
+
+    steps = 14 * 32                                       # 20 ms steps: 31.4 per revolution
+    _, path, _, _, _ = _record(tmp_path, steps=steps, step_ns=20_000_000, values=_contact, chunk_kib=64)
+    run = read_run(path)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")                    # log of 0 or less, a legend over the panels: no
+        pngs = make_plots(run, tmp_path / "plots")
+    assert {p.name for p in pngs} == {"films.png", "friction.png", "liner_film.png", "consumption.png"}
+    numbers, consumed, drained, per_cycle = oil_leaving(run)
+    assert per_cycle and 14 > STROKE_BARS_CYCLES and len(numbers) == 15
+    _, v_cons = run.series("/ringpack/pack", "V_consumed")
+    _, v_drain = run.series("/ringpack/pack", "V_drained")
+    assert consumed.sum() == pytest.approx((v_cons[-1] - v_cons[0]) * 1e9, rel=1e-9)   # the bars add up
+    assert drained.sum() == pytest.approx((v_drain[-1] - v_drain[0]) * 1e9, rel=1e-9)
+    (tmp_path / "short").mkdir()
+    numbers, consumed, _, per_cycle = oil_leaving(read_run(_record(tmp_path / "short", steps=800)[1]))
+    assert not per_cycle and list(numbers) == list(range(0, 6))      # 2.5 revolutions: strokes 0d .. 2d
+    assert 14 > LEGEND_CYCLES
+
+
+def test_many_cycles_get_a_colour_bar_few_a_legend():
+    from twin.plots import LEGEND_CYCLES, _cycle_colours, _pyplot
+
+    plt = _pyplot()
+    for cycles, bars in ((list(range(LEGEND_CYCLES)), 0), (list(range(129)), 1)):
+        fig, ax = plt.subplots()
+        colour = _cycle_colours(plt, fig, ax, cycles)
+        assert len(fig.axes) == 1 + bars
+        assert colour(cycles[0]) != colour(cycles[-1])
+        plt.close(fig)
+
+
+def test_the_summary_table_shows_no_film_below_the_physical_range():
+    from twin.table import cycle_table
+
+    row = {"cycle": 3, "complete": True, "film_min": 1e-10, "film_ring": 1}
+    assert "<0.01" in cycle_table([row]) and "1e-04" not in cycle_table([row])
+    assert "  2.5  " in cycle_table([dict(row, film_min=2.5e-6)])
+
+
+def test_the_foxglove_layout_shipped_is_the_one_the_twin_writes(tmp_path):
+    """twin/foxglove_layout.json = the layout of the default scenario; --foxglove-layout writes the recording's."""
+    from twin.foxglove import layout
+    from twin.replay import write_layout
+
+    shipped = json.loads((DEFAULT.parents[1] / "twin" / "foxglove_layout.json").read_text())
+    assert shipped == json.loads(json.dumps(layout([1, 2, 3, 4], ("h_gap", "h_min"), "/liner/grid")))
+    _, path, _, _, _ = _record(tmp_path, steps=50)
+    written = write_layout(read_run(path))
+    assert written == tmp_path / "synthetic.foxglove-layout.json"
+    mine = json.loads(written.read_text())
+    films = [p["value"] for p in mine["configById"]["Plot!films"]["paths"]]
+    assert films == ["/ringpack/ring1.h_min", "/ringpack/ring2.h_min"]          # what this recording has
+    assert mine["configById"]["3D!liner"]["topics"]["/liner/grid"]["colorField"] == "h"
+    run = read_run(path)
+    for panel in mine["configById"].values():                 # every plotted path is a field of a recorded topic
+        for p in panel.get("paths", []):
+            topic, _, field = p["value"].rpartition(".")
+            assert field in run.fields(topic), p["value"]
+
+
+def test_grid_messages_place_the_liner_film_top_down(tmp_path):
+    """foxglove.Grid: one column, one cell per sample, deepest first; data = FLOAT32 film, little-endian."""
+    import base64
+    import struct
+
+    _, path, memory, _, _ = _record(tmp_path, steps=10)
+    run = read_run(path)
+    _, grids = run.topic("/liner/grid")
+    _, films = run.topic("/liner/film")
+    first = grids[0]
+    assert first["column_count"] == 1 and first["cell_stride"] == 4 and first["row_stride"] == 4
+    assert first["fields"] == [{"name": "h", "offset": 0, "type": 7}]
+    assert first["cell_size"]["y"] == pytest.approx(0.25, rel=1e-12)
+    assert first["pose"]["position"]["y"] == pytest.approx(-(1.0 + 0.125), rel=1e-12)   # below the deepest cell
+    cells = struct.unpack("<3f", base64.b64decode(first["data"]))
+    np.testing.assert_allclose(cells, films[0]["h"][::-1], rtol=1e-7)                  # float32 of the film
+    assert [g["timestamp"] for g in grids[:2]] == [{"sec": 0, "nsec": 0}, {"sec": 0, "nsec": 5 * STEP_NS}]
