@@ -42,9 +42,9 @@ def test_ringpack_interface_names_units_and_ranges(ringpack_fmu):
     for name in ("crank_angle", "crank_speed", "p_cyl", "p_scav", "T_liner_top", "T_liner_bottom", "q_inj",
                  "p_land[3]", "model_file", "bore", "ring[4].p_spring", "oil.eta_fixed", "roughness.sigma",
                  "quill.position", "nx", "max_step_angle", "cavitation", "thesis_mode",
-                 "ring[1].h_min", "ring[4].iterations", "F_fric", "budget_error", "liner.y[32]", "liner.h[1]"):
+                 "ring[1].h_min", "ring[4].iterations", "F_fric", "budget_error", "liner.y[460]", "liner.h[1]"):
         assert name in variables, name
-    assert "ring[5].h_min" not in variables and "liner.h[33]" not in variables   # N = 4, M = 32
+    assert "ring[5].h_min" not in variables and "liner.h[461]" not in variables   # N = 4, M = 460
     p_cyl = variables["p_cyl"].find("Real")
     assert (p_cyl.get("unit"), p_cyl.get("min")) == ("Pa", "0.0")
     assert variables["nx"].find("Integer") is not None and variables["thesis_mode"].find("Boolean") is not None

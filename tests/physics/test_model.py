@@ -131,7 +131,7 @@ def test_pack4_walther_oil_and_temperatures():
     offsets = [r.offset for r in model.rings]
     assert offsets == sorted(offsets)
     assert model.liner.T_top == pytest.approx(358.15) and model.liner.T_bottom == pytest.approx(348.15)
-    assert model.liner.n_samples == 32 and model.numerics.cavitation == "reynolds"
+    assert model.liner.n_samples == 460 and model.numerics.cavitation == "reynolds"
 
 
 def test_tabulated_profile_file_and_inline_table(tmp_path):
