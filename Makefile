@@ -11,9 +11,13 @@ SCENARIO ?= models/scenario_default.toml
 
 $(STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "error: $(PYTHON) not found (Python 3.11 is required)"; exit 1; }
+	@echo "== setting up $(VENV): Python 3.11 virtual environment with the pinned dependencies of pyproject.toml"
+	@echo "   (pip, quiet: usually 30 s to 1 min; once, and again only when pyproject.toml changes)"
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e ".[test]"
+	@echo "== compiling the solver's numba kernels into ~/.cache/ringpack/numba"
+	@echo "   (usually 40 s the first time on a machine, a few seconds when the cache is there)"
 	$(PY) -m ringpack.warmup
 	touch $(STAMP)
 
@@ -21,9 +25,13 @@ venv: $(STAMP)
 
 # build the three FMUs, run the default twin scenario (-> runs/default.mcap), replay it as PNGs and CSV
 demo: $(STAMP)
+	@echo "== 1/3 building Engine.fmu, Lubricator.fmu, RingPack.fmu into build/fmus (usually 10-20 s)"
 	$(PY) -m twin build --model $(MODEL)
-	$(PY) -m twin run $(SCENARIO)
-	$(PY) -m twin replay runs/default.mcap --plot runs/default_plots --csv runs/default_csv
+	@echo "== 2/3 running the default scenario, 8 engine cycles recorded to runs/default.mcap (usually 20-40 s;"
+	@echo "   --force: the demo replaces the recording of an earlier demo)"
+	$(PY) -m twin run $(SCENARIO) --force
+	@echo "== 3/3 replaying it: summary, PNG plots, CSV files and a Foxglove layout (usually 10 s)"
+	$(PY) -m twin replay runs/default.mcap --plot runs/default_plots --csv runs/default_csv --foxglove-layout
 
 # the solver alone: a few cycles of the 4-ring pack, summary and build/demo/ringpack_demo.png
 demo-solver: $(STAMP)

@@ -63,12 +63,13 @@ from .system import Channel, System
 __all__ = ["McapRecorder", "package_versions", "estimate_bytes", "COMPRESSION_FACTOR"]
 
 #: Bytes the estimate of a recording's size assumes per number in a JSON message (a double's repr
-#: with its key is ~10-30 characters), per message (MCAP record and index), and the least the
-#: compression (zstd, lz4) divides the JSON by. Measured on the default scenario: 37 bytes per
-#: message of JSON text compress 4.6x (zstd) and 3.0x (lz4); 2 keeps the estimate on the safe side.
+#: and its key: 20-28 measured on the default scenario), per message (MCAP record, index, braces),
+#: and what the chunk compression divides that by. Measured on the default scenario (3 cycles, 1 deg
+#: steps, 460 liner samples): 7.3 MiB of records compress to 1.1 MiB with zstd (6.6x) and 2.4 MiB
+#: with lz4 (3.1x); the factors below are a quarter lower, so the estimate errs on the safe side.
 BYTES_PER_NUMBER = 26
 BYTES_PER_MESSAGE = 60
-COMPRESSION_FACTOR = {"zstd": 2.0, "lz4": 2.0, "none": 1.0}
+COMPRESSION_FACTOR = {"zstd": 5.0, "lz4": 2.5, "none": 1.0}
 
 _LEVEL = {"ok": 2, "warning": 3, "discard": 4, "error": 4, "fatal": 5, "pending": 2}
 _PACKAGES = ("ringpack-twin", "fmpy", "pythonfmu", "mcap", "numpy", "scipy", "numba", "jsonschema",

@@ -31,7 +31,7 @@ import numpy as np
 from .errors import ScenarioError
 from .files import atomic_output
 
-__all__ = ["parse_values", "grid", "check_params", "run_point", "run_sweep", "heat_maps", "add_arguments", "run"]
+__all__ = ["parse_values", "grid", "check_params", "axis_label", "run_point", "run_sweep", "heat_maps", "add_arguments", "run"]
 
 DEFAULT_METRICS = ("consumption", "E_fric", "film_min", "asperity_share")
 
@@ -171,6 +171,11 @@ def write_csv(rows: list[dict], path: Path) -> Path:
     return path
 
 
+def axis_label(name: str, units: dict[str, str] | None) -> str:
+    """``"RingPack.ring[1].radius [m]"``: a swept parameter with its unit."""
+    return f"{name} [{(units or {}).get(name, '-')}]"
+
+
 def heat_maps(rows: list[dict], params: list[tuple[str, list[float]]], metrics, out: Path,
               units: dict[str, str] | None = None) -> list[Path]:
     """One PNG per metric: a heat map over the first two parameters (a line for one parameter).
@@ -187,7 +192,7 @@ def heat_maps(rows: list[dict], params: list[tuple[str, list[float]]], metrics, 
     metric_units = {n: u for n, u, _ in CYCLE_FIELDS}
 
     def label(name: str) -> str:
-        return f"{name} [{(units or {}).get(name, '-')}]"
+        return axis_label(name, units)
 
     written = []
     (p1, v1) = params[0]

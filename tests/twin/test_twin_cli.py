@@ -44,3 +44,19 @@ def test_bad_scenario_is_one_line_and_status_1(tmp_path, capsys):
 def test_replay_of_a_missing_file(tmp_path, capsys):
     assert main(["replay", str(tmp_path / "none.mcap")]) == 1
     assert "no such file" in capsys.readouterr().err
+
+
+def test_replay_writes_plots_csv_and_a_foxglove_layout_next_to_the_recording(tmp_path, capsys):
+    import json
+
+    from test_twin_recorder import _record
+
+    _, path, _, _, _ = _record(tmp_path, steps=400)
+    assert main(["replay", str(path), "--plot", str(tmp_path / "plots"), "--csv", str(tmp_path / "csv"),
+                 "--foxglove-layout"]) == 0
+    out = capsys.readouterr().out
+    layout = tmp_path / "synthetic.foxglove-layout.json"
+    assert f"Foxglove layout: {layout}" in out and "recorded    " in out
+    assert {"configById", "layout"} <= set(json.loads(layout.read_text()))
+    assert not (tmp_path / "csv" / "liner_grid.csv").exists()         # the grid is /liner/film's array again
+    assert (tmp_path / "csv" / "liner_film.csv").read_text().splitlines()[0].startswith("time_s,y[1],y[2],y[3],h[1]")

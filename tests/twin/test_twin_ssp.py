@@ -64,6 +64,9 @@ def test_libcosim_runs_the_archive_like_the_jacobi_master(tmp_path, fmu_dir):
                           theta0=values[str(system.scenario.run.crank_angle)])
     loads = memory.series("load")[1]
     assert loads[0] == 0.75 and loads[-1] == 0.5               # the load step happened inside the run
+    # the DefaultExperiment's stop time: the engine alone stepped to the end stops where the run stops
+    # (after a load step the speed changes, so an estimate from the initial speed is off)
+    assert Master(system).end_ns() == system.scenario.run.start_ns + result.steps * step_ns
     for inst, ns in names.items():
         a = np.array(theirs[inst])
         b = np.array([memory.series(f"{inst}.{n}")[1][1:] for n in ns]).T

@@ -32,3 +32,18 @@ def test_two_point_sweep_on_a_local_cluster(tmp_path, fmu_dir):
     assert [r["status"] for r in rows] == ["ok", "ok"], [r.get("message") for r in rows]
     assert [r["RingPack.quill.position"] for r in rows] == [0.1, 0.3]
     assert all(r["E_fric"] > 0 for r in rows)
+
+
+def test_swept_parameters_are_checked_and_typed_by_the_fmu(fmu_dir, tmp_path):
+    from twin.sweep import check_params
+
+    path = write_scenario(tmp_path, fmu_dir, name="sweep")
+    params, units = check_params(path, [("RingPack.quill.position", [0.1, 0.3]), ("RingPack.nx", [60.0, 80.0])])
+    assert params == [("RingPack.quill.position", [0.1, 0.3]), ("RingPack.nx", [60, 80])]
+    assert isinstance(params[1][1][0], int) and units["RingPack.quill.position"] in ("1", "-")
+    rows = [dict(p, status="ok", consumption=1.0) for p in grid(params)]
+    (png,) = heat_maps(rows, params, ["consumption"], tmp_path, units)
+    assert png.stat().st_size > 5000
+    from twin.sweep import axis_label
+    radius = check_params(path, [("RingPack.ring[1].radius", [0.1, 0.2])])[1]
+    assert axis_label("RingPack.ring[1].radius", radius) == "RingPack.ring[1].radius [m]"
