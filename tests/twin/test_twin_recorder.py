@@ -48,8 +48,8 @@ def _values(system, n: int, step_ns: int = STEP_NS) -> dict:
     for j in range(1, 4):
         v[f"RingPack.liner.y[{j}]"] = 0.5 + 0.25 * (j - 1)         # equally spaced liner heights [m]
     for k in system.rings:
-        v[f"RingPack.ring[{k}].h_min"] = 1e-6 * (2 + math.sin(theta) + k)
-        v[f"RingPack.ring[{k}].h_gap"] = 1e-6 * (3 + math.sin(theta) + k)
+        v[f"RingPack.ring[{k}].h_min"] = 1e-6 * (1 + math.sin(theta) + k)
+        v[f"RingPack.ring[{k}].h_gap"] = 1e-6 * (2 + math.sin(theta) + k)  # the summary's smallest film
         if system.variable(VarRef("RingPack", f"ring[{k}].starved")).type == "Boolean":   # a newer FMU
             v[f"RingPack.ring[{k}].starved"] = n % 3 == 0
             v[f"RingPack.ring[{k}].iterations"] = n % 5
@@ -59,13 +59,28 @@ def _values(system, n: int, step_ns: int = STEP_NS) -> dict:
     return v
 
 
+#: The default scenario for a RingPack without h_gap and regime (an older build): recorded if there.
+OLDER = {'"ring[{k}].h_min", "ring[{k}].h_gap",': '"ring[{k}].h_min",',
+         '"ring[{k}].regime", "ring[{k}].iterations"]': '"ring[{k}].iterations"]\noptional = ["ring[{k}].h_gap", '
+                                                      '"ring[{k}].regime"]'}
+
+
 def _record(tmp_path, steps=800, finish=True, chunk_kib=8, background=True, liner_fixed=False, newer=False,
-            log_time=None, expected_steps=None, step_ns=STEP_NS, values=_values):
-    scenario = load_scenario(DEFAULT)
+            log_time=None, expected_steps=None, step_ns=STEP_NS, values=_values, gap=True):
+    path = DEFAULT
+    if not gap:     # an older RingPack: the scenario lists h_gap and regime as optional
+        text = DEFAULT.read_text()
+        for old, new in OLDER.items():
+            assert old in text, old
+            text = text.replace(old, new)
+        path = tmp_path / "scenario_default.toml"
+        path.write_text(text)
+    scenario = load_scenario(path)
     scenario = with_overrides(scenario, record_path=tmp_path / "synthetic.mcap", log_time=log_time)
     from dataclasses import replace
     scenario = replace(scenario, record=replace(scenario.record, chunk_bytes=chunk_kib * 1024))
-    system = resolve(scenario, fake_descriptions(tmp_path, rings=2, liner=3, liner_fixed=liner_fixed, newer=newer))
+    system = resolve(scenario, fake_descriptions(tmp_path, rings=2, liner=3, liner_fixed=liner_fixed, newer=newer,
+                                                 gap=gap))
     cycles = CycleObserver()
     recorder = McapRecorder(scenario.record.path, cycles, background=background)
     memory = MemoryObserver()
@@ -310,7 +325,7 @@ def test_fixed_liner_heights_are_read_once_and_put_back_on_replay(tmp_path):
 def test_integer_and_boolean_outputs_are_json_integers_and_booleans(tmp_path):
     system, path, memory, cycles, _ = _record(tmp_path, steps=60, newer=True)
     assert system.film == "h_gap"                                # the per-cycle film is h_gap when there
-    assert cycles.rows[0]["film_min"] == pytest.approx(min(1e-6 * (3 + math.sin(OMEGA * n * STEP_NS / 1e9) + 1)
+    assert cycles.rows[0]["film_min"] == pytest.approx(min(1e-6 * (2 + math.sin(OMEGA * n * STEP_NS / 1e9) + 1)
                                                            for n in range(1, 61)), rel=1e-12)
     run = read_run(path)
     channel = next(c for c in run.channels.values() if c.topic == "/ringpack/ring1")
@@ -449,7 +464,9 @@ def test_plots_scale_to_long_runs_and_never_take_the_log_of_nothing(tmp_path):
     from twin.plots import LEGEND_CYCLES, STROKE_BARS_CYCLES, oil_leaving
 
     steps = 14 * 32                                       # 20 ms steps: 31.4 per revolution
-    _, path, _, _, _ = _record(tmp_path, steps=steps, step_ns=20_000_000, values=_contact, chunk_kib=64)
+    system, path, _, _, _ = _record(tmp_path, steps=steps, step_ns=20_000_000, values=_contact, chunk_kib=64,
+                                    gap=False)           # no h_gap: films.png shows h_min, 0 and below included
+    assert system.film == "h_min" and "h_gap" not in read_run(path).fields("/ringpack/ring1")
     run = read_run(path)
     with warnings.catch_warnings():
         warnings.simplefilter("error")                    # log of 0 or less, a legend over the panels: no
@@ -499,7 +516,7 @@ def test_the_foxglove_layout_shipped_is_the_one_the_twin_writes(tmp_path):
     assert written == tmp_path / "synthetic.foxglove-layout.json"
     mine = json.loads(written.read_text())
     films = [p["value"] for p in mine["configById"]["Plot!films"]["paths"]]
-    assert films == ["/ringpack/ring1.h_min", "/ringpack/ring2.h_min"]          # what this recording has
+    assert films == ["/ringpack/ring1.h_gap", "/ringpack/ring2.h_gap"]          # what this recording has
     assert mine["configById"]["3D!liner"]["topics"]["/liner/grid"]["colorField"] == "h"
     run = read_run(path)
     for panel in mine["configById"].values():                 # every plotted path is a field of a recorded topic

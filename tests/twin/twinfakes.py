@@ -14,20 +14,20 @@ import fmpy
 ENGINE_OUT = ["crank_angle", "crank_speed", "piston_position", "piston_velocity", "piston_acceleration",
               "p_cyl", "p_scav", "T_liner_top", "T_liner_bottom", "shaft_power", "cycle", "load_actual"]
 LUB_OUT = ["q_inj", "V_injected", "injections", "feed_rate", "cycles_per_injection", "V_pending", "E_shaft"]
-RING_OUT = ["h_min", "h_inlet", "h_cav", "h_out", "x_inlet", "x_cav", "p_max", "W_oil", "W_asp", "F_fric_oil",
-            "F_fric_asp", "F_fric", "P_fric", "V_acc", "starved", "iterations"]
+RING_OUT = ["h_min", "h_gap", "h_inlet", "h_cav", "h_out", "x_inlet", "x_cav", "p_max", "W_oil", "W_asp",
+            "F_fric_oil", "F_fric_asp", "F_fric", "P_fric", "V_acc", "V_passed", "starved", "regime", "iterations"]
 PACK_OUT = ["F_fric", "P_fric", "E_fric", "V_liner", "V_acc_total", "V_under_rings", "V_consumed", "V_drained",
-            "V_injected", "budget_error"]
+            "V_injected", "V_supplied", "budget_error"]
 RP_IN = ["crank_angle", "crank_speed", "p_cyl", "p_scav", "T_liner_top", "T_liner_bottom", "q_inj"]
 
 
-def interfaces(rings: int = 2, liner: int = 3, liner_fixed: bool = False,
-               newer: bool = False) -> dict[str, list[tuple[str, str, str, object]]]:
+def interfaces(rings: int = 2, liner: int = 3, liner_fixed: bool = False, newer: bool = False,
+               gap: bool = True) -> dict[str, list[tuple[str, str, str, object]]]:
     """{model: [(name, causality, type, start)]}.
 
     ``liner_fixed``: the liner heights are calculated parameters (read once), not outputs.
-    ``newer``: RingPack as issues 8/9 change it: ``ring[k].h_gap`` and an Integer ``ring[k].regime``,
-    ``starved`` Boolean and ``iterations`` Integer.
+    ``newer``: RingPack as issue 9 may change it: ``starved`` Boolean, ``iterations`` and ``regime`` Integer.
+    ``gap``: RingPack has ``ring[k].h_gap`` (False: an older build without it).
     """
     eng = [("load", "input", "Real", 0.75)] + [(n, "output", "Real", None) for n in ENGINE_OUT]
     eng += [("initial_load", "parameter", "Real", 0.75), ("astern", "parameter", "Boolean", False)]
@@ -35,7 +35,7 @@ def interfaces(rings: int = 2, liner: int = 3, liner_fixed: bool = False,
     lub += [(n, "output", "Real", None) for n in LUB_OUT] + [("oil_density", "parameter", "Real", 930.0)]
     rp = [(n, "input", "Real", 0.0) for n in RP_IN]
     types = {"starved": "Boolean", "iterations": "Integer", "regime": "Integer"} if newer else {}
-    ring_out = RING_OUT + (["h_gap", "regime"] if newer else [])
+    ring_out = [n for n in RING_OUT if gap or n != "h_gap"]
     rp += [(f"ring[{k}].{n}", "output", types.get(n, "Real"), None) for k in range(1, rings + 1) for n in ring_out]
     rp += [(n, "output", "Real", None) for n in PACK_OUT]
     rp += [(f"liner.y[{j}]", "calculatedParameter" if liner_fixed else "output", "Real", None)
@@ -48,6 +48,7 @@ def interfaces(rings: int = 2, liner: int = 3, liner_fixed: bool = False,
 
 
 UNITS = {"crank_angle": "rad", "crank_speed": "rad/s", "p_cyl": "Pa", "p_scav": "Pa", "q_inj": "m3/s",
+         "V_passed": "m3", "V_supplied": "m3",
          "h_min": "m", "h_gap": "m", "h_inlet": "m", "h_cav": "m", "h_out": "m", "x_inlet": "m", "x_cav": "m",
          "F_fric": "N", "P_fric": "W", "E_fric": "J", "y": "m", "h": "m", "position": "1", "radius": "m"}
 RANGES = {"initial_load": (0.0, 1.1), "load": (0.0, 1.1), "nx": (10, 100000), "quill.position": (0.0, 1.0)}
@@ -102,10 +103,10 @@ def model_description_xml(model: str, variables: list[tuple[str, str, str, objec
 
 
 def fake_descriptions(directory: Path, rings: int = 2, liner: int = 3, liner_fixed: bool = False,
-                      newer: bool = False) -> dict:
+                      newer: bool = False, gap: bool = True) -> dict:
     """{instance: fmpy ModelDescription} read from XML files written into ``directory`` (see :func:`interfaces`)."""
     out = {}
-    for model, variables in interfaces(rings, liner, liner_fixed, newer).items():
+    for model, variables in interfaces(rings, liner, liner_fixed, newer, gap).items():
         path = Path(directory) / f"{model}.xml"
         path.write_text(model_description_xml(model, variables))
         out[model] = fmpy.read_model_description(str(path))
