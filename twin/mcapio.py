@@ -95,12 +95,6 @@ class RunFile:
         times, msgs = self.topic(topic)
         return times, np.array([m[name] for m in msgs], dtype=float)
 
-    def fields(self, topic: str) -> list[str]:
-        """Field names of ``topic``'s messages (those of its first message; [] if it has none)."""
-        ids = {cid for cid, c in self.channels.items() if c.topic == topic}
-        first = next((m for m in self.messages if m.channel_id in ids), None)
-        return list(decode(first.data)) if first is not None else []
-
     def counts(self) -> dict[str, int]:
         out = {c.topic: 0 for c in self.channels.values()}
         for m in self.messages:

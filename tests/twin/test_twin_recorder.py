@@ -357,41 +357,45 @@ def test_wall_log_time_starts_at_the_wall_clock_and_replays_from_zero(tmp_path):
     assert logs[-1]["timestamp"]["sec"] == (start + 40 * STEP_NS) // 10**9
 
 
-def _fill_up(monkeypatch, limit: int):
-    """os.write fails with ENOSPC once the file would pass ``limit`` bytes (a disk that is full)."""
+def _fill_up(monkeypatch, limit: int, after: int):
+    """os.write fails with ENOSPC once the file would pass ``limit`` bytes (a disk that is full); once cut
+    back, the file may grow by ``after`` bytes more (what the failed write left free)."""
     import errno
     import os
 
     import twin.mcapsink as sink
 
     real, real_truncate = os.write, os.ftruncate
-    written = {"n": 0}
+    disk = {"n": 0, "limit": limit}
 
     def write(fd, data):
-        room = limit - written["n"]
+        room = disk["limit"] - disk["n"]
         if room <= 0:
             raise OSError(errno.ENOSPC, "No space left on device")
         n = real(fd, bytes(data[:room]))
-        written["n"] += n
+        disk["n"] += n
         return n
 
     def truncate(fd, size):
-        written["n"] = size
+        disk["n"] = size
+        if disk["limit"] == limit:            # the first cut after the failure: this much is free now
+            disk["limit"] = size + after
         real_truncate(fd, size)
 
     monkeypatch.setattr(sink.os, "write", write)
     monkeypatch.setattr(sink.os, "ftruncate", truncate)
 
 
-@pytest.mark.parametrize("room, ending", [(60_000, "closed with its outcome and a footer"),   # 578 bytes left
-                                           (200_000, "closed with a footer only")])          # 119 bytes left
-def test_a_full_disk_ends_the_file_at_its_last_whole_chunk(tmp_path, monkeypatch, room, ending):
+@pytest.mark.parametrize("after, ending", [(1000, "closed with its outcome and a footer"),
+                                           (100, "closed with a footer only"),     # the outcome takes ~230 bytes
+                                           (20, "left without a footer")])         # data end + footer: 50
+def test_a_full_disk_ends_the_file_at_its_last_whole_chunk(tmp_path, monkeypatch, after, ending):
     """In-process writer on a 'disk' that fills up: one RecordingError, the file valid up to the last chunk."""
     (tmp_path / "whole").mkdir()
     _, whole, memory, _, _ = _record(tmp_path / "whole", steps=STEPS_FULL, background=False)
-    size = whole.stat().st_size
-    assert size > room
-    _fill_up(monkeypatch, room)
+    room = 100_000
+    assert whole.stat().st_size > room
+    _fill_up(monkeypatch, room, after)
     with pytest.raises(RecordingError) as info:
         _record(tmp_path, steps=STEPS_FULL, background=False)
     message = str(info.value)
@@ -399,18 +403,22 @@ def test_a_full_disk_ends_the_file_at_its_last_whole_chunk(tmp_path, monkeypatch
     assert "its last whole chunk" in message and ending in message and "\n" not in message
     monkeypatch.undo()
     path = tmp_path / "synthetic.mcap"
-    assert path.stat().st_size <= room
+    assert path.stat().st_size <= room + after           # what was whole, plus what fitted after
     run = read_run(path)
-    assert run.complete                                          # a footer: a valid MCAP file without index
+    assert run.complete == ("footer" in ending and "without" not in ending)   # with a footer: valid MCAP
     if "outcome" in ending:
         assert run.metadata["outcome"]["status"] == "failed" and "No space" in run.metadata["outcome"]["message"]
     else:
         assert "outcome" not in run.metadata
-    held = float(message.split("t = ")[1].split(" s")[0])
+    held = float(message.split("up to t = ")[1].split(" s")[0])
     times, msgs = run.topic("/engine")
     assert held - 1e-9 <= times[-1] * 1e-9 <= held + 0.05 and len(msgs) > 50   # held, and at most one chunk more
     want = memory.series("Engine.crank_angle")[1][: len(msgs)]
     np.testing.assert_array_equal([m["crank_angle"] for m in msgs], want)   # what is there is right
+    if not run.complete:
+        fixed = tmp_path / "fixed.mcap"
+        recover(path, fixed)                                                 # --recover makes it whole
+        assert read_run(fixed).complete
 
 
 def test_a_disk_with_no_room_at_all_is_one_line_at_the_start(tmp_path):
