@@ -246,12 +246,18 @@ def test_sweep_output_that_cannot_be_written(tmp_path, capsys, fmu_dir):
     assert str(out) in err
 
 
-def test_sweep_where_every_point_fails_writes_no_maps(tmp_path, capsys, fmu_dir):
-    path = write_scenario(tmp_path, fmu_dir, name="fail", cycles=1.0, step_deg=6.0,
-                          replace={'from = "Engine.p_scav"': 'from = "Engine.piston_velocity"'})
+def test_sweep_where_every_point_fails_writes_no_maps(tmp_path, capsys, fmu_dir, monkeypatch):
+    """Every point failed (here: the runs are stood in for, the Dask path is test_twin_sweep's): no maps."""
+    import twin.sweep as sweep
+
+    def all_fail(scenario, params, **_):
+        return [dict(p, status="failed", message="RingPack: fmi2DoStep returned discard: p_scav < 0")
+                for p in sweep.grid(params)]
+
+    monkeypatch.setattr(sweep, "run_sweep", all_fail)
     out = tmp_path / "sweep"
-    status = main(["sweep", str(path), "--param", "RingPack.quill.position=0.1,0.3", "--cycles", "1",
-                   "--workers", "2", "--out", str(out), "--no-progress"])
+    status = main(["sweep", "--fmu-dir", str(fmu_dir), "--param", "RingPack.quill.position=0.1,0.3",
+                   "--out", str(out), "--no-progress"])
     captured = capsys.readouterr()
     assert status == 1 and "all 2 runs failed; no maps written" in captured.err
     assert [p.name for p in out.iterdir()] == ["sweep.csv"]

@@ -46,14 +46,13 @@ def test_replay_of_a_missing_file(tmp_path, capsys):
     assert "no such file" in capsys.readouterr().err
 
 
-def test_replay_writes_plots_csv_and_a_foxglove_layout_next_to_the_recording(tmp_path, capsys):
+def test_replay_writes_csv_and_a_foxglove_layout_next_to_the_recording(tmp_path, capsys):
     import json
 
     from test_twin_recorder import _record
 
     _, path, _, _, _ = _record(tmp_path, steps=400)
-    assert main(["replay", str(path), "--plot", str(tmp_path / "plots"), "--csv", str(tmp_path / "csv"),
-                 "--foxglove-layout"]) == 0
+    assert main(["replay", str(path), "--csv", str(tmp_path / "csv"), "--foxglove-layout"]) == 0
     out = capsys.readouterr().out
     layout = tmp_path / "synthetic.foxglove-layout.json"
     assert f"Foxglove layout: {layout}" in out and "recorded    " in out

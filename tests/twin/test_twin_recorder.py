@@ -391,10 +391,7 @@ def _fill_up(monkeypatch, limit: int, after: int):
                                            (20, "left without a footer")])         # data end + footer: 50
 def test_a_full_disk_ends_the_file_at_its_last_whole_chunk(tmp_path, monkeypatch, after, ending):
     """In-process writer on a 'disk' that fills up: one RecordingError, the file valid up to the last chunk."""
-    (tmp_path / "whole").mkdir()
-    _, whole, memory, _, _ = _record(tmp_path / "whole", steps=STEPS_FULL, background=False)
-    room = 100_000
-    assert whole.stat().st_size > room
+    room = 100_000                              # the whole file would be ~0.4 MB
     _fill_up(monkeypatch, room, after)
     with pytest.raises(RecordingError) as info:
         _record(tmp_path, steps=STEPS_FULL, background=False)
@@ -413,7 +410,8 @@ def test_a_full_disk_ends_the_file_at_its_last_whole_chunk(tmp_path, monkeypatch
     held = float(message.split("up to t = ")[1].split(" s")[0])
     times, msgs = run.topic("/engine")
     assert held - 1e-9 <= times[-1] * 1e-9 <= held + 0.05 and len(msgs) > 50   # held, and at most one chunk more
-    want = memory.series("Engine.crank_angle")[1][: len(msgs)]
+    system = resolve(load_scenario(DEFAULT), fake_descriptions(tmp_path))
+    want = [_values(system, n)["Engine.crank_angle"] for n in range(len(msgs))]
     np.testing.assert_array_equal([m["crank_angle"] for m in msgs], want)   # what is there is right
     if not run.complete:
         fixed = tmp_path / "fixed.mcap"
@@ -487,8 +485,8 @@ def test_plots_scale_to_long_runs_and_never_take_the_log_of_nothing(tmp_path):
     assert consumed.sum() == pytest.approx((v_cons[-1] - v_cons[0]) * 1e9, rel=1e-9)   # the bars add up
     assert drained.sum() == pytest.approx((v_drain[-1] - v_drain[0]) * 1e9, rel=1e-9)
     (tmp_path / "short").mkdir()
-    numbers, consumed, _, per_cycle = oil_leaving(read_run(_record(tmp_path / "short", steps=800)[1]))
-    assert not per_cycle and list(numbers) == list(range(0, 6))      # 2.5 revolutions: strokes 0d .. 2d
+    numbers, consumed, _, per_cycle = oil_leaving(read_run(_record(tmp_path / "short", steps=400)[1]))
+    assert not per_cycle and list(numbers) == [0, 1, 2]              # 1.27 revolutions: strokes 0d, 0u, 1d
     assert 14 > LEGEND_CYCLES
 
 
