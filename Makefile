@@ -30,7 +30,7 @@ demo: $(STAMP)
 	@echo "== 2/3 running the default scenario, 8 engine cycles recorded to runs/default.mcap (usually 20-40 s;"
 	@echo "   --force: the demo replaces the recording of an earlier demo)"
 	$(PY) -m twin run $(SCENARIO) --force
-	@echo "== 3/3 replaying it: summary, PNG plots, CSV files and a Foxglove layout (usually 10 s)"
+	@echo "== 3/3 replaying it: summary, PNG plots, CSV files and a Foxglove layout (usually 15-30 s)"
 	$(PY) -m twin replay runs/default.mcap --plot runs/default_plots --csv runs/default_csv --foxglove-layout
 
 # the solver alone: a few cycles of the 4-ring pack, summary and build/demo/ringpack_demo.png

@@ -77,8 +77,16 @@ class RunFile:
     def topic(self, topic: str) -> tuple[np.ndarray, list[dict]]:
         """(times since the run start [ns], decoded messages) of ``topic``, in log-time order.
 
-        Fields recorded once (the channel's ``constants``) are put into every message.
+        Fields recorded once (the channel's ``constants``) are put into every message. Decoded
+        once per topic (the messages are shared between calls: do not modify them).
         """
+        cache = self.__dict__.setdefault("_decoded", {})
+        if topic not in cache:
+            cache[topic] = self._decode(topic)
+        times, msgs = cache[topic]
+        return times.copy(), msgs
+
+    def _decode(self, topic: str) -> tuple[np.ndarray, list[dict]]:
         ids = {cid for cid, c in self.channels.items() if c.topic == topic}
         chosen = sorted((m for m in self.messages if m.channel_id in ids), key=lambda m: (m.log_time, m.sequence))
         channel = self.channel(topic)
