@@ -15,7 +15,9 @@ FMU as absolute paths.
 from __future__ import annotations
 
 import math
+import os
 import re
+import stat
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,6 +41,8 @@ LOG_TIMES = ("simulation", "wall")
 #: 123 rpm) or 1e6 s; beyond that a run is a mistake, not a study.
 MAX_CYCLES = 1e6
 MAX_DURATION_S = 1e6
+#: Largest scenario file read. [bytes]
+MAX_SCENARIO_BYTES = 1 << 20
 
 
 @dataclass(frozen=True)
@@ -186,20 +190,24 @@ class Scenario:
         raise KeyError(name)
 
 
-def read_text_file(file: Path, what: str, error: type[Exception]) -> str:
-    """The UTF-8 text of ``file``; ``error`` naming the file if it is missing, a folder, binary or unreadable."""
+def _read_text(file: Path) -> str:
+    """The scenario's text: a regular file (a device or FIFO never ends) of at most MAX_SCENARIO_BYTES."""
     if file.is_dir():
-        raise error(f"{file}: is a directory, not a {what}")
+        raise ScenarioError(f"{file}: is a directory, not a scenario file")
     try:
-        data = file.read_bytes()
+        fd = os.open(file, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+        with open(fd, "rb") as fh:
+            if not stat.S_ISREG(os.fstat(fd).st_mode):
+                raise ScenarioError(f"{file}: cannot read scenario file (not a regular file)")
+            data = fh.read(MAX_SCENARIO_BYTES + 1)
     except OSError as exc:
-        reason = "no such file" if isinstance(exc, FileNotFoundError) else exc.strerror
-        raise error(f"{file}: cannot read {what} ({reason})") from None
+        raise ScenarioError(f"{file}: cannot read scenario file ({exc.strerror})") from None
+    if len(data) > MAX_SCENARIO_BYTES:
+        raise ScenarioError(f"{file}: scenario file larger than the limit of {MAX_SCENARIO_BYTES} bytes")
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise error(f"{file}: not a text (UTF-8) {what}: byte 0x{data[exc.start]:02x} at offset "
-                    f"{exc.start}") from None
+        raise ScenarioError(f"{file}: scenario file is not UTF-8 text ({exc.reason} at byte {exc.start})") from None
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -224,11 +232,13 @@ def load_scenario(path: str | Path) -> Scenario:
                                  parse_summary)
 
     file = Path(path)
-    text = read_text_file(file, "scenario file", ScenarioError)
+    text = _read_text(file)
     try:
         data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{file}: not valid TOML: {exc}") from None
+    except ValueError as exc:   # TOMLDecodeError, or an integer of more than 4300 digits
+        raise ScenarioError(f"{file}: not valid TOML: {str(exc)[:300]}") from None
+    except RecursionError:
+        raise ScenarioError(f"{file}: not valid TOML: arrays or tables nested too deeply") from None
     root = Table(data, file)
     head = root.table("scenario")
     name = head.str("name")

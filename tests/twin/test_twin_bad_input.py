@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from twinscenarios import DEFAULT, REPO, write_scenario
+from twinscenarios import REPO, write_scenario
 from twin.cli import main
 
 PACK = REPO / "models" / "4t50mex_pack4.toml"
@@ -115,9 +115,9 @@ def test_run_model_file_from_the_command_line(tmp_path, capsys, fmu_dir):
 
 
 # ---- twin run: the scenario file and the output -----------------------------------------------------------------
-@pytest.mark.parametrize("kind, words", [("binary", "binary.toml: not a text (UTF-8) scenario file: byte 0x89"),
+@pytest.mark.parametrize("kind, words", [("binary", "binary.toml: scenario file is not UTF-8 text (invalid start byte at byte 0)"),
                                          ("directory", "a_folder: is a directory, not a scenario file"),
-                                         ("missing", "absent.toml: cannot read scenario file (no such file)")])
+                                         ("missing", "absent.toml: cannot read scenario file (No such file or directory)")])
 def test_run_scenario_file(tmp_path, capsys, kind, words):
     err = _one_line(capsys, ["run", str(_files(tmp_path)[kind]), "--no-progress"])
     assert words in err
@@ -183,7 +183,7 @@ def test_build_other_model_file_builds_nothing(tmp_path, capsys):
 @pytest.fixture(scope="module")
 def recording(tmp_path_factory):
     """A small synthetic recording (no FMU needed)."""
-    from test_twin_recorder import _record
+    from twinrecords import record_synthetic as _record
 
     tmp = tmp_path_factory.mktemp("replay")
     _, path, _, _, _ = _record(tmp, steps=400)

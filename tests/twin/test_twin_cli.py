@@ -49,7 +49,7 @@ def test_replay_of_a_missing_file(tmp_path, capsys):
 def test_replay_writes_csv_and_a_foxglove_layout_next_to_the_recording(tmp_path, capsys):
     import json
 
-    from test_twin_recorder import _record
+    from twinrecords import record_synthetic as _record
 
     _, path, _, _, _ = _record(tmp_path, steps=400)
     assert main(["replay", str(path), "--csv", str(tmp_path / "csv"), "--foxglove-layout"]) == 0
