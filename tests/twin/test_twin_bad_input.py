@@ -115,9 +115,11 @@ def test_run_model_file_from_the_command_line(tmp_path, capsys, fmu_dir):
 
 
 # ---- twin run: the scenario file and the output -----------------------------------------------------------------
-@pytest.mark.parametrize("kind, words", [("binary", "binary.toml: scenario file is not UTF-8 text (invalid start byte at byte 0)"),
-                                         ("directory", "a_folder: is a directory, not a scenario file"),
-                                         ("missing", "absent.toml: cannot read scenario file (No such file or directory)")])
+@pytest.mark.parametrize("kind, words", [
+    ("binary", "binary.toml: scenario file is not UTF-8 text (invalid start byte at byte 0)"),
+    ("directory", "a_folder: is a directory, not a scenario file"),
+    ("missing", "absent.toml: cannot read scenario file (No such file or directory)"),
+])
 def test_run_scenario_file(tmp_path, capsys, kind, words):
     err = _one_line(capsys, ["run", str(_files(tmp_path)[kind]), "--no-progress"])
     assert words in err
