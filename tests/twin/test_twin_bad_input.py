@@ -177,7 +177,7 @@ def test_build_other_model_file_builds_nothing(tmp_path, capsys):
     bad = _files(tmp_path)["binary"]
     status = main(["build", "--engine-model", str(bad), "--out", str(tmp_path / "fmus")])
     err = capsys.readouterr().err.strip()
-    assert status == 1 and "Engine: model file" in err and "binary.toml is not a text (UTF-8) file" in err
+    assert status == 1 and len(err.splitlines()) == 1 and "binary.toml" in err and "UTF-8" in err
     assert not (tmp_path / "fmus").exists()               # checked before RingPack.fmu would have been built
 
 

@@ -159,3 +159,27 @@ def test_unknown_variable_against_the_built_fmus(tmp_path, fmu_dir):
     assert "scenario_typo.toml" in message and "'connection[9].to'" in message
     assert "RingPack.fmu has no variable 'q_inject'" in message and "q_inj" in message
     resolve(load_scenario(write_scenario(tmp_path, fmu_dir, name="fine")))   # the unchanged file resolves
+
+
+def test_optional_channel_fields_are_recorded_if_the_fmu_has_them(tmp_path):
+    """`optional` names outputs a newer FMU adds: skipped where missing, recorded where there."""
+    from twinrecords import OLDER
+
+    text = DEFAULT.read_text()
+    for old, new in OLDER.items():
+        text = text.replace(old, new)
+    path = tmp_path / "scenario_optional.toml"
+    path.write_text(text)
+    scenario = load_scenario(path)
+    (tmp_path / "old").mkdir()
+    (tmp_path / "new").mkdir()
+    old = resolve(scenario, fake_descriptions(tmp_path / "old", gap=False))
+    new = resolve(scenario, fake_descriptions(tmp_path / "new", gap=True))
+    ring_old = [f.name for f in next(c for c in old.channels if c.topic == "/ringpack/ring1").fields]
+    ring_new = [f.name for f in next(c for c in new.channels if c.topic == "/ringpack/ring1").fields]
+    assert "h_gap" not in ring_old and ring_old[-1] == "regime" and ring_new[-2:] == ["h_gap", "regime"]
+    assert (old.film, new.film) == ("h_min", "h_gap")
+    bad = tmp_path / "scenario_typo.toml"
+    bad.write_text(text.replace('optional = ["ring[{k}].h_gap"', 'optional = ["h_gap"'))
+    with pytest.raises(ScenarioError, match=r"'\{k\}' must appear in the topic and in every variable"):
+        load_scenario(bad)
