@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 import io
+import json
 import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -33,7 +34,8 @@ from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import CompressionType, Writer
 
 from .errors import RecordingError
-from .schemas import decode
+from .files import atomic_output
+from .schemas import NONFINITE, decode
 
 __all__ = ["RunFile", "ReadLimits", "read_run", "recover"]
 
@@ -138,6 +140,15 @@ def _chunk_records(chunk: Chunk, budget: _Budget) -> list:
     return breakup_chunk(plain, validate_crc=False)
 
 
+def _json_object(text) -> dict:
+    """A JSON object from a file's metadata or schema; {} if it is not one (a foreign or damaged file)."""
+    try:
+        value = json.loads(text)
+    except (ValueError, RecursionError):
+        return {}
+    return value if isinstance(value, dict) else {}
+
+
 @dataclass
 class RunFile:
     """Everything readable in one ``.mcap`` run file.
@@ -159,11 +170,57 @@ class RunFile:
     def topics(self) -> list[str]:
         return [c.topic for c in self.channels.values()]
 
+    @property
+    def offset_ns(self) -> int:
+        """What was added to the simulation time to form ``log_time`` (the wall-clock start, or 0). [ns]"""
+        return int(self.metadata.get("recording", {}).get("log_time_offset_ns", "0") or 0)
+
+    def channel(self, topic: str) -> Channel | None:
+        return next((c for c in self.channels.values() if c.topic == topic), None)
+
+    def schema_name(self, topic: str) -> str:
+        """The schema name of ``topic`` ("" if it has none)."""
+        channel = self.channel(topic)
+        schema = self.schemas.get(channel.schema_id) if channel is not None else None
+        return schema.name if schema is not None else ""
+
+    def fields(self, topic: str) -> list[str]:
+        """The fields of ``topic``'s messages in the schema's order, constant fields included."""
+        channel = self.channel(topic)
+        if channel is None:
+            return []
+        names = []
+        schema = self.schemas.get(channel.schema_id)
+        if schema is not None and schema.encoding == "jsonschema":
+            props = _json_object(schema.data).get("properties")
+            names = [n for n in props if n != NONFINITE] if isinstance(props, dict) else []
+        constants = _json_object(channel.metadata.get("constants", "{}"))
+        order = _json_object(channel.metadata.get("variables", "{}"))
+        return [n for n in order if n in names or n in constants] if order else names
+
     def topic(self, topic: str) -> tuple[np.ndarray, list[dict]]:
-        """(log times [ns], decoded messages) of ``topic``, in log-time order."""
+        """(times since the run start [ns], decoded messages) of ``topic``, in log-time order.
+
+        Fields recorded once (the channel's ``constants``) are put into every message. Decoded
+        once per topic (the messages are shared between calls: do not modify them).
+        """
+        cache = self.__dict__.setdefault("_decoded", {})
+        if topic not in cache:
+            cache[topic] = self._decode_topic(topic)
+        times, msgs = cache[topic]
+        return times.copy(), msgs
+
+    def _decode_topic(self, topic: str) -> tuple[np.ndarray, list[dict]]:
         ids = {cid for cid, c in self.channels.items() if c.topic == topic}
         chosen = sorted((m for m in self.messages if m.channel_id in ids), key=lambda m: (m.log_time, m.sequence))
-        return np.array([m.log_time for m in chosen], dtype=np.int64), [self._decode(topic, m) for m in chosen]
+        channel = self.channel(topic)
+        constants = _json_object(channel.metadata.get("constants", "{}")) if channel is not None else {}
+        msgs = [self._decode(topic, m) for m in chosen]
+        if constants:
+            for m in msgs:
+                m.update(constants)
+        times = np.array([m.log_time for m in chosen], dtype=np.int64) - self.offset_ns
+        return times, msgs
 
     def _decode(self, topic: str, message: Message) -> dict:
         try:
@@ -179,12 +236,6 @@ class RunFile:
         """(log times [ns], values) of field ``name`` of ``topic``; arrays come as 2-D."""
         times, msgs = self.topic(topic)
         return times, np.array([m[name] for m in msgs], dtype=float)
-
-    def fields(self, topic: str) -> list[str]:
-        """Field names of ``topic``'s messages (those of its first message; [] if it has none)."""
-        ids = {cid for cid, c in self.channels.items() if c.topic == topic}
-        first = next((m for m in self.messages if m.channel_id in ids), None)
-        return list(decode(first.data)) if first is not None else []
 
     def counts(self) -> dict[str, int]:
         out = {c.topic: 0 for c in self.channels.values()}
@@ -256,6 +307,8 @@ def read_run(path: str | Path, limits: ReadLimits = ReadLimits()) -> RunFile:
         No such file, not an MCAP file, or not even its header is readable.
     """
     path = Path(path)
+    if path.is_dir():
+        raise RecordingError(f"{path}: is a directory, not an MCAP file")
     if not path.is_file():
         raise RecordingError(f"{path}: no such file")
     return _read(path, limits)
@@ -270,7 +323,7 @@ def recover(source: str | Path, target: str | Path, limits: ReadLimits = ReadLim
     target = Path(target)
     if target.resolve() == Path(source).resolve():
         raise RecordingError(f"{target}: recover into a new file, not over the damaged one")
-    with open(target, "wb") as fh:
+    with atomic_output(target) as part, open(part, "wb") as fh:
         writer = Writer(fh, compression=CompressionType.ZSTD)
         writer.start(profile=run.header.profile, library=run.header.library)
         schema_map = {sid: writer.register_schema(s.name, s.encoding, s.data) for sid, s in sorted(run.schemas.items())}

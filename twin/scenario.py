@@ -14,6 +14,7 @@ FMU as absolute paths.
 """
 from __future__ import annotations
 
+import math
 import os
 import re
 import stat
@@ -25,14 +26,21 @@ from .errors import ScenarioError
 from .loadprofile import LoadProfile, parse_load
 from .tomlkeys import Table
 
-__all__ = ["VarRef", "Connection", "ChannelSpec", "FmuSpec", "RunSpec", "RecordSpec",
-           "SummarySpec", "Scenario", "load_scenario", "with_overrides", "ALGORITHMS", "LOAD_SOURCE"]
+__all__ = ["VarRef", "Connection", "GridSpec", "ChannelSpec", "FmuSpec", "RunSpec", "RecordSpec",
+           "SummarySpec", "Scenario", "load_scenario", "with_overrides", "ALGORITHMS", "LOAD_SOURCE",
+           "LOG_TIMES", "MAX_CYCLES", "MAX_DURATION_S"]
 
 #: Coupling algorithms of the master: sequential (Gauss-Seidel) or parallel (Jacobi).
 ALGORITHMS = ("gauss-seidel", "jacobi")
 #: Name of the load-profile signal as a connection source.
 LOAD_SOURCE = "load"
 COMPRESSIONS = ("zstd", "lz4", "none")
+#: What an MCAP ``log_time`` counts: simulation time since the run start, or that plus the wall-clock start.
+LOG_TIMES = ("simulation", "wall")
+#: Longest run a scenario may ask for: 1e6 engine revolutions (about 135 h of engine time at
+#: 123 rpm) or 1e6 s; beyond that a run is a mistake, not a study.
+MAX_CYCLES = 1e6
+MAX_DURATION_S = 1e6
 #: Largest scenario file read. [bytes]
 MAX_SCENARIO_BYTES = 1 << 20
 
@@ -58,13 +66,31 @@ class Connection:
 
 
 @dataclass(frozen=True)
+class GridSpec:
+    """An array field of a channel also published as a ``foxglove.Grid`` (an image in Foxglove's 3D panel).
+
+    One column of cells, one cell per array element, placed along the channel's
+    ``positions`` array (equally spaced, e.g. liner heights below TDC [m]),
+    deepest first, so that the top of the image is the top of the liner.
+    """
+
+    topic: str
+    field: str       # the array shown
+    positions: str   # the array of the cells' centres [m]
+    frame_id: str
+    key: str
+
+
+@dataclass(frozen=True)
 class ChannelSpec:
     """One MCAP topic (or a family ``/ringpack/ring{k}``) before expansion.
 
     ``variables`` are scalar fields; a ``{k}`` in the topic and the names runs
     over the rings the FMU has; the field name drops a leading ``name[{k}].``.
-    ``arrays`` maps a field name to a template with ``[*]`` (``liner.h[*]``),
-    recorded as one JSON array. ``every`` decimates the channel (steps).
+    ``optional`` are more scalar fields, recorded if the FMU has them (outputs a
+    newer FMU adds). ``arrays`` maps a field name to a template with ``[*]``
+    (``liner.h[*]``), recorded as one JSON array. ``every`` decimates the
+    channel (steps).
     """
 
     topic: str
@@ -73,6 +99,8 @@ class ChannelSpec:
     arrays: tuple[tuple[str, str], ...]
     every: int
     key: str
+    optional: tuple[str, ...] = ()
+    grid: GridSpec | None = None
 
 
 @dataclass(frozen=True)
@@ -83,6 +111,15 @@ class FmuSpec:
     path: Path
     parameters: tuple[tuple[str, object], ...]
     key: str
+    set_by_command: tuple[str, ...] = ()   # parameters given on the command line (named so in errors)
+    path_parameters: tuple[str, ...] = ()  # string parameters given as { path = ... } (files, checked)
+    option: str = "--set"                  # the command-line option that gave them (--set, --param)
+
+    def parameter_key(self, name: str) -> str:
+        """Where parameter ``name`` was given: ``fmu.Engine.parameters.x`` or ``--set Engine.x``."""
+        if name in self.set_by_command:
+            return f"{self.option} {self.name}.{name}"
+        return f"{self.key}.parameters.{name}"
 
 
 @dataclass(frozen=True)
@@ -110,12 +147,13 @@ class RunSpec:
 
 @dataclass(frozen=True)
 class RecordSpec:
-    """MCAP output: file, chunking, compression; flush after every cycle."""
+    """MCAP output: file, chunking, compression; flush after every cycle; what ``log_time`` counts."""
 
     path: Path
     chunk_bytes: int
     compression: str
     flush_each_cycle: bool
+    log_time: str = "simulation"   # or "wall": simulation time + the wall-clock start (Unix epoch)
 
 
 @dataclass(frozen=True)
@@ -154,6 +192,8 @@ class Scenario:
 
 def _read_text(file: Path) -> str:
     """The scenario's text: a regular file (a device or FIFO never ends) of at most MAX_SCENARIO_BYTES."""
+    if file.is_dir():
+        raise ScenarioError(f"{file}: is a directory, not a scenario file")
     try:
         fd = os.open(file, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
         with open(fd, "rb") as fh:
@@ -225,7 +265,7 @@ def load_scenario(path: str | Path) -> Scenario:
 def with_overrides(scenario: Scenario, parameters: dict[str, dict[str, object]] | None = None,
                    fmu_dir: Path | None = None, cycles: float | None = None,
                    record_path: Path | None = None, algorithm: str | None = None,
-                   pipeline: bool | None = None) -> Scenario:
+                   pipeline: bool | None = None, log_time: str | None = None, option: str = "--set") -> Scenario:
     """A copy of ``scenario`` with parameters, FMU folder, length or output replaced.
 
     Parameters
@@ -242,21 +282,39 @@ def with_overrides(scenario: Scenario, parameters: dict[str, dict[str, object]] 
         ``"gauss-seidel"`` or ``"jacobi"``.
     pipeline : bool, optional
         Whether the master may step the head FMUs in a second process.
+    log_time : str, optional
+        ``"simulation"`` or ``"wall"`` (see :class:`RecordSpec`).
+    option : str
+        The command-line option that gave ``parameters`` (named in errors).
+
+    Raises
+    ------
+    ScenarioError
+        An unknown instance, a non-finite parameter value, a run length that is
+        not a finite number in (0, 1e6]; the message names the option.
     """
     from dataclasses import replace
 
     fmus = []
     for spec in scenario.fmus:
+        given = (parameters or {}).get(spec.name, {})
+        for name, value in given.items():
+            if isinstance(value, float) and not math.isfinite(value):
+                raise ScenarioError(f"{option} {spec.name}.{name}: must be finite, got {value!r}")
         params = dict(spec.parameters)
-        params.update((parameters or {}).get(spec.name, {}))
+        params.update(given)
         path = spec.path if fmu_dir is None else Path(fmu_dir).resolve() / spec.path.name
-        fmus.append(replace(spec, parameters=tuple(params.items()), path=path))
+        fmus.append(replace(spec, parameters=tuple(params.items()), path=path, option=option if given else spec.option,
+                            set_by_command=tuple(dict.fromkeys(spec.set_by_command + tuple(given)))))
     unknown = set(parameters or {}) - {spec.name for spec in scenario.fmus}
     if unknown:
         raise ScenarioError(f"{scenario.file}: parameter override for unknown FMU instance "
                             f"{sorted(unknown)[0]!r}")
     run = scenario.run
     if cycles is not None:
+        if not (isinstance(cycles, (int, float)) and math.isfinite(cycles) and 0 < cycles <= MAX_CYCLES):
+            raise ScenarioError(f"--cycles: must be a finite number of engine revolutions > 0 and "
+                                f"<= {MAX_CYCLES:g}, got {cycles!r}")
         run = replace(run, cycles=float(cycles), duration_ns=None)
     if algorithm is not None:
         if algorithm not in ALGORITHMS:
@@ -265,5 +323,9 @@ def with_overrides(scenario: Scenario, parameters: dict[str, dict[str, object]] 
     if pipeline is not None:
         run = replace(run, pipeline=bool(pipeline))
     record = scenario.record if record_path is None else replace(scenario.record, path=Path(record_path))
+    if log_time is not None:
+        if log_time not in LOG_TIMES:
+            raise ScenarioError(f"--log-time: must be one of {', '.join(LOG_TIMES)}, got {log_time!r}")
+        record = replace(record, log_time=log_time)
     return replace(scenario, fmus=tuple(fmus), run=run, record=record)
 
