@@ -19,11 +19,14 @@ import csv
 import hashlib
 import json
 import math
+import os
 import sys
 import time
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
+
+from .files import atomic_output
 
 __all__ = ["plan", "run_studies", "study_folder", "read_rows", "add_arguments", "run", "parse_study_sets"]
 
@@ -222,7 +225,8 @@ class _StudyRun:
         row = {k: ("" if isinstance(v, float) and math.isnan(v) else v) for k, v in row.items()}
         row["settings_hash"] = digest
         if traces:
-            np.savez_compressed(self.folder / "traces" / f"{row['point_id']}.npz", **traces)
+            with atomic_output(self.folder / "traces" / f"{row['point_id']}.npz") as part, open(part, "wb") as fh:
+                np.savez_compressed(fh, **traces)
         self.rows[row["point_id"]] = row
         self.writer.writerow(row)
         self.handle.flush()
@@ -238,7 +242,7 @@ class _StudyRun:
             row = self.rows.get(pid) or self.done.get(pid)
             if row is not None:
                 ordered.append(row)
-        with open(self.folder / "points.csv", "w", newline="") as fh:
+        with atomic_output(self.folder / "points.csv") as part, open(part, "w", newline="") as fh:
             w = csv.DictWriter(fh, fieldnames=self.columns, extrasaction="ignore")
             w.writeheader()
             for row in ordered:
@@ -362,6 +366,10 @@ def run(args) -> int:
     names = study_names() if args.action == "all" else args.names
     if args.workers is not None and args.workers < 0:
         raise ValueError(f"--workers must be >= 0, got {args.workers}")
+    for folder in [args.out] + ([args.docs] if args.docs is not None else []):
+        folder.mkdir(parents=True, exist_ok=True)         # before the runs: an unwritable folder fails here
+        if not os.access(folder, os.W_OK | os.X_OK):
+            raise OSError(13, "not writable", str(folder))
     t0 = time.perf_counter()
     summaries = run_studies(names, quick=args.quick, out=args.out, scheduler=args.scheduler, workers=args.workers,
                             sets=parse_study_sets(args.set), fresh=args.fresh, progress=not args.no_progress)

@@ -203,6 +203,16 @@ def test_cli_list_and_bad_use(capsys):
     assert "varies it on its grid" in capsys.readouterr().err
 
 
+def test_cli_unwritable_output_fails_before_running(tmp_path, capsys):
+    from twin.cli import main
+
+    blocked = tmp_path / "file"
+    blocked.write_text("not a folder")
+    assert main(["study", "run", "a1-slider", "--out", str(blocked / "out"), "--workers", "0"]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("twin study: ") and str(blocked) in err and "Traceback" not in err
+
+
 def test_cli_run_writes_the_study_folder(tmp_path, capsys):
     from twin.cli import main
 

@@ -16,6 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..files import atomic_output
+
 __all__ = ["Value", "Report", "StudyContext", "verdict", "write_report", "bdc_axis", "thesis_friction", "pyplot",
            "fmt", "save", "sensitivity_rows", "last_cycle", "explain", "window"]
 
@@ -241,7 +243,8 @@ def write_report(ctx: StudyContext, report: Report, sensitivity_metrics: list[st
                   for r in failed[:20]]
         lines.append("")
     path = ctx.out / "report.md"
-    path.write_text("\n".join(lines), encoding="utf-8")
+    with atomic_output(path) as part:
+        part.write_text("\n".join(lines), encoding="utf-8")
     return path
 
 
@@ -257,12 +260,16 @@ def pyplot():
 
 
 def save(fig, path: Path, small: Path | None = None) -> None:
-    """Write ``fig`` to ``path`` (110 dpi) and, if given, a small copy (55 dpi) for the docs."""
-    fig.savefig(path, dpi=110)
-    if small is not None:
-        small.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(small, dpi=55)
-    pyplot().close(fig)
+    """Write ``fig`` to ``path`` (110 dpi) and, if given, a small copy (55 dpi) for the docs; whole or absent."""
+    try:
+        with atomic_output(path) as part:
+            fig.savefig(part, dpi=110, format="png")
+        if small is not None:
+            small.parent.mkdir(parents=True, exist_ok=True)
+            with atomic_output(small) as part:
+                fig.savefig(part, dpi=55, format="png")
+    finally:
+        pyplot().close(fig)
 
 
 def window(ax, low: float, high: float, values) -> None:

@@ -13,6 +13,7 @@ import shutil
 import subprocess
 from pathlib import Path
 
+from ..files import atomic_output
 from .report import _md_table, verdict, verdict_rows
 
 __all__ = ["write_validation", "tally", "record_timing"]
@@ -45,7 +46,8 @@ def record_timing(out: Path, timing: dict, points: int) -> list[dict]:
     path = out / "timing.json"
     runs = json.loads(path.read_text()) if path.is_file() else []
     runs.append(dict(timing, points=points, date=datetime.datetime.now().isoformat(timespec="seconds")))
-    path.write_text(json.dumps(runs, indent=1))
+    with atomic_output(path) as part:
+        part.write_text(json.dumps(runs, indent=1))
     latest = {}
     for r in runs:
         latest[(r.get("workers"), r.get("quick"), r.get("scheduler"))] = r
@@ -105,7 +107,8 @@ def write_validation(summaries: list[dict], out: Path, timing: dict, docs: bool 
         lines += [f"Assumptions and their sensitivity rows: `twin study run {spec.name}` → "
                   f"`runs/studies/{s['folder'].name}/report.md`.", ""]
     path = out / "validation.md"
-    path.write_text("\n".join(lines), encoding="utf-8")
+    with atomic_output(path) as part:
+        part.write_text("\n".join(lines), encoding="utf-8")
     return path
 
 
@@ -114,10 +117,12 @@ def _small_copy(source: Path, target: Path) -> None:
     try:
         from PIL import Image
     except ImportError:            # matplotlib brings Pillow; without it, copy as it is
-        shutil.copyfile(source, target)
+        with atomic_output(target) as part:
+            shutil.copyfile(source, part)
         return
-    with Image.open(source) as image:
-        image.convert("RGB").quantize(colors=64, method=Image.Quantize.MEDIANCUT).save(target, optimize=True)
+    with Image.open(source) as image, atomic_output(target) as part:
+        image.convert("RGB").quantize(colors=64, method=Image.Quantize.MEDIANCUT).save(part, format="PNG",
+                                                                                       optimize=True)
 
 
 def _first_disagreements(s) -> str:
