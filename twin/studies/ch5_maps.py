@@ -103,9 +103,10 @@ WHY = {
     "window_f": "the film carries the gas load hydrodynamically; the asperities carry load only within ≈ ±5° of "
                 "firing TDC (h0 down to ≈ 0.5 µm = 0.6 σ); 150–300 N needs contact over much of the cycle, i.e. "
                 "thinner films than the unstated viscosity map and liner film give here",
-    "f56_25_tdc": "about half of each injection reaches TDC whatever I: the ring meets the triangle in the upstroke "
-                  "and carries what it scrapes up to TDC; the rest drains at BDC",
-    "f56_10": "as for I = 0.25: the split between TDC and BDC hardly depends on I",
+    "f56_25_tdc": "of the 0.7 cm³ injected over the 3 cycles, 0.35 cm³ more is lost at TDC and ≈ 0.3 cm³ more at "
+                  "BDC than without the lubricator, at every I and r: the fate of the injected oil hardly depends "
+                  "on the quill height here",
+    "f56_10": "as for I = 0.25: the split between TDC and BDC does not depend on I",
     "trend_f": "F_asp,mean is flat along I to ≈ 1 % (contact only near TDC); it falls with r as stated",
     "trend_qmin": "Q_lost falls toward the smallest radius of the grid (50 mm): no interior minimum",
 }
@@ -120,7 +121,8 @@ def report(ctx) -> Report:
         return rep
     r_q, i_q, q_min = _argmin(rs, qs, q)
     r_f, i_f, f_min = _argmin(rs, qs, f)
-    v["qmin_r"] = Value(r_q * 1e3, f"{r_q * 1e3:.0f} mm ({q_min:.3g} cm³)")
+    edge = " at the grid's end" if r_q in (rs[0], rs[-1]) else ""
+    v["qmin_r"] = Value(r_q * 1e3, f"{r_q * 1e3:.0f} mm{edge} ({q_min:.3g} cm³)")
     v["qmin_i"] = Value(i_q, f"{i_q:.2f}")
     v["fmin_r"] = Value(r_f * 1e3, f"{r_f * 1e3:.0f} mm ({f_min:.3g} N)")
     v["fmin_i"] = Value(i_f, f"{i_f:.2f}")

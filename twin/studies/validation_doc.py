@@ -42,15 +42,17 @@ def _commit() -> str:
 
 
 def record_timing(out: Path, timing: dict, points: int) -> list[dict]:
-    """Append this run to ``out/timing.json``; return the latest entry per (workers, quick)."""
+    """Append this run to ``out/timing.json``; return the latest run that computed every point, per
+    (workers, grid, scheduler)."""
     path = out / "timing.json"
     runs = json.loads(path.read_text()) if path.is_file() else []
     runs.append(dict(timing, points=points, date=datetime.datetime.now().isoformat(timespec="seconds")))
     with atomic_output(path) as part:
         part.write_text(json.dumps(runs, indent=1))
     latest = {}
-    for r in runs:
-        latest[(r.get("workers"), r.get("quick"), r.get("scheduler"))] = r
+    for r in runs:              # runs that reused points measure the reports, not the studies: not listed
+        if r.get("computed", r.get("points")) == r.get("points"):
+            latest[(r.get("workers"), r.get("quick"), r.get("scheduler"))] = r
     return sorted(latest.values(), key=lambda r: (bool(r.get("quick")), r.get("workers") or 0))
 
 
