@@ -96,8 +96,8 @@ def _bells(h: np.ndarray) -> int:
 WHY = {
     "bdc_300": "at BDC the squeeze film still carries part of the spring load (h0 ≈ 2.4 µm ≈ 1.5 σ with σ = "
                "1.1·√2·Ra = 1.56 µm); the σ convention is unstated (σ = 1.1 Ra: sensitivity row)",
-    "window_h": "η is 15.3 mPa s at every speed; Table 2.1's 12.9–15.3 mPa s at 80–86 °C suggests hotter, thinner "
-                "films at the higher speeds (12.9 mPa s: sensitivity row)",
+    "window_h": "η is 15.3 mPa s at every speed; Table 2.1's 12.9–15.3 mPa s at 80–86 °C suggests hotter, "
+                "thinner films at the higher speeds (12.9 mPa s: sensitivity row)",
     "window_p": "1200 RPM exceeds 30 W with η 15.3 mPa s at every speed (no viscous heating, as in the thesis, but "
                 "its faster runs were likely hotter: 12.9 mPa s is the sensitivity row)",
     "scraped": "the solver's flooded supply keeps the inlet at the leading edge but the ring sweeps the film it left "
@@ -105,9 +105,8 @@ WHY = {
                "N; the thesis's fresh 5 µm in every stroke is not reproduced",
 }
 
-def report(ctx) -> Report:
-    import ringpack
 
+def report(ctx) -> Report:
     rep = Report()
     v = rep.values
     rows = sorted(ctx.ok_rows(), key=lambda r: r["rpm"])
@@ -176,7 +175,7 @@ def report(ctx) -> Report:
                          + " mm³ per revolution (scraped up, up + down)")
     v["p_vs_measured"] = Value(None, "simulated: " + ", ".join(f"{p:.1f}" for p in power) + " W")
     v["ripple"] = Value(None, "measurement (not modelled)")
-    model = ringpack.load_model(ctx.spec.model)
+    model = ctx.model()
     ring = model.rings[0]
     coulomb = model.contact.mu_s * ring.p_spring * math.pi * model.geometry.bore * ring.width
     v["coulomb"] = Value(None, f"{ring.p_spring / 1e3:.1f} kPa; {coulomb:.1f} N")
@@ -243,7 +242,7 @@ def _figures(ctx, rep, rows) -> None:
         w = last_cycle(tr)
         th = np.mod(bdc_axis(tr["theta_deg"][w]), 360.0)
         order = np.argsort(th)
-        width = ringpack_width(ctx)
+        width = ctx.model().rings[0].width
         ax.plot(th[order], 1 - tr["x_inlet"][w, 0][order] / width, label="inlet")
         ax.plot(th[order], 1 - tr["x_cav"][w, 0][order] / width, label="cavitation")
         ax.set(xlim=(0, 360), ylim=(0, 1), xlabel="θ [deg] from BDC", title=f"P1 Fig 8: {n:.0f} RPM",
@@ -251,8 +250,3 @@ def _figures(ctx, rep, rows) -> None:
         ax.legend(fontsize=7)
     rep.add_figure(fig, ctx.out, "fig_p1_8.png", "P1 Fig 8: inlet and cavitation locations (1 = top edge)")
 
-
-def ringpack_width(ctx) -> float:
-    import ringpack
-
-    return ringpack.load_model(ctx.spec.model).rings[0].width

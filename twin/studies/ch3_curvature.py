@@ -122,11 +122,9 @@ WHY = {
 }
 
 def report(ctx) -> Report:
-    import ringpack
-
     rep = Report()
     v = rep.values
-    model = ringpack.load_model(ctx.spec.model)
+    model = ctx.model()
     width = model.rings[0].width
     radii = (0.1, 0.2, 0.3)
     fl = {r: ctx.find_point({"ring[1].radius": r, "supply": "flooded"}) for r in radii}

@@ -280,9 +280,8 @@ def _xh0_sweep(ctx, rows, v, rep):
 
 def _checks(ctx, v) -> None:
     """The [D] checks of Table 5.1: feed rate, propeller law, quill passing angles."""
-    import ringpack
-    from scipy.optimize import brentq
     from ringpack.kinematics import piston_position
+    from scipy.optimize import brentq
 
     ex = ctx.spec.extra
     rpm = ctx.spec.run["rpm"]
@@ -301,7 +300,7 @@ def _checks(ctx, v) -> None:
     power = shaft_power_per_cylinder((rpm * math.pi / 30.0 / eng.omega_MCR) ** 3, eng) * eng.n_cylinders
     v["propeller_check"] = Value(n, f"{n:.1f} RPM at load {s['load']}; {power / 1e6:.2f} MW at {rpm} RPM "
                                     "(the Engine FMU's propeller law)")
-    model = ringpack.load_model(ctx.spec.model)
+    model = ctx.model()
     g = model.geometry
     angles = []
     for pos in (0.05, 0.10, 0.15, 0.25, 0.40):

@@ -70,25 +70,26 @@ WHY = {
 }
 
 def report(ctx) -> Report:
-    import ringpack
-
+    """The thesis's loads 30/90/130 N are the grid's three spring pressures, smallest first (so that a
+    ``--set`` of the ring's width still maps them; the loads shown are the run's, p_sp·b·l0)."""
     rep = Report()
     v = rep.values
-    model = ringpack.load_model(ctx.spec.model)
+    model = ctx.model()
     b_l0 = math.pi * model.geometry.bore * model.rings[0].width
     mu_s = model.contact.mu_s
     rows = ctx.ok_rows()
     by_load = sorted((r for r in rows if r["rpm"] == 60.0), key=lambda r: r["ring[1].p_spring"])
-    at30 = sorted((r for r in rows if math.isclose(r["ring[1].p_spring"] * b_l0, 30.0, rel_tol=1e-6)),
-                  key=lambda r: r["rpm"])
+    springs = sorted({r["ring[1].p_spring"] for r in rows})
+    at30 = sorted((r for r in rows if springs and r["ring[1].p_spring"] == springs[0]), key=lambda r: r["rpm"])
     loads = [r["ring[1].p_spring"] * b_l0 for r in by_load]
-    r30 = next((r for r in by_load if math.isclose(r["ring[1].p_spring"] * b_l0, 30.0, rel_tol=1e-6)), None)
+    thesis_loads = dict(zip(springs, (30.0, 90.0, 130.0)))
+    r30 = next((r for r in by_load if r["ring[1].p_spring"] == springs[0]), None) if springs else None
     if r30:
         v["h_min_30"] = Value(r30["h_min_um"], f"{r30['h_min_um']:.2f} µm")
         v["h_max_30"] = Value(r30["h_min_max_um"], f"{r30['h_min_max_um']:.2f} µm")
         v["trend_sym"] = Value(r30["h_asym_um"], f"{r30['h_asym_um']:.2f} µm")
     for load, key, hi in ((90.0, "window_90", 4.0), (130.0, "window_130", 6.0)):
-        r = next((x for x, f in zip(by_load, loads) if math.isclose(f, load, rel_tol=1e-6)), None)
+        r = next((x for x in by_load if thesis_loads.get(x["ring[1].p_spring"]) == load), None)
         if r:
             v[key] = Value(r["h_min_um"] >= 0 and r["h_min_max_um"] <= hi,
                            f"h0 {r['h_min_um']:.2f}–{r['h_min_max_um']:.2f} µm")
@@ -124,7 +125,7 @@ def report(ctx) -> Report:
             v["window_f"] = Value(lo >= -10 and hi <= 10, f"{lo:.2f} … {hi:.2f} N")
         r10 = next((r for r in at30 if r["rpm"] == 10.0), None)
         if r10:
-            bound = mu_s * 30.0
+            bound = mu_s * springs[0] * b_l0
             cover = r10["asp_cover_pct"] >= 90.0 and r10["F_dc_N"] >= r10["F_mid_N"]
             v["trend_10rpm"] = Value(cover, f"asperity friction over {r10['asp_cover_pct']:.0f} % of the cycle; "
                                      f"dead centres {r10['F_dc_N']:.2f} N vs mid-stroke {r10['F_mid_N']:.2f} N")
@@ -143,19 +144,20 @@ def report(ctx) -> Report:
     rep.tables.append(("Film per load at 60 RPM (Fig 6.6)", ["load [N]", "h0 min [µm]", "h0 max [µm]",
                                                              "thesis window"],
                        [[f"{f:.0f}", f"{r['h_min_um']:.2f}", f"{r['h_min_max_um']:.2f}",
-                         {30: "2–8 µm [S]", 90: "0–4 µm [A]", 130: "0–6 µm [A]"}.get(round(f), "")]
+                         {30: "2–8 µm [S]", 90: "0–4 µm [A]", 130: "0–6 µm [A]"}.get(
+                             thesis_loads.get(r["ring[1].p_spring"]), "")]
                         for f, r in zip(loads, by_load)]))
     v["lif_error"] = Value(None, "measurement uncertainty (≈ 7–25 %), not a model output")
     v["debris"] = Value(None, "measurement effect, not modelled")
     explain(v, WHY)
-    _figures(ctx, rep, by_load, loads, at30)
+    _figures(ctx, rep, by_load, loads, at30, thesis_loads)
     return rep
 
 
-def _figures(ctx, rep, by_load, loads, at30) -> None:
+def _figures(ctx, rep, by_load, loads, at30, thesis_loads) -> None:
     plt = pyplot()
     fig, axes = plt.subplots(2, 3, figsize=(13, 6.5))
-    windows = {30: (0, 10), 90: (0, 4), 130: (0, 6)}
+    windows = {30.0: (0, 10), 90.0: (0, 4), 130.0: (0, 6)}     # Fig 6.6 [A], by the thesis's load
     for ax, r, f in zip(axes[0], by_load, loads):
         tr = ctx.traces(r)
         if tr is None:
@@ -164,7 +166,8 @@ def _figures(ctx, rep, by_load, loads, at30) -> None:
         th = np.mod(tr["theta_deg"][w], 360.0)
         order = np.argsort(th)
         ax.plot(th[order], tr["h_min"][w, 0][order] * 1e6)
-        ax.set(xlim=(0, 360), ylim=windows.get(round(f), (None, None)), xlabel="θ [deg] (0 = TDC side)",
+        ax.set(xlim=(0, 360), ylim=windows.get(thesis_loads.get(r["ring[1].p_spring"]), (None, None)),
+               xlabel="θ [deg] (0 = TDC side)",
                ylabel="h0 [µm]", title=f"Fig 6.6: {f:.0f} N, 60 RPM")
     for ax, rpm in zip(axes[1], (10.0, 20.0, 40.0)):
         r = next((x for x in at30 if x["rpm"] == rpm), None)

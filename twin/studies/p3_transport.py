@@ -235,11 +235,10 @@ def _timelines(ctx, row, v, rep) -> None:
 
 
 def _checks(ctx, v) -> None:
-    import ringpack
     from ringpack.kinematics import piston_position
     from scipy.optimize import brentq
 
-    model = ringpack.load_model(ctx.spec.model)
+    model = ctx.model()
     g = model.geometry
     speeds = [2 * g.stroke * n / 60 for n in (40, 70, 100)]
     v["speeds"] = Value(speeds[0], ", ".join(f"{s:.3g}" for s in speeds) + " m/s")

@@ -88,6 +88,15 @@ class StudyContext:
         with np.load(path) as z:
             return {k: z[k] for k in z.files}
 
+    def model(self):
+        """The study's model with its ``[overrides]`` and the run's ``--set`` values (model keys only)."""
+        import ringpack
+
+        from .spec import RUN_KEYS
+
+        overrides = {k: v for k, v in {**self.spec.overrides, **self.sets}.items() if k not in RUN_KEYS}
+        return ringpack.apply_overrides(ringpack.load_model(self.spec.model), overrides)
+
     def column(self, rows: list[dict], name: str) -> np.ndarray:
         return np.array([float(r.get(name, math.nan)) for r in rows])
 
