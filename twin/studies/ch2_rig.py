@@ -179,6 +179,8 @@ def report(ctx) -> Report:
     ring = model.rings[0]
     coulomb = model.contact.mu_s * ring.p_spring * math.pi * model.geometry.bore * ring.width
     v["coulomb"] = Value(None, f"{ring.p_spring / 1e3:.1f} kPa; {coulomb:.1f} N")
+    rep.summary = (f"film maxima {np.mean(up):.0f}°/{np.mean(down):.0f}° after BDC (thesis 75/285: its kinematics "
+                   f"mirror the speed peaks); power {power[0]:.1f}–{power[-1]:.1f} W (window 0–30)")
     rep.tables.append(("Per speed (thesis: maxima 75/285°, turning point 205/215°, asperity share 45 %/≈0, "
                        "|F| at BDC 33.4 N)", ["N [RPM]", "θ of h0 maxima [°]", "turning point [°]", "P sim [W]",
                                               "asperity share [%]", "|F| at BDC [N]"],

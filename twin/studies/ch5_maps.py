@@ -171,6 +171,9 @@ def report(ctx) -> Report:
     both = (r_q, i_q) == (r_f, i_f)
     v["trend_no_both"] = Value(not both, f"Q_lost min at ({r_q * 1e3:.0f} mm, {i_q:.2f}), F_asp min at "
                                          f"({r_f * 1e3:.0f} mm, {i_f:.2f})")
+    rep.summary = (f"Q_lost {np.nanmin(q):.3g}–{np.nanmax(q):.3g} cm³ (thesis 3–4.5), F_asp,mean "
+                   f"{np.nanmin(f):.3g}–{np.nanmax(f):.3g} N (150–300): the trends in r hold, the quill height "
+                   "barely matters and the trade-off optimum differs")
     sweep = _xh0_sweep(ctx, rows, v, rep)
     _checks(ctx, v)
     rep.tables.append(("Q_lost [cm³] at Xh0 0.6 (rows I, columns r [mm])", ["I"] + [f"{r * 1e3:.0f}" for r in rs],

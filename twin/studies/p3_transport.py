@@ -174,6 +174,12 @@ def report(ctx) -> Report:
     base = row("flat", "none", 40.0)
     if base:
         v["h_mean"] = Value(base["h_mean_um"], f"{base['h_mean_um']:.1f} µm")
+    flat = [cons.get(("flat", load, n)) for load in ("none", "combustion") for n in (speeds[0], speeds[-1])] \
+        if speeds else []
+    if flat and None not in flat:
+        rep.summary = (f"consumption, flat profile: no load {flat[0]:.1f} → {flat[1]:.1f} % (thesis 10 → 5), "
+                       f"combustion {flat[2]:.0f} → {flat[3]:.0f} % (36 → 16); the first-revolution timeline "
+                       "and most trends hold")
     _timelines(ctx, row, v, rep)
     _checks(ctx, v)
     rep.tables.append(("Consumption after 3 revolutions (Fig 4.5)", ["profile", "load", "N [RPM]", "consumption [%]",
