@@ -15,6 +15,7 @@ embed.activate(os.path.dirname(os.path.abspath(__file__)))
 
 from enginemodel import (ENGINE_INPUTS, ENGINE_OUTPUTS, ENGINE_PARAMETERS,  # noqa: E402
                          EngineSimulator, load_engine_params)
+from enginemodel.interface import ENGINE_OUTPUT_TYPES  # noqa: E402
 from enginemodel.parameters import ENGINE_FIELDS  # noqa: E402
 from fmi_support.rowslave import RowSlave  # noqa: E402
 
@@ -27,6 +28,7 @@ class Engine(RowSlave):
                    "first-order lag, crank kinematics, cylinder pressure cycle, liner temperatures")
     input_rows = ENGINE_INPUTS
     output_rows = ENGINE_OUTPUTS
+    output_types = ENGINE_OUTPUT_TYPES
     parameter_rows = ENGINE_PARAMETERS
     fields = ENGINE_FIELDS
 

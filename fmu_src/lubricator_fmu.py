@@ -15,6 +15,7 @@ embed.activate(os.path.dirname(os.path.abspath(__file__)))
 
 from enginemodel import (LUBRICATOR_INPUTS, LUBRICATOR_OUTPUTS, LUBRICATOR_PARAMETERS,  # noqa: E402
                          LubricatorSimulator, load_lubricator_params)
+from enginemodel.interface import LUBRICATOR_OUTPUT_TYPES  # noqa: E402
 from enginemodel.lubricator_parameters import LUBRICATOR_FIELDS  # noqa: E402
 from fmi_support.rowslave import RowSlave  # noqa: E402
 
@@ -27,6 +28,7 @@ class Lubricator(RowSlave):
                    "delivered every n cycles at a crank-angle timing")
     input_rows = LUBRICATOR_INPUTS
     output_rows = LUBRICATOR_OUTPUTS
+    output_types = LUBRICATOR_OUTPUT_TYPES
     parameter_rows = LUBRICATOR_PARAMETERS
     fields = LUBRICATOR_FIELDS
 

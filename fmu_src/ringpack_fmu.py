@@ -18,19 +18,21 @@ from fmi_support import embed
 
 embed.activate(os.path.dirname(os.path.abspath(__file__)))
 
-import json  # noqa: E402  (numpy & co. become importable only after embed.activate)
-import math  # noqa: E402
+import math  # noqa: E402  (numpy & co. become importable only after embed.activate)
 from dataclasses import replace  # noqa: E402
 from operator import attrgetter  # noqa: E402
+from typing import get_type_hints  # noqa: E402
 
-from fmi_support.interface import (Variable, parameter, real_input, real_output,  # noqa: E402
-                                   string_parameter)
+from fmi_support.interface import (CASTS, FMI_TYPE_OF, Variable, calculated_parameter, parameter,  # noqa: E402
+                                   real_input, string_parameter, typed_output)
 from fmi_support.slave import SupportSlave  # noqa: E402
 from fmi_support.substep import substep_angles, substep_count  # noqa: E402
+from fmi_support.units import default_display_unit  # noqa: E402
 from ringpack.errors import ModelFileError  # noqa: E402
 from ringpack.model_io import load_model  # noqa: E402
 from ringpack.model_overrides import apply_overrides, override_names  # noqa: E402
-from ringpack.outputs import PACK_OUTPUTS, RING_OUTPUTS, PackInputs  # noqa: E402
+from ringpack.outputs import (PACK_OUTPUTS, RING_OUTPUTS, PackInputs, PackOutputs,  # noqa: E402
+                              RingOutputs)
 from ringpack.pack import PackSimulator  # noqa: E402
 
 P_MAX = 5e7          # highest accepted pressure input [Pa]
@@ -39,6 +41,7 @@ Q_INJ_MAX = 1e-3     # highest accepted lubricator flow [m3/s]
 T_RANGE = (200.0, 800.0)  # accepted liner temperatures [K] (the solver's validity range)
 INTEGER_PARAMETERS = ("nx", "cavitation")
 BOOLEAN_PARAMETERS = ("thesis_mode",)
+FILM = "um"          # display unit of film thicknesses (ring h_* outputs, liner.h[j])
 
 
 def _override_variable(o) -> Variable:
@@ -49,8 +52,23 @@ def _override_variable(o) -> Variable:
     if o.name in INTEGER_PARAMETERS:
         return parameter(o.name, "-", text, int(round(o.value)), o.min, o.max)
     unit = "1" if o.unit == "-" else o.unit
-    var = parameter(o.name, unit, text, float(o.value), o.min, o.max)
+    var = parameter(o.name, unit, text, float(o.value), o.min, o.max,
+                    default_display_unit(unit, float(o.value)))
     return replace(var, nominal=abs(var.start) or None)
+
+
+def _fmi_types(outputs_class) -> dict[str, str]:
+    """``{field: FMI type}`` from the annotations of RingOutputs / PackOutputs."""
+    return {name: FMI_TYPE_OF.get(hint, "Real") for name, hint in get_type_hints(outputs_class).items()}
+
+
+RING_TYPES = _fmi_types(RingOutputs)
+PACK_TYPES = _fmi_types(PackOutputs)
+
+
+def _output(name, field, fmi_type, unit, text) -> Variable:
+    display = FILM if field.startswith("h_") else default_display_unit(unit)
+    return typed_output(name, fmi_type, unit, text.rsplit(" [", 1)[0], display)
 
 
 def ringpack_interface(model) -> tuple[Variable, ...]:
@@ -65,21 +83,22 @@ def ringpack_interface(model) -> tuple[Variable, ...]:
     p0 = model.gas.p_scav
     v = [
         real_input("crank_angle", "rad", "Crank angle at the start of the communication step, "
-                   "0 = TDC, continuous (not wrapped)", 0.0, nominal=1.0),
+                   "0 = TDC, continuous (not wrapped)", 0.0, nominal=1.0, display_unit="deg"),
         real_input("crank_speed", "rad/s", "Crank speed, negative astern, 0 = stopped", 0.0,
-                   -OMEGA_MAX, OMEGA_MAX, nominal=10.0),
-        real_input("p_cyl", "Pa", "Cylinder gas pressure above ring 1, absolute", p0, 0.0, P_MAX, 1e6),
+                   -OMEGA_MAX, OMEGA_MAX, nominal=10.0, display_unit="rev/min"),
+        real_input("p_cyl", "Pa", "Cylinder gas pressure above ring 1, absolute", p0, 0.0, P_MAX, 1e6,
+                   "bar"),
         real_input("p_scav", "Pa", "Pressure below the ring pack (scavenge air), absolute", p0,
-                   0.0, P_MAX, 1e5),
+                   0.0, P_MAX, 1e5, "bar"),
         real_input("T_liner_top", "K", "Liner temperature at the top of the stroke", model.liner.T_top,
-                   *T_RANGE, 400.0),
+                   *T_RANGE, 400.0, "degC"),
         real_input("T_liner_bottom", "K", "Liner temperature at the bottom of the stroke",
-                   model.liner.T_bottom, *T_RANGE, 400.0),
+                   model.liner.T_bottom, *T_RANGE, 400.0, "degC"),
         real_input("q_inj", "m3/s", "Lubricator oil flow, mean over the communication step", 0.0,
-                   0.0, Q_INJ_MAX, 1e-6),
+                   0.0, Q_INJ_MAX, 1e-6, "cm3/s"),
     ]
     v += [real_input(f"p_land[{k}]", "Pa", f"Pressure between ring {k} and ring {k + 1}, absolute "
-                     "(used when land_pressure_from_inputs is true)", p0, 0.0, P_MAX, 1e6)
+                     "(used when land_pressure_from_inputs is true)", p0, 0.0, P_MAX, 1e6, "bar")
           for k in range(1, n)]
     v.append(string_parameter("model_file", "Ring-pack model file (TOML) read at initialisation; "
                               "empty = the model bundled at build time"))
@@ -88,12 +107,12 @@ def ringpack_interface(model) -> tuple[Variable, ...]:
                        bool(model.gas.land_pressure_from_inputs)))
     v += [_override_variable(o) for o in override_names(model)]
     for k in range(1, n + 1):
-        v += [real_output(f"ring[{k}].{name}", unit, f"Ring {k}: {text.rsplit(' [', 1)[0]}")
+        v += [_output(f"ring[{k}].{name}", name, RING_TYPES[name], unit, f"Ring {k}: {text}")
               for name, unit, text in RING_OUTPUTS]
-    v += [real_output(name, unit, text.rsplit(" [", 1)[0]) for name, unit, text in PACK_OUTPUTS]
-    v += [real_output(f"liner.y[{j}]", "m", f"Height of liner sample {j} below the top ring's "
-                      "position at TDC (fixed)") for j in range(1, m + 1)]
-    v += [real_output(f"liner.h[{j}]", "m", f"Liner oil film thickness at liner.y[{j}]")
+    v += [_output(name, name, PACK_TYPES[name], unit, text) for name, unit, text in PACK_OUTPUTS]
+    v += [calculated_parameter(f"liner.y[{j}]", "m", f"Height of liner sample {j} below the top ring's "
+                               "position at TDC (fixed by the model)", "mm") for j in range(1, m + 1)]
+    v += [typed_output(f"liner.h[{j}]", "Real", "m", f"Liner oil film thickness at liner.y[{j}]", FILM)
           for j in range(1, m + 1)]
     return tuple(v)
 
@@ -107,8 +126,6 @@ class RingPack(SupportSlave):
     rollback_failed_steps = False  # step() restores the solver itself when a sub-step fails
 
     def build_interface(self):
-        with open(os.path.join(self.resources, embed.MANIFEST), encoding="utf-8") as fh:
-            self.manifest = json.load(fh)
         self.bundled = load_model(os.path.join(self.resources, self.manifest["model_file"]))
         variables = ringpack_interface(self.bundled)
         vr = {var.name: i for i, var in enumerate(variables)}
@@ -120,6 +137,9 @@ class RingPack(SupportSlave):
         self._vr_out = vr["ring[1].h_min"]
         self._ring_fields = attrgetter(*(name for name, _, _ in RING_OUTPUTS))
         self._pack_fields = attrgetter(*(name for name, _, _ in PACK_OUTPUTS))
+        first = self._vr_out
+        self._casts = tuple((i - first, CASTS[var.type]) for i, var in enumerate(variables)
+                            if i >= first and var.type in ("Integer", "Boolean"))
         self.sim = None
         self._where = None
         return variables
@@ -182,6 +202,9 @@ class RingPack(SupportSlave):
         m = len(out.liner_h)
         v[i:i + m] = out.liner_y.tolist()
         v[i + m:i + 2 * m] = out.liner_h.tolist()
+        first = self._vr_out
+        for offset, cast in self._casts:   # counters and flags: whole-valued floats -> Integer, Boolean
+            v[first + offset] = cast(v[first + offset])
 
     def failure_context(self):
         if self._where is None:

@@ -16,6 +16,7 @@ Usage: ``python -m twin build [--model models/4t50mex_pack4.toml] [--out build/f
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
 import platform
@@ -104,7 +105,36 @@ def _stage_model(model_path: Path, stage: Path) -> str:
     return f"model/{model_path.name}"
 
 
-def _manifest(spec: FmuSpec, model_resource: str, model_path: Path) -> dict:
+def tree_sha256(root: Path, files=None) -> str:
+    """sha256 over the files below ``root`` (relative path and content, sorted by path).
+
+    Parameters
+    ----------
+    root : pathlib.Path
+        Directory.
+    files : iterable of pathlib.Path, optional
+        The files to hash (default: every file below ``root``, ``__pycache__`` excluded).
+    """
+    root = Path(root)
+    if files is None:
+        files = (p for p in root.rglob("*") if p.is_file() and "__pycache__" not in p.parts)
+    h = hashlib.sha256()
+    for path in sorted(Path(f) for f in files):
+        h.update(path.relative_to(root).as_posix().encode() + b"\0")
+        h.update(path.read_bytes())
+        h.update(b"\0")
+    return h.hexdigest()
+
+
+def _sources_sha256(spec: FmuSpec) -> str:
+    """sha256 of the Python sources an FMU bundles (its slave script and packages)."""
+    files = [FMU_SRC / spec.script] + [p for pkg in spec.packages for p in (FMU_SRC / pkg).rglob("*.py")]
+    return tree_sha256(FMU_SRC, files)
+
+
+def _manifest(spec: FmuSpec, model_resource: str, model_path: Path, stage: Path) -> dict:
+    from ringpack import __version__ as solver_version
+
     versions = {}
     for name in _PACKAGES_RECORDED:
         try:
@@ -112,8 +142,10 @@ def _manifest(spec: FmuSpec, model_resource: str, model_path: Path) -> dict:
         except metadata.PackageNotFoundError:
             versions[name] = None
     return {"model_identifier": spec.identifier, "model_file": model_resource,
-            "model_source": str(model_path), "python_version": platform.python_version(),
-            "python_env": sys.prefix, "packages": versions}
+            "model_source": str(model_path), "model_sha256": tree_sha256(stage / "model"),
+            "solver_version": f"ringpack {solver_version}", "source_sha256": _sources_sha256(spec),
+            "python_version": platform.python_version(), "python_env": sys.prefix,
+            "python_base": sys.base_prefix, "packages": versions}
 
 
 def build_fmu(spec: FmuSpec, out_dir: Path, model_path: Path | None = None) -> Path:
@@ -129,7 +161,7 @@ def build_fmu(spec: FmuSpec, out_dir: Path, model_path: Path | None = None) -> P
         stage = Path(tmp)
         resource = _stage_model(model_path, stage)
         (stage / "fmu_build.json").write_text(
-            json.dumps(_manifest(spec, resource, model_path), indent=2), encoding="utf-8")
+            json.dumps(_manifest(spec, resource, model_path, stage), indent=2), encoding="utf-8")
         project = [FMU_SRC / p for p in spec.packages] + [stage / "model", stage / "fmu_build.json"]
         dest = out_dir / f"{spec.identifier}.fmu"
         if str(FMU_SRC) not in sys.path:
@@ -140,10 +172,13 @@ def build_fmu(spec: FmuSpec, out_dir: Path, model_path: Path | None = None) -> P
 
 
 def _harden(fmu: Path) -> None:
-    """Patch the Linux binary inside ``fmu`` so non-Python hosts exit cleanly.
+    """Patch the Linux binary inside ``fmu`` so non-Python hosts exit cleanly; drop other platforms.
 
     See :mod:`fmi_support.binary` for the use-after-free in pythonfmu 0.7.0's
     library destructor that aborts ecos at exit once numpy/scipy are loaded.
+    pythonfmu also packs its stock Windows (and macOS) binaries; they are not
+    patched, carry no launcher and look for a Linux build environment, so they
+    are left out: an FMU lists only the platform it runs on.
     """
     from fmi_support.binary import patch_export_library
 
@@ -152,6 +187,8 @@ def _harden(fmu: Path) -> None:
     target = "binaries/linux64/"
     with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as zf:
         for info, data in entries:
+            if info.filename.startswith("binaries/") and not info.filename.startswith(target):
+                continue
             if info.filename.startswith(target) and info.filename.endswith(".so"):
                 data = patch_export_library(data)
             zf.writestr(info, data, compress_type=zipfile.ZIP_DEFLATED)

@@ -19,8 +19,11 @@ Usage: ``python -m twin check [--fmus build/fmus]``; exit status 1 on any error.
 from __future__ import annotations
 
 import argparse
+import json
 import logging
+import re
 import sys
+import tempfile
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -89,10 +92,51 @@ def _fmutool(path: Path) -> list[Finding]:
     return [Finding(path.name, "fmutool", "error", m) for m in handler.messages]
 
 
-def check_model_description(xml: bytes, name: str = "FMU") -> list[Finding]:
-    """This project's rules for one modelDescription.xml (see the module docstring)."""
+#: Display units that are not unit expressions but that tools know.
+_DISPLAY_ONLY = ("%",)
+_UTC = re.compile(r"\d{4}-\d{2}-\d{2}T\d{2}:\d{2}:\d{2}Z")
+
+
+def _declared_types(model: str) -> dict[str, str]:
+    """FMI type of each output of ``model`` as the project lists it (non-Real ones only)."""
+    from typing import get_type_hints
+
+    from enginemodel.interface import ENGINE_OUTPUT_TYPES, LUBRICATOR_OUTPUT_TYPES
+    from fmi_support.interface import FMI_TYPE_OF
+    from ringpack.outputs import PackOutputs, RingOutputs
+
+    if model == "Engine":
+        return dict(ENGINE_OUTPUT_TYPES)
+    if model == "Lubricator":
+        return dict(LUBRICATOR_OUTPUT_TYPES)
+    if model == "RingPack":
+        types = {f"ring[*].{n}": FMI_TYPE_OF.get(t, "Real") for n, t in get_type_hints(RingOutputs).items()}
+        types.update({n: FMI_TYPE_OF.get(t, "Real") for n, t in get_type_hints(PackOutputs).items()})
+        return {n: t for n, t in types.items() if t != "Real"}
+    return {}
+
+
+def _significant_digits(text: str) -> int:
+    mantissa = text.lower().split("e")[0].lstrip("+-").replace(".", "").lstrip("0")
+    return len(mantissa.rstrip("0")) or 1
+
+
+def check_model_description(xml: bytes, name: str = "FMU", manifest: dict | None = None) -> list[Finding]:
+    """This project's rules for one modelDescription.xml (see the module docstring).
+
+    Parameters
+    ----------
+    xml : bytes
+        Content of ``modelDescription.xml``.
+    name : str
+        FMU name for the findings.
+    manifest : dict or None
+        The FMU's ``resources/fmu_build.json``; the GUID is checked against the
+        interface and this build identity (bundled model and solver version).
+    """
     from fmi_support.interface import Variable
-    from fmi_support.xmldesc import interface_guid
+    from fmi_support.units import DEFAULT_DISPLAY_UNITS, is_unit_string
+    from fmi_support.xmldesc import build_identity, interface_guid
 
     root = ElementTree.fromstring(xml)
     out: list[Finding] = []
@@ -100,11 +144,30 @@ def check_model_description(xml: bytes, name: str = "FMU") -> list[Finding]:
     def bad(message, severity="error"):
         out.append(Finding(name, "ringpack", severity, message))
 
-    units = {u.get("name") for u in root.iterfind("UnitDefinitions/Unit")}
+    units = {u.get("name"): {d.get("name") for d in u.iterfind("DisplayUnit")}
+             for u in root.iterfind("UnitDefinitions/Unit")}
+    for unit, displays in units.items():
+        if not is_unit_string(unit):
+            bad(f"unit {unit!r} is not a unit expression (use e.g. '1', 'g/(kW.h)')")
+        for d in sorted(displays):
+            if not (is_unit_string(d) or d in _DISPLAY_ONLY):
+                bad(f"display unit {d!r} of {unit!r} is not a unit expression")
     cosim = root.find("CoSimulation")
     for flag in ("canGetAndSetFMUstate", "canSerializeFMUstate"):
         if cosim is None or cosim.get(flag) != "true":
             bad(f"CoSimulation/@{flag} is not true")
+    stamp = root.get("generationDateAndTime", "")
+    if not _UTC.fullmatch(stamp):
+        bad(f"generationDateAndTime {stamp!r} is not UTC in the form YYYY-MM-DDThh:mm:ssZ")
+    experiment = root.find("DefaultExperiment")
+    if experiment is None:
+        bad("no DefaultExperiment (tools get no stop time or step hint)")
+    else:
+        t0, t1, h = (float(experiment.get(k, "nan")) for k in ("startTime", "stopTime", "stepSize"))
+        if not (t0 < t1 and 0.0 < h <= t1 - t0):
+            bad(f"DefaultExperiment start {t0}, stop {t1}, step {h} is not a run (start < stop, "
+                f"0 < step <= stop - start)")
+    declared = _declared_types(root.get("modelName", ""))
     variables, listing = list(root.iterfind("ModelVariables/ScalarVariable")), []
     for sv in variables:
         vname, causality = sv.get("name"), sv.get("causality", "local")
@@ -114,6 +177,12 @@ def check_model_description(xml: bytes, name: str = "FMU") -> list[Finding]:
             bad(f"Real variable {vname} has no unit")
         elif typed.tag == "Real" and unit not in units:
             bad(f"unit {unit!r} of {vname} is not defined in UnitDefinitions")
+        display = typed.get("displayUnit")
+        if display is not None and display not in units.get(unit, ()):
+            bad(f"display unit {display!r} of {vname} is not defined for its unit {unit!r}")
+        if typed.tag == "Real" and display is None and unit in DEFAULT_DISPLAY_UNITS:
+            bad(f"{vname} [{unit}] names no displayUnit (e.g. {DEFAULT_DISPLAY_UNITS[unit]!r}): tools "
+                f"would show SI {unit}")
         text = sv.get("description", "")
         if not (text.endswith(f"[{unit}]") if typed.tag == "Real" else text.rstrip().endswith("]")):
             bad(f"description of {vname} does not end with its unit [{unit}]: {text!r}")
@@ -124,17 +193,59 @@ def check_model_description(xml: bytes, name: str = "FMU") -> list[Finding]:
                 bad(f"start value {start} of {vname} is outside [{lo}, {hi}]")
             if causality in ("input", "parameter") and (lo is None or hi is None):
                 bad(f"{causality} {vname} has no {'min' if lo is None else 'max'}", "warning")
+            for key in ("min", "max", "nominal"):
+                value = typed.get(key)
+                if value is not None and _significant_digits(value) > 15:
+                    bad(f"{key} of {vname} is {value}: float noise (write at most 15 significant digits)")
+        pattern = re.sub(r"\[\d+\]\.", "[*].", vname)
+        want = declared.get(pattern) if causality == "output" else None
+        if want is not None and typed.tag != want:
+            bad(f"{vname} is {typed.tag}, but the interface declares it {want} (a count or a flag)")
         listing.append(Variable(vname, causality, typed.tag, unit, text, variability=sv.get("variability")))
     outputs = [str(i + 1) for i, sv in enumerate(variables) if sv.get("causality") == "output"]
-    for section in ("Outputs", "InitialUnknowns"):
-        listed = [u.get("index") for u in root.iterfind(f"ModelStructure/{section}/Unknown")]
-        if listed != outputs:
-            bad(f"ModelStructure/{section} lists {len(listed)} unknowns, expected the {len(outputs)} "
-                f"outputs in order")
-    expected = interface_guid(root.get("modelName"), tuple(listing))
-    if root.get("guid") != expected:
-        bad(f"GUID {root.get('guid')} is not the interface GUID {expected}")
+    initial = [str(i + 1) for i, sv in enumerate(variables)
+               if sv.get("causality") in ("output", "calculatedParameter")]
+    for section, expected in (("Outputs", outputs), ("InitialUnknowns", initial)):
+        unknowns = list(root.iterfind(f"ModelStructure/{section}/Unknown"))
+        listed = [u.get("index") for u in unknowns]
+        if listed != expected:
+            bad(f"ModelStructure/{section} lists {len(listed)} unknowns, expected the {len(expected)} "
+                f"{'outputs' if section == 'Outputs' else 'outputs and calculated parameters'} in order")
+        if section == "Outputs":
+            undeclared = [u.get("index") for u in unknowns if u.get("dependencies") is None]
+            if undeclared:
+                bad(f"ModelStructure/Outputs: {len(undeclared)} outputs declare no dependencies "
+                    f"(importers then assume direct feedthrough from every input), first index "
+                    f"{undeclared[0]}")
+    expected_guid = interface_guid(root.get("modelName"), tuple(listing), build_identity(manifest))
+    if root.get("guid") != expected_guid:
+        bad(f"GUID {root.get('guid')} is not the interface and build GUID {expected_guid}")
+    if manifest is not None and not (manifest.get("model_sha256") and manifest.get("solver_version")):
+        bad("the build manifest names no model_sha256 or solver_version (the GUID must include both)")
     return out
+
+
+def _archive(path: Path, zf: zipfile.ZipFile, manifest: dict, model_identifier: str) -> list[Finding]:
+    """Rules on the FMU's files: platforms shipped, the bundled model's hash."""
+    from twin.build import tree_sha256
+
+    found = []
+    names = zf.namelist()
+    platforms = sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2})
+    if platforms != ["linux64"]:
+        found.append(Finding(path.name, "ringpack", "error", f"binaries for {platforms}: ship only "
+                             "platforms that run (linux64)"))
+    if f"binaries/linux64/{model_identifier}.so" not in names:
+        found.append(Finding(path.name, "ringpack", "error", f"binaries/linux64/{model_identifier}.so missing"))
+    model = [n for n in names if n.startswith("resources/model/") and not n.endswith("/")]
+    with tempfile.TemporaryDirectory() as tmp:
+        for n in model:
+            zf.extract(n, tmp)
+        digest = tree_sha256(Path(tmp) / "resources" / "model")
+    if manifest.get("model_sha256") != digest:
+        found.append(Finding(path.name, "ringpack", "error", f"the bundled model's sha256 is {digest}, the "
+                             f"manifest says {manifest.get('model_sha256')}"))
+    return found
 
 
 def _binary(path: Path, zf: zipfile.ZipFile) -> list[Finding]:
@@ -158,7 +269,15 @@ def check_fmu(path: Path) -> list[Finding]:
     path = Path(path)
     findings = _fmpy(path) + _fmutool(path)
     with zipfile.ZipFile(path) as zf:
-        findings += check_model_description(zf.read("modelDescription.xml"), path.name)
+        xml = zf.read("modelDescription.xml")
+        try:
+            manifest = json.loads(zf.read("resources/fmu_build.json"))
+        except KeyError:
+            manifest = {}
+            findings.append(Finding(path.name, "ringpack", "error", "resources/fmu_build.json missing"))
+        findings += check_model_description(xml, path.name, manifest)
+        identifier = ElementTree.fromstring(xml).find("CoSimulation").get("modelIdentifier", path.stem)
+        findings += _archive(path, zf, manifest, identifier)
         findings += _binary(path, zf)
     return findings
 

@@ -13,8 +13,12 @@ modelDescription are built from these tuples; nothing else lists the variables.
   ``name[k]`` (k 1-based).  ``EngineParams().replace({name: value})`` and
   ``LubricatorParams().replace(...)`` take exactly these names and values.
 
+- ``*_OUTPUT_TYPES``: the FMI type of the outputs that are not Real (counters:
+  Integer); the values stay floats in the outputs dataclasses, whole numbers.
+
 Units are ASCII ("m/s2", "m3/s"); "-" is dimensionless. Each description ends
-with its unit in brackets.
+with its unit in brackets.  The FMUs write "-" as "1", "g/kWh" as "g/(kW.h)"
+and "%" as a fraction "1" shown in % (:data:`fmi_support.units.MODEL_UNITS`).
 """
 from __future__ import annotations
 
@@ -22,8 +26,8 @@ from enginemodel._fields import Field, flat_items
 from enginemodel.lubricator_parameters import LUBRICATOR_FIELDS
 from enginemodel.parameters import ENGINE_FIELDS, LOAD_MAX
 
-__all__ = ["ENGINE_OUTPUTS", "ENGINE_INPUTS", "ENGINE_PARAMETERS",
-           "LUBRICATOR_OUTPUTS", "LUBRICATOR_INPUTS", "LUBRICATOR_PARAMETERS"]
+__all__ = ["ENGINE_OUTPUTS", "ENGINE_INPUTS", "ENGINE_PARAMETERS", "ENGINE_OUTPUT_TYPES",
+           "LUBRICATOR_OUTPUTS", "LUBRICATOR_INPUTS", "LUBRICATOR_PARAMETERS", "LUBRICATOR_OUTPUT_TYPES"]
 
 ENGINE_OUTPUTS: tuple[tuple[str, str, str], ...] = (
     ("crank_angle", "rad", "Crank angle, continuous (not wrapped), 0 = TDC, decreasing astern [rad]"),
@@ -40,6 +44,8 @@ ENGINE_OUTPUTS: tuple[tuple[str, str, str], ...] = (
     ("load_actual", "-", "Operating load (|N|/N_MCR)^3 of the lagged speed [-]"),
 )
 
+ENGINE_OUTPUT_TYPES: dict[str, str] = {"cycle": "Integer"}
+
 ENGINE_INPUTS: tuple[tuple, ...] = (
     ("load", "-", "Engine load, fraction of MCR power; speed follows N = N_MCR load^(1/3) [-]",
      {f.name: f for f in ENGINE_FIELDS}["initial_load"].default, 0.0, LOAD_MAX),
@@ -54,6 +60,8 @@ LUBRICATOR_OUTPUTS: tuple[tuple[str, str, str], ...] = (
     ("V_pending", "m3", "Oil owed by the feed rate but not yet injected [m3]"),
     ("E_shaft", "J", "Cumulative shaft energy of the cylinder [J]"),
 )
+
+LUBRICATOR_OUTPUT_TYPES: dict[str, str] = {"injections": "Integer", "cycles_per_injection": "Integer"}
 
 LUBRICATOR_INPUTS: tuple[tuple, ...] = (
     ("crank_angle", "rad", "Crank angle, continuous, 0 = TDC [rad]", 0.0, None, None),

@@ -11,14 +11,34 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from decimal import ROUND_CEILING, ROUND_FLOOR, ROUND_HALF_EVEN, Context
 
-from .units import DIMENSIONLESS, check_unit
+from .units import DIMENSIONLESS, NO_UNIT, check_display_unit, check_unit
 
-__all__ = ["Variable", "real_input", "real_output", "parameter", "string_parameter",
-           "validate_interface", "TYPES", "CAUSALITIES"]
+__all__ = ["Variable", "real_input", "real_output", "typed_output", "calculated_parameter", "parameter",
+           "string_parameter", "validate_interface", "TYPES", "CAUSALITIES", "FMI_TYPE_OF", "CASTS"]
 
 TYPES = ("Real", "Integer", "Boolean", "String")
 CAUSALITIES = ("input", "output", "parameter", "calculatedParameter", "local")
+#: FMI type of a Python value type (bool before int: bool is an int).
+FMI_TYPE_OF = {bool: "Boolean", int: "Integer", float: "Real", str: "String"}
+#: Python conversion of a value to the FMI type (counters and flags arrive as whole-valued floats).
+CASTS = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
+#: Significant digits of the limits and nominals written to the XML (float noise removed).
+LIMIT_DIGITS = 15
+
+
+def _limit(x: float | None, rounding: str) -> float | None:
+    """``x`` rounded to :data:`LIMIT_DIGITS` significant digits (None stays None).
+
+    ``0.07296000000000001`` (72.96 mm * 1e-3) becomes ``0.07296``.  Lower limits
+    round down and upper limits up, so a start value equal to an unrounded limit
+    stays inside the written range; the slave checks against the same rounded
+    numbers the XML shows.
+    """
+    if x is None or not math.isfinite(x):
+        return x
+    return float(Context(prec=LIMIT_DIGITS, rounding=rounding).create_decimal(float(x)))
 
 
 @dataclass(frozen=True)
@@ -33,30 +53,43 @@ class Variable:
         One of :data:`CAUSALITIES`.
     type : str
         One of :data:`TYPES`.
-    unit : str
-        Unit, a key of :data:`fmi_support.units.UNITS`; ``"-"`` for non-Real variables. [-]
+    unit : str or None
+        Unit of a Real, a key of :data:`fmi_support.units.UNITS` (``"1"`` dimensionless);
+        ``"-"`` for Integer, Boolean and String, which carry no unit.  None picks that default.
     description : str
         Text without the unit; :attr:`text` appends ``[unit]``.
     start : float or int or bool or str or None
         Start value (required for inputs and parameters).
     min, max : float or None
-        Allowed range (Real and Integer); inputs and parameters outside it are rejected. [unit]
+        Allowed range (Real and Integer); inputs and parameters outside it are rejected.
+        Rounded outward to 15 significant digits. [unit]
     nominal : float or None
         Nominal magnitude (Real), for importers' scaling. [unit]
     variability : str or None
         FMI variability; None picks the default for the causality and type.
+    display_unit : str or None
+        Unit a tool shows the value in (a key of ``DISPLAY_UNITS[unit]``), e.g. ``um`` for a film. [-]
     """
 
     name: str
     causality: str
     type: str = "Real"
-    unit: str = DIMENSIONLESS
+    unit: str | None = None
     description: str = ""
     start: float | int | bool | str | None = None
     min: float | None = None
     max: float | None = None
     nominal: float | None = None
     variability: str | None = None
+    display_unit: str | None = None
+
+    def __post_init__(self):
+        if self.unit is None:
+            object.__setattr__(self, "unit", DIMENSIONLESS if self.type == "Real" else NO_UNIT)
+        if self.type == "Real":
+            object.__setattr__(self, "min", _limit(self.min, ROUND_FLOOR))
+            object.__setattr__(self, "max", _limit(self.max, ROUND_CEILING))
+            object.__setattr__(self, "nominal", _limit(self.nominal, ROUND_HALF_EVEN))
 
     @property
     def text(self) -> str:
@@ -90,46 +123,63 @@ def _fmt(x: float | None) -> str:
     return "-inf" if x is None else f"{x:.9g}"
 
 
-def real_input(name, unit, description, start, min=None, max=None, nominal=None) -> Variable:
+def _opt(x) -> float | None:
+    return None if x is None else float(x)
+
+
+def real_input(name, unit, description, start, min=None, max=None, nominal=None,
+               display_unit=None) -> Variable:
     """An input of type Real with start value and range."""
-    return Variable(name, "input", "Real", unit, description, float(start),
-                    None if min is None else float(min), None if max is None else float(max),
-                    None if nominal is None else float(nominal))
+    return Variable(name, "input", "Real", unit, description, float(start), _opt(min), _opt(max),
+                    _opt(nominal), display_unit=display_unit)
 
 
-def real_output(name, unit, description, nominal=None) -> Variable:
+def real_output(name, unit, description, nominal=None, display_unit=None) -> Variable:
     """An output of type Real (initial = calculated, so no start value)."""
-    return Variable(name, "output", "Real", unit, description,
-                    nominal=None if nominal is None else float(nominal))
+    return Variable(name, "output", "Real", unit, description, nominal=_opt(nominal),
+                    display_unit=display_unit)
 
 
-def parameter(name, unit, description, start, min=None, max=None) -> Variable:
+def typed_output(name, fmi_type, unit, description, display_unit=None) -> Variable:
+    """An output of any FMI type: Real keeps ``unit``, Integer and Boolean carry none."""
+    if fmi_type == "Real":
+        return real_output(name, unit, description, display_unit=display_unit)
+    return Variable(name, "output", fmi_type, NO_UNIT, description)
+
+
+def calculated_parameter(name, unit, description, display_unit=None) -> Variable:
+    """A Real fixed after initialisation, computed from the parameters (``calculatedParameter``)."""
+    return Variable(name, "calculatedParameter", "Real", unit, description, display_unit=display_unit)
+
+
+def parameter(name, unit, description, start, min=None, max=None, display_unit=None) -> Variable:
     """A fixed parameter; its FMI type follows the Python type of ``start``.
 
     ``bool`` gives Boolean, ``int`` gives Integer, ``float`` gives Real, ``str`` gives String.
     """
     if isinstance(start, bool):
-        return Variable(name, "parameter", "Boolean", DIMENSIONLESS, description, start)
+        return Variable(name, "parameter", "Boolean", NO_UNIT, description, start)
     if isinstance(start, int):
-        return Variable(name, "parameter", "Integer", DIMENSIONLESS, description, int(start),
+        return Variable(name, "parameter", "Integer", NO_UNIT, description, int(start),
                         None if min is None else int(math.ceil(min)),
                         None if max is None else int(math.floor(max)))
     if isinstance(start, str):
         return string_parameter(name, description, start)
-    return Variable(name, "parameter", "Real", unit, description, float(start),
-                    None if min is None else float(min), None if max is None else float(max))
+    return Variable(name, "parameter", "Real", unit, description, float(start), _opt(min), _opt(max),
+                    display_unit=display_unit)
 
 
 def string_parameter(name, description, start="") -> Variable:
     """A fixed String parameter (e.g. a model file path)."""
-    return Variable(name, "parameter", "String", DIMENSIONLESS, description, str(start))
+    return Variable(name, "parameter", "String", NO_UNIT, description, str(start))
 
 
 def validate_interface(variables: tuple[Variable, ...]) -> tuple[Variable, ...]:
     """Check an interface listing; return it unchanged or raise ``ValueError``.
 
-    Checks: unique names, known type/causality, units defined (Real) or ``-``
-    (others), a start value on inputs and parameters and none on outputs, start
+    Checks: unique names, known type/causality, units defined (Real, never ``-``)
+    or ``-`` (others), display units defined for their unit, a start value on
+    inputs and parameters and none on outputs and calculated parameters, start
     values inside their ranges, and a non-empty description.
     """
     seen = set()
@@ -139,16 +189,18 @@ def validate_interface(variables: tuple[Variable, ...]) -> tuple[Variable, ...]:
         seen.add(v.name)
         if v.type not in TYPES or v.causality not in CAUSALITIES:
             raise ValueError(f"variable {v.name!r}: bad type {v.type!r} or causality {v.causality!r}")
-        check_unit(v.unit, v.name)
-        if v.type != "Real" and v.unit != DIMENSIONLESS:
+        if v.type == "Real":
+            check_unit(v.unit, v.name)
+            check_display_unit(v.unit, v.display_unit, v.name)
+        elif v.unit != NO_UNIT or v.display_unit is not None:
             raise ValueError(f"variable {v.name!r}: only Real variables carry a unit")
         if not v.description.strip():
             raise ValueError(f"variable {v.name!r} has no description")
         needs_start = v.causality in ("input", "parameter")
         if needs_start and v.start is None:
             raise ValueError(f"variable {v.name!r} ({v.causality}) needs a start value")
-        if v.causality == "output" and v.start is not None:
-            raise ValueError(f"output {v.name!r} is calculated and must not have a start value")
+        if v.causality in ("output", "calculatedParameter") and v.start is not None:
+            raise ValueError(f"{v.causality} {v.name!r} is calculated and must not have a start value")
         if v.start is not None and (why := v.out_of_range(v.start)):
             raise ValueError(f"start value: {why}")
     return tuple(variables)

@@ -3,7 +3,9 @@
 Contract for subclasses (``RingPack``, ``Engine``, ``Lubricator``):
 
 * :meth:`SupportSlave.build_interface` returns the interface listing (a tuple of
-  :class:`~fmi_support.interface.Variable`); value reference = position.
+  :class:`~fmi_support.interface.Variable`); value reference = position.  The
+  build manifest (``resources/fmu_build.json``) is in :attr:`manifest` by then.
+* :attr:`SupportSlave.experiment` is the ``<DefaultExperiment>`` the FMU advertises.
 * :meth:`SupportSlave.initialize` builds the solver from the parameter values;
   it raises on bad parameters (the message names the parameter and its range).
 * :meth:`SupportSlave.step` advances the solver over one communication step,
@@ -28,7 +30,9 @@ happened.  pythonfmu 0.7.0 can only report ``fmi2OK`` or ``fmi2Discard``
 """
 from __future__ import annotations
 
+import json
 import math
+import os
 import sys
 from abc import abstractmethod
 
@@ -36,17 +40,24 @@ from pythonfmu import Fmi2Slave
 from pythonfmu.enums import Fmi2Causality, Fmi2Status, Fmi2Variability
 from pythonfmu.variables import Boolean, Integer, Real, String
 
+from .embed import MANIFEST
 from .guard import describe_exception
-from .interface import Variable, validate_interface
+from .interface import CASTS, Variable, validate_interface
 from .statecalls import FmuStateCalls
-from .xmldesc import complete, interface_guid
+from .xmldesc import Experiment, build_identity, complete, interface_guid
 
-__all__ = ["SupportSlave"]
+__all__ = ["SupportSlave", "read_manifest"]
 
-_PY_TYPES = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
+_PY_TYPES = CASTS
 _PF_CLASSES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
 _BIG = sys.float_info.max
 _ZERO = {"Real": 0.0, "Integer": 0, "Boolean": False, "String": ""}
+
+
+def read_manifest(resources: str) -> dict:
+    """The build manifest ``resources/fmu_build.json`` of an FMU."""
+    with open(os.path.join(resources, MANIFEST), encoding="utf-8") as fh:
+        return json.load(fh)
 
 
 class SupportSlave(FmuStateCalls, Fmi2Slave):
@@ -54,6 +65,8 @@ class SupportSlave(FmuStateCalls, Fmi2Slave):
 
     #: Roll the solver back to the start of a step that fails (needs solver_state()).
     rollback_failed_steps = True
+    #: The run a tool starts with: 1 s in steps of 2^-9 s (exact in binary and in integer ns).
+    experiment = Experiment(0.0, 1.0, 2.0 ** -9)
 
     def __init__(self, **kwargs):
         self.log_queue = []
@@ -68,9 +81,11 @@ class SupportSlave(FmuStateCalls, Fmi2Slave):
         self._dirty = True
         self._input_bounds = ()
         self._inputs_by_type = {}
+        self.manifest: dict = {}
         try:
             super().__init__(**kwargs)
             self.modelName = type(self).__name__
+            self.manifest = read_manifest(self.resources)
             self.variables = validate_interface(self.build_interface())
             self.values = [_ZERO[v.type] if v.start is None else v.start for v in self.variables]
             self._by_type = {t: frozenset(i for i, v in enumerate(self.variables) if v.type == t)
@@ -82,7 +97,7 @@ class SupportSlave(FmuStateCalls, Fmi2Slave):
                 for vr, v in inputs if v.type in ("Real", "Integer"))
             self._inputs_by_type = {t: frozenset(vr for vr, v in inputs if v.type == t)
                                     for t in ("Real", "Integer", "Boolean")}
-            self.guid = interface_guid(self.modelName, self.variables)
+            self.guid = interface_guid(self.modelName, self.variables, build_identity(self.manifest))
             for vr, v in enumerate(self.variables):
                 self._register(vr, v)
         except BaseException as exc:  # noqa: BLE001 -- an escaping exception is fmi2Fatal
@@ -137,7 +152,7 @@ class SupportSlave(FmuStateCalls, Fmi2Slave):
         if self.broken:
             raise RuntimeError(self.broken)
         root = super().to_xml(model_options or {})
-        return complete(root, self.variables, self.guid)
+        return complete(root, self.variables, self.guid, self.experiment)
 
     # ------------------------------------------------------------ logging
     def log(self, msg, status=Fmi2Status.ok, category=None, debug=None):

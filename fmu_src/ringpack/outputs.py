@@ -3,6 +3,9 @@
 ``RING_OUTPUTS`` and ``PACK_OUTPUTS`` are tuples of (name, unit, description);
 the FMU registers ``ring[k].<name>`` for k = 1..N, the pack names as they are,
 and ``liner.y[j]``/``liner.h[j]`` for j = 1..M. Descriptions end with the unit.
+The annotation of a field in :class:`RingOutputs` / :class:`PackOutputs` gives
+its FMI type: ``float`` Real, ``int`` Integer (counters, enumerations), ``bool``
+Boolean (flags); the values may be whole-valued floats, the FMU casts them.
 """
 from __future__ import annotations
 
@@ -92,8 +95,8 @@ class RingOutputs(NamedTuple):
     F_fric: float
     P_fric: float
     V_acc: float
-    starved: float
-    iterations: float
+    starved: bool
+    iterations: int
     residual: float
 
 

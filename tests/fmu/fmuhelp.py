@@ -105,10 +105,19 @@ class Slave:
         return self.call(self.fmu.doStep, t, h)
 
     def get(self, names) -> list[float]:
-        return list(self.fmu.getReal([self.vr(n) for n in names]))
+        """Values of any Real, Integer or Boolean variables, as floats (flags 0.0/1.0)."""
+        getters = {"Real": self.fmu.getReal, "Integer": self.fmu.getInteger, "Boolean": self.fmu.getBoolean}
+        out = [0.0] * len(names)
+        for kind, getter in getters.items():
+            index = [i for i, n in enumerate(names) if self.vars[n].type == kind]
+            if index:
+                for i, value in zip(index, getter([self.vr(names[i]) for i in index])):
+                    out[i] = float(value)
+        return out
 
     def outputs(self) -> dict[str, float]:
-        names = [n for n, v in self.vars.items() if v.causality == "output"]
+        """Outputs and calculated parameters (liner.y[j]) by name."""
+        names = [n for n, v in self.vars.items() if v.causality in ("output", "calculatedParameter")]
         return dict(zip(names, self.get(names)))
 
     def free(self) -> None:

@@ -50,12 +50,24 @@ def reference(ringpack_fmu):
             rows.append(slave.get(names))
     finally:
         slave.free()
-    units = {n: slave.vars[n].unit for n in names}
-    return names, np.array(rows), units
+    units = {n: slave.vars[n].unit or "-" for n in names}   # Integer and Boolean outputs: compared exactly
+    types = {n: slave.vars[n].type for n in names}
+    return names, np.array(rows), units, types
+
+
+def _typed(names, types, getters):
+    """Read ``names`` with the getter of each one's FMI type; values as floats, in order."""
+    out = [0.0] * len(names)
+    for kind, getter in getters.items():
+        index = [i for i, n in enumerate(names) if types[n] == kind]
+        if index:
+            for i, value in zip(index, getter([names[i] for i in index])):
+                out[i] = float(value)
+    return out
 
 
 def _assert_same(ref, rows, names_used=None, rel=1e-12, abs_dimensionless=1e-12, abs_other=0.0):
-    names, expected, units = ref
+    names, expected, units, _ = ref
     got = np.asarray(rows, dtype=float)
     for j, name in enumerate(names_used or names):
         i = names.index(name)
@@ -104,7 +116,10 @@ def test_libcosim(ringpack_fmu, reference):
         u = ring_inputs(k, H)
         manipulator.slave_real_values(index, inputs, [u[n] for n in RING_INPUTS])
         assert execution.step()
-        rows.append(observer.last_real_values(index, [vr[n] for n in names]))
+        rows.append(_typed(names, reference[3], {
+            "Real": lambda ns: observer.last_real_values(index, [vr[n] for n in ns]),
+            "Integer": lambda ns: observer.last_integer_values(index, [vr[n] for n in ns]),
+            "Boolean": lambda ns: observer.last_boolean_values(index, [vr[n] for n in ns])}))
     _assert_same(reference, rows)
 
 
@@ -123,7 +138,10 @@ def test_ecos_in_process(ringpack_fmu, reference):
             for name, value in ring_inputs(k, H).items():
                 sim.set_real(f"rp::{name}", value)
             sim.step()
-            rows.append([sim.get_real(f"rp::{n}") for n in names])
+            rows.append(_typed(names, reference[3], {
+                kind: (lambda ns, get=get: [get(f"rp::{n}") for n in ns])
+                for kind, get in (("Real", sim.get_real), ("Integer", sim.get_integer),
+                                  ("Boolean", sim.get_bool))}))
         sim.terminate()
     _assert_same(reference, rows)
 
@@ -172,6 +190,12 @@ def _scenario(path: Path) -> None:
     path.write_text("\n".join(lines), encoding="utf-8")
 
 
+def _number(cell: str) -> float:
+    """A CSV cell of ecos: a number, or a Boolean as 0/1 or true/false."""
+    text = cell.strip().lower()
+    return {"true": 1.0, "false": 0.0}[text] if text.isalpha() else float(text)
+
+
 def test_ecos_host_runs_and_exits_cleanly(ringpack_fmu, reference, tmp_path):
     ecos = _ecos_binary(tmp_path)
     fmu = tmp_path / "RingPack.fmu"
@@ -188,8 +212,9 @@ def test_ecos_host_runs_and_exits_cleanly(ringpack_fmu, reference, tmp_path):
         table = list(csv.reader(fh))
     header = [c.strip() for c in table[0]]
     names = reference[0]
-    columns = [header.index(f"instance::{n}[REAL]") for n in names]
-    rows = [[float(r[c]) for c in columns] for r in table[2:N + 2]]   # row 1 is t = 0
+    kinds = {"Real": "REAL", "Integer": "INT", "Boolean": "BOOL"}
+    columns = [header.index(f"instance::{n}[{kinds[reference[3][n]]}]") for n in names]
+    rows = [[_number(r[c]) for c in columns] for r in table[2:N + 2]]   # row 1 is t = 0
     # the CSV has 6 decimals: agreement to half a unit in the last place printed
     _assert_same(reference, rows, rel=1e-12, abs_dimensionless=5.1e-7, abs_other=5.1e-7)
     assert len(rows) == N and os.path.getsize(tmp_path / "RingPack.csv") > 0
