@@ -4,7 +4,8 @@ Measures, for the same inputs and the same sub-steps:
 
 * ``direct``: PackSimulator.step calls of one communication step (its compute);
 * ``do_step``: fmpy ``fmi2SetReal`` of the inputs + ``fmi2DoStep``;
-* ``exchange``: the above + ``fmi2GetReal`` of every output, as a master does;
+* ``exchange``: the above + ``fmi2GetReal``/``fmi2GetInteger``/``fmi2GetBoolean``
+  of every output (one call per type), as a master does;
 * instantiation: ``fmi2Instantiate`` .. ``fmi2ExitInitializationMode`` in this
   process and in a fresh process (numba cache warm, interpreter cold).
 
@@ -80,7 +81,8 @@ def bench_fmu(fmu: Path, step_deg: float = 1.0, steps: int = 180, repeats: int =
         vr = {v.name: v.valueReference for v in md.modelVariables}
         vr_in = [vr[n] for n in ("crank_angle", "crank_speed", "p_cyl", "p_scav", "T_liner_top",
                                  "T_liner_bottom", "q_inj")]
-        vr_out = [v.valueReference for v in md.modelVariables if v.causality == "output"]
+        outputs = [v for v in md.modelVariables if v.causality == "output"]
+        vr_out = {t: [v.valueReference for v in outputs if v.type == t] for t in ("Real", "Integer", "Boolean")}
         n_sub = substep_count(omega, h, model.numerics.max_step_angle, model.numerics.max_step_time)
         best = {"direct": math.inf, "do_step": math.inf, "exchange": math.inf}
         for _ in range(repeats):
@@ -103,12 +105,14 @@ def bench_fmu(fmu: Path, step_deg: float = 1.0, steps: int = 180, repeats: int =
                     slave.setReal(vr_in, _inputs(k, h, omega))
                     slave.doStep(k * h, h)
                     if mode == "exchange":
-                        slave.getReal(vr_out)
+                        slave.getReal(vr_out["Real"])
+                        slave.getInteger(vr_out["Integer"])
+                        slave.getBoolean(vr_out["Boolean"])
                 best[mode] = min(best[mode], (time.perf_counter() - t0) / steps)
                 slave.terminate()
                 slave.freeInstance()
     direct = best["direct"]
-    return {"step_deg": step_deg, "substeps": n_sub, "steps": steps, "outputs": len(vr_out),
+    return {"step_deg": step_deg, "substeps": n_sub, "steps": steps, "outputs": len(outputs),
             "direct_us": direct * 1e6,
             **{f"{m}_us": best[m] * 1e6 for m in ("do_step", "exchange")},
             **{f"{m}_overhead_us": (best[m] - direct) * 1e6 for m in ("do_step", "exchange")},
