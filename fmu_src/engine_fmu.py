@@ -11,7 +11,7 @@ import os
 
 from fmi_support import embed
 
-embed.activate(os.path.dirname(os.path.abspath(__file__)))
+embed.activate(os.path.dirname(os.path.abspath(__file__)), modules=("numpy",))
 
 from enginemodel import (ENGINE_INPUTS, ENGINE_OUTPUTS, ENGINE_PARAMETERS,  # noqa: E402
                          EngineSimulator, load_engine_params)

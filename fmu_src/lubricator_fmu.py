@@ -11,7 +11,7 @@ import os
 
 from fmi_support import embed
 
-embed.activate(os.path.dirname(os.path.abspath(__file__)))
+embed.activate(os.path.dirname(os.path.abspath(__file__)), modules=("numpy",))
 
 from enginemodel import (LUBRICATOR_INPUTS, LUBRICATOR_OUTPUTS, LUBRICATOR_PARAMETERS,  # noqa: E402
                          LubricatorSimulator, load_lubricator_params)

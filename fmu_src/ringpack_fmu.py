@@ -16,7 +16,7 @@ import os
 
 from fmi_support import embed
 
-embed.activate(os.path.dirname(os.path.abspath(__file__)))
+embed.activate(os.path.dirname(os.path.abspath(__file__)), modules=("numpy", "numba"))
 
 import math  # noqa: E402  (numpy & co. become importable only after embed.activate)
 from dataclasses import replace  # noqa: E402

@@ -16,6 +16,7 @@ Usage: ``python -m twin build [--model models/4t50mex_pack4.toml] [--out build/f
 from __future__ import annotations
 
 import argparse
+import functools
 import hashlib
 import json
 import os
@@ -167,31 +168,79 @@ def build_fmu(spec: FmuSpec, out_dir: Path, model_path: Path | None = None) -> P
         if str(FMU_SRC) not in sys.path:
             sys.path.insert(0, str(FMU_SRC))
         fmu = FmuBuilder.build_FMU(FMU_SRC / spec.script, dest=dest, project_files=project)
-    _harden(Path(fmu))
+    _finish(Path(fmu), spec.identifier, {"resources/python_env": _python_env().encode()})
     return Path(fmu)
 
 
-def _harden(fmu: Path) -> None:
-    """Patch the Linux binary inside ``fmu`` so non-Python hosts exit cleanly; drop other platforms.
+LAUNCHER_SOURCE = FMU_SRC / "fmi_support" / "launcher.c"
 
-    See :mod:`fmi_support.binary` for the use-after-free in pythonfmu 0.7.0's
-    library destructor that aborts ecos at exit once numpy/scipy are loaded.
-    pythonfmu also packs its stock Windows (and macOS) binaries; they are not
-    patched, carry no launcher and look for a Linux build environment, so they
-    are left out: an FMU lists only the platform it runs on.
+
+@functools.lru_cache(maxsize=1)
+def compile_launcher() -> bytes:
+    """The FMU launcher (``fmi_support/launcher.c``) compiled for this machine, as bytes.
+
+    Built against this interpreter's ``Python.h`` (for ``PyConfig``); it does not
+    link libpython, it loads one at run time.  Needs a C compiler (``$CC``, ``cc``
+    or ``gcc``).
+    """
+    import sysconfig
+
+    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    if not cc:
+        raise RuntimeError("twin build needs a C compiler for the FMU launcher (fmi_support/launcher.c): "
+                           "apt-get install gcc, or set CC")
+    include = sysconfig.get_paths()["include"]
+    with tempfile.TemporaryDirectory(prefix="launcher_") as tmp:
+        target = Path(tmp) / "launcher.so"
+        proc = subprocess.run([cc, "-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-Wall",
+                               "-Wno-format-truncation", "-o", str(target), str(LAUNCHER_SOURCE),
+                               f"-I{include}", "-ldl", "-lpthread"], capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise RuntimeError(f"compiling {LAUNCHER_SOURCE.name} failed: {proc.stderr.strip()[-2000:]}")
+        return target.read_bytes()
+
+
+def _python_env() -> str:
+    """``resources/python_env`` of a lean FMU: the build environment the launcher falls back to."""
+    import sysconfig
+
+    libpython = Path(sysconfig.get_config_var("LIBDIR") or "", sysconfig.get_config_var("INSTSONAME") or "")
+    return (f"# Python environment recorded by twin build (used when $RINGPACK_FMU_PYTHON_ENV is unset)\n"
+            f"env = {sys.prefix}\nbase = {sys.base_prefix}\nlibpython = {libpython}\n"
+            f"version = {platform.python_version()}\n")
+
+
+def _finish(fmu: Path, identifier: str, extra: dict[str, bytes]) -> None:
+    """Rewrite the FMU pythonfmu packed: launcher, patched pythonfmu binary, linux64 only, ``extra`` files.
+
+    ``binaries/linux64/<id>.so`` becomes the launcher (:data:`LAUNCHER_SOURCE`),
+    pythonfmu's binary moves to ``<id>.pythonfmu.so`` with the exit-crash fix of
+    :mod:`fmi_support.binary` (a use-after-free in pythonfmu 0.7.0's library
+    destructor aborts C hosts at exit once numpy/scipy are loaded).  pythonfmu
+    also packs its stock Windows (and macOS) binaries; they are not patched,
+    carry no launcher and look for a Linux build environment, so they are left
+    out: an FMU lists only the platform it runs on.  ``extra`` maps archive
+    names to contents (the lean FMU's ``resources/python_env``, the standalone
+    runtime).
     """
     from fmi_support.binary import patch_export_library
 
     with zipfile.ZipFile(fmu) as zf:
         entries = [(info, zf.read(info)) for info in zf.infolist()]
-    target = "binaries/linux64/"
+    binary = f"binaries/linux64/{identifier}.so"
     with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as zf:
         for info, data in entries:
-            if info.filename.startswith("binaries/") and not info.filename.startswith(target):
+            if info.filename.startswith("binaries/") and not info.filename.startswith("binaries/linux64/"):
                 continue
-            if info.filename.startswith(target) and info.filename.endswith(".so"):
-                data = patch_export_library(data)
+            if info.filename == binary:
+                zf.writestr(f"binaries/linux64/{identifier}.pythonfmu.so", patch_export_library(data))
+                launcher = zipfile.ZipInfo(binary, date_time=info.date_time)
+                launcher.external_attr = 0o755 << 16
+                zf.writestr(launcher, compile_launcher(), compress_type=zipfile.ZIP_DEFLATED)
+                continue
             zf.writestr(info, data, compress_type=zipfile.ZIP_DEFLATED)
+        for name, data in extra.items():
+            zf.writestr(name, data)
 
 
 _SMOKE = """

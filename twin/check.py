@@ -12,7 +12,9 @@ Three independent checkers per FMU:
   outputs; start values lie inside ``min``/``max``; inputs and parameters have a
   range (warning if not); the GUID is the one derived from the interface; the
   FMU-state flags are set; the slave module names are unique across the FMUs;
-  the Linux binary carries the exit-crash fix (:mod:`fmi_support.binary`).
+  the Linux binary is the project's launcher and pythonfmu's binary beside it
+  carries the exit-crash fix (:mod:`fmi_support.binary`); plus the rules for
+  strict importers listed in :func:`check_model_description`.
 
 Usage: ``python -m twin check [--fmus build/fmus]``; exit status 1 on any error.
 """
@@ -248,19 +250,26 @@ def _archive(path: Path, zf: zipfile.ZipFile, manifest: dict, model_identifier: 
     return found
 
 
-def _binary(path: Path, zf: zipfile.ZipFile) -> list[Finding]:
+def _binary(path: Path, zf: zipfile.ZipFile, model_identifier: str) -> list[Finding]:
+    """The launcher is ours and pythonfmu's binary beside it carries the exit-crash fix."""
     from fmi_support.binary import PatchError, patch_export_library
 
     found = []
-    for entry in zf.namelist():
-        if entry.startswith("binaries/linux64/") and entry.endswith(".so"):
-            data = zf.read(entry)
-            try:
-                if patch_export_library(data) != data:
-                    found.append(Finding(path.name, "ringpack", "error", f"{entry} lacks the exit-crash fix "
-                                         f"(rebuild with twin build)"))
-            except PatchError as exc:
-                found.append(Finding(path.name, "ringpack", "error", f"{entry}: {exc}"))
+    names = zf.namelist()
+    launcher, pythonfmu = (f"binaries/linux64/{model_identifier}{s}" for s in (".so", ".pythonfmu.so"))
+    if launcher in names and b"RINGPACK_FMU_PYTHON_ENV" not in zf.read(launcher):
+        found.append(Finding(path.name, "ringpack", "error", f"{launcher} is not the project's launcher "
+                             f"(fmi_support/launcher.c); rebuild with twin build"))
+    if pythonfmu not in names:
+        found.append(Finding(path.name, "ringpack", "error", f"{pythonfmu} missing (rebuild with twin build)"))
+        return found
+    data = zf.read(pythonfmu)
+    try:
+        if patch_export_library(data) != data:
+            found.append(Finding(path.name, "ringpack", "error", f"{pythonfmu} lacks the exit-crash fix "
+                                 f"(rebuild with twin build)"))
+    except PatchError as exc:
+        found.append(Finding(path.name, "ringpack", "error", f"{pythonfmu}: {exc}"))
     return found
 
 
@@ -278,7 +287,7 @@ def check_fmu(path: Path) -> list[Finding]:
         findings += check_model_description(xml, path.name, manifest)
         identifier = ElementTree.fromstring(xml).find("CoSimulation").get("modelIdentifier", path.stem)
         findings += _archive(path, zf, manifest, identifier)
-        findings += _binary(path, zf)
+        findings += _binary(path, zf, identifier)
     return findings
 
 

@@ -74,7 +74,7 @@ def test_model_file_with_another_ring_count_is_refused(ringpack_fmu):
 
 def test_binary_patch_is_checked(ringpack_fmu):
     with zipfile.ZipFile(ringpack_fmu) as zf:
-        data = zf.read("binaries/linux64/RingPack.so")
+        data = zf.read("binaries/linux64/RingPack.pythonfmu.so")
     assert patch_export_library(data) == data            # already patched: unchanged
     try:
         patch_export_library(b"\x7fELF" + bytes(100))
