@@ -32,11 +32,12 @@ from importlib import metadata
 from pathlib import Path
 
 __all__ = ["FmuSpec", "FMUS", "build_fmus", "build_fmu", "smoke_test", "add_arguments", "run", "REPO",
-           "DEFAULT_OUT", "host_environment"]
+           "DEFAULT_OUT", "DEFAULT_STANDALONE_OUT", "host_environment", "compile_launcher", "tree_sha256"]
 
 REPO = Path(__file__).resolve().parents[1]
 FMU_SRC = REPO / "fmu_src"
 DEFAULT_OUT = REPO / "build" / "fmus"
+DEFAULT_STANDALONE_OUT = REPO / "build" / "fmus-standalone"
 _PACKAGES_RECORDED = ("numpy", "scipy", "numba", "llvmlite", "pythonfmu")
 
 
@@ -149,8 +150,12 @@ def _manifest(spec: FmuSpec, model_resource: str, model_path: Path, stage: Path)
             "python_base": sys.base_prefix, "packages": versions}
 
 
-def build_fmu(spec: FmuSpec, out_dir: Path, model_path: Path | None = None) -> Path:
-    """Build one FMU into ``out_dir``; return the path of the ``.fmu``."""
+def build_fmu(spec: FmuSpec, out_dir: Path, model_path: Path | None = None, standalone: bool = False) -> Path:
+    """Build one FMU into ``out_dir``; return the path of the ``.fmu``.
+
+    ``standalone`` adds the CPython runtime, the packages the slave imports and
+    the compiled numba kernels (:mod:`twin.standalone`).
+    """
     from pythonfmu.builder import FmuBuilder
 
     model_path = Path(model_path or REPO / spec.default_model).resolve()
@@ -169,6 +174,10 @@ def build_fmu(spec: FmuSpec, out_dir: Path, model_path: Path | None = None) -> P
             sys.path.insert(0, str(FMU_SRC))
         fmu = FmuBuilder.build_FMU(FMU_SRC / spec.script, dest=dest, project_files=project)
     _finish(Path(fmu), spec.identifier, {"resources/python_env": _python_env().encode()})
+    if standalone:
+        from twin.standalone import make_standalone
+
+        make_standalone(Path(fmu))
     return Path(fmu)
 
 
@@ -276,20 +285,22 @@ def smoke_test(fmu: Path) -> None:
         raise RuntimeError(f"{fmu.name} does not run: {proc.stderr.strip()[-2000:]}")
 
 
-def build_fmus(out_dir=DEFAULT_OUT, model_path=None, engine_model=None,
-               lubricator_model=None, smoke: bool = True) -> dict[str, Path]:
+def build_fmus(out_dir=None, model_path=None, engine_model=None,
+               lubricator_model=None, smoke: bool = True, standalone: bool = False) -> dict[str, Path]:
     """Build RingPack.fmu, Engine.fmu and Lubricator.fmu.
 
     Parameters
     ----------
-    out_dir : path-like
-        Destination directory (default ``build/fmus``).
+    out_dir : path-like, optional
+        Destination directory (default ``build/fmus``, ``build/fmus-standalone`` standalone).
     model_path : path-like, optional
         Ring-pack model for RingPack (default ``models/4t50mex_pack4.toml``).
     engine_model, lubricator_model : path-like, optional
         Models bundled into Engine and Lubricator (defaults: the 4T50ME-X files).
     smoke : bool
         Run each FMU once after building (:func:`smoke_test`; also warms the numba cache).
+    standalone : bool
+        Bundle the Python runtime (:mod:`twin.standalone`): no Python needed where they run.
 
     Returns
     -------
@@ -297,7 +308,8 @@ def build_fmus(out_dir=DEFAULT_OUT, model_path=None, engine_model=None,
         Model identifier -> FMU file.
     """
     models = {"RingPack": model_path, "Engine": engine_model, "Lubricator": lubricator_model}
-    built = {spec.identifier: build_fmu(spec, Path(out_dir), models[spec.identifier]) for spec in FMUS}
+    out_dir = Path(out_dir or (DEFAULT_STANDALONE_OUT if standalone else DEFAULT_OUT))
+    built = {spec.identifier: build_fmu(spec, out_dir, models[spec.identifier], standalone) for spec in FMUS}
     if smoke:
         for fmu in built.values():
             smoke_test(fmu)
@@ -331,8 +343,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     parser.add_argument("--lubricator-model", type=Path, default=None,
                         help="lubricator model bundled into Lubricator.fmu "
                              "(default models/lubricator_4t50mex.toml)")
-    parser.add_argument("--out", type=Path, default=DEFAULT_OUT,
-                        help="output directory (default build/fmus)")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="output directory (default build/fmus, build/fmus-standalone with --standalone)")
+    parser.add_argument("--standalone", action="store_true",
+                        help="bundle CPython 3.11, the packages each FMU imports and the compiled numba "
+                             "kernels: the FMUs then run where no Python is installed")
     parser.add_argument("--no-smoke", dest="smoke", action="store_false",
                         help="skip running each FMU once after building (that run also warms the "
                              "numba cache)")
@@ -343,12 +358,12 @@ def run(args: argparse.Namespace) -> int:
     """Build the FMUs; print one line per FMU; 0 on success, 1 on failure."""
     try:
         built = build_fmus(args.out, args.model, args.engine_model, args.lubricator_model,
-                           getattr(args, "smoke", True))
+                           getattr(args, "smoke", True), getattr(args, "standalone", False))
     except (OSError, ValueError, RuntimeError) as exc:
         print(f"twin build: error: {exc}", file=sys.stderr)
         return 1
     for name, path in built.items():
-        print(f"{name:<11} {path}")
+        print(f"{name:<11} {path}  ({path.stat().st_size / 1e6:.1f} MB)")
     return 0
 
 

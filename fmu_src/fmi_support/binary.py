@@ -33,12 +33,14 @@ from __future__ import annotations
 
 import struct
 
-__all__ = ["patch_export_library", "PatchError", "SYMBOL"]
+__all__ = ["patch_export_library", "PatchError", "SYMBOL", "soname"]
 
 SYMBOL = b"finalizePythonInterpreter"
 _PROLOGUE = bytes.fromhex("f30f1efa55")      # endbr64; push %rbp  (pythonfmu 0.7.0, linux64)
 _PATCHED = bytes.fromhex("f30f1efac3")       # endbr64; ret
 _SHT_DYNSYM = 11
+_SHT_DYNAMIC = 6
+_DT_SONAME = 14
 _PT_LOAD = 1
 
 
@@ -46,12 +48,42 @@ class PatchError(ValueError):
     """The binary is not the expected pythonfmu export library."""
 
 
-def _symbol_address(data: bytes, name: bytes) -> int:
+def _sections(data: bytes) -> list[tuple]:
+    """Section headers (``Elf64_Shdr`` tuples) of a little-endian ELF64 file."""
     if data[:4] != b"\x7fELF" or data[4] != 2 or data[5] != 1:
         raise PatchError("not a little-endian 64-bit ELF file")
     shoff, = struct.unpack_from("<Q", data, 0x28)
     shentsize, shnum = struct.unpack_from("<HH", data, 0x3A)
-    sections = [struct.unpack_from("<IIQQQQIIQQ", data, shoff + i * shentsize) for i in range(shnum)]
+    return [struct.unpack_from("<IIQQQQIIQQ", data, shoff + i * shentsize) for i in range(shnum)]
+
+
+def soname(data: bytes, default: str) -> str:
+    """``DT_SONAME`` of a shared library (the name dependants ask for), else ``default``.
+
+    Parameters
+    ----------
+    data : bytes
+        Content of an ELF64 shared library.
+    default : str
+        Returned when the file has no SONAME or is not ELF64.
+    """
+    try:
+        sections = _sections(data)
+    except (PatchError, struct.error):
+        return default
+    for sh in sections:
+        if sh[1] != _SHT_DYNAMIC:
+            continue
+        str_off = sections[sh[6]][4]
+        for k in range(sh[5] // 16):
+            tag, value = struct.unpack_from("<qQ", data, sh[4] + 16 * k)
+            if tag == _DT_SONAME:
+                return data[str_off + value:data.index(b"\0", str_off + value)].decode()
+    return default
+
+
+def _symbol_address(data: bytes, name: bytes) -> int:
+    sections = _sections(data)
     for sh in sections:
         if sh[1] != _SHT_DYNSYM:
             continue

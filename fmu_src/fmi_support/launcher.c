@@ -28,6 +28,7 @@
  * libraries stay loaded until the process exits).
  */
 #include <Python.h>   /* first: it defines _GNU_SOURCE (dladdr); PyConfig only, libpython is not linked */
+#include <dirent.h>
 #include <dlfcn.h>
 #include <limits.h>
 #include <pthread.h>
@@ -222,6 +223,23 @@ static int find_libpython(const char *base, char *out, size_t size) {
     return 0;
 }
 
+/* Libraries of resources/python/lib/deps (e.g. libffi for ctypes): the machine's copy when it has
+ * one, else the bundled file; loaded globally, so extension modules find them by soname. */
+static void preload_dependencies(const char *runtime) {
+    char dir[PATH_MAX], path[PATH_MAX];
+    snprintf(dir, sizeof dir, "%s/lib/deps", runtime);
+    DIR *d = opendir(dir);
+    if (!d) return;
+    struct dirent *e;
+    while ((e = readdir(d)) != NULL) {
+        if (e->d_name[0] == '.') continue;
+        if (dlopen(e->d_name, RTLD_NOW | RTLD_GLOBAL | RTLD_NODELETE)) continue;
+        snprintf(path, sizeof path, "%s/%s", dir, e->d_name);
+        dlopen(path, RTLD_NOW | RTLD_GLOBAL | RTLD_NODELETE);
+    }
+    closedir(d);
+}
+
 #define PYFN(name) __typeof__(&name) p_##name = (__typeof__(&name))dlsym(lib, #name)
 
 static const char *LEAN_HINT =
@@ -293,6 +311,7 @@ static int start_python(void) {
             return 0;
         }
     }
+    if (standalone) preload_dependencies(runtime);
     PYFN(PyConfig_InitPythonConfig);
     PYFN(PyConfig_InitIsolatedConfig);
     PYFN(PyConfig_SetBytesString);
