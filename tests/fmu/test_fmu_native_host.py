@@ -1,78 +1,85 @@
-"""A minimal C host exits cleanly: the regression test of the pythonfmu exit crash.
+"""The lean FMUs in a minimal C host: clean exit, any Python first on PATH, and clear messages.
 
-The host below (instantiate, initialise, three steps, terminate, free, exit
-without dlclose -- what most C++ importers do) aborted with ``free():
-corrupted unsorted chunks`` with the stock pythonfmu 0.7.0 binary once numpy
-and scipy were loaded (see fmi_support.binary).  With the binary as built by
-twin build it must exit 0, also when it does unload the library.  Needs a C
-compiler; skipped without one (ecos in test_fmu_importers covers the host side).
+The host (tests/fmu/nativehost.py: instantiate, initialise, steps, terminate,
+free, exit without dlclose -- what most C++ importers do) aborted with
+``free(): corrupted unsorted chunks`` with the stock pythonfmu 0.7.0 binary
+once numpy and scipy were loaded (see fmi_support.binary); it must exit 0,
+also when it does unload the library.  The FMU's launcher
+(fmi_support/launcher.c) sets the embedded interpreter's home from the
+environment the FMU uses, so Debian's ``python3`` first on PATH and no
+environment variable at all must work; when no usable Python is there, the
+reason must reach stderr and the host's logger with logging off.  Needs a C
+compiler; skipped without one (ecos in test_fmu_importers covers a C++ host).
 """
 from __future__ import annotations
 
-import re
-import shutil
 import subprocess
-import zipfile
+import sys
 
 import pytest
+from nativehost import compile_host, hidden_python, lines, namespace_reason, run_host, unpack
 
-from twin.build import host_environment
-
-HOST_C = r"""
-#include <dlfcn.h>
-#include <stdarg.h>
-#include <stdio.h>
-#include <stdlib.h>
-typedef void *fmi2Component;
-typedef struct { void (*logger)(void *, const char *, int, const char *, const char *, ...);
-                 void *(*allocate)(size_t, size_t); void (*release)(void *); void *step_finished;
-                 void *environment; } callbacks_t;
-static void logger(void *env, const char *name, int status, const char *category, const char *msg, ...) {
-    va_list ap; va_start(ap, msg); printf("[%s %d] ", name, status); vprintf(msg, ap); printf("\n"); va_end(ap);
-}
-int main(int argc, char **argv) {
-    void *lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
-    if (!lib) { printf("dlopen: %s\n", dlerror()); return 2; }
-    fmi2Component (*instantiate)(const char *, int, const char *, const char *, const callbacks_t *, int, int)
-        = dlsym(lib, "fmi2Instantiate");
-    int (*enter)(fmi2Component) = dlsym(lib, "fmi2EnterInitializationMode");
-    int (*leave)(fmi2Component) = dlsym(lib, "fmi2ExitInitializationMode");
-    int (*step)(fmi2Component, double, double, int) = dlsym(lib, "fmi2DoStep");
-    int (*terminate)(fmi2Component) = dlsym(lib, "fmi2Terminate");
-    void (*release)(fmi2Component) = dlsym(lib, "fmi2FreeInstance");
-    callbacks_t cb = {logger, calloc, free, NULL, NULL};
-    fmi2Component c = instantiate("native", 1, argv[2], argv[3], &cb, 0, 1);
-    if (!c) return 3;
-    int status = enter(c) + leave(c);
-    for (int k = 0; k < 3; k++) status += step(c, k * 0.01, 0.01, 1);
-    status += terminate(c);
-    release(c);
-    if (argc > 4) dlclose(lib);
-    printf("statuses %d\n", status);
-    return status;
-}
-"""
+STEPS = "".join(f"step {k * 0.01!r} 0.01\n" for k in range(3))
 
 
 @pytest.fixture(scope="module")
 def host(tmp_path_factory):
-    cc = shutil.which("cc") or shutil.which("gcc")
-    if cc is None:
-        pytest.skip("no C compiler to build the native test host (ecos covers a C++ host)")
-    work = tmp_path_factory.mktemp("native")
-    (work / "host.c").write_text(HOST_C)
-    subprocess.run([cc, "-o", str(work / "host"), str(work / "host.c"), "-ldl"], check=True)
-    return work / "host"
+    return compile_host(tmp_path_factory.mktemp("native"))
+
+
+@pytest.fixture(scope="module")
+def ringpack_dir(fmus, tmp_path_factory):
+    return unpack(fmus["RingPack"], tmp_path_factory.mktemp("ringpack_unpacked"))
+
+
+def _assert_ok(proc):
+    assert proc.returncode == 0, f"exit status {proc.returncode}: {proc.stdout[-1500:]} {proc.stderr[-1500:]}"
+    assert "statuses 0" in proc.stdout
 
 
 @pytest.mark.parametrize("unload", [False, True])
-def test_native_host_exits_cleanly(host, fmus, tmp_path, unload):
-    fmu = fmus["RingPack"]
-    with zipfile.ZipFile(fmu) as zf:
-        zf.extractall(tmp_path)
-        guid = re.search(rb'guid="([^"]+)"', zf.read("modelDescription.xml")).group(1).decode()
-    args = [str(host), str(tmp_path / "binaries" / "linux64" / "RingPack.so"), guid,
-            (tmp_path / "resources").as_uri()] + (["unload"] if unload else [])
-    proc = subprocess.run(args, env=host_environment(), capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, f"exit status {proc.returncode}: {proc.stdout[-1500:]} {proc.stderr[-1500:]}"
-    assert "statuses 0" in proc.stdout
+def test_native_host_exits_cleanly(host, ringpack_dir, unload):
+    _assert_ok(run_host(host, ringpack_dir, STEPS, unload=unload))
+
+
+@pytest.mark.parametrize("name", ["RingPack", "Engine", "Lubricator"])
+def test_lean_fmu_needs_no_variable_whatever_python_comes_first_on_path(host, fmus, tmp_path, name):
+    # the build environment is recorded in the FMU; Debian's python3 (if any) comes first on PATH
+    command = lambda c: ["env", "-i", "PATH=/usr/bin:/bin", *c]   # noqa: E731
+    _assert_ok(run_host(host, unpack(fmus[name], tmp_path), STEPS, wrap=command))
+
+
+def _assert_says(proc, *words):
+    """Instantiation failed and the reason, with every word, is on stderr and in the host's log."""
+    assert proc.returncode == 3 and "instantiate failed" in proc.stdout, proc.stdout + proc.stderr
+    logged = " ".join(" ".join(f) for f in lines(proc, "log"))
+    for text in (proc.stderr, logged):
+        for word in words:
+            assert word in text, f"{word!r} not in {text!r}"
+
+
+def test_lean_fmu_says_what_it_needs_when_the_named_environment_is_missing(host, ringpack_dir):
+    command = lambda c: ["env", "-i", "RINGPACK_FMU_PYTHON_ENV=/nonexistent/venv", *c]   # noqa: E731
+    proc = run_host(host, ringpack_dir, STEPS, wrap=command)   # loggingOn = false
+    _assert_says(proc, "RINGPACK_FMU_PYTHON_ENV=/nonexistent/venv", "CPython 3.11", "--standalone")
+
+
+def test_lean_fmu_says_it_needs_python_3_11(host, ringpack_dir, tmp_path):
+    other = tmp_path / "py312env"             # a venv of another Python: no libpython3.11 in its base
+    (other / "bin").mkdir(parents=True)
+    (other / "pyvenv.cfg").write_text(f"home = {tmp_path / 'base' / 'bin'}\nversion = 3.12.1\n")
+    command = lambda c: ["env", "-i", f"RINGPACK_FMU_PYTHON_ENV={other}", *c]   # noqa: E731
+    _assert_says(run_host(host, ringpack_dir, STEPS, wrap=command), "not a CPython 3.11 environment",
+                 "libpython3.11.so.1.0", "--standalone")
+
+
+def test_lean_fmu_says_which_packages_are_missing(host, ringpack_dir, tmp_path):
+    reason = namespace_reason()
+    if reason:
+        pytest.skip(reason)
+    bare = tmp_path / "bare"                  # CPython 3.11 without numpy or numba
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(bare)], check=True)
+    # the build environment the FMU falls back to is hidden: only the bare venv is left
+    command = lambda c: hidden_python(c, hide=[sys.prefix], env={"RINGPACK_FMU_PYTHON_ENV": str(bare)})  # noqa: E731
+    _assert_says(run_host(host, ringpack_dir, STEPS, wrap=command), "missing: numpy, numba",
+                 "CPython 3.11", "RINGPACK_FMU_PYTHON_ENV", "--standalone")
