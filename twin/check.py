@@ -118,11 +118,6 @@ def _declared_types(model: str) -> dict[str, str]:
     return {}
 
 
-def _significant_digits(text: str) -> int:
-    mantissa = text.lower().split("e")[0].lstrip("+-").replace(".", "").lstrip("0")
-    return len(mantissa.rstrip("0")) or 1
-
-
 def check_model_description(xml: bytes, name: str = "FMU", manifest: dict | None = None) -> list[Finding]:
     """This project's rules for one modelDescription.xml (see the module docstring).
 
@@ -136,7 +131,7 @@ def check_model_description(xml: bytes, name: str = "FMU", manifest: dict | None
         The FMU's ``resources/fmu_build.json``; the GUID is checked against the
         interface and this build identity (bundled model and solver version).
     """
-    from fmi_support.interface import Variable
+    from fmi_support.interface import Variable, is_float_noise
     from fmi_support.units import DEFAULT_DISPLAY_UNITS, is_unit_string
     from fmi_support.xmldesc import build_identity, interface_guid
 
@@ -197,8 +192,8 @@ def check_model_description(xml: bytes, name: str = "FMU", manifest: dict | None
                 bad(f"{causality} {vname} has no {'min' if lo is None else 'max'}", "warning")
             for key in ("min", "max", "nominal"):
                 value = typed.get(key)
-                if value is not None and _significant_digits(value) > 15:
-                    bad(f"{key} of {vname} is {value}: float noise (write at most 15 significant digits)")
+                if value is not None and is_float_noise(float(value)):
+                    bad(f"{key} of {vname} is {value}: float noise (a short decimal plus rounding error)")
         pattern = re.sub(r"\[\d+\]\.", "[*].", vname)
         want = declared.get(pattern) if causality == "output" else None
         if want is not None and typed.tag != want:

@@ -11,12 +11,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from decimal import ROUND_CEILING, ROUND_FLOOR, ROUND_HALF_EVEN, Context
+from decimal import ROUND_HALF_EVEN, Context
 
 from .units import DIMENSIONLESS, NO_UNIT, check_display_unit, check_unit
 
 __all__ = ["Variable", "real_input", "real_output", "typed_output", "calculated_parameter", "parameter",
-           "string_parameter", "validate_interface", "TYPES", "CAUSALITIES", "FMI_TYPE_OF", "CASTS"]
+           "string_parameter", "validate_interface", "is_float_noise", "TYPES", "CAUSALITIES", "FMI_TYPE_OF", "CASTS"]
 
 TYPES = ("Real", "Integer", "Boolean", "String")
 CAUSALITIES = ("input", "output", "parameter", "calculatedParameter", "local")
@@ -24,21 +24,39 @@ CAUSALITIES = ("input", "output", "parameter", "calculatedParameter", "local")
 FMI_TYPE_OF = {bool: "Boolean", int: "Integer", float: "Real", str: "String"}
 #: Python conversion of a value to the FMI type (counters and flags arrive as whole-valued floats).
 CASTS = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
-#: Significant digits of the limits and nominals written to the XML (float noise removed).
-LIMIT_DIGITS = 15
+#: A noisy value is a decimal of at most this many significant digits plus rounding error.
+LIMIT_DIGITS = 12
 
 
-def _limit(x: float | None, rounding: str) -> float | None:
-    """``x`` rounded to :data:`LIMIT_DIGITS` significant digits (None stays None).
+#: ... at most this many ulps away from it.
+NOISE_ULPS = 2
 
-    ``0.07296000000000001`` (72.96 mm * 1e-3) becomes ``0.07296``.  Lower limits
-    round down and upper limits up, so a start value equal to an unrounded limit
-    stays inside the written range; the slave checks against the same rounded
-    numbers the XML shows.
+
+def _rounded(x: float) -> float:
+    return float(Context(prec=LIMIT_DIGITS, rounding=ROUND_HALF_EVEN).create_decimal(float(x)))
+
+
+def is_float_noise(x: float) -> bool:
+    """Whether ``x`` is a short decimal plus rounding error (``72.96 * 1e-3 = 0.07296000000000001``).
+
+    True when the 12-significant-digit rounding of ``x`` differs from it by at
+    most :data:`NOISE_ULPS` ulps; ``math.pi`` or ``math.radians(10)`` are not noise.
     """
-    if x is None or not math.isfinite(x):
+    if not math.isfinite(x):
+        return False
+    r = _rounded(x)
+    return r != x and abs(r - x) <= NOISE_ULPS * math.ulp(x)
+
+
+def _limit(x: float | None) -> float | None:
+    """``x`` without float noise (:func:`is_float_noise`); None stays None.
+
+    ``0.07296000000000001`` becomes ``0.07296``; the slave checks against the
+    same numbers the XML shows.
+    """
+    if x is None or not is_float_noise(x):
         return x
-    return float(Context(prec=LIMIT_DIGITS, rounding=rounding).create_decimal(float(x)))
+    return _rounded(x)
 
 
 @dataclass(frozen=True)
@@ -62,7 +80,8 @@ class Variable:
         Start value (required for inputs and parameters).
     min, max : float or None
         Allowed range (Real and Integer); inputs and parameters outside it are rejected.
-        Rounded outward to 15 significant digits. [unit]
+        Float noise is removed from Reals (:func:`is_float_noise`); a start value that
+        equalled a noisy limit is moved onto the cleaned one. [unit]
     nominal : float or None
         Nominal magnitude (Real), for importers' scaling. [unit]
     variability : str or None
@@ -87,9 +106,15 @@ class Variable:
         if self.unit is None:
             object.__setattr__(self, "unit", DIMENSIONLESS if self.type == "Real" else NO_UNIT)
         if self.type == "Real":
-            object.__setattr__(self, "min", _limit(self.min, ROUND_FLOOR))
-            object.__setattr__(self, "max", _limit(self.max, ROUND_CEILING))
-            object.__setattr__(self, "nominal", _limit(self.nominal, ROUND_HALF_EVEN))
+            lo, hi = _limit(self.min), _limit(self.max)
+            object.__setattr__(self, "min", lo)
+            object.__setattr__(self, "max", hi)
+            object.__setattr__(self, "nominal", _limit(self.nominal))
+            start = self.start
+            if isinstance(start, float) and lo is not None and start < lo and _limit(start) == lo:
+                object.__setattr__(self, "start", lo)   # a start equal to its unrounded limit stays inside
+            if isinstance(start, float) and hi is not None and start > hi and _limit(start) == hi:
+                object.__setattr__(self, "start", hi)
 
     @property
     def text(self) -> str:

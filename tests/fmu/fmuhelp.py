@@ -53,7 +53,8 @@ class Slave:
     Messages are routed by instance name, so names of live instances must differ.
     """
 
-    def __init__(self, path, instance_name: str | None = None, unzip_dir: str | None = None):
+    def __init__(self, path, instance_name: str | None = None, unzip_dir: str | None = None,
+                 logging_on: bool = True):
         _COUNT[0] += 1
         instance_name = instance_name or f"instance{_COUNT[0]}"
         if instance_name in _ROUTES:
@@ -72,7 +73,7 @@ class Slave:
         _ROUTES[instance_name] = self
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=instance_name)
-        self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+        self.fmu.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
 
     def vr(self, name: str) -> int:
         return self.vars[name].valueReference

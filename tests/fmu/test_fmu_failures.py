@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from fmuhelp import Slave, ring_inputs
 
 from twin.build import REPO
 
@@ -88,3 +89,16 @@ def test_bad_calls_are_logged_errors(results):
     assert r["statuses"] == [0, 0, 0, 0]
     errors = _errors(r, 3)
     assert any("99999" in m for m in errors) and any("p_cyl is a Real" in m for m in errors)
+
+
+def test_failures_are_logged_with_logging_off(ringpack_fmu):
+    # the launcher passes warnings and errors on whatever loggingOn says (pythonfmu alone: only with it on)
+    slave = Slave(ringpack_fmu, logging_on=False)
+    try:
+        assert slave.initialize({"bore": 0.5}) == 0
+        assert slave.step(0.0, 1e-3, dict(ring_inputs(0, 1e-3), p_cyl=float("nan"))) == 2
+        assert any(status == 2 and "p_cyl" in text for status, text in slave.messages), slave.messages
+        slave.call(slave.fmu.setReal, [slave.vr("F_fric")], [1.0])   # an output cannot be set
+        assert any(status == 3 and "F_fric" in text for status, text in slave.messages), slave.messages
+    finally:
+        slave.free()
