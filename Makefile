@@ -7,7 +7,7 @@ STAMP  := $(VENV)/.installed
 MODEL  ?= models/4t50mex_pack4.toml
 SCENARIO ?= models/scenario_default.toml
 
-.PHONY: venv demo demo-solver test fmus check bench bench-twin clean
+.PHONY: venv demo demo-solver test fmus fmus-standalone check bench bench-twin clean
 
 $(STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "error: $(PYTHON) not found (Python 3.11 is required)"; exit 1; }
@@ -34,6 +34,10 @@ test: $(STAMP)
 
 fmus: $(STAMP)
 	$(PY) -m twin build --model $(MODEL)
+
+# the same FMUs with their own CPython 3.11 and packages: they run where no Python is installed
+fmus-standalone: $(STAMP)
+	$(PY) -m twin build --standalone --model $(MODEL) --out build/fmus-standalone
 
 check: fmus
 	$(PY) -m twin check

@@ -4,14 +4,19 @@ Each FMU is built by pythonfmu from its slave script in ``fmu_src/`` with the
 packages it needs (``fmi_support``, ``ringpack``, ``enginemodel``), its model
 file (bundled as the default of the ``model_file`` parameter; N rings and M
 liner samples of RingPack are fixed by it) and a build manifest
-``resources/fmu_build.json`` (model file, Python and package versions, the
-build environment that non-Python hosts fall back to, see
-:mod:`fmi_support.embed`).  The modelDescription is completed by the slave's
-``to_xml`` (:mod:`fmi_support.xmldesc`).  After packing, the pythonfmu binary
-is patched so that non-Python hosts exit cleanly (:mod:`fmi_support.binary`),
-and each FMU is run once in a fresh process (which also fills the numba cache).
+``resources/fmu_build.json`` (model file and its sha256, solver version and the
+sha256 of the bundled sources -- all three part of the GUID --, Python and
+package versions, the build environment, see :mod:`fmi_support.embed`).  The
+modelDescription is completed by the slave's ``to_xml``
+(:mod:`fmi_support.xmldesc`).  After packing, ``binaries/linux64/<id>.so``
+becomes the launcher compiled from ``fmi_support/launcher.c`` (it starts the
+embedded CPython with its home set), pythonfmu's binary moves beside it,
+patched so that non-Python hosts exit cleanly (:mod:`fmi_support.binary`), the
+other platforms' stock binaries are dropped, and each FMU is run once in a
+fresh process (which also fills the numba cache).  ``--standalone`` also
+bundles the Python runtime (:mod:`twin.standalone`).
 
-Usage: ``python -m twin build [--model models/4t50mex_pack4.toml] [--out build/fmus]``.
+Usage: ``python -m twin build [--model models/4t50mex_pack4.toml] [--out build/fmus] [--standalone]``.
 """
 from __future__ import annotations
 
@@ -317,18 +322,14 @@ def build_fmus(out_dir=None, model_path=None, engine_model=None,
 
 
 def host_environment(base: dict | None = None) -> dict[str, str]:
-    """Environment for a non-Python host (ecos, cosim CLI) to run these FMUs.
+    """Environment for a non-Python host (ecos, cosim CLI) to run the lean FMUs with this interpreter.
 
-    Preloads this interpreter's ``libpython`` (the pythonfmu binary does not
-    link it) and names this environment in ``RINGPACK_FMU_PYTHON_ENV``.
+    Names this environment in ``RINGPACK_FMU_PYTHON_ENV``; the FMU's launcher
+    loads its libpython and sets the interpreter's home itself (no ``LD_PRELOAD``,
+    no ``PYTHONHOME``).  Without the variable a lean FMU uses the environment it
+    was built in; a standalone FMU needs neither.
     """
-    import sysconfig
-
     env = dict(os.environ if base is None else base)
-    libdir, name = sysconfig.get_config_var("LIBDIR"), sysconfig.get_config_var("INSTSONAME")
-    libpython = Path(libdir or "", name or "")
-    if libpython.is_file():
-        env["LD_PRELOAD"] = " ".join(filter(None, [str(libpython), env.get("LD_PRELOAD", "")]))
     env["RINGPACK_FMU_PYTHON_ENV"] = sys.prefix
     return env
 
