@@ -21,9 +21,8 @@ embed.activate(os.path.dirname(os.path.abspath(__file__)), modules=("numpy", "nu
 import math  # noqa: E402  (numpy & co. become importable only after embed.activate)
 from dataclasses import replace  # noqa: E402
 from operator import attrgetter  # noqa: E402
-from typing import get_type_hints  # noqa: E402
 
-from fmi_support.interface import (CASTS, FMI_TYPE_OF, Variable, calculated_parameter, parameter,  # noqa: E402
+from fmi_support.interface import (CASTS, Variable, calculated_parameter, parameter,  # noqa: E402
                                    real_input, string_parameter, typed_output)
 from fmi_support.slave import SupportSlave  # noqa: E402
 from fmi_support.substep import substep_angles, substep_count  # noqa: E402
@@ -32,8 +31,7 @@ from pythonfmu.enums import Fmi2Status  # noqa: E402
 from ringpack.errors import ModelFileError  # noqa: E402
 from ringpack.model_io import load_model  # noqa: E402
 from ringpack.model_overrides import apply_overrides, override_names  # noqa: E402
-from ringpack.outputs import (PACK_OUTPUTS, RING_OUTPUTS, PackInputs, PackOutputs,  # noqa: E402
-                              RingOutputs)
+from ringpack.outputs import FMI_TYPES, PACK_OUTPUTS, RING_OUTPUTS, PackInputs  # noqa: E402
 from ringpack.pack import PackSimulator  # noqa: E402
 
 P_MAX = 5e7          # highest accepted pressure input [Pa]
@@ -58,13 +56,8 @@ def _override_variable(o) -> Variable:
     return replace(var, nominal=abs(var.start) or None)
 
 
-def _fmi_types(outputs_class) -> dict[str, str]:
-    """``{field: FMI type}`` from the annotations of RingOutputs / PackOutputs."""
-    return {name: FMI_TYPE_OF.get(hint, "Real") for name, hint in get_type_hints(outputs_class).items()}
-
-
-RING_TYPES = _fmi_types(RingOutputs)
-PACK_TYPES = _fmi_types(PackOutputs)
+RING_TYPES = {name: FMI_TYPES.get(name, "Real") for name, _, _ in RING_OUTPUTS}
+PACK_TYPES = {name: FMI_TYPES.get(name, "Real") for name, _, _ in PACK_OUTPUTS}
 
 
 def _output(name, field, fmi_type, unit, text) -> Variable:

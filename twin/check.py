@@ -101,20 +101,16 @@ _UTC = re.compile(r"\d{4}-\d{2}-\d{2}T\d{2}:\d{2}:\d{2}Z")
 
 def _declared_types(model: str) -> dict[str, str]:
     """FMI type of each output of ``model`` as the project lists it (non-Real ones only)."""
-    from typing import get_type_hints
-
     from enginemodel.interface import ENGINE_OUTPUT_TYPES, LUBRICATOR_OUTPUT_TYPES
-    from fmi_support.interface import FMI_TYPE_OF
-    from ringpack.outputs import PackOutputs, RingOutputs
+    from ringpack.outputs import FMI_TYPES, RING_OUTPUTS
 
     if model == "Engine":
         return dict(ENGINE_OUTPUT_TYPES)
     if model == "Lubricator":
         return dict(LUBRICATOR_OUTPUT_TYPES)
     if model == "RingPack":
-        types = {f"ring[*].{n}": FMI_TYPE_OF.get(t, "Real") for n, t in get_type_hints(RingOutputs).items()}
-        types.update({n: FMI_TYPE_OF.get(t, "Real") for n, t in get_type_hints(PackOutputs).items()})
-        return {n: t for n, t in types.items() if t != "Real"}
+        ring = {n for n, _, _ in RING_OUTPUTS}
+        return {(f"ring[*].{n}" if n in ring else n): t for n, t in FMI_TYPES.items()}
     return {}
 
 

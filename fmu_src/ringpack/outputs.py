@@ -3,9 +3,9 @@
 ``RING_OUTPUTS`` and ``PACK_OUTPUTS`` are tuples of (name, unit, description);
 the FMU registers ``ring[k].<name>`` for k = 1..N, the pack names as they are,
 and ``liner.y[j]``/``liner.h[j]`` for j = 1..M. Descriptions end with the unit.
-The annotation of a field in :class:`RingOutputs` / :class:`PackOutputs` gives
-its FMI type: ``float`` Real, ``int`` Integer (counters, enumerations), ``bool``
-Boolean (flags); the values may be whole-valued floats, the FMU casts them.
+``FMI_TYPES`` names the outputs that are not Real at the FMU interface
+(flags: Boolean, counters and codes: Integer); the values stay floats here,
+whole-valued, and the FMU casts them.  A row not listed is Real.
 """
 from __future__ import annotations
 
@@ -54,6 +54,10 @@ PACK_OUTPUTS = (
     ("retries", "1", "Cumulative number of steps the solver retried (sub-steps, then a relaxed tolerance) [1]"),
     ("budget_error", "1", "Oil budget error relative to initial plus injected oil [1]"),
 )
+
+
+#: FMI type of the ring and pack outputs that are not Real (names of RING_OUTPUTS / PACK_OUTPUTS).
+FMI_TYPES = {"starved": "Boolean", "regime": "Integer", "iterations": "Integer"}
 
 
 @dataclass(frozen=True)
@@ -105,9 +109,9 @@ class RingOutputs(NamedTuple):
     P_fric: float
     V_acc: float
     V_passed: float
-    starved: bool
-    regime: int
-    iterations: int
+    starved: float
+    regime: float
+    iterations: float
     residual: float
 
 
@@ -147,4 +151,5 @@ class PackOutputs(NamedTuple):
 
 
 assert RingOutputs._fields == tuple(n for n, _, _ in RING_OUTPUTS)
+assert set(FMI_TYPES) <= {n for n, _, _ in RING_OUTPUTS + PACK_OUTPUTS}
 assert all(n in PackOutputs._fields for n, _, _ in PACK_OUTPUTS)
