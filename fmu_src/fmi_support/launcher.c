@@ -21,7 +21,7 @@
  * Messages: pythonfmu forwards log messages only with debug logging on.  The launcher always
  * asks pythonfmu for all messages and passes on those of status warning and above whatever
  * loggingOn says (debug messages only when it is on), through the host's logger callback
- * (formatted, passed as "%s"); when an instance cannot be created the reason also goes to
+ * (as pythonfmu passes them: the text, '%' doubled); when an instance cannot be created the reason also goes to
  * stderr, so a host that shows nothing still tells the user what is missing.
  *
  * The interpreter is never finalised by the launcher (numpy cannot be re-initialised, and the
@@ -253,14 +253,17 @@ static int start_python(void) {
     void *lib = RTLD_DEFAULT;
     int (*is_initialized)(void) = (int (*)(void))dlsym(RTLD_DEFAULT, "Py_IsInitialized");
     const char *(*get_version)(void) = (const char *(*)(void))dlsym(RTLD_DEFAULT, "Py_GetVersion");
-    if (is_initialized && get_version && is_initialized()) {
+    if (get_version) {   /* a libpython is in the process already (a Python host, or preloaded) */
         const char *v = get_version();
+        int running = is_initialized && is_initialized();
         if (strncmp(v, PYTHON_VERSION ".", strlen(PYTHON_VERSION) + 1) != 0) {
-            fail("%s.fmu needs CPython " PYTHON_VERSION ", but this process already runs Python %.20s; "
-                 "run it from a Python " PYTHON_VERSION " host or a non-Python host", model_id, v);
+            fail("%s.fmu needs CPython " PYTHON_VERSION ", but this process %s Python %.20s; run it from a "
+                 "Python " PYTHON_VERSION " host or a non-Python host%s", model_id,
+                 running ? "already runs" : "has loaded the library of",
+                 v, running ? "" : " (is LD_PRELOAD set?)");
             return 0;
         }
-        return 1;   /* a Python host: its interpreter serves the FMU */
+        if (running) return 1;   /* a Python host: its interpreter serves the FMU */
     }
 
     char runtime[PATH_MAX], libpython[PATH_MAX], home[PATH_MAX], executable[PATH_MAX] = "";
@@ -382,6 +385,21 @@ static void append(char *buffer, size_t size, const char *text) {
     if (n + 2 < size) snprintf(buffer + n, size - n, "%s%s", n ? "\n" : "", text);
 }
 
+/* Pass `text` to the host's logger as the message itself, '%' doubled: hosts that format it
+ * (C, C++) show the text, hosts that cannot read variadic arguments (ctypes loggers) get no
+ * "%s" -- the way pythonfmu passes messages. */
+static void log_text(const fmi2CallbackFunctions *host, fmi2String name, fmi2Status status,
+                     fmi2String category, const char *text) {
+    char escaped[2 * MESSAGE_MAX];
+    size_t n = 0;
+    for (const char *p = text; *p && n + 2 < sizeof escaped; p++) {
+        if (*p == '%') escaped[n++] = '%';
+        escaped[n++] = *p;
+    }
+    escaped[n] = '\0';
+    host->logger(host->componentEnvironment, name, status, category, escaped);
+}
+
 static void proxy_logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
                          fmi2String category, fmi2String message, ...) {
     Instance *inst = (Instance *)env;
@@ -392,7 +410,7 @@ static void proxy_logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Stat
     va_end(ap);
     if (inst->instantiating && status >= fmi2Error) append(inst->errors, sizeof inst->errors, text);
     if ((status >= fmi2Warning || inst->logging_on) && inst->host.logger)
-        inst->host.logger(inst->host.componentEnvironment, name, status, category, "%s", text);
+        log_text(&inst->host, name, status, category, text);
 }
 
 /* ---- the FMI 2.0 API ------------------------------------------------------------------------ */
@@ -408,8 +426,7 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
     if (!setup()) {
         fprintf(stderr, "[%s] fmi2Instantiate failed: %s\n", instanceName ? instanceName : "?", setup_error);
         if (functions && functions->logger)
-            functions->logger(functions->componentEnvironment, instanceName, fmi2Error, "logStatusError",
-                              "%s", setup_error);
+            log_text(functions, instanceName, fmi2Error, "logStatusError", setup_error);
         return NULL;
     }
     Instance *inst = calloc(1, sizeof *inst);

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 from nativehost import compile_host, hidden_python, lines, namespace_reason, run_host, unpack
@@ -83,3 +84,11 @@ def test_lean_fmu_says_which_packages_are_missing(host, ringpack_dir, tmp_path):
     command = lambda c: hidden_python(c, hide=[sys.prefix], env={"RINGPACK_FMU_PYTHON_ENV": str(bare)})  # noqa: E731
     _assert_says(run_host(host, ringpack_dir, STEPS, wrap=command), "missing: numpy, numba",
                  "CPython 3.11", "RINGPACK_FMU_PYTHON_ENV", "--standalone")
+
+
+def test_lean_fmu_says_it_needs_python_3_11_in_a_process_with_another_python(host, ringpack_dir):
+    other = sorted(Path(sys.base_prefix).parent.glob("3.1[2-9]*/lib/libpython3.1[2-9].so.1.0"))
+    if not other:
+        pytest.skip(f"no other CPython shared library beside {sys.base_prefix} to load into the host")
+    command = lambda c: ["env", "-i", f"LD_PRELOAD={other[0]}", *c]   # noqa: E731 (as a 3.12 host would)
+    _assert_says(run_host(host, ringpack_dir, STEPS, wrap=command), "needs CPython 3.11", "Python 3.1")
