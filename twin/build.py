@@ -155,6 +155,27 @@ def _manifest(spec: FmuSpec, model_resource: str, model_path: Path, stage: Path)
             "python_base": sys.base_prefix, "packages": versions}
 
 
+def _check_model(identifier: str, path: Path) -> None:
+    """Load the model file as the FMU will, so that an error names the user's file, not the build copy."""
+    if path.is_dir():
+        raise ValueError(f"{identifier}: model file {path} is a directory, not a model file")
+    if not path.is_file():
+        raise FileNotFoundError(f"{identifier}: model file {path} not found")
+    try:
+        if identifier == "RingPack":
+            from ringpack.model_io import load_model
+            load_model(path)
+        elif identifier == "Engine":
+            from enginemodel.parameters import load_engine_params
+            load_engine_params(path)
+        elif identifier == "Lubricator":
+            from enginemodel.lubricator_parameters import load_lubricator_params
+            load_lubricator_params(path)
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{identifier}: model file {path} is not a text (UTF-8) file: {exc.reason} at "
+                         f"byte {exc.start}") from None
+
+
 def build_fmu(spec: FmuSpec, out_dir: Path, model_path: Path | None = None, standalone: bool = False) -> Path:
     """Build one FMU into ``out_dir``; return the path of the ``.fmu``.
 
@@ -164,8 +185,9 @@ def build_fmu(spec: FmuSpec, out_dir: Path, model_path: Path | None = None, stan
     from pythonfmu.builder import FmuBuilder
 
     model_path = Path(model_path or REPO / spec.default_model).resolve()
-    if not model_path.is_file():
-        raise FileNotFoundError(f"{spec.identifier}: model file {model_path} not found")
+    if str(FMU_SRC) not in sys.path:
+        sys.path.insert(0, str(FMU_SRC))
+    _check_model(spec.identifier, model_path)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=f"build_{spec.identifier}_") as tmp:
@@ -314,6 +336,10 @@ def build_fmus(out_dir=None, model_path=None, engine_model=None,
     """
     models = {"RingPack": model_path, "Engine": engine_model, "Lubricator": lubricator_model}
     out_dir = Path(out_dir or (DEFAULT_STANDALONE_OUT if standalone else DEFAULT_OUT))
+    if str(FMU_SRC) not in sys.path:
+        sys.path.insert(0, str(FMU_SRC))
+    for spec in FMUS:      # every model file first: a bad one leaves no FMU built
+        _check_model(spec.identifier, Path(models[spec.identifier] or REPO / spec.default_model).resolve())
     built = {spec.identifier: build_fmu(spec, out_dir, models[spec.identifier], standalone) for spec in FMUS}
     if smoke:
         for fmu in built.values():

@@ -6,15 +6,16 @@ Three independent checkers per FMU:
   values, causality/variability, units);
 * ``fmutool``: the checkers of fmu-manipulation-toolbox (FMI 2.0 XSD and the
   semantic rules the schema cannot express);
-* ``ringpack``: this project's own rules -- every Real has a unit that is
-  defined in ``<UnitDefinitions>``; every description ends with ``[unit]`` (the
-  Real's own unit); ``<Outputs>`` and ``<InitialUnknowns>`` list exactly the
-  outputs; start values lie inside ``min``/``max``; inputs and parameters have a
-  range (warning if not); the GUID is the one derived from the interface; the
-  FMU-state flags are set; the slave module names are unique across the FMUs;
-  the Linux binary is the project's launcher and pythonfmu's binary beside it
-  carries the exit-crash fix (:mod:`fmi_support.binary`); plus the rules for
-  strict importers listed in :func:`check_model_description`.
+* ``project``: this project's own rules, for each of the three FMUs -- every
+  Real has a unit that is defined in ``<UnitDefinitions>``; every description
+  ends with ``[unit]`` (the Real's own unit); ``<Outputs>`` and
+  ``<InitialUnknowns>`` list exactly the outputs; start values lie inside
+  ``min``/``max``; inputs and parameters have a range (warning if not); the
+  GUID is the one derived from the interface; the FMU-state flags are set; the
+  slave module names are unique across the FMUs; the Linux binary is the
+  project's launcher and pythonfmu's binary beside it carries the exit-crash
+  fix (:mod:`fmi_support.binary`); plus the rules for strict importers listed
+  in :func:`check_model_description`.
 
 Usage: ``python -m twin check [--fmus build/fmus]``; exit status 1 on any error.
 """
@@ -45,7 +46,7 @@ class Finding:
     fmu : str
         FMU file name.
     checker : str
-        ``fmpy``, ``fmutool`` or ``ringpack``.
+        ``fmpy``, ``fmutool`` or ``project``.
     severity : str
         ``error`` or ``warning``.
     message : str
@@ -135,7 +136,7 @@ def check_model_description(xml: bytes, name: str = "FMU", manifest: dict | None
     out: list[Finding] = []
 
     def bad(message, severity="error"):
-        out.append(Finding(name, "ringpack", severity, message))
+        out.append(Finding(name, "project", severity, message))
 
     units = {u.get("name"): {d.get("name") for d in u.iterfind("DisplayUnit")}
              for u in root.iterfind("UnitDefinitions/Unit")}
@@ -226,17 +227,17 @@ def _archive(path: Path, zf: zipfile.ZipFile, manifest: dict, model_identifier: 
     names = zf.namelist()
     platforms = sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2})
     if platforms != ["linux64"]:
-        found.append(Finding(path.name, "ringpack", "error", f"binaries for {platforms}: ship only "
+        found.append(Finding(path.name, "project", "error", f"binaries for {platforms}: ship only "
                              "platforms that run (linux64)"))
     if f"binaries/linux64/{model_identifier}.so" not in names:
-        found.append(Finding(path.name, "ringpack", "error", f"binaries/linux64/{model_identifier}.so missing"))
+        found.append(Finding(path.name, "project", "error", f"binaries/linux64/{model_identifier}.so missing"))
     model = [n for n in names if n.startswith("resources/model/") and not n.endswith("/")]
     with tempfile.TemporaryDirectory() as tmp:
         for n in model:
             zf.extract(n, tmp)
         digest = tree_sha256(Path(tmp) / "resources" / "model")
     if manifest.get("model_sha256") != digest:
-        found.append(Finding(path.name, "ringpack", "error", f"the bundled model's sha256 is {digest}, the "
+        found.append(Finding(path.name, "project", "error", f"the bundled model's sha256 is {digest}, the "
                              f"manifest says {manifest.get('model_sha256')}"))
     return found
 
@@ -249,18 +250,18 @@ def _binary(path: Path, zf: zipfile.ZipFile, model_identifier: str) -> list[Find
     names = zf.namelist()
     launcher, pythonfmu = (f"binaries/linux64/{model_identifier}{s}" for s in (".so", ".pythonfmu.so"))
     if launcher in names and b"RINGPACK_FMU_PYTHON_ENV" not in zf.read(launcher):
-        found.append(Finding(path.name, "ringpack", "error", f"{launcher} is not the project's launcher "
+        found.append(Finding(path.name, "project", "error", f"{launcher} is not the project's launcher "
                              f"(fmi_support/launcher.c); rebuild with twin build"))
     if pythonfmu not in names:
-        found.append(Finding(path.name, "ringpack", "error", f"{pythonfmu} missing (rebuild with twin build)"))
+        found.append(Finding(path.name, "project", "error", f"{pythonfmu} missing (rebuild with twin build)"))
         return found
     data = zf.read(pythonfmu)
     try:
         if patch_export_library(data) != data:
-            found.append(Finding(path.name, "ringpack", "error", f"{pythonfmu} lacks the exit-crash fix "
+            found.append(Finding(path.name, "project", "error", f"{pythonfmu} lacks the exit-crash fix "
                                  f"(rebuild with twin build)"))
     except PatchError as exc:
-        found.append(Finding(path.name, "ringpack", "error", f"{pythonfmu}: {exc}"))
+        found.append(Finding(path.name, "project", "error", f"{pythonfmu}: {exc}"))
     return found
 
 
@@ -274,7 +275,7 @@ def check_fmu(path: Path) -> list[Finding]:
             manifest = json.loads(zf.read("resources/fmu_build.json"))
         except KeyError:
             manifest = {}
-            findings.append(Finding(path.name, "ringpack", "error", "resources/fmu_build.json missing"))
+            findings.append(Finding(path.name, "project", "error", "resources/fmu_build.json missing"))
         findings += check_model_description(xml, path.name, manifest)
         identifier = ElementTree.fromstring(xml).find("CoSimulation").get("modelIdentifier", path.stem)
         findings += _archive(path, zf, manifest, identifier)
@@ -286,7 +287,7 @@ def run_checks(fmu_dir=DEFAULT_DIR) -> list[Finding]:
     """Check every ``*.fmu`` in ``fmu_dir``; also that their slave module names differ."""
     paths = sorted(Path(fmu_dir).glob("*.fmu"))
     if not paths:
-        return [Finding(str(fmu_dir), "ringpack", "error", "no .fmu files found (run twin build first)")]
+        return [Finding(str(fmu_dir), "project", "error", "no .fmu files found (run twin build first)")]
     findings: list[Finding] = []
     modules: dict[str, str] = {}
     for path in paths:
@@ -294,7 +295,7 @@ def run_checks(fmu_dir=DEFAULT_DIR) -> list[Finding]:
         with zipfile.ZipFile(path) as zf:
             module = zf.read("resources/slavemodule.txt").decode().strip()
         if module in modules:
-            findings.append(Finding(path.name, "ringpack", "error", f"slave module {module!r} is also used by "
+            findings.append(Finding(path.name, "project", "error", f"slave module {module!r} is also used by "
                                     f"{modules[module]}; one process would run only one of them"))
         modules[module] = path.name
     return findings

@@ -47,9 +47,9 @@ def test_ringpack_interface_names_units_and_ranges(ringpack_fmu):
     for name in ("crank_angle", "crank_speed", "p_cyl", "p_scav", "T_liner_top", "T_liner_bottom", "q_inj",
                  "p_land[3]", "model_file", "bore", "ring[4].p_spring", "oil.eta_fixed", "roughness.sigma",
                  "quill.position", "nx", "max_step_angle", "cavitation", "thesis_mode",
-                 "ring[1].h_min", "ring[4].iterations", "F_fric", "budget_error", "liner.y[32]", "liner.h[1]"):
+                 "ring[1].h_min", "ring[4].iterations", "F_fric", "budget_error", "liner.y[460]", "liner.h[1]"):
         assert name in variables, name
-    assert "ring[5].h_min" not in variables and "liner.h[33]" not in variables   # N = 4, M = 32
+    assert "ring[5].h_min" not in variables and "liner.h[461]" not in variables   # N = 4, M = 460
     p_cyl = variables["p_cyl"].find("Real")
     assert (p_cyl.get("unit"), p_cyl.get("min")) == ("Pa", "0.0")
     assert variables["nx"].find("Integer") is not None and variables["thesis_mode"].find("Boolean") is not None
@@ -207,7 +207,8 @@ def test_rule_liner_heights_are_calculated_parameters(descriptions, ringpack_fmu
     root = ElementTree.fromstring(descriptions["RingPack"][0])
     variables = list(root.iterfind("ModelVariables/ScalarVariable"))
     heights = [(i + 1, sv) for i, sv in enumerate(variables) if sv.get("name").startswith("liner.y[")]
-    assert len(heights) == 32
+    m = len(heights)
+    assert m == len([sv for sv in variables if sv.get("name").startswith("liner.h[")]) > 1
     assert all((sv.get("causality"), sv.get("variability")) == ("calculatedParameter", "fixed") for _, sv in heights)
     initial = {u.get("index") for u in root.iterfind("ModelStructure/InitialUnknowns/Unknown")}
     outputs = {u.get("index") for u in root.iterfind("ModelStructure/Outputs/Unknown")}
@@ -215,10 +216,10 @@ def test_rule_liner_heights_are_calculated_parameters(descriptions, ringpack_fmu
     slave = Slave(ringpack_fmu)     # available after initialisation, unchanged by steps
     try:
         assert slave.initialize() == 0
-        y0 = slave.get([f"liner.y[{j}]" for j in range(1, 33)])
+        y0 = slave.get([f"liner.y[{j}]" for j in range(1, m + 1)])
         for k in range(3):
             assert slave.step(k * 1e-3, 1e-3, ring_inputs(k, 1e-3)) == 0
-        assert slave.get([f"liner.y[{j}]" for j in range(1, 33)]) == y0 and y0 == sorted(y0)
+        assert slave.get([f"liner.y[{j}]" for j in range(1, m + 1)]) == y0 and y0 == sorted(y0)
     finally:
         slave.free()
     _breach(descriptions, "RingPack", 'causality="calculatedParameter"', 'causality="output"',

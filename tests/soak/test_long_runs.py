@@ -39,4 +39,4 @@ def test_default_scenario_runs_for_hours(tmp_path, fmu_dir, cycles, step_deg):
     rows = [r for r in report.cycles if r["complete"]]
     assert len(rows) >= cycles - 1
     assert max(r["budget_error_max"] for r in rows) < 1e-9
-    assert all(r["h_min"] > 0 for r in rows)
+    assert all(r["film_min"] > 0 for r in rows)
