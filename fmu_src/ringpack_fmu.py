@@ -149,8 +149,8 @@ class RingPack(SupportSlave):
         overrides = {}
         for name in set_by_host & self._overrides.keys():
             value = parameters[name]
-            if path and value == self.variables[self._overrides[name]].start:
-                continue  # a host writing back the bundled start value does not override another file
+            if value == self.variables[self._overrides[name]].start:
+                continue  # the start value changes nothing (and does not override another model file)
             overrides[name] = float(value)
         if overrides:
             model = apply_overrides(model, overrides)
