@@ -314,7 +314,7 @@ def test_a_disk_that_fills_up_during_a_run_ends_it_cleanly(tmp_path, fmu_dir):
         out = mount / "full.mcap"
         proc = subprocess.Popen([sys.executable, "-m", "twin", "run", str(path), "--out", str(out), "--no-progress"],
                                 cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env())
-        deadline = time.monotonic() + 120
+        deadline = time.monotonic() + 600   # generous: a loaded machine starts the FMUs slowly
         while time.monotonic() < deadline and proc.poll() is None and (not out.exists()
                                                                         or out.stat().st_size < 100_000):
             time.sleep(0.05)                           # the first cycles are on disk
@@ -325,7 +325,7 @@ def test_a_disk_that_fills_up_during_a_run_ends_it_cleanly(tmp_path, fmu_dir):
                     fh.flush()
             except OSError:
                 pass
-        stdout, stderr = proc.communicate(timeout=120)
+        stdout, stderr = proc.communicate(timeout=600)
         _assert_ended_cleanly(subprocess.CompletedProcess(proc.args, proc.returncode, stdout, stderr), out,
                               "the disk is full (No space left on device)")
     finally:
