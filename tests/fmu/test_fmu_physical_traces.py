@@ -52,3 +52,36 @@ def test_physical_traces_never_discard_a_step(ringpack_fmu, trace, p_scav, sense
             assert len(regimes) > 1
     finally:
         slave.free()
+
+
+@pytest.mark.parametrize("side", [-1.0, 1.0])
+def test_a_reversal_an_ulp_either_side_of_a_dead_centre_gives_the_same_outputs(ringpack_fmu, side):
+    """Hosts whose clocks add steps land an ulp either side of a dead centre (issue 9): the
+    FMU's outputs must agree to 1e-9 (the solver splits a step at the dead centre exactly)."""
+    def run(shift):
+        slave = Slave(ringpack_fmu)
+        try:
+            assert slave.initialize() == 0, slave.messages
+            dth = math.radians(1.0)
+            theta0 = math.pi - 20 * dth
+            t = 0.0
+            for k in range(40):
+                start, end = theta0 + k * dth, theta0 + (k + 1) * dth
+                if k == 19:
+                    end = math.nextafter(math.pi, math.pi + shift) if shift else math.pi
+                elif k == 20:
+                    start = math.nextafter(math.pi, math.pi + shift) if shift else math.pi
+                h = (end - start) / OMEGA
+                assert slave.step(t, h, {"crank_angle": start, "crank_speed": OMEGA, "p_cyl": 2e5,
+                                         "p_scav": 1.5e5, "T_liner_top": 450.0, "T_liner_bottom": 380.0,
+                                         "q_inj": 0.0}) == 0, slave.messages[-3:]
+                t += h
+            return slave.outputs()
+        finally:
+            slave.free()
+
+    ref, got = run(0.0), run(side)
+    for name, value in ref.items():
+        if name.endswith(("iterations", "residual", "budget_error")):
+            continue   # solver diagnostics follow the Newton path
+        assert got[name] == pytest.approx(value, rel=1e-9, abs=1e-12), name
