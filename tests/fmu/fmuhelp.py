@@ -53,7 +53,8 @@ class Slave:
     Messages are routed by instance name, so names of live instances must differ.
     """
 
-    def __init__(self, path, instance_name: str | None = None, unzip_dir: str | None = None):
+    def __init__(self, path, instance_name: str | None = None, unzip_dir: str | None = None,
+                 logging_on: bool = True):
         _COUNT[0] += 1
         instance_name = instance_name or f"instance{_COUNT[0]}"
         if instance_name in _ROUTES:
@@ -72,7 +73,7 @@ class Slave:
         _ROUTES[instance_name] = self
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=instance_name)
-        self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+        self.fmu.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
 
     def vr(self, name: str) -> int:
         return self.vars[name].valueReference
@@ -105,10 +106,19 @@ class Slave:
         return self.call(self.fmu.doStep, t, h)
 
     def get(self, names) -> list[float]:
-        return list(self.fmu.getReal([self.vr(n) for n in names]))
+        """Values of any Real, Integer or Boolean variables, as floats (flags 0.0/1.0)."""
+        getters = {"Real": self.fmu.getReal, "Integer": self.fmu.getInteger, "Boolean": self.fmu.getBoolean}
+        out = [0.0] * len(names)
+        for kind, getter in getters.items():
+            index = [i for i, n in enumerate(names) if self.vars[n].type == kind]
+            if index:
+                for i, value in zip(index, getter([self.vr(names[i]) for i in index])):
+                    out[i] = float(value)
+        return out
 
     def outputs(self) -> dict[str, float]:
-        names = [n for n, v in self.vars.items() if v.causality == "output"]
+        """Outputs and calculated parameters (liner.y[j]) by name."""
+        names = [n for n, v in self.vars.items() if v.causality in ("output", "calculatedParameter")]
         return dict(zip(names, self.get(names)))
 
     def free(self) -> None:
