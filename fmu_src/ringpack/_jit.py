@@ -90,6 +90,7 @@ def njit(*args, **kwargs):
     """``numba.njit`` with ``cache=True`` and ``nogil=True`` by default."""
     kwargs.setdefault("cache", True)
     kwargs.setdefault("nogil", True)
+    kwargs.setdefault("error_model", "numpy")
     if args and callable(args[0]) and len(args) == 1 and not kwargs.get("_sig"):
         return numba.njit(**kwargs)(args[0])
     return numba.njit(*args, **kwargs)

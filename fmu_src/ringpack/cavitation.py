@@ -47,7 +47,7 @@ from __future__ import annotations
 
 from ._jit import njit
 from ._roots import illinois_point, illinois_update
-from .facegrid import face_cell_of, span_sums
+from .facegrid import face_cell_of, first_partial, span_sums_from
 from .reynolds import BC, C_A, C_B, C_E, F_C, L0, NX, P_CAV, P_LEAD, P_SAT, P_TRAIL, couette_flux, film_shape
 
 HALF_SOMMERFELD, REYNOLDS, OPEN_END = 0, 1, 2
@@ -83,20 +83,23 @@ def dry_trailing_pressure(par):
     return par[P_SAT] if int(par[BC]) == OPEN_END else par[P_CAV]
 
 
-@njit
-def inlet_flux(a, b, p_b, h0, par, tx, tf, cum):
-    """Flux entering at a for the wetted interval [a, b] with p(a)=p_lead, p(b)=p_b. [m²/s]"""
-    A, B, E = span_sums(a, b, h0, par, tx, tf, cum)
+@njit(inline="always")
+def inlet_flux(a, b, p_b, h0, first, par, tx, tf, cum):
+    """Flux entering at a for the wetted interval [a, b] with p(a)=p_lead, p(b)=p_b. [m²/s]
+
+    ``first``: the interval's first partial cell (:func:`ringpack.facegrid.first_partial` at a).
+    """
+    A, B, E = span_sums_from(a, b, h0, first, par, tx, tf, cum)
     return (par[P_LEAD] - p_b + A) / B, E
 
 
 @njit
-def rupture_residual(b, a, h0, par, tx, tf, cum):
+def rupture_residual(b, a, h0, first, par, tx, tf, cum):
     """c(b) - q(b): Couette flux at b minus the flux leaving the film [m²/s].
 
     Zero at the Reynolds rupture point; negative where dp/ds(b) < 0.
     """
-    q_a, E = inlet_flux(a, b, rupture_pressure(par), h0, par, tx, tf, cum)
+    q_a, E = inlet_flux(a, b, rupture_pressure(par), h0, first, par, tx, tf, cum)
     return couette_flux(h0 + film_shape(b, par, tx, tf), par) - (q_a - E)
 
 
@@ -150,7 +153,9 @@ def solve_span(h0, a, par, tx, tf, face, cum):
     l0 = par[L0]
     if a >= l0:
         return l0, 0.0, REGIME_EMPTY
-    q_full, E_full = inlet_flux(a, l0, par[P_TRAIL], h0, par, tx, tf, cum)
+    # the partial cell at the inlet is the same for every trial end b: evaluated once
+    first_cell = first_partial(a, h0, par, tx, tf)
+    q_full, E_full = inlet_flux(a, l0, par[P_TRAIL], h0, first_cell, par, tx, tf, cum)
     bc = int(par[BC])
     if bc == HALF_SOMMERFELD:
         return l0, q_full, REGIME_FULL
@@ -159,7 +164,7 @@ def solve_span(h0, a, par, tx, tf, face, cum):
     ds = l0 / (nx - 1)
     ia = face_cell_of(a, par)
     s_first = (ia + 1) * ds
-    first = span_sums(a, s_first, h0, par, tx, tf, cum)
+    first = span_sums_from(a, s_first, h0, first_cell, par, tx, tf, cum)
     s_peak, p_peak, p_dip = _full_film_scan(a, q_full, p_r, par, cum, first)
     if p_dip >= p_r:
         return l0, q_full, REGIME_FULL
@@ -167,23 +172,23 @@ def solve_span(h0, a, par, tx, tf, face, cum):
     lo = max(s_peak - ds, a + 1e-9 * l0)
     hi = l0
     lo, hi = _rupture_cell(lo, a, p_r, first, par, face, cum)
-    g_lo = rupture_residual(lo, a, h0, par, tx, tf, cum)
-    g_hi = rupture_residual(hi, a, h0, par, tx, tf, cum)
+    g_lo = rupture_residual(lo, a, h0, first_cell, par, tx, tf, cum)
+    g_hi = rupture_residual(hi, a, h0, first_cell, par, tx, tf, cum)
     for _ in range(4):  # the cheap scan may be off by a cell near the root: widen until bracketed
         if g_lo > 0.0 and lo > a + 1e-9 * l0:
             hi, g_hi = lo, g_lo
             lo = max(lo - ds, a + 1e-9 * l0)
-            g_lo = rupture_residual(lo, a, h0, par, tx, tf, cum)
+            g_lo = rupture_residual(lo, a, h0, first_cell, par, tx, tf, cum)
         elif g_hi < 0.0 and hi < l0:
             lo, g_lo = hi, g_hi
             hi = min(hi + ds, l0)
-            g_hi = rupture_residual(hi, a, h0, par, tx, tf, cum)
+            g_hi = rupture_residual(hi, a, h0, first_cell, par, tx, tf, cum)
         else:
             break
     if g_lo > 0.0 or g_hi < 0.0:  # not bracketed in the cell: the whole interval
         lo, hi = max(s_peak - ds, a + 1e-9 * l0), l0
-        g_lo = rupture_residual(lo, a, h0, par, tx, tf, cum)
-        g_hi = rupture_residual(hi, a, h0, par, tx, tf, cum)
+        g_lo = rupture_residual(lo, a, h0, first_cell, par, tx, tf, cum)
+        g_hi = rupture_residual(hi, a, h0, first_cell, par, tx, tf, cum)
     if g_lo > 0.0:
         # the truncated film already leaves with a rising pressure: rupture at the peak
         g_hi = g_lo
@@ -193,10 +198,10 @@ def solve_span(h0, a, par, tx, tf, face, cum):
         # separating squeeze film under an adverse gas-pressure difference). The film runs
         # to the edge and leaves at p_r there (the limit of the Reynolds root b -> l0);
         # the pressure returns to p_trail at the edge itself.
-        q_a, E = inlet_flux(a, l0, p_r, h0, par, tx, tf, cum)
+        q_a, E = inlet_flux(a, l0, p_r, h0, first_cell, par, tx, tf, cum)
         return l0, q_a, REGIME_RUPTURE
-    b = _illinois_b(lo, hi, g_lo, g_hi, a, h0, par, tx, tf, cum)
-    q_a, E = inlet_flux(a, b, p_r, h0, par, tx, tf, cum)
+    b = _illinois_b(lo, hi, g_lo, g_hi, a, h0, first_cell, par, tx, tf, cum)
+    q_a, E = inlet_flux(a, b, p_r, h0, first_cell, par, tx, tf, cum)
     return b, q_a, REGIME_RUPTURE
 
 
@@ -232,7 +237,7 @@ def _rupture_cell(lo, a, p_r, first, par, face, cum):
 
 
 @njit
-def _illinois_b(lo, hi, g_lo, g_hi, a, h0, par, tx, tf, cum):
+def _illinois_b(lo, hi, g_lo, g_hi, a, h0, first, par, tx, tf, cum):
     """Bracketed Illinois (modified regula falsi) search of the rupture point."""
     if hi <= lo:
         return hi
@@ -243,7 +248,7 @@ def _illinois_b(lo, hi, g_lo, g_hi, a, h0, par, tx, tf, cum):
         if hi - lo <= tol:
             break
         b = illinois_point(lo, hi, g_lo, g_hi)
-        g = rupture_residual(b, a, h0, par, tx, tf, cum)
+        g = rupture_residual(b, a, h0, first, par, tx, tf, cum)
         if g == 0.0:
             return b
         lo, hi, g_lo, g_hi, side = illinois_update(b, g, lo, hi, g_lo, g_hi, side)

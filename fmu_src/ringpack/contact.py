@@ -100,7 +100,7 @@ def _build_tables():
 _LN_F52, _DLN_F52, _LN_F32, _DLN_F32 = _build_tables()
 
 
-@njit
+@njit(inline="always")
 def _hermite_exp_slope(H, y, m):
     """(exp(Y), exp(Y) dY/dH) of the cubic Hermite interpolant Y of (y, m) — value and slope at once."""
     if not H_TABLE_MIN <= H <= H_TABLE_MAX:

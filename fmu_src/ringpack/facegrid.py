@@ -49,6 +49,12 @@ def face_precompute(h0, par, tx, tf, face, cum):
     ``face`` has shape (NFACE, nx-1) and ``cum`` (3, nx). ``cum[C_B, j]``,
     ``cum[C_E, j]``, ``cum[C_A, j]`` are Σ Δ/G, Σ eΔ, Σ Δ(c + E)/G over face
     cells m < j, E measured from face node 0. Asperity pressure per cell too.
+
+    Returns
+    -------
+    (W_asp, dW_asp/dh0) : (float, float)
+        The asperity load of the face, ``Σ p_asp Δ`` [N/m], and its derivative
+        [N/m²] (summed in this pass, cell by cell).
     """
     nx = int(par[NX])
     ds = par[L0] / (nx - 1)
@@ -61,6 +67,8 @@ def face_precompute(h0, par, tx, tf, face, cum):
     cum[C_E, 0] = 0.0
     cum[C_A, 0] = 0.0
     frow = F_FREV if par[REV] > 0.5 else F_FFWD
+    w_asp = 0.0
+    dw_asp = 0.0
     for m in range(nx - 1):
         s = (m + 0.5) * ds
         h = h0 + face[frow, m]
@@ -76,17 +84,23 @@ def face_precompute(h0, par, tx, tf, face, cum):
         if sigma > 0.0 and par[E_COMP] > 0.0 and h < _H_CONTACT_ZERO * sigma:
             H = h / sigma
             pa, dpa = asperity_pressure_slope(H, par[E_COMP], par[EBS], par[SOB])
+            dpa_dh = dpa / sigma
             face[F_PASP, m] = pa
-            face[F_DPASP, m] = dpa / sigma
+            face[F_DPASP, m] = dpa_dh
         else:
+            pa = 0.0
+            dpa_dh = 0.0
             face[F_PASP, m] = 0.0
             face[F_DPASP, m] = 0.0
+        w_asp += pa * ds
+        dw_asp += dpa_dh * ds
         ca += ds * (c + ce + 0.5 * e * ds) / G
         cb += ds / G
         ce += e * ds
         cum[C_B, m + 1] = cb
         cum[C_E, m + 1] = ce
         cum[C_A, m + 1] = ca
+    return w_asp, dw_asp
 
 
 @njit
@@ -112,35 +126,38 @@ def _partial_cell(s0, s1, h0, par, tx, tf):
     return d, G, c, e
 
 
-@njit
-def span_sums(a, b, h0, par, tx, tf, cum):
-    """Flux-form sums over the wetted interval [a, b]: (A, B, E_total) in O(1).
+@njit(inline="always")
+def first_partial(a, h0, par, tx, tf):
+    """The partial cell [a, s_{ia+1}] of every interval starting at ``a``: ``(ia, A1, B1, E1)``.
 
-    ``p_b = p_a + A - q_a B`` and the flux leaving at b is ``q_a - E_total``.
-    Cells are: the partial cell [a, s_{ia+1}], the full face cells strictly
-    inside, and the partial cell [s_ib, b]; when a and b share a face cell the
-    single cell [a, b]. Same discrete model as :func:`fdm_pressure`.
+    ``ia`` the face cell of ``a``; A1, B1, E1 the cell's own flux-form sums
+    (zero when the cell is empty). Computed once per inlet position and passed
+    to :func:`span_sums_from`, which the rupture search calls for many b.
     """
+    nx = int(par[NX])
+    ds = par[L0] / (nx - 1)
+    ia = face_cell_of(a, par)
+    s_first = (ia + 1) * ds
+    if s_first > a:
+        d1, G1, c1, e1 = _partial_cell(a, s_first, h0, par, tx, tf)
+        return ia, d1 * (c1 + 0.5 * e1 * d1) / G1, d1 / G1, e1 * d1
+    return ia, 0.0, 0.0, 0.0
+
+
+@njit(inline="always")
+def span_sums_from(a, b, h0, first, par, tx, tf, cum):
+    """:func:`span_sums` of [a, b] with the first partial cell given (``first`` of :func:`first_partial`)."""
     nx = int(par[NX])
     ds = par[L0] / (nx - 1)
     if b <= a:
         return 0.0, 0.0, 0.0
-    ia = face_cell_of(a, par)
+    ia, A, B, Ea = first
     ib = face_cell_of(b, par)
     if ia == ib:
         d, G, c, e = _partial_cell(a, b, h0, par, tx, tf)
         A = d * (c + 0.5 * e * d) / G
         return A, d / G, e * d
-    s_first = (ia + 1) * ds
     s_last = ib * ds
-    A = 0.0
-    B = 0.0
-    Ea = 0.0
-    if s_first > a:
-        d1, G1, c1, e1 = _partial_cell(a, s_first, h0, par, tx, tf)
-        A = d1 * (c1 + 0.5 * e1 * d1) / G1
-        B = d1 / G1
-        Ea = e1 * d1
     j0 = ia + 1
     j1 = ib
     # full cells j0 .. j1-1: E_m(rel. to a) = Ea + (CE[m] - CE[j0]) + e_m Δ/2
@@ -153,6 +170,18 @@ def span_sums(a, b, h0, par, tx, tf, cum):
         B += d2 / G2
         E += e2 * d2
     return A, B, E
+
+
+@njit
+def span_sums(a, b, h0, par, tx, tf, cum):
+    """Flux-form sums over the wetted interval [a, b]: (A, B, E_total) in O(1).
+
+    ``p_b = p_a + A - q_a B`` and the flux leaving at b is ``q_a - E_total``.
+    Cells are: the partial cell [a, s_{ia+1}], the full face cells strictly
+    inside, and the partial cell [s_ib, b]; when a and b share a face cell the
+    single cell [a, b]. Same discrete model as :func:`fdm_pressure`.
+    """
+    return span_sums_from(a, b, h0, first_partial(a, h0, par, tx, tf), par, tx, tf, cum)
 
 
 @njit

@@ -33,16 +33,57 @@ from .cavitation import (CAVITATION_CODES, HALF_SOMMERFELD, REGIME_EMPTY, REGIME
                          dry_trailing_pressure, rupture_pressure, solve_span)
 from .errors import InputError, check_finite
 from .friction import film_friction
-from .facegrid import face_precompute, face_profile, wetted_cells, wetted_nodes
-from .reynolds import (BC, cell_coefficients, E_COMP, EBS, ETA, FLOWF, KIND, L0, MU_S, NFACE, NPAR, NX, P_CAV, P_LEAD, P_SAT,
-                       P_TRAIL, RADIUS, REV, SIGMA, SOB, SV0, SV1, TAU0, USPEED, VR, XH0, film_shape,
-                       flux_pressure, grid_cells)
+from .facegrid import face_cell_of, face_precompute, face_profile, wetted_nodes
+from .reynolds import (BC, cell_between, cell_coefficients, E_COMP, EBS, ETA, F_C, F_DC, F_DE, F_DG, F_E, F_G, FLOWF,
+                       KIND, L0, MU_S, NFACE, NPAR, NX, P_CAV, P_LEAD, P_SAT, P_TRAIL, RADIUS, REV, SIGMA, SOB, SV0,
+                       SV1, TAU0, USPEED, VR, XH0, film_shape, grid_cells)
 
 MODE_FLOODED, MODE_INLET, MODE_EMPTY = 0, 2, 3
 
 # rows of the scalar result vector of ``evaluate``
 R_W, R_DW, R_A, R_B, R_QA, R_QB, R_PMAX, R_REGIME, R_WOIL, R_WASP, R_DWASP, R_DQ, R_DWA, R_DQA = range(14)
 NRES = 14
+
+
+@njit(inline="always")
+def _pass1_cell(d, G, c, e, dG, dc, de, q_a, acc):
+    """Pass 1 of the load pass over one cell: (E, dE, D, B) so far -> after the cell."""
+    E, dE, D, Bs = acc
+    Em = E + 0.5 * e * d
+    dEm = dE + 0.5 * de * d
+    D += d * ((dc + dEm) / G - (c + Em - q_a) * dG / (G * G))
+    Bs += d / G
+    E += e * d
+    dE += de * d
+    return E, dE, D, Bs
+
+
+@njit(inline="always")
+def _pass2_cell(d, G, c, e, dG, dc, de, q_a, dq, p_clip, clip, acc):
+    """Pass 2 over one cell: node pressure (the flux form), p_Δ, the trapezoidal integrals, the peak.
+
+    ``acc`` = (E, dE, p_Δ, p, W, dW, B(s), ∫B ds, p_max) at the cell's start, returned at its end.
+    """
+    E, dE, pd, p0, W, dW, bcum, ib, p_max = acc
+    p1 = p0 + d * (c + E + 0.5 * e * d - q_a) / G   # p_{m+1} - p_m = Δ (c + E_m - q_a)/G
+    Em = E + 0.5 * e * d
+    dEm = dE + 0.5 * de * d
+    pd_next = pd + d * ((dc + dEm - dq) / G - (c + Em - q_a) * dG / (G * G))
+    if clip:
+        w0 = 1.0 if p0 > p_clip else 0.0
+        w1 = 1.0 if p1 > p_clip else 0.0
+        dW += 0.5 * d * (w0 * pd + w1 * pd_next)
+        W += 0.5 * d * (max(p0, p_clip) + max(p1, p_clip))
+    else:
+        dW += 0.5 * d * (pd + pd_next)
+        W += 0.5 * d * (p0 + p1)
+    E += e * d
+    dE += de * d
+    b_next = bcum + d / G
+    ib += 0.5 * d * (bcum + b_next)
+    if p1 > p_max:
+        p_max = p1
+    return E, dE, pd_next, p1, W, dW, b_next, ib, p_max
 
 
 @njit
@@ -52,55 +93,76 @@ def load_pass(cells, p_lead, q_a, p_clip, clip):
     Returns (p, W_oil [N/m], dW_oil/dh0 [N/m²], q_b [m²/s], dq_a/dh0 [m/s],
     B = Σ Δ/G [m·Pa s/m³], ∫_a^b B(a, s) ds, dE/dh0 [m/s] with E = ∫_a^b e ds the
     squeeze flux over the span); with ``clip`` pressures below ``p_clip`` count
-    as ``p_clip`` (half-Sommerfeld).
+    as ``p_clip`` (half-Sommerfeld). ``p`` at the nodes is the flux form's
+    (:func:`ringpack.reynolds.flux_pressure`).
     """
     n = cells.shape[1]
-    p = flux_pressure(cells, p_lead, q_a)
     # pass 1: D(b), B(b) for q' (p_Δ(a) = p_Δ(b) = 0)
-    E = 0.0
-    dE = 0.0
-    D = 0.0
-    Bs = 0.0
+    acc1 = (0.0, 0.0, 0.0, 0.0)
     for m in range(n):
-        d, G, c, e, dG, dc, de = cells[0, m], cells[2, m], cells[3, m], cells[4, m], cells[5, m], cells[6, m], cells[7, m]
-        Em = E + 0.5 * e * d
-        dEm = dE + 0.5 * de * d
-        D += d * ((dc + dEm) / G - (c + Em - q_a) * dG / (G * G))
-        Bs += d / G
-        E += e * d
-        dE += de * d
+        acc1 = _pass1_cell(cells[0, m], cells[2, m], cells[3, m], cells[4, m], cells[5, m], cells[6, m],
+                           cells[7, m], q_a, acc1)
+    D, Bs = acc1[2], acc1[3]
     dq = D / Bs if Bs > 0.0 else 0.0
-    # pass 2: p_Δ at nodes and trapezoidal integrals
-    W = 0.0
-    dW = 0.0
-    E = 0.0
-    dE = 0.0
-    pd = 0.0
-    bcum = 0.0
-    ib = 0.0
+    # pass 2: pressures and p_Δ at nodes, trapezoidal integrals
+    p = np.empty(n + 1)
+    p[0] = p_lead
+    acc = (0.0, 0.0, 0.0, p_lead, 0.0, 0.0, 0.0, 0.0, p_lead)
     for m in range(n):
-        d, G, c, e, dG, dc, de = cells[0, m], cells[2, m], cells[3, m], cells[4, m], cells[5, m], cells[6, m], cells[7, m]
-        Em = E + 0.5 * e * d
-        dEm = dE + 0.5 * de * d
-        pd_next = pd + d * ((dc + dEm - dq) / G - (c + Em - q_a) * dG / (G * G))
-        p0 = p[m]
-        p1 = p[m + 1]
-        if clip:
-            w0 = 1.0 if p0 > p_clip else 0.0
-            w1 = 1.0 if p1 > p_clip else 0.0
-            p0 = max(p0, p_clip)
-            p1 = max(p1, p_clip)
-            dW += 0.5 * d * (w0 * pd + w1 * pd_next)
-        else:
-            dW += 0.5 * d * (pd + pd_next)
-        W += 0.5 * d * (p0 + p1)
-        pd = pd_next
-        E += e * d
-        dE += de * d
-        b_next = bcum + d / G
-        ib += 0.5 * d * (bcum + b_next)
-        bcum = b_next
+        acc = _pass2_cell(cells[0, m], cells[2, m], cells[3, m], cells[4, m], cells[5, m], cells[6, m],
+                          cells[7, m], q_a, dq, p_clip, clip, acc)
+        p[m + 1] = acc[3]
+    E, dE, _, _, W, dW, _, ib, _ = acc
     return p, W, dW, q_a - E, dq, Bs, ib, dE
+
+
+@njit
+def load_pass_face(a, b, h0, p_lead, q_a, p_clip, clip, par, tx, tf, face):
+    """:func:`load_pass` on the wetted cells of [a, b] read from the face grid, without building them.
+
+    The cells are those of :func:`ringpack.facegrid.wetted_cells` (the two
+    partial end cells evaluated, the face cells inside read from ``face``,
+    which must hold :func:`~ringpack.facegrid.face_precompute` at ``h0``), in
+    the same order, so the results are the same to the last bit; no array is
+    allocated. Returns (W_oil, dW_oil/dh0, q_b, dq_a/dh0, B, ∫B ds, dE/dh0, p_max).
+    """
+    nx = int(par[NX])
+    ds = par[L0] / (nx - 1)
+    hdot = par[SV0] + par[SV1] * h0
+    ia = face_cell_of(a, par)
+    ib = face_cell_of(b, par)
+    if ia == ib:
+        first = cell_between(a, b, h0, hdot, par, tx, tf)
+        j_end = ia + 1          # no face cells, no last cell
+        has_last = False
+    else:
+        first = cell_between(a, (ia + 1) * ds, h0, hdot, par, tx, tf)
+        j_end = ib
+        has_last = b > ib * ds
+    last = cell_between(ib * ds, b, h0, hdot, par, tx, tf) if has_last else first
+    # pass 1
+    d, _, G, c, e, dG, dc, de = first
+    acc1 = _pass1_cell(d, G, c, e, dG, dc, de, q_a, (0.0, 0.0, 0.0, 0.0))
+    for j in range(ia + 1, j_end):
+        acc1 = _pass1_cell(ds, face[F_G, j], face[F_C, j], face[F_E, j], face[F_DG, j], face[F_DC, j],
+                           face[F_DE, j], q_a, acc1)
+    if has_last:
+        d, _, G, c, e, dG, dc, de = last
+        acc1 = _pass1_cell(d, G, c, e, dG, dc, de, q_a, acc1)
+    D, Bs = acc1[2], acc1[3]
+    dq = D / Bs if Bs > 0.0 else 0.0
+    # pass 2
+    d, _, G, c, e, dG, dc, de = first
+    acc = _pass2_cell(d, G, c, e, dG, dc, de, q_a, dq, p_clip, clip,
+                      (0.0, 0.0, 0.0, p_lead, 0.0, 0.0, 0.0, 0.0, p_lead))
+    for j in range(ia + 1, j_end):
+        acc = _pass2_cell(ds, face[F_G, j], face[F_C, j], face[F_E, j], face[F_DG, j], face[F_DC, j],
+                          face[F_DE, j], q_a, dq, p_clip, clip, acc)
+    if has_last:
+        d, _, G, c, e, dG, dc, de = last
+        acc = _pass2_cell(d, G, c, e, dG, dc, de, q_a, dq, p_clip, clip, acc)
+    E, dE, _, _, W, dW, _, ib_int, p_max = acc
+    return W, dW, q_a - E, dq, Bs, ib_int, dE, p_max
 
 
 @njit
@@ -134,13 +196,13 @@ def rupture_shift_load(h0, b, dq, de_span, par, tx, tf):
 @njit
 def evaluate(h0, mode, q_target, a_max, par, tx, tf, face, cum, res):
     """Film solution at ``h0`` [m]: :func:`face_precompute` then :func:`evaluate_span`."""
-    face_precompute(h0, par, tx, tf, face, cum)
-    evaluate_span(h0, mode, q_target, a_max, par, tx, tf, face, cum, res)
+    w_asp, dw_asp = face_precompute(h0, par, tx, tf, face, cum)
+    evaluate_span(h0, mode, q_target, a_max, w_asp, dw_asp, par, tx, tf, face, cum, res)
 
 
 @njit
-def evaluate_span(h0, mode, q_target, a_max, par, tx, tf, face, cum, res):
-    """Film solution at ``h0`` [m]; fills ``res`` (rows R_*).
+def evaluate_span(h0, mode, q_target, a_max, w_asp, dw_asp, par, tx, tf, face, cum, res):
+    """Film solution at ``h0`` [m]; fills ``res`` (rows R_*); ``w_asp``, ``dw_asp`` the face's asperity load.
 
     ``mode`` MODE_FLOODED (inlet at the leading edge), MODE_INLET (inlet fixed
     at ``a_max``; the starved searches of :mod:`ringpack.forcebalance` move it) or
@@ -163,9 +225,8 @@ def evaluate_span(h0, mode, q_target, a_max, par, tx, tf, face, cum, res):
         w_oil, dw_oil, q_b, p_max, dq = 0.0, 0.0, q_a, par[P_LEAD], 0.0
         dqa, dwa = 0.0, 0.0
     else:
-        cells = wetted_cells(a, b, h0, par, tx, tf, face)
-        p, w_oil, dw_oil, q_b, dq, bsum, ib, de_span = load_pass(cells, par[P_LEAD], q_a, par[P_CAV], clip)
-        p_max = p.max()
+        w_oil, dw_oil, q_b, dq, bsum, ib, de_span, p_max = load_pass_face(a, b, h0, par[P_LEAD], q_a, par[P_CAV],
+                                                                          clip, par, tx, tf, face)
         if regime == REGIME_RUPTURE:
             dw_oil += rupture_shift_load(h0, b, dq, de_span, par, tx, tf)
         # inlet derivatives at fixed h0 (flux form, continuous limit; the rupture point's
@@ -177,13 +238,6 @@ def evaluate_span(h0, mode, q_target, a_max, par, tx, tf, face, cum, res):
         if clip and p_max < par[P_CAV]:
             p_max = par[P_CAV]
     p_dry = dry_trailing_pressure(par) if regime == REGIME_RUPTURE or regime == REGIME_EMPTY else par[P_TRAIL]
-    nx = int(par[NX])
-    ds = l0 / (nx - 1)
-    w_asp = 0.0
-    dw_asp = 0.0
-    for m in range(nx - 1):
-        w_asp += face[8, m] * ds
-        dw_asp += face[9, m] * ds
     res[R_W] = w_oil + par[P_LEAD] * a + p_dry * (l0 - b) + w_asp
     res[R_DW] = dw_oil + dw_asp
     res[R_A] = a

@@ -230,7 +230,7 @@ def _segment(x, tx):
     return i
 
 
-@njit
+@njit(inline="always")
 def profile_height(x, kind, width, radius, xh0, tx, tf):
     """Profile height f(x) at one point, for compiled code. [m]
 

@@ -105,7 +105,7 @@ def film_shape(s, par, tx, tf):
     return profile_height(x, int(par[KIND]), l0, par[RADIUS], par[XH0], tx, tf)
 
 
-@njit
+@njit(inline="always")
 def cell_coefficients(h, hdot, par):
     """Coefficients of one cell with film ``h`` [m] and squeeze rate ``hdot`` [m/s].
 
@@ -123,6 +123,9 @@ def cell_coefficients(h, hdot, par):
     its derivative ``φ(H)/σ`` (standard normal density). Smooth: φx = 1,
     φs = 0, h̄T = h. Below ``h = 0.5 σ`` the h of the Poiseuille term (and of
     the smooth Couette and squeeze terms) is :func:`film_gap`'s continuation.
+
+    Inlined into every caller (the face grid evaluates it once per cell and
+    film evaluation): a call would cost as much as the arithmetic.
     """
     eta = par[ETA]
     u = par[USPEED]
@@ -173,7 +176,10 @@ def couette_flux(h, par):
     u = par[USPEED]
     if par[FLOWF] > 0.5 and sigma > 0.0:
         H = h / sigma
-        return 0.5 * u * (sigma * expected_gap(H) + sigma * par[VR] * phi_s(H))
+        vr = par[VR]
+        if vr != 0.0:
+            return 0.5 * u * (sigma * expected_gap(H) + sigma * vr * phi_s(H))
+        return 0.5 * u * (sigma * expected_gap(H))  # no shear flow: the same value, without phi_s
     return 0.5 * u * film_gap(h, sigma)[0]
 
 
@@ -256,11 +262,18 @@ def flux_pressure(cells, p_a, q_a):
     return p
 
 
-@njit
-def _fill_partial(out, m, s0, s1, h0, hdot, par, tx, tf):
+@njit(inline="always")
+def cell_between(s0, s1, h0, hdot, par, tx, tf):
+    """(Δ, h, G, c, e, dG, dc, de) of the cell [s0, s1], its film at the midpoint (a column of :func:`grid_cells`)."""
     h = h0 + film_shape(0.5 * (s0 + s1), par, tx, tf)
     G, c, e, dG, dc, de = cell_coefficients(h, hdot, par)
-    out[0, m] = s1 - s0
+    return s1 - s0, h, G, c, e, dG, dc, de
+
+
+@njit
+def _fill_partial(out, m, s0, s1, h0, hdot, par, tx, tf):
+    d, h, G, c, e, dG, dc, de = cell_between(s0, s1, h0, hdot, par, tx, tf)
+    out[0, m] = d
     out[1, m] = h
     out[2, m] = G
     out[3, m] = c
