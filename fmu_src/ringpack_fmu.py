@@ -119,6 +119,7 @@ class RingPack(SupportSlave):
         self._vr_land = tuple(vr[f"p_land[{k}]"] for k in range(1, n))
         self._overrides = {o.name: vr[o.name] for o in override_names(self.bundled)}
         self._vr_out = vr["ring[1].h_min"]
+        self._vr_retries = vr["retries"]
         self._ring_fields = attrgetter(*(name for name, _, _ in RING_OUTPUTS))
         self._pack_fields = attrgetter(*(name for name, _, _ in PACK_OUTPUTS))
         self.sim = None
@@ -156,24 +157,31 @@ class RingPack(SupportSlave):
         theta, omega, p_cyl, p_scav, t_top, t_bottom, q_inj = (v[i] for i in self._vr_in)
         p_land = tuple(v[i] for i in self._vr_land)
         n = substep_count(omega, step_size, self.max_step_angle, self.max_step_time)
-        angles, dt = substep_angles(theta, omega, step_size, n)
         sim = self.sim
-        snapshot = sim.checkpoint()  # no copy: a failed sub-step rolls the whole doStep back
-        retries = snapshot.retries
+        retries = v[self._vr_retries]
         try:
-            for k, angle in enumerate(angles):
-                self._where = (current_time + k * dt, angle, k, n)
-                sim.advance(PackInputs(angle, omega, p_cyl, p_scav, t_top, t_bottom, q_inj, p_land), dt)
-            out = sim.outputs()   # built once, for the communication point
+            # every sub-step in one compiled call; a failure leaves the solver as it was
+            sim.advance_substeps(PackInputs(theta, omega, p_cyl, p_scav, t_top, t_bottom, q_inj, p_land),
+                                 step_size, n)
         except BaseException:
-            sim.restore(snapshot)
+            k = max(sim.failed_row, 0)
+            angles, dt = substep_angles(theta, omega, step_size, n)
+            self._where = (current_time + k * dt, angles[k], k, n)
             raise
-        self._write_outputs(out)
-        self._where = None
-        if out.retries != retries:
+        self._write_vector(sim.output_vector())
+        if v[self._vr_retries] != retries:
             self.log(f"doStep at t = {current_time:.9g} s (crank angle {math.degrees(theta):.4f} deg): "
-                     f"{out.retries - retries} sub-step(s) needed the solver's retries (smaller sub-steps, "
-                     f"then a relaxed force tolerance); solved", Fmi2Status.warning)
+                     f"{v[self._vr_retries] - retries:.0f} sub-step(s) needed the solver's retries (smaller "
+                     f"sub-steps, then a relaxed force tolerance); solved", Fmi2Status.warning)
+
+    def _write_vector(self, vec):
+        """Copy the solver's output vector (rings, pack, liner films: value-reference order) into the outputs."""
+        out = vec.tolist()
+        i, m = self._vr_out, self.sim.n_liner_samples
+        k = len(out) - m
+        v = self.values
+        v[i:i + k] = out[:k]
+        v[i + k + m:i + k + 2 * m] = out[k:]   # liner.h (liner.y, fixed, lies between)
 
     def _write_outputs(self, out):
         """Copy a PackOutputs into the output variables (value-reference order)."""

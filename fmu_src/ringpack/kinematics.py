@@ -8,8 +8,11 @@ and may vary in time (``alpha = d omega / dt``).
 The three functions take a float ``theta`` or a numpy array of them; each is
 one formula, evaluated with :mod:`math` for a float (a fraction of a
 microsecond, no numpy scalar overhead) and with numpy's ufuncs for an array.
-They are called from Python only (the pack step, the engine model), so they
-are not compiled: the engine FMU needs neither numba nor the solver.
+They are not compiled (the engine FMU needs neither numba nor the solver);
+the pack's compiled step (:mod:`ringpack.packloop`) compiles the arithmetic
+of each formula (:func:`position_of`, :func:`velocity_of`, :func:`root_argument`:
+plain operators, valid for floats and arrays alike) and evaluates the same
+trigonometric functions around it, so both give the same numbers to the bit.
 """
 from __future__ import annotations
 
@@ -19,7 +22,8 @@ import numpy as np
 
 from ringpack.errors import InputError, check_finite
 
-__all__ = ["piston_position", "piston_velocity", "piston_acceleration", "check_geometry"]
+__all__ = ["piston_position", "piston_velocity", "piston_acceleration", "check_geometry", "root_argument",
+           "position_of", "velocity_of"]
 
 
 def _lib(theta):
@@ -79,10 +83,23 @@ def piston_position(theta, crank_radius, rod_length):
     Proc IMechE Part J 232 (2018), eq. (1).
     """
     m = _lib(theta)
-    s = m.sin(theta)
-    return crank_radius * (1.0 - m.cos(theta)) + rod_length - m.sqrt(
-        rod_length * rod_length - crank_radius * crank_radius * s * s
-    )
+    return position_of(m.cos(theta), m.sqrt(root_argument(m.sin(theta), crank_radius, rod_length)),
+                       crank_radius, rod_length)
+
+
+def root_argument(sin_theta, crank_radius, rod_length):
+    """``L² - R² sin²θ`` [m²], the argument of the square root of :func:`piston_position`."""
+    return rod_length * rod_length - crank_radius * crank_radius * sin_theta * sin_theta
+
+
+def position_of(cos_theta, root, crank_radius, rod_length):
+    """``R(1 - cos θ) + L - root`` with ``root = sqrt(root_argument)``: :func:`piston_position`. [m]"""
+    return crank_radius * (1.0 - cos_theta) + rod_length - root
+
+
+def velocity_of(sin_theta, cos_theta, root, omega, crank_radius):
+    """``ω (R sin θ + R² sin θ cos θ / root)``: :func:`piston_velocity`. [m/s]"""
+    return omega * (crank_radius * sin_theta + crank_radius * crank_radius * sin_theta * cos_theta / root)
 
 
 def piston_velocity(theta, omega, crank_radius, rod_length):
@@ -115,9 +132,7 @@ def piston_velocity(theta, omega, crank_radius, rod_length):
     """
     m = _lib(theta)
     s = m.sin(theta)
-    c = m.cos(theta)
-    root = m.sqrt(rod_length * rod_length - crank_radius * crank_radius * s * s)
-    return omega * (crank_radius * s + crank_radius * crank_radius * s * c / root)
+    return velocity_of(s, m.cos(theta), m.sqrt(root_argument(s, crank_radius, rod_length)), omega, crank_radius)
 
 
 def piston_acceleration(theta, omega, alpha, crank_radius, rod_length):

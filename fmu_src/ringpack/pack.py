@@ -30,19 +30,18 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
+from . import packloop as pl
 from .errors import ConvergenceError, InputError, check_finite
 from .gas import inter_ring_pressures, pressures_from_inputs
-from .kinematics import piston_position, piston_velocity
-from .liner import inject_triangle, liner_grid, put, remove_band
-from .outputs import PackInputs, PackOutputs, RingOutputs
-from .packstep import ring_loop, squeeze_coefficients
-from .ring import (O_FASP, O_FOIL, O_HA, O_HB, O_HGAP, O_HOUT, O_H0, O_IT, O_PMAX, O_REGIME, O_REL, O_STARVED,
-                   O_WASP, O_WOIL, O_XEND, O_XIN, RingKernel, film_volume)
+from .kinematics import piston_position
+from .liner import liner_grid, remove_band
+from .outputs import PACK_OUTPUTS, RING_OUTPUTS, PackInputs, PackOutputs, RingOutputs
+from .packloop import advance_rows, output_vector, pack_outputs, split_fraction
+from .ring import RingKernel, film_volume
 from .flowfactors import expected_gap
 from .viscosity import Lubricant
 
 _BACKWARD_TOL = 1e-3  # rad: tolerated crank-angle mismatch against the direction of rotation
-_SPLIT_MIN = 0.01     # a dead centre closer than this fraction to a step's end is left at that end
 _RETRY_SUBSTEPS = (2, 4, 8)  # sub-steps of a failed step's retries, in this order
 _RELAXED_RTOL = 1e-6  # the last retry's force tolerance (the stall tolerance of the force balance)
 
@@ -52,22 +51,14 @@ def dead_centre_split(theta0: float, dtheta: float) -> float | None:
 
     Crosshead kinematics without offset: the piston velocity vanishes exactly
     at θ = kπ (TDC for even k, BDC for odd k), ahead (Δθ > 0) or astern
-    (Δθ < 0). A dead centre within ``_SPLIT_MIN`` of either end of the step is
+    (Δθ < 0). A dead centre within 1 % of either end of the step is
     not split off: that sliver (duration below 1 % of the step, where the
     sliding speed is below 1 % of the step's) goes with its neighbour, so no
-    step is cut into a part of vanishing length.
+    step is cut into a part of vanishing length. (The compiled step calls
+    :func:`ringpack.packloop.split_fraction`, of which this is the Python face.)
     """
-    if dtheta == 0.0:
-        return None
-    lo, hi = (theta0, theta0 + dtheta) if dtheta > 0.0 else (theta0 + dtheta, theta0)
-    k = math.ceil(lo / math.pi)
-    theta_d = k * math.pi
-    if not lo < theta_d < hi:
-        return None
-    frac = (theta_d - theta0) / dtheta
-    if frac < _SPLIT_MIN or frac > 1.0 - _SPLIT_MIN:
-        return None
-    return frac
+    frac = split_fraction(float(theta0), float(dtheta))
+    return None if frac < 0.0 else frac
 
 
 @dataclass(frozen=True)
@@ -117,6 +108,10 @@ class PackState:
 class PackSimulator:
     """Time-stepping ring-pack simulator; see the module docstring for one step.
 
+    The state lives in three preallocated buffers (:mod:`ringpack.packloop`):
+    :meth:`advance` and :meth:`advance_substeps` make one compiled call per call,
+    :meth:`get_state`/:meth:`set_state` convert it to and from a :class:`PackState`.
+
     Parameters
     ----------
     model : ringpack.model.PackModel
@@ -142,9 +137,23 @@ class PackSimulator:
         self.quill_height = y_top + model.quill.position * stroke
         m = model.liner.n_samples
         self.liner_sample_heights = y_top + (np.arange(m) + 0.5) * (y_bot - y_top) / m
-        self._sample_cells = self.grid.cells_of(self.liner_sample_heights)
+        self._sample_cells = self.grid.cells_of(self.liner_sample_heights).astype(np.int64)
         self.n_rings = len(model.rings)
         self.n_liner_samples = m
+        n = self.n_rings
+        self._geo = np.zeros(pl.N_GEO)
+        self._geo[[pl.G_R, pl.G_L, pl.G_CIRC, pl.G_STROKE, pl.G_QUILL_Y, pl.G_QUILL_W, pl.G_Y0, pl.G_DY]] = (
+            self._R, self._L, self._circ, stroke, self.quill_height, model.quill.width, self.grid.y0, self.grid.dy)
+        self._geo[pl.G_THESIS] = 1.0 if model.numerics.thesis_mode else 0.0
+        self._geo[pl.G_FLOODED] = 1.0 if self._flooded else 0.0
+        self._bufs = np.zeros((3, pl.buffer_size(n, self.grid.n)))
+        self._cur = 0
+        self._info = np.zeros(pl.N_INFO)
+        self._no_record = np.zeros((0, 0))
+        self._n_out = n * pl.N_RING_OUT + pl.N_PACK_OUT + m
+        self._out_vec = np.zeros(self._n_out)
+        self.failed_row = -1   # the step row (sub-step) of the last failure, for the FMU's message
+        self._cp = None
         self.reset()
 
     def _stack_kernels(self) -> None:
@@ -164,7 +173,7 @@ class PackSimulator:
         self._outs = np.stack([k.out for k in ks])
         self._xh0s = np.array([k.xh0 for k in ks])
         num = self.model.numerics
-        self._numerics = (num.h0_tol, num.force_rtol, num.max_iterations)
+        self._numerics = np.array([num.h0_tol, num.force_rtol, num.max_iterations], dtype=float)
         oil = self.model.oil
         self._visc = np.array([oil.eta_fixed, self._lube.C1, self._lube.C2, oil.density])
         self._flooded = self.model.liner.supply == "flooded"
@@ -191,38 +200,86 @@ class PackSimulator:
             remove_band(liner, self.grid.y0, self.grid.dy, top, top + width)
         v0 = self.grid.volume(liner) + float(v_under.sum())
         n = self.n_rings
-        self._state = PackState(0, 0.0, crank_angle, 1.0, False, h0, h0.copy(), 0.0, 0.0, np.zeros(n), v_under,
-                                np.zeros(n), np.zeros(n), np.zeros(n), np.zeros((2, n)), np.zeros((2, n)), y_top,
-                                liner, 0.0, 0.0, 0.0, 0.0, v0, 0.0, 0, ())
+        self._load(PackState(0, 0.0, crank_angle, 1.0, False, h0, h0.copy(), 0.0, 0.0, np.zeros(n), v_under,
+                             np.zeros(n), np.zeros(n), np.zeros(n), np.zeros((2, n)), np.zeros((2, n)), y_top,
+                             liner, 0.0, 0.0, 0.0, 0.0, v0, 0.0, 0, ()))
+
+    def _load(self, state: PackState) -> None:
+        """Write ``state`` into the committed buffer (copied)."""
+        buf = self._bufs[self._cur]
+        n = self.n_rings
+        for i, name in enumerate(pl.SCALARS[:-1]):
+            buf[i] = float(getattr(state, name))
+        for (name, rows), start in zip(pl.RING_ROWS, self._row_starts()):
+            buf[start:start + rows * n] = np.ravel(getattr(state, name))
+        ring_out = buf[pl.NS + pl.N_RING_ROWS * n:pl.NS + (pl.N_RING_ROWS + pl.N_RING_OUT) * n]
+        if state.last_ring_outputs:
+            ring_out[:] = np.ravel(np.array(state.last_ring_outputs, dtype=float))
+            buf[pl.S_HASOUT] = 1.0
+        else:
+            ring_out[:] = 0.0
+            buf[pl.S_HASOUT] = 0.0
+        buf[pl.NS + (pl.N_RING_ROWS + pl.N_RING_OUT) * n:] = state.liner_h
+        self._cp = None
+
+    def _row_starts(self):
+        n = self.n_rings
+        start = pl.NS
+        for _, rows in pl.RING_ROWS:
+            yield start
+            start += rows * n
 
     def get_state(self) -> PackState:
         """A deep copy of the current state."""
-        return self._state.copy()
+        buf = self._bufs[self._cur]
+        n = self.n_rings
+        values = {name: float(buf[i]) for i, name in enumerate(pl.SCALARS[:-1])}
+        values["step"] = int(values["step"])
+        values["retries"] = int(values["retries"])
+        values["started"] = bool(values["started"])
+        for (name, rows), start in zip(pl.RING_ROWS, self._row_starts()):
+            a = buf[start:start + rows * n].copy()
+            values[name] = a.reshape((2, n)) if rows == 2 else a
+        ring_out = buf[pl.NS + pl.N_RING_ROWS * n:pl.NS + (pl.N_RING_ROWS + pl.N_RING_OUT) * n]
+        values["last_ring_outputs"] = (tuple(RingOutputs(*r) for r in ring_out.reshape((n, pl.N_RING_OUT)).tolist())
+                                       if buf[pl.S_HASOUT] > 0.5 else ())
+        values["liner_h"] = buf[pl.NS + (pl.N_RING_ROWS + pl.N_RING_OUT) * n:].copy()
+        return PackState(**values)
+
+    @property
+    def _state(self) -> PackState:
+        """The current state (a copy; assigning loads one unchecked, as a test forging a state does)."""
+        return self.get_state()
+
+    @_state.setter
+    def _state(self, state: PackState) -> None:
+        self._load(state)
 
     def set_state(self, state: PackState) -> None:
         """Restore a state obtained from :meth:`get_state` (copied)."""
         if state.h0.shape != (self.n_rings,) or state.liner_h.shape != (self.grid.n,):
             raise InputError("state does not belong to this model (ring count or liner grid differs)")
-        self._state = state.copy()
+        self._load(state)
 
-    def checkpoint(self) -> PackState:
-        """A rollback point without copying: the current state object itself.
+    def checkpoint(self) -> "Checkpoint":
+        """A rollback point for :meth:`restore` (a copy of the state, made once per state).
 
-        Valid because a step never modifies a committed state (it copies what it
-        changes and commits a new one), so the object stays as it is; pass it
-        back to :meth:`restore`. Use :meth:`get_state` for a copy to keep.
+        Calling it again before the state changes returns the same object.
         """
-        return self._state
+        if self._cp is None:
+            self._cp = Checkpoint(self.get_state())
+        return self._cp
 
-    def restore(self, checkpoint: PackState) -> None:
-        """Go back to a :meth:`checkpoint` of this simulator (no copy)."""
-        self._state = checkpoint
+    def restore(self, checkpoint: "Checkpoint") -> None:
+        """Go back to a :meth:`checkpoint` of this simulator."""
+        self._load(checkpoint.state)
+        self._cp = checkpoint
 
     def serialize(self) -> bytes:
         """The state as plain data (JSON header + raw arrays, :mod:`ringpack.state_codec`)."""
         from .state_codec import state_to_bytes
 
-        return state_to_bytes(self._state)
+        return state_to_bytes(self.get_state())
 
     def deserialize(self, data: bytes) -> None:
         """Restore a state written by :meth:`serialize`, checked against this simulator's state.
@@ -234,10 +291,11 @@ class PackSimulator:
         """
         from .state_codec import state_from_bytes
 
-        self.set_state(state_from_bytes(data, self._state))
+        self.set_state(state_from_bytes(data, self.get_state()))
 
     # ---------------------------------------------------------------- step
-    def _check(self, inputs: PackInputs, dt: float):
+    def _check(self, inputs: PackInputs, dt: float, started: bool, previous_angle: float):
+        """Checked inputs of one step: (dt, θ, ω, q_inj, p_above, p_below); ``previous_angle`` for the jump test."""
         dt = check_finite("dt", dt, "s")
         if dt <= 0.0:
             raise InputError(f"dt = {dt!r} s must be > 0")
@@ -250,13 +308,12 @@ class PackSimulator:
             t = check_finite(name, getattr(inputs, name), "K")
             if not 200.0 <= t <= 800.0:
                 raise InputError(f"{name} = {t!r} K is outside the allowed range [200, 800] K")
-        s = self._state
-        if s.started:
-            jump = theta - s.crank_angle
+        if started:
+            jump = theta - previous_angle
             sense = math.copysign(1.0, omega) if omega != 0.0 else 0.0
             if (sense != 0.0 and jump * sense < -_BACKWARD_TOL) or (sense == 0.0 and abs(jump) > _BACKWARD_TOL):
                 raise InputError(
-                    f"crank_angle jumps backwards: {theta!r} rad after {s.crank_angle!r} rad at crank_speed "
+                    f"crank_angle jumps backwards: {theta!r} rad after {previous_angle!r} rad at crank_speed "
                     f"{omega!r} rad/s (running {'astern' if omega < 0 else 'ahead' if omega > 0 else 'stopped'})")
         if self.model.gas.land_pressure_from_inputs and self.n_rings > 1:
             p_above, p_below = pressures_from_inputs(inputs.p_cyl, inputs.p_scav, inputs.p_land or ())
@@ -264,13 +321,56 @@ class PackSimulator:
             p_above, p_below = inter_ring_pressures(inputs.p_cyl, inputs.p_scav, self._drops)
         return dt, theta, omega, q_inj, p_above, p_below
 
+    def _rows(self, inputs: PackInputs, step_size: float, n: int = 1) -> np.ndarray:
+        """The step table of :func:`ringpack.packloop.advance_rows`: ``n`` steps of ``step_size / n``, inputs held.
+
+        Row k starts at ``θ + k (ω step_size / n)`` (from the integer k, the rule
+        of :func:`fmi_support.substep.substep_angles`). Seats the rings at θ when
+        the first step starts elsewhere than the simulator was reset at.
+        """
+        buf = self._bufs[self._cur]
+        started = buf[pl.S_STARTED] > 0.5
+        dt = step_size / n if n > 1 else step_size
+        dt, theta0, omega, q_inj, p_above, p_below = self._check(inputs, dt, started, float(buf[pl.S_ANGLE]))
+        if not started and abs(theta0 - buf[pl.S_ANGLE]) > _BACKWARD_TOL:
+            self.reset(theta0)  # the first step starts elsewhere: seat the rings there
+        nr = self.n_rings
+        rows = np.empty((n, pl.N_ROW_FIXED + 2 * nr))
+        rows[:, pl.C_THETA] = theta0 + np.arange(n) * (omega * step_size / n) if n > 1 else theta0
+        rows[:, pl.C_OMEGA] = omega
+        rows[:, pl.C_DT] = dt
+        rows[:, pl.C_TTOP] = inputs.T_liner_top
+        rows[:, pl.C_TBOT] = inputs.T_liner_bottom
+        rows[:, pl.C_QINJ] = q_inj
+        rows[:, pl.N_ROW_FIXED:pl.N_ROW_FIXED + nr] = p_above
+        rows[:, pl.N_ROW_FIXED + nr:] = p_below
+        return rows
+
+    def step_table(self, inputs: list, dt: float) -> np.ndarray:
+        """The step table of a run of steps of ``dt`` [s], one per :class:`PackInputs` (each checked as
+        :meth:`advance` checks it, against the end of the step before), for :meth:`run_rows`."""
+        rows = np.empty((len(inputs), pl.N_ROW_FIXED + 2 * self.n_rings))
+        if not inputs:
+            return rows
+        rows[0] = self._rows(inputs[0], dt)[0]
+        previous = rows[0, pl.C_THETA] + rows[0, pl.C_OMEGA] * dt
+        nr = self.n_rings
+        for i in range(1, len(inputs)):
+            dt_i, theta, omega, q_inj, p_above, p_below = self._check(inputs[i], dt, True, previous)
+            r = rows[i]
+            r[:pl.N_ROW_FIXED] = (theta, omega, dt_i, inputs[i].T_liner_top, inputs[i].T_liner_bottom, q_inj)
+            r[pl.N_ROW_FIXED:pl.N_ROW_FIXED + nr] = p_above
+            r[pl.N_ROW_FIXED + nr:] = p_below
+            previous = theta + omega * dt_i
+        return rows
+
     def step(self, inputs: PackInputs, dt: float) -> PackOutputs:
         """Advance one step of ``dt`` [s] with ``inputs`` held over it; outputs at its end."""
         self.advance(inputs, dt)
         return self.outputs()
 
     def advance(self, inputs: PackInputs, dt: float) -> None:
-        """:meth:`step` without building the pack outputs (an FMU's sub-steps before the last).
+        """:meth:`step` without building the pack outputs.
 
         The rings are solved at the step's midpoint ``θ0 + ω dt/2`` (sliding
         speed, ring position for the liner temperature), the bands their edges
@@ -285,158 +385,113 @@ class PackSimulator:
         centre itself, and the result is continuous in the step's end points
         (a host whose clock lands an ulp either side of a dead centre gets the
         same answer).
+
+        A step whose force balance fails is solved again as 2, 4, then 8 equal
+        sub-steps, and last as 8 accepting the stall tolerance with four times
+        the iteration cap (``retries`` counts such steps); a failure after that
+        raises :class:`ConvergenceError` and changes nothing.
         """
-        dt, theta0, omega, q_inj, p_above, p_below = self._check(inputs, dt)
-        if not self._state.started and abs(theta0 - self._state.crank_angle) > _BACKWARD_TOL:
-            self.reset(theta0)  # the first step starts elsewhere: seat the rings there
-        checkpoint = self._state
-        args = (inputs, q_inj, p_above, p_below)
-        try:
-            self._advance_parts(1, theta0, omega, dt, self._numerics, *args)
-            return
-        except ConvergenceError as exc:
-            failure = exc
-            self._state = checkpoint
-        except BaseException:
-            self._state = checkpoint  # a failed step changes nothing
-            raise
-        # retries (physics.md: a physical input never ends a run): halve the sub-steps, then
-        # accept the stall tolerance with a larger iteration cap; a failure after that is raised
+        self.run_rows(self._rows(inputs, dt))
+
+    def advance_substeps(self, inputs: PackInputs, step_size: float, n: int) -> None:
+        """A communication step of ``step_size`` [s] as ``n`` equal sub-steps, inputs held: one compiled call.
+
+        Sub-step k starts at ``θ + k ω h/n`` (:func:`fmi_support.substep.substep_angles`'s
+        rule) and is :meth:`advance` in every respect (dead centres, retries). A
+        failure of any sub-step leaves the state as it was before the call;
+        :attr:`failed_row` then names the sub-step (0-based).
+        """
+        self.failed_row = 0
+        self.run_rows(self._rows(inputs, step_size, n))
+
+    def run_rows(self, rows: np.ndarray, record: np.ndarray | None = None) -> None:
+        """Advance over every step of a step table (:func:`ringpack.packloop.advance_rows`), retrying failed steps.
+
+        ``record`` (rows × :attr:`n_outputs`), if given, receives the outputs
+        (:meth:`output_vector`'s order) after each step. All or nothing: a step
+        that still fails after its retries raises and restores the state the
+        call started from.
+        """
+        rec = self._no_record if record is None else record
+        start_cur = self._cur
+        saved = None
+        cur, j0, n_rows = self._cur, 0, rows.shape[0]
+        while True:
+            done = self._call(cur, rows[j0:], 1, self._numerics, rec[j0:] if rec.shape[0] else rec)
+            if done >= 0:
+                self._commit(done)
+                return
+            info = self._info
+            j = j0 + int(info[pl.I_ROW])
+            after = int(info[pl.I_BUFFER])
+            failure = ConvergenceError("ring force balance did not converge", ring=int(info[pl.I_RING]) + 1,
+                                       crank_angle=info[pl.I_ANGLE], residual=info[pl.I_RESIDUAL],
+                                       iterations=int(info[pl.I_ITER]))
+            if saved is None and after != start_cur:
+                saved = self._bufs[start_cur].copy()   # the retries below may write over the call's start
+            done = self._retry(after, rows[j:j + 1])
+            if done < 0:
+                if saved is not None:
+                    self._bufs[start_cur] = saved
+                self._cur = start_cur
+                self.failed_row = j
+                raise ConvergenceError(f"{failure.message} (also with {_RETRY_SUBSTEPS[-1]} sub-steps and a relaxed "
+                                       f"tolerance {_RELAXED_RTOL:g})", ring=failure.ring,
+                                       crank_angle=failure.crank_angle, residual=failure.residual,
+                                       iterations=failure.iterations)
+            self._bufs[done, pl.S_RETRIES] += 1.0
+            if rec.shape[0]:
+                output_vector(self._bufs[done], self.n_rings, self.grid.dy, self._circ, self._sample_cells, rec[j])
+            cur, j0 = done, j + 1
+            if j0 == n_rows:
+                self._commit(done)
+                return
+
+    def _retry(self, src: int, row: np.ndarray) -> int:
+        """The retries of one failed step from buffer ``src``: the buffer of the result, or -1.
+
+        Halve the sub-steps (2, 4, 8), then accept the stall tolerance with a larger
+        iteration cap (physics.md: a physical input never ends a run).
+        """
         h0_tol, _, max_iter = self._numerics
-        ladder = [(n, self._numerics) for n in _RETRY_SUBSTEPS]
-        ladder.append((_RETRY_SUBSTEPS[-1], (h0_tol, _RELAXED_RTOL, 4 * max_iter)))
-        for n, numerics in ladder:
-            try:
-                self._advance_parts(n, theta0, omega, dt, numerics, *args)
-            except ConvergenceError:
-                self._state = checkpoint
-                continue
-            except BaseException:
-                self._state = checkpoint
-                raise
-            self._state = replace(self._state, retries=checkpoint.retries + 1)
-            return
-        raise ConvergenceError(f"{failure.message} (also with {_RETRY_SUBSTEPS[-1]} sub-steps and a relaxed "
-                               f"tolerance {_RELAXED_RTOL:g})", ring=failure.ring, crank_angle=failure.crank_angle,
-                               residual=failure.residual, iterations=failure.iterations)
+        relaxed = np.array([h0_tol, _RELAXED_RTOL, 4 * max_iter])
+        for parts, numerics in [(n, self._numerics) for n in _RETRY_SUBSTEPS] + [(_RETRY_SUBSTEPS[-1], relaxed)]:
+            done = self._call(src, row, parts, numerics, self._no_record)
+            if done >= 0:
+                return done
+        return -1
 
-    def _advance_parts(self, n, theta0, omega, dt, numerics, inputs, q_inj, p_above, p_below) -> None:
-        """``n`` equal sub-steps of the step, each split at a dead centre it contains."""
-        h = dt / n
-        for j in range(n):
-            start = theta0 + j * omega * h
-            frac = dead_centre_split(start, omega * h)
-            if frac is None:
-                self._advance(inputs, start, omega, h, q_inj, p_above, p_below, numerics)
-            else:
-                self._advance(inputs, start, omega, frac * h, q_inj, p_above, p_below, numerics)
-                self._advance(inputs, start + frac * omega * h, omega, (1.0 - frac) * h, q_inj, p_above, p_below,
-                              numerics)
+    def _call(self, src, rows, parts, numerics, record) -> int:
+        return advance_rows(self._bufs, src, rows, parts, self._offsets, self._widths, self._xh0s, self._p_spring,
+                            self._geo, self._visc, self._offsets[0], numerics, self._pars, self._tx2d, self._tf2d,
+                            self._ntab, self._faces, self._cums, self._ress, self._outs, self._info, record,
+                            self.grid.dy, self._circ, self._sample_cells)
 
-    def _advance(self, inputs, theta0, omega, dt, q_inj, p_above, p_below, numerics) -> None:
-        """One step (or part of a step) within which the sliding direction does not change."""
-        s = self._state
-        grid = self.grid
-        theta1 = theta0 + omega * dt
-        theta_mid = theta0 + 0.5 * omega * dt
-        v = piston_velocity(theta_mid, omega, self._R, self._L)
-        u = -v
-        direction = s.direction if u == 0.0 else math.copysign(1.0, u)
-        y_top_old = s.y_top
-        y_top_mid = self._offsets + piston_position(theta_mid, self._R, self._L)
-        y_top_new = self._offsets + piston_position(theta1, self._R, self._L)
-        liner = s.liner_h.copy()
-        v_acc = s.v_acc.copy()
-        v_cons, v_drain = s.v_consumed, s.v_drained
-        n = self.n_rings
-        thesis = self.model.numerics.thesis_mode
-        reversal = s.started and direction != s.direction
-        if reversal:  # dead centre: book accumulated oil
-            for k in range(n):
-                vol = v_acc[k]
-                if vol == 0.0:
-                    continue
-                if s.direction > 0:  # end of upstroke (TDC): oil sits on the top side
-                    if k == 0 or thesis:
-                        v_cons += vol
-                    else:
-                        put(liner, grid.y0, grid.dy, y_top_old[k] - grid.dy, y_top_old[k], vol)
-                else:  # end of downstroke (BDC): oil sits on the bottom side
-                    edge = y_top_old[k] + self._widths[k]
-                    if k == n - 1 or thesis:
-                        v_drain += vol
-                    else:
-                        put(liner, grid.y0, grid.dy, edge, edge + grid.dy, vol)
-                v_acc[k] = 0.0
-        v_inj = q_inj * dt / self._circ
-        inject_triangle(liner, grid.y0, grid.dy, self.quill_height, self.model.quill.width, v_inj)
-        h0 = s.h0.copy()
-        h0_old = s.h0_old.copy()
-        v_under = s.v_under.copy()
-        v_passed = s.v_passed.copy()
-        books = np.array([s.v_supplied])
-        a_frac = s.a_frac.copy()
-        a_prev = s.a_prev.copy()
-        h_flood = s.h_flood.copy()  # last two flooded solutions, for the Newton start
-        deposit = s.deposit.copy()  # each ring's last outlet film and where it was left
-        if reversal:
-            deposit[:] = 0.0
-            # the inlet positions were measured from the former leading edges: start afresh
-            a_frac[:] = 0.0
-            a_prev[:] = 0.0
-        spacing = s.eval_lag + 0.5 * dt
-        squeeze = np.array(squeeze_coefficients(spacing, s.eval_gap))
-        h0_tol, rtol, max_iter = numerics
-        failed = ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, self._widths, self._xh0s,
-                           self._p_spring, np.asarray(p_above, dtype=float), np.asarray(p_below, dtype=float),
-                           inputs.T_liner_top, inputs.T_liner_bottom - inputs.T_liner_top, self._offsets[0],
-                           self.model.geometry.stroke, self._visc, self._flooded, liner, grid.y0, grid.dy, v_acc,
-                           v_under, v_passed, books, h0, h0_old, a_frac, a_prev, h_flood, deposit, h0_tol, rtol,
-                           max_iter, self._pars,
-                           self._tx2d, self._tf2d, self._ntab, self._faces, self._cums, self._ress, self._outs)
-        if failed >= 0:
-            out = self._outs[failed]
-            raise ConvergenceError("ring force balance did not converge", ring=failed + 1, crank_angle=theta_mid,
-                                   residual=out[O_REL], iterations=int(out[O_IT]))
-        rings = self._ring_outputs(v, v_acc, v_passed)
-        p_total = sum(r.P_fric for r in rings)  # midpoint power: E_fric by the midpoint rule
-        self._state = PackState(s.step + 1, s.time + dt, theta1, direction, True, h0, h0_old, 0.5 * dt, spacing,
-                                v_acc, v_under, v_passed, a_frac, a_prev, h_flood, deposit, y_top_new, liner, v_cons,
-                                v_drain, s.v_injected + v_inj, float(books[0]), s.v_initial, s.e_fric + p_total * dt,
-                                s.retries, rings)
+    def _commit(self, cur: int) -> None:
+        self._cur = cur
+        self._cp = None
+        self.failed_row = -1
 
-    def _ring_outputs(self, v: float, v_acc: np.ndarray, v_passed: np.ndarray) -> tuple:
-        """Ring outputs of the step just solved (rows of the kernels' ``out``).
+    # ---------------------------------------------------------------- outputs
+    @property
+    def n_outputs(self) -> int:
+        """Length of :meth:`output_vector`: N × 20 ring outputs, 12 pack outputs, M liner films. [-]"""
+        return self._n_out
 
-        ``v`` the piston velocity at the evaluation point [m/s], ``v_acc`` and
-        ``v_passed`` the ring volumes after the step [m³/m].
+    def output_vector(self) -> np.ndarray:
+        """The outputs of the current state as one vector (RING_OUTPUTS per ring, PACK_OUTPUTS, ``liner.h``).
+
+        The FMU's output order (without the fixed ``liner.y``); the array is reused
+        by the next call. Before the first step: the initial outputs of :meth:`outputs`.
         """
-        circ = self._circ
-        ring_out = []
-        for k, out in enumerate(self._outs):
-            f_oil, f_asp = float(out[O_FOIL]) * circ, float(out[O_FASP]) * circ
-            f = f_oil + f_asp
-            o = out.tolist()
-            # positional, in RING_OUTPUTS order (h_min ... residual)
-            ring_out.append(RingOutputs(o[O_H0], o[O_HGAP], o[O_HA], o[O_HB], o[O_HOUT], o[O_XIN], o[O_XEND],
-                                        o[O_PMAX], o[O_WOIL], o[O_WASP], f_oil, f_asp, f, abs(f * v),
-                                        float(v_acc[k]) * circ, float(v_passed[k]) * circ, o[O_STARVED],
-                                        o[O_REGIME], o[O_IT], o[O_REL]))
-        return tuple(ring_out)
-
-    def _outputs(self, s: PackState, f_total: float, p_total: float) -> PackOutputs:
-        """Pack outputs of state ``s`` (its ring outputs, the totals given, budget from the stores)."""
-        circ = self._circ
-        v_liner = self.grid.volume(s.liner_h)
-        v_acc, v_under = float(s.v_acc.sum()), float(s.v_under.sum())
-        stores = v_liner + v_acc + v_under + s.v_consumed + s.v_drained
-        source = s.v_initial + s.v_injected + s.v_supplied
-        budget = (stores - source) / max(s.v_initial + s.v_injected, abs(s.v_supplied), 1e-300)
-        return PackOutputs(
-            time=s.time, crank_angle=s.crank_angle, rings=s.last_ring_outputs, F_fric=f_total, P_fric=p_total,
-            E_fric=s.e_fric, V_liner=v_liner * circ, V_acc_total=v_acc * circ, V_under_rings=v_under * circ,
-            V_consumed=s.v_consumed * circ, V_drained=s.v_drained * circ, V_injected=s.v_injected * circ,
-            V_supplied=s.v_supplied * circ, retries=s.retries, budget_error=budget, liner_y=self.liner_sample_heights, liner_h=s.liner_h[self._sample_cells])
+        buf = self._bufs[self._cur]
+        if buf[pl.S_HASOUT] > 0.5:
+            output_vector(buf, self.n_rings, self.grid.dy, self._circ, self._sample_cells, self._out_vec)
+        else:
+            o = self.outputs()
+            rings = [x for r in o.rings for x in r]
+            self._out_vec[:] = rings + [float(getattr(o, name)) for name, _, _ in PACK_OUTPUTS] + o.liner_h.tolist()
+        return self._out_vec
 
     def outputs(self) -> PackOutputs:
         """Outputs of the current state without stepping.
@@ -446,13 +501,29 @@ class PackSimulator:
         each ring at its initial film with no load, flow or friction yet
         (``h_min = h_inlet = h_cav`` = the initial film, everything else 0).
         """
-        s = self._state
-        if s.last_ring_outputs:
-            return self._outputs(s, sum(r.F_fric for r in s.last_ring_outputs),
-                                 sum(r.P_fric for r in s.last_ring_outputs))
-        zero = dict.fromkeys(RingOutputs._fields, 0.0)
-        sigma = self.model.surface.sigma
-        rings = tuple(RingOutputs(**{**zero, "h_min": h, "h_inlet": h, "h_cav": h, "x_cav": float(w),
-                                     "h_gap": sigma * expected_gap(h / sigma) if sigma > 0.0 else float(h)})
-                      for h, w in zip(s.h0, self._widths))
-        return self._outputs(replace(s, last_ring_outputs=rings), 0.0, 0.0)
+        buf = self._bufs[self._cur]
+        n = self.n_rings
+        if buf[pl.S_HASOUT] > 0.5:
+            ring_out = buf[pl.NS + pl.N_RING_ROWS * n:pl.NS + (pl.N_RING_ROWS + pl.N_RING_OUT) * n]
+            rings = tuple(RingOutputs(*r) for r in ring_out.reshape((n, pl.N_RING_OUT)).tolist())
+        else:
+            zero = dict.fromkeys(RingOutputs._fields, 0.0)
+            sigma = self.model.surface.sigma
+            h0 = buf[pl.NS + pl.R_H0 * n:pl.NS + (pl.R_H0 + 1) * n]
+            rings = tuple(RingOutputs(**{**zero, "h_min": h, "h_inlet": h, "h_cav": h, "x_cav": float(w),
+                                         "h_gap": sigma * expected_gap(h / sigma) if sigma > 0.0 else float(h)})
+                          for h, w in zip(h0.tolist(), self._widths))
+        pack = np.empty(pl.N_PACK_OUT)
+        pack_outputs(buf, n, self.grid.dy, self._circ, sum(r.F_fric for r in rings), sum(r.P_fric for r in rings),
+                     pack)
+        p = pack.tolist()
+        liner = buf[pl.NS + (pl.N_RING_ROWS + pl.N_RING_OUT) * n:]
+        return PackOutputs(float(buf[pl.S_TIME]), float(buf[pl.S_ANGLE]), rings, *p[:10], int(p[10]), p[11],
+                           self.liner_sample_heights, liner[self._sample_cells])
+
+
+@dataclass(frozen=True)
+class Checkpoint:
+    """A rollback point of a :class:`PackSimulator` (:meth:`PackSimulator.checkpoint`): a copy of its state."""
+
+    state: PackState

@@ -11,6 +11,8 @@ arrays and commits them only when every ring has converged.
 """
 from __future__ import annotations
 
+import math
+
 from ._jit import njit
 from .forcebalance import CONVERGED
 from .liner import put_linear, take
@@ -34,6 +36,7 @@ def extrapolate(h1, h2):
     return min(max(h1 * h1 / h2, 0.5 * h1), 2.0 * h1)
 
 
+@njit
 def squeeze_coefficients(spacing, spacing_prev):
     """Coefficients ``(c0, c1, c2)`` of the squeeze rate ``dh0/dt ≈ c0 h_new + c1 h_last + c2 h_before``. [1/s]
 
@@ -126,7 +129,8 @@ def ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths
                                    extrapolate(h_flood[0, k], h_flood[1, k]), h_starved, widths[k],
                                    xh0s[k], h0_tol, rtol, max_iter, pars[k],
                                    tx2d[k, :ntab[k]], tf2d[k, :ntab[k]], faces[k], cums[k], ress[k], out)
-        if status != CONVERGED:
+        if status != CONVERGED or not (math.isfinite(out[O_H0]) and math.isfinite(out[O_QA])
+                                       and math.isfinite(out[O_QB])):
             return k
         # starved: the film takes exactly what is available (its flux equals q_target to the
         # search tolerance); book the available volume so the budget is exact

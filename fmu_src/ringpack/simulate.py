@@ -12,14 +12,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from operator import attrgetter
 
 import numpy as np
 
 from .errors import InputError, check_finite
 from .outputs import PACK_OUTPUTS, RING_OUTPUTS, PackInputs
-
-astuple = attrgetter(*(name for name, _, _ in RING_OUTPUTS))  # RingOutputs -> its values in RING_OUTPUTS order
 from .pack import PackSimulator
 
 
@@ -137,18 +134,20 @@ def simulate(model, cycles, rpm, pressure=None, step_deg=0.5, p_scav=None, T_lin
     nr, m = sim.n_rings, sim.n_liner_samples
     ring_names = [name for name, _, _ in RING_OUTPUTS]
     pack_names = [name for name, _, _ in PACK_OUTPUTS]
-    ring_rows = np.empty((n, nr, len(ring_names)))
-    pack_rows = np.empty((n, len(pack_names)))
-    liner_h = np.empty((n, m))
-    for i in range(n):
+
+    def inputs(i):
         th = theta0[i]
         p_below = p_scav if pressure_below is None else float(pressure_below(th))
         p_cyl = p_below if pressure is None else float(pressure(th))
         lands = None if land_pressures is None else tuple(float(f(th)) for f in land_pressures)
-        out = sim.step(PackInputs(th, omega, p_cyl, p_below, t_top, t_bot, v_inj[i] / dt, lands), dt)
-        ring_rows[i] = [astuple(r) for r in out.rings]
-        pack_rows[i] = [getattr(out, name) for name in pack_names]
-        liner_h[i] = out.liner_h
+        return PackInputs(th, omega, p_cyl, p_below, t_top, t_bot, v_inj[i] / dt, lands)
+
+    # every step in one table, solved in one compiled call (outputs recorded after each step)
+    record = np.empty((n, sim.n_outputs))
+    sim.run_rows(sim.step_table([inputs(i) for i in range(n)], dt), record)
+    k = nr * len(ring_names)
+    ring_rows = record[:, :k].reshape((n, nr, len(ring_names)))
     ring = {name: ring_rows[:, :, j].copy() for j, name in enumerate(ring_names)}
-    pack = {name: pack_rows[:, j].copy() for j, name in enumerate(pack_names)}
+    pack = {name: record[:, k + j].copy() for j, name in enumerate(pack_names)}
+    liner_h = record[:, k + len(pack_names):].copy()
     return SimulationResult(theta1 / omega, theta1, ring, pack, sim.liner_sample_heights.copy(), liner_h)

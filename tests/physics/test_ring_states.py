@@ -12,6 +12,7 @@ import ringpack.pack as pack_module
 from ringpack import ConvergenceError, PackInputs, PackSimulator, load_model
 from ringpack.forcebalance import COLLAPSED, CONVERGED, equilibrium
 from ringpack.film import MODE_FLOODED, R_DW, R_W, evaluate
+from ringpack.packloop import C_DT, C_THETA
 from ringpack.reynolds import ETA, H_CEIL, P_CAV, P_LEAD, P_TRAIL, REV, SV0, SV1, USPEED
 from ringpack.ring import REGIME_COLLAPSED, RingKernel
 
@@ -113,16 +114,18 @@ def test_flooded_newton_converges_quadratically(pack4):
 
 
 class _FailUntil:
-    """Replace PackSimulator._advance: raise ConvergenceError while ``fails(dt, numerics)`` holds."""
+    """Replace PackSimulator._call (the compiled step): report a failed ring while ``fails(dt, numerics)`` holds."""
 
     def __init__(self, original, fails):
         self.original, self.fails, self.calls = original, fails, []
 
-    def __call__(self, sim, inputs, theta0, omega, dt, q_inj, p_above, p_below, numerics):
+    def __call__(self, sim, src, rows, parts, numerics, record):
+        dt = rows[0, C_DT] / parts
         self.calls.append((dt, numerics[1]))
         if self.fails(dt, numerics):
-            raise ConvergenceError("forced", ring=1, crank_angle=theta0, residual=1.0, iterations=60)
-        return self.original(sim, inputs, theta0, omega, dt, q_inj, p_above, p_below, numerics)
+            sim._info[:] = (0, 0, rows[0, C_THETA], 1.0, 60, src)   # row 0, ring 1 failed; state: src
+            return -1
+        return self.original(sim, src, rows, parts, numerics, record)
 
 
 STEP = PackInputs(0.3, 10.1, 2e5, 1.5e5, 470.0, 390.0)
@@ -131,8 +134,8 @@ DT = math.radians(1.0) / 10.1
 
 @pytest.mark.parametrize("substeps", [2, 4, 8])
 def test_a_failed_step_is_retried_with_smaller_sub_steps(pack4, monkeypatch, substeps):
-    patched = _FailUntil(PackSimulator._advance, lambda dt, num: dt > DT / substeps * (1 + 1e-12))
-    monkeypatch.setattr(PackSimulator, "_advance", lambda self, *a: patched(self, *a))
+    patched = _FailUntil(PackSimulator._call, lambda dt, num: dt > DT / substeps * (1 + 1e-12))
+    monkeypatch.setattr(PackSimulator, "_call", lambda self, *a: patched(self, *a))
     sim = PackSimulator(pack4)
     out = sim.step(STEP, DT)
     assert out.retries == 1
@@ -146,8 +149,8 @@ def test_a_failed_step_is_retried_with_smaller_sub_steps(pack4, monkeypatch, sub
 
 def test_the_last_retry_relaxes_the_tolerance_and_then_gives_up_cleanly(pack4, monkeypatch):
     relaxed = pack_module._RELAXED_RTOL
-    patched = _FailUntil(PackSimulator._advance, lambda dt, num: num[1] != relaxed)
-    monkeypatch.setattr(PackSimulator, "_advance", lambda self, *a: patched(self, *a))
+    patched = _FailUntil(PackSimulator._call, lambda dt, num: num[1] != relaxed)
+    monkeypatch.setattr(PackSimulator, "_call", lambda self, *a: patched(self, *a))
     sim = PackSimulator(pack4)
     out = sim.step(STEP, DT)
     assert out.retries == 1 and patched.calls[-1][1] == relaxed

@@ -1,0 +1,392 @@
+"""The pack's compiled step loop: many steps in one call, over preallocated state buffers.
+
+:meth:`ringpack.pack.PackSimulator.advance` and the FMU's communication step
+come here once: :func:`advance_rows` takes a table of steps (one row each:
+start angle, crank speed, duration, liner temperatures, lubricator flow, the
+gas pressures of every ring), and for each step splits it at a dead centre it
+contains, books the accumulated oil at a reversal, injects, runs the rings
+(:func:`ringpack.packstep.ring_loop`) and assembles the ring outputs, all in
+compiled code. Python touches the call once.
+
+State buffers. The state of a simulator is one float64 vector (layout below:
+scalars, per-ring rows, the ring outputs of the last internal step, the liner
+cells). A simulator keeps three (``bufs``, shape (3, size)); a call reads the
+committed one (``src``) and writes every step into one of the other two,
+alternately, copying its source first, so the source of a call is never
+written: a failed step leaves the state after the last step that succeeded in
+one buffer and the call's start in another, and nothing half done is kept
+(physics.md §6; the retries of :class:`~ringpack.pack.PackSimulator`).
+
+The arithmetic is that of the Python step it replaces (same operations in the
+same order), so results are the same to the last bit.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._jit import njit
+from .kinematics import position_of, root_argument, velocity_of
+from .liner import inject_triangle, put
+from .packstep import ring_loop, squeeze_coefficients
+from .ring import (O_FASP, O_FOIL, O_HA, O_HB, O_HGAP, O_HOUT, O_H0, O_IT, O_PMAX, O_REGIME, O_REL, O_STARVED,
+                   O_WASP, O_WOIL, O_XEND, O_XIN)
+
+# ---- layout of a state buffer ----------------------------------------------------------------
+#: scalars, in this order at the start of the buffer
+SCALARS = ("step", "time", "crank_angle", "direction", "started", "eval_lag", "eval_gap", "v_consumed",
+           "v_drained", "v_injected", "v_supplied", "v_initial", "e_fric", "retries", "has_outputs")
+(S_STEP, S_TIME, S_ANGLE, S_DIR, S_STARTED, S_LAG, S_GAP, S_CONS, S_DRAIN, S_INJ, S_SUPP, S_INIT, S_EFRIC,
+ S_RETRIES, S_HASOUT) = range(len(SCALARS))
+NS = len(SCALARS)
+#: per-ring rows (n values each) after the scalars; (name, rows): h_flood and deposit have two
+RING_ROWS = (("h0", 1), ("h0_old", 1), ("v_acc", 1), ("v_under", 1), ("v_passed", 1), ("a_frac", 1),
+             ("a_prev", 1), ("h_flood", 2), ("deposit", 2), ("y_top", 1))
+(R_H0, R_H0OLD, R_VACC, R_VUNDER, R_VPASSED, R_AFRAC, R_APREV, R_HFLOOD, R_DEPOSIT, R_YTOP) = (0, 1, 2, 3, 4, 5, 6,
+                                                                                          7, 9, 11)
+N_RING_ROWS = 12
+#: ring outputs of the last internal step (RING_OUTPUTS order), n rows of N_RING_OUT
+N_RING_OUT = 20
+(RO_FOIL, RO_FASP, RO_F, RO_P, RO_VACC, RO_VPASSED) = (10, 11, 12, 13, 14, 15)
+#: pack outputs (PACK_OUTPUTS order) of :func:`output_vector`
+N_PACK_OUT = 12
+
+# columns of a step row of :func:`advance_rows`, then p_above[n], p_below[n]
+C_THETA, C_OMEGA, C_DT, C_TTOP, C_TBOT, C_QINJ = range(6)
+N_ROW_FIXED = 6
+# geometry vector ``geo``
+G_R, G_L, G_CIRC, G_STROKE, G_QUILL_Y, G_QUILL_W, G_Y0, G_DY, G_THESIS, G_FLOODED = range(10)
+N_GEO = 10
+# failure report ``info``: step row, ring (0-based), crank angle, residual, iterations, buffer after the last success
+I_ROW, I_RING, I_ANGLE, I_RESIDUAL, I_ITER, I_BUFFER = range(6)
+N_INFO = 6
+
+_SPLIT_MIN = 0.01     # a dead centre closer than this fraction to a step's end is left at that end
+
+
+def buffer_size(n_rings: int, n_cells: int) -> int:
+    """Length of a state buffer for ``n_rings`` rings and ``n_cells`` liner cells. [-]"""
+    return NS + (N_RING_ROWS + N_RING_OUT) * n_rings + n_cells
+
+
+@njit
+def _ring_row(buf, n, row, rows=1):
+    start = NS + row * n
+    return buf[start:start + rows * n]
+
+
+@njit
+def _ring_out(buf, n):
+    start = NS + N_RING_ROWS * n
+    return buf[start:start + N_RING_OUT * n].reshape((n, N_RING_OUT))
+
+
+@njit
+def _liner(buf, n):
+    return buf[NS + (N_RING_ROWS + N_RING_OUT) * n:]
+
+
+# the kinematics' arithmetic, compiled (the same functions the Python path calls)
+_position_of = njit(inline="always")(position_of)
+_root_argument = njit(inline="always")(root_argument)
+_velocity_of = njit(inline="always")(velocity_of)
+
+
+@njit(inline="always")
+def _position(theta, R, L):
+    """:func:`ringpack.kinematics.piston_position` (the same arithmetic). [m]"""
+    return _position_of(math.cos(theta), math.sqrt(_root_argument(math.sin(theta), R, L)), R, L)
+
+
+@njit(inline="always")
+def _velocity(theta, omega, R, L):
+    """:func:`ringpack.kinematics.piston_velocity` (the same arithmetic). [m/s]"""
+    s = math.sin(theta)
+    return _velocity_of(s, math.cos(theta), math.sqrt(_root_argument(s, R, L)), omega, R)
+
+
+@njit
+def split_fraction(theta0, dtheta):
+    """Fraction of the step [θ0, θ0 + Δθ] at which it crosses a dead centre θ = kπ; -1 if none.
+
+    See :func:`ringpack.pack.dead_centre_split` (the Python face of this function).
+    """
+    if dtheta == 0.0:
+        return -1.0
+    if dtheta > 0.0:
+        lo, hi = theta0, theta0 + dtheta
+    else:
+        lo, hi = theta0 + dtheta, theta0
+    k = math.ceil(lo / math.pi)
+    theta_d = k * math.pi
+    if not lo < theta_d < hi:
+        return -1.0
+    frac = (theta_d - theta0) / dtheta
+    if frac < _SPLIT_MIN or frac > 1.0 - _SPLIT_MIN:
+        return -1.0
+    return frac
+
+
+@njit
+def _advance_part(buf, n, theta0, omega, dt, row, offsets, widths, xh0s, p_spring, geo, visc, z1, numerics, pars,
+                  tx2d, tf2d, ntab, faces, cums, ress, outs, info):
+    """One step (or part of one) within which the sliding direction does not change, in place on ``buf``.
+
+    Returns -1, or the index of the ring whose force balance failed (``info`` then holds
+    the crank angle, residual and iterations).
+    """
+    R, L, circ = geo[G_R], geo[G_L], geo[G_CIRC]
+    y0, dy = geo[G_Y0], geo[G_DY]
+    liner = _liner(buf, n)
+    h0 = _ring_row(buf, n, R_H0)
+    h0_old = _ring_row(buf, n, R_H0OLD)
+    v_acc = _ring_row(buf, n, R_VACC)
+    v_under = _ring_row(buf, n, R_VUNDER)
+    v_passed = _ring_row(buf, n, R_VPASSED)
+    a_frac = _ring_row(buf, n, R_AFRAC)
+    a_prev = _ring_row(buf, n, R_APREV)
+    h_flood = _ring_row(buf, n, R_HFLOOD, 2).reshape((2, n))
+    deposit = _ring_row(buf, n, R_DEPOSIT, 2).reshape((2, n))
+    y_top = _ring_row(buf, n, R_YTOP)
+    theta1 = theta0 + omega * dt
+    theta_mid = theta0 + 0.5 * omega * dt
+    v = _velocity(theta_mid, omega, R, L)
+    u = -v
+    direction = buf[S_DIR] if u == 0.0 else math.copysign(1.0, u)
+    y_top_old = y_top.copy()
+    y_mid = _position(theta_mid, R, L)
+    y_new = _position(theta1, R, L)
+    y_top_mid = np.empty(n)
+    y_top_new = np.empty(n)
+    for k in range(n):
+        y_top_mid[k] = offsets[k] + y_mid
+        y_top_new[k] = offsets[k] + y_new
+    thesis = geo[G_THESIS] > 0.5
+    reversal = buf[S_STARTED] > 0.5 and direction != buf[S_DIR]
+    if reversal:  # dead centre: book the accumulated oil
+        for k in range(n):
+            vol = v_acc[k]
+            if vol == 0.0:
+                continue
+            if buf[S_DIR] > 0:  # end of upstroke (TDC): oil sits on the top side
+                if k == 0 or thesis:
+                    buf[S_CONS] += vol
+                else:
+                    put(liner, y0, dy, y_top_old[k] - dy, y_top_old[k], vol)
+            else:  # end of downstroke (BDC): oil sits on the bottom side
+                edge = y_top_old[k] + widths[k]
+                if k == n - 1 or thesis:
+                    buf[S_DRAIN] += vol
+                else:
+                    put(liner, y0, dy, edge, edge + dy, vol)
+            v_acc[k] = 0.0
+    q_inj = row[C_QINJ]
+    v_inj = q_inj * dt / circ
+    inject_triangle(liner, y0, dy, geo[G_QUILL_Y], geo[G_QUILL_W], v_inj)
+    if reversal:
+        deposit[:] = 0.0
+        # the inlet positions were measured from the former leading edges: start afresh
+        a_frac[:] = 0.0
+        a_prev[:] = 0.0
+    spacing = buf[S_LAG] + 0.5 * dt
+    c0, c1, c2 = squeeze_coefficients(spacing, buf[S_GAP])
+    squeeze = np.array([c0, c1, c2])
+    books = np.array([buf[S_SUPP]])
+    p_above = row[N_ROW_FIXED:N_ROW_FIXED + n]
+    p_below = row[N_ROW_FIXED + n:N_ROW_FIXED + 2 * n]
+    t_top = row[C_TTOP]
+    failed = ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths, xh0s, p_spring, p_above,
+                       p_below, t_top, row[C_TBOT] - t_top, z1, geo[G_STROKE], visc, geo[G_FLOODED] > 0.5, liner,
+                       y0, dy, v_acc, v_under, v_passed, books, h0, h0_old, a_frac, a_prev, h_flood, deposit,
+                       numerics[0], numerics[1], int(numerics[2]), pars, tx2d, tf2d, ntab, faces, cums, ress, outs)
+    if failed >= 0:
+        info[I_ANGLE] = theta_mid
+        info[I_RESIDUAL] = outs[failed, O_REL]
+        info[I_ITER] = outs[failed, O_IT]
+        return failed
+    # ring outputs at the step's midpoint (RING_OUTPUTS order); the midpoint power gives E_fric
+    ring_out = _ring_out(buf, n)
+    p_total = 0.0
+    for k in range(n):
+        out = outs[k]
+        f_oil = out[O_FOIL] * circ
+        f_asp = out[O_FASP] * circ
+        f = f_oil + f_asp
+        r = ring_out[k]
+        r[0] = out[O_H0]
+        r[1] = out[O_HGAP]
+        r[2] = out[O_HA]
+        r[3] = out[O_HB]
+        r[4] = out[O_HOUT]
+        r[5] = out[O_XIN]
+        r[6] = out[O_XEND]
+        r[7] = out[O_PMAX]
+        r[8] = out[O_WOIL]
+        r[9] = out[O_WASP]
+        r[RO_FOIL] = f_oil
+        r[RO_FASP] = f_asp
+        r[RO_F] = f
+        r[RO_P] = abs(f * v)
+        r[RO_VACC] = v_acc[k] * circ
+        r[RO_VPASSED] = v_passed[k] * circ
+        r[16] = out[O_STARVED]
+        r[17] = out[O_REGIME]
+        r[18] = out[O_IT]
+        r[19] = out[O_REL]
+        p_total += r[RO_P]
+    for k in range(n):
+        y_top[k] = y_top_new[k]
+    buf[S_STEP] += 1.0
+    buf[S_TIME] = buf[S_TIME] + dt
+    buf[S_ANGLE] = theta1
+    buf[S_DIR] = direction
+    buf[S_STARTED] = 1.0
+    buf[S_LAG] = 0.5 * dt
+    buf[S_GAP] = spacing
+    buf[S_INJ] = buf[S_INJ] + v_inj
+    buf[S_SUPP] = books[0]
+    buf[S_EFRIC] = buf[S_EFRIC] + p_total * dt
+    buf[S_HASOUT] = 1.0
+    return -1
+
+
+@njit
+def advance_rows(bufs, src, rows, parts, offsets, widths, xh0s, p_spring, geo, visc, z1, numerics, pars, tx2d, tf2d,
+                 ntab, faces, cums, ress, outs, info, record, dy, circ, sample_cells):
+    """Advance over every step row of ``rows`` in turn, from state buffer ``src``; returns the buffer of the result.
+
+    Row j is solved as ``parts`` equal sub-steps (1 normally; 2, 4, 8 on a retry),
+    each split at a dead centre it contains (:func:`split_fraction`). A failure stops
+    the call: it returns -1 with ``info`` = (row, ring, crank angle, residual,
+    iterations, buffer holding the state after the last row that succeeded).
+    ``numerics`` = (h0_tol, force rtol, iteration cap). With ``record`` not empty
+    (one row per step row), the outputs after each row (:func:`output_vector`).
+    """
+    n = widths.shape[0]
+    cur = src
+    for j in range(rows.shape[0]):
+        row = rows[j]
+        dst = (cur + 1) % 3
+        if dst == src:
+            dst = (dst + 1) % 3
+        bufs[dst, :] = bufs[cur]
+        buf = bufs[dst]
+        theta0, omega, dt = row[C_THETA], row[C_OMEGA], row[C_DT]
+        h = dt / parts
+        failed = -1
+        for p in range(parts):
+            start = theta0 + p * omega * h
+            frac = split_fraction(start, omega * h)
+            if frac < 0.0:
+                failed = _advance_part(buf, n, start, omega, h, row, offsets, widths, xh0s, p_spring, geo, visc, z1,
+                                       numerics, pars, tx2d, tf2d, ntab, faces, cums, ress, outs, info)
+            else:
+                failed = _advance_part(buf, n, start, omega, frac * h, row, offsets, widths, xh0s, p_spring, geo,
+                                       visc, z1, numerics, pars, tx2d, tf2d, ntab, faces, cums, ress, outs, info)
+                if failed < 0:
+                    failed = _advance_part(buf, n, start + frac * omega * h, omega, (1.0 - frac) * h, row, offsets,
+                                           widths, xh0s, p_spring, geo, visc, z1, numerics, pars, tx2d, tf2d, ntab,
+                                           faces, cums, ress, outs, info)
+            if failed >= 0:
+                break
+        if failed >= 0:
+            info[I_ROW] = j
+            info[I_RING] = failed
+            info[I_BUFFER] = cur
+            return -1
+        if record.shape[0] > 0:
+            output_vector(buf, n, dy, circ, sample_cells, record[j])
+        cur = dst
+    return cur
+
+
+@njit
+def pairwise_sum(a, start, n):
+    """``numpy.sum`` of ``a[start:start + n]`` to the last bit: numpy's pairwise summation (blocks of 8, 128)."""
+    if n < 8:
+        res = 0.0
+        for i in range(n):
+            res += a[start + i]
+        return res
+    if n <= 128:
+        r0 = a[start]
+        r1 = a[start + 1]
+        r2 = a[start + 2]
+        r3 = a[start + 3]
+        r4 = a[start + 4]
+        r5 = a[start + 5]
+        r6 = a[start + 6]
+        r7 = a[start + 7]
+        i = 8
+        while i < n - (n % 8):
+            r0 += a[start + i]
+            r1 += a[start + i + 1]
+            r2 += a[start + i + 2]
+            r3 += a[start + i + 3]
+            r4 += a[start + i + 4]
+            r5 += a[start + i + 5]
+            r6 += a[start + i + 6]
+            r7 += a[start + i + 7]
+            i += 8
+        res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+        while i < n:
+            res += a[start + i]
+            i += 1
+        return res
+    n2 = n // 2
+    n2 -= n2 % 8
+    return pairwise_sum(a, start, n2) + pairwise_sum(a, start + n2, n - n2)
+
+
+@njit
+def output_vector(buf, n, dy, circ, sample_cells, out):
+    """The outputs of state ``buf`` in the FMU's order: ring outputs (n x 20), pack outputs (12), liner films.
+
+    ``out`` [n*20 + 12 + len(sample_cells)] is filled; the ring rows must exist
+    (``has_outputs``).
+    """
+    f_total = 0.0
+    p_total = 0.0
+    ring_out = _ring_out(buf, n)
+    k = 0
+    for i in range(n):
+        for j in range(N_RING_OUT):
+            out[k] = ring_out[i, j]
+            k += 1
+        f_total += ring_out[i, RO_F]
+        p_total += ring_out[i, RO_P]
+    pack_outputs(buf, n, dy, circ, f_total, p_total, out[k:k + N_PACK_OUT])
+    k += N_PACK_OUT
+    liner = _liner(buf, n)
+    for j in range(sample_cells.shape[0]):
+        out[k + j] = liner[sample_cells[j]]
+
+
+@njit
+def pack_outputs(buf, n, dy, circ, f_total, p_total, out):
+    """The 12 pack outputs (PACK_OUTPUTS order) of state ``buf`` into ``out``.
+
+    Volumes × π D [m³], the budget error from the stores relative to the
+    initial plus injected (or supplied) oil; ``f_total``, ``p_total`` the
+    pack's friction force [N] and power [W].
+    """
+    liner = _liner(buf, n)
+    v_liner = pairwise_sum(liner, 0, liner.shape[0]) * dy
+    v_acc = pairwise_sum(_ring_row(buf, n, R_VACC), 0, n)
+    v_under = pairwise_sum(_ring_row(buf, n, R_VUNDER), 0, n)
+    stores = v_liner + v_acc + v_under + buf[S_CONS] + buf[S_DRAIN]
+    source = buf[S_INIT] + buf[S_INJ] + buf[S_SUPP]
+    budget = (stores - source) / max(buf[S_INIT] + buf[S_INJ], abs(buf[S_SUPP]), 1e-300)
+    out[0] = f_total
+    out[1] = p_total
+    out[2] = buf[S_EFRIC]
+    out[3] = v_liner * circ
+    out[4] = v_acc * circ
+    out[5] = v_under * circ
+    out[6] = buf[S_CONS] * circ
+    out[7] = buf[S_DRAIN] * circ
+    out[8] = buf[S_INJ] * circ
+    out[9] = buf[S_SUPP] * circ
+    out[10] = buf[S_RETRIES]
+    out[11] = budget
