@@ -301,42 +301,85 @@ def advance_rows(bufs, src, rows, parts, offsets, widths, xh0s, p_spring, geo, v
     return cur
 
 
-@njit
-def pairwise_sum(a, start, n):
-    """``numpy.sum`` of ``a[start:start + n]`` to the last bit: numpy's pairwise summation (blocks of 8, 128)."""
+@njit(inline="always")
+def _block_sum(a, start, n):
+    """numpy's pairwise-sum leaf (n <= 128): a plain sum below 8, else eight running sums."""
     if n < 8:
         res = 0.0
         for i in range(n):
             res += a[start + i]
         return res
+    r0 = a[start]
+    r1 = a[start + 1]
+    r2 = a[start + 2]
+    r3 = a[start + 3]
+    r4 = a[start + 4]
+    r5 = a[start + 5]
+    r6 = a[start + 6]
+    r7 = a[start + 7]
+    i = 8
+    while i < n - (n % 8):
+        r0 += a[start + i]
+        r1 += a[start + i + 1]
+        r2 += a[start + i + 2]
+        r3 += a[start + i + 3]
+        r4 += a[start + i + 4]
+        r5 += a[start + i + 5]
+        r6 += a[start + i + 6]
+        r7 += a[start + i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[start + i]
+        i += 1
+    return res
+
+
+@njit
+def pairwise_sum(a, start, n):
+    """``numpy.sum`` of ``a[start:start + n]`` to the last bit: numpy's pairwise summation.
+
+    Blocks of at most 128 (:func:`_block_sum`); above, the halves (the first a
+    multiple of 8) summed apart and added, walked here with an explicit stack
+    (numba's cache does not take recursive functions).
+    """
     if n <= 128:
-        r0 = a[start]
-        r1 = a[start + 1]
-        r2 = a[start + 2]
-        r3 = a[start + 3]
-        r4 = a[start + 4]
-        r5 = a[start + 5]
-        r6 = a[start + 6]
-        r7 = a[start + 7]
-        i = 8
-        while i < n - (n % 8):
-            r0 += a[start + i]
-            r1 += a[start + i + 1]
-            r2 += a[start + i + 2]
-            r3 += a[start + i + 3]
-            r4 += a[start + i + 4]
-            r5 += a[start + i + 5]
-            r6 += a[start + i + 6]
-            r7 += a[start + i + 7]
-            i += 8
-        res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-        while i < n:
-            res += a[start + i]
-            i += 1
-        return res
-    n2 = n // 2
-    n2 -= n2 % 8
-    return pairwise_sum(a, start, n2) + pairwise_sum(a, start + n2, n - n2)
+        return _block_sum(a, start, n)
+    s_start = np.empty(64, np.int64)
+    s_n = np.empty(64, np.int64)
+    s_stage = np.zeros(64, np.int64)   # 0 new, 1 left half pending, 2 right half pending
+    s_left = np.empty(64)
+    top = 0
+    s_start[0] = start
+    s_n[0] = n
+    while True:
+        m = s_n[top]
+        if m > 128:   # split: the left half first
+            half = m // 2
+            half -= half % 8
+            s_stage[top] = 1
+            top += 1
+            s_start[top] = s_start[top - 1]
+            s_n[top] = half
+            s_stage[top] = 0
+            continue
+        v = _block_sum(a, s_start[top], m)
+        while True:   # hand the value up until a right half is still to do
+            top -= 1
+            if top < 0:
+                return v
+            if s_stage[top] == 1:
+                s_left[top] = v
+                s_stage[top] = 2
+                m = s_n[top]
+                half = m // 2
+                half -= half % 8
+                top += 1
+                s_start[top] = s_start[top - 1] + half
+                s_n[top] = m - half
+                s_stage[top] = 0
+                break
+            v = s_left[top] + v
 
 
 @njit
