@@ -4,18 +4,25 @@ Each FMU is built by pythonfmu from its slave script in ``fmu_src/`` with the
 packages it needs (``fmi_support``, ``ringpack``, ``enginemodel``), its model
 file (bundled as the default of the ``model_file`` parameter; N rings and M
 liner samples of RingPack are fixed by it) and a build manifest
-``resources/fmu_build.json`` (model file, Python and package versions, the
-build environment that non-Python hosts fall back to, see
-:mod:`fmi_support.embed`).  The modelDescription is completed by the slave's
-``to_xml`` (:mod:`fmi_support.xmldesc`).  After packing, the pythonfmu binary
-is patched so that non-Python hosts exit cleanly (:mod:`fmi_support.binary`),
-and each FMU is run once in a fresh process (which also fills the numba cache).
+``resources/fmu_build.json`` (model file and its sha256, solver version and the
+sha256 of the bundled sources -- all three part of the GUID --, Python and
+package versions, the build environment, see :mod:`fmi_support.embed`).  The
+modelDescription is completed by the slave's ``to_xml``
+(:mod:`fmi_support.xmldesc`).  After packing, ``binaries/linux64/<id>.so``
+becomes the launcher compiled from ``fmi_support/launcher.c`` (it starts the
+embedded CPython with its home set), pythonfmu's binary moves beside it,
+patched so that non-Python hosts exit cleanly (:mod:`fmi_support.binary`), the
+other platforms' stock binaries are dropped, and each FMU is run once in a
+fresh process (which also fills the numba cache).  ``--standalone`` also
+bundles the Python runtime (:mod:`twin.standalone`).
 
-Usage: ``python -m twin build [--model models/4t50mex_pack4.toml] [--out build/fmus]``.
+Usage: ``python -m twin build [--model models/4t50mex_pack4.toml] [--out build/fmus] [--standalone]``.
 """
 from __future__ import annotations
 
 import argparse
+import functools
+import hashlib
 import json
 import os
 import platform
@@ -30,11 +37,12 @@ from importlib import metadata
 from pathlib import Path
 
 __all__ = ["FmuSpec", "FMUS", "build_fmus", "build_fmu", "smoke_test", "add_arguments", "run", "REPO",
-           "DEFAULT_OUT", "host_environment"]
+           "DEFAULT_OUT", "DEFAULT_STANDALONE_OUT", "host_environment", "compile_launcher", "tree_sha256"]
 
 REPO = Path(__file__).resolve().parents[1]
 FMU_SRC = REPO / "fmu_src"
 DEFAULT_OUT = REPO / "build" / "fmus"
+DEFAULT_STANDALONE_OUT = REPO / "build" / "fmus-standalone"
 _PACKAGES_RECORDED = ("numpy", "scipy", "numba", "llvmlite", "pythonfmu")
 
 
@@ -104,7 +112,36 @@ def _stage_model(model_path: Path, stage: Path) -> str:
     return f"model/{model_path.name}"
 
 
-def _manifest(spec: FmuSpec, model_resource: str, model_path: Path) -> dict:
+def tree_sha256(root: Path, files=None) -> str:
+    """sha256 over the files below ``root`` (relative path and content, sorted by path).
+
+    Parameters
+    ----------
+    root : pathlib.Path
+        Directory.
+    files : iterable of pathlib.Path, optional
+        The files to hash (default: every file below ``root``, ``__pycache__`` excluded).
+    """
+    root = Path(root)
+    if files is None:
+        files = (p for p in root.rglob("*") if p.is_file() and "__pycache__" not in p.parts)
+    h = hashlib.sha256()
+    for path in sorted(Path(f) for f in files):
+        h.update(path.relative_to(root).as_posix().encode() + b"\0")
+        h.update(path.read_bytes())
+        h.update(b"\0")
+    return h.hexdigest()
+
+
+def _sources_sha256(spec: FmuSpec) -> str:
+    """sha256 of the Python sources an FMU bundles (its slave script and packages)."""
+    files = [FMU_SRC / spec.script] + [p for pkg in spec.packages for p in (FMU_SRC / pkg).rglob("*.py")]
+    return tree_sha256(FMU_SRC, files)
+
+
+def _manifest(spec: FmuSpec, model_resource: str, model_path: Path, stage: Path) -> dict:
+    from ringpack import __version__ as solver_version
+
     versions = {}
     for name in _PACKAGES_RECORDED:
         try:
@@ -112,49 +149,134 @@ def _manifest(spec: FmuSpec, model_resource: str, model_path: Path) -> dict:
         except metadata.PackageNotFoundError:
             versions[name] = None
     return {"model_identifier": spec.identifier, "model_file": model_resource,
-            "model_source": str(model_path), "python_version": platform.python_version(),
-            "python_env": sys.prefix, "packages": versions}
+            "model_source": str(model_path), "model_sha256": tree_sha256(stage / "model"),
+            "solver_version": f"ringpack {solver_version}", "source_sha256": _sources_sha256(spec),
+            "python_version": platform.python_version(), "python_env": sys.prefix,
+            "python_base": sys.base_prefix, "packages": versions}
 
 
-def build_fmu(spec: FmuSpec, out_dir: Path, model_path: Path | None = None) -> Path:
-    """Build one FMU into ``out_dir``; return the path of the ``.fmu``."""
+def _check_model(identifier: str, path: Path) -> None:
+    """Load the model file as the FMU will, so that an error names the user's file, not the build copy."""
+    if path.is_dir():
+        raise ValueError(f"{identifier}: model file {path} is a directory, not a model file")
+    if not path.is_file():
+        raise FileNotFoundError(f"{identifier}: model file {path} not found")
+    try:
+        if identifier == "RingPack":
+            from ringpack.model_io import load_model
+            load_model(path)
+        elif identifier == "Engine":
+            from enginemodel.parameters import load_engine_params
+            load_engine_params(path)
+        elif identifier == "Lubricator":
+            from enginemodel.lubricator_parameters import load_lubricator_params
+            load_lubricator_params(path)
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{identifier}: model file {path} is not a text (UTF-8) file: {exc.reason} at "
+                         f"byte {exc.start}") from None
+
+
+def build_fmu(spec: FmuSpec, out_dir: Path, model_path: Path | None = None, standalone: bool = False) -> Path:
+    """Build one FMU into ``out_dir``; return the path of the ``.fmu``.
+
+    ``standalone`` adds the CPython runtime, the packages the slave imports and
+    the compiled numba kernels (:mod:`twin.standalone`).
+    """
     from pythonfmu.builder import FmuBuilder
 
     model_path = Path(model_path or REPO / spec.default_model).resolve()
-    if not model_path.is_file():
-        raise FileNotFoundError(f"{spec.identifier}: model file {model_path} not found")
+    if str(FMU_SRC) not in sys.path:
+        sys.path.insert(0, str(FMU_SRC))
+    _check_model(spec.identifier, model_path)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=f"build_{spec.identifier}_") as tmp:
         stage = Path(tmp)
         resource = _stage_model(model_path, stage)
         (stage / "fmu_build.json").write_text(
-            json.dumps(_manifest(spec, resource, model_path), indent=2), encoding="utf-8")
+            json.dumps(_manifest(spec, resource, model_path, stage), indent=2), encoding="utf-8")
         project = [FMU_SRC / p for p in spec.packages] + [stage / "model", stage / "fmu_build.json"]
         dest = out_dir / f"{spec.identifier}.fmu"
         if str(FMU_SRC) not in sys.path:
             sys.path.insert(0, str(FMU_SRC))
         fmu = FmuBuilder.build_FMU(FMU_SRC / spec.script, dest=dest, project_files=project)
-    _harden(Path(fmu))
+    _finish(Path(fmu), spec.identifier, {"resources/python_env": _python_env().encode()})
+    if standalone:
+        from twin.standalone import make_standalone
+
+        make_standalone(Path(fmu))
     return Path(fmu)
 
 
-def _harden(fmu: Path) -> None:
-    """Patch the Linux binary inside ``fmu`` so non-Python hosts exit cleanly.
+LAUNCHER_SOURCE = FMU_SRC / "fmi_support" / "launcher.c"
 
-    See :mod:`fmi_support.binary` for the use-after-free in pythonfmu 0.7.0's
-    library destructor that aborts ecos at exit once numpy/scipy are loaded.
+
+@functools.lru_cache(maxsize=1)
+def compile_launcher() -> bytes:
+    """The FMU launcher (``fmi_support/launcher.c``) compiled for this machine, as bytes.
+
+    Built against this interpreter's ``Python.h`` (for ``PyConfig``); it does not
+    link libpython, it loads one at run time.  Needs a C compiler (``$CC``, ``cc``
+    or ``gcc``).
+    """
+    import sysconfig
+
+    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    if not cc:
+        raise RuntimeError("twin build needs a C compiler for the FMU launcher (fmi_support/launcher.c): "
+                           "apt-get install gcc, or set CC")
+    include = sysconfig.get_paths()["include"]
+    with tempfile.TemporaryDirectory(prefix="launcher_") as tmp:
+        target = Path(tmp) / "launcher.so"
+        proc = subprocess.run([cc, "-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-Wall",
+                               "-Wno-format-truncation", "-o", str(target), str(LAUNCHER_SOURCE),
+                               f"-I{include}", "-ldl", "-lpthread"], capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise RuntimeError(f"compiling {LAUNCHER_SOURCE.name} failed: {proc.stderr.strip()[-2000:]}")
+        return target.read_bytes()
+
+
+def _python_env() -> str:
+    """``resources/python_env`` of a lean FMU: the build environment the launcher falls back to."""
+    import sysconfig
+
+    libpython = Path(sysconfig.get_config_var("LIBDIR") or "", sysconfig.get_config_var("INSTSONAME") or "")
+    return (f"# Python environment recorded by twin build (used when $RINGPACK_FMU_PYTHON_ENV is unset)\n"
+            f"env = {sys.prefix}\nbase = {sys.base_prefix}\nlibpython = {libpython}\n"
+            f"version = {platform.python_version()}\n")
+
+
+def _finish(fmu: Path, identifier: str, extra: dict[str, bytes]) -> None:
+    """Rewrite the FMU pythonfmu packed: launcher, patched pythonfmu binary, linux64 only, ``extra`` files.
+
+    ``binaries/linux64/<id>.so`` becomes the launcher (:data:`LAUNCHER_SOURCE`),
+    pythonfmu's binary moves to ``<id>.pythonfmu.so`` with the exit-crash fix of
+    :mod:`fmi_support.binary` (a use-after-free in pythonfmu 0.7.0's library
+    destructor aborts C hosts at exit once numpy/scipy are loaded).  pythonfmu
+    also packs its stock Windows (and macOS) binaries; they are not patched,
+    carry no launcher and look for a Linux build environment, so they are left
+    out: an FMU lists only the platform it runs on.  ``extra`` maps archive
+    names to contents (the lean FMU's ``resources/python_env``, the standalone
+    runtime).
     """
     from fmi_support.binary import patch_export_library
 
     with zipfile.ZipFile(fmu) as zf:
         entries = [(info, zf.read(info)) for info in zf.infolist()]
-    target = "binaries/linux64/"
+    binary = f"binaries/linux64/{identifier}.so"
     with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as zf:
         for info, data in entries:
-            if info.filename.startswith(target) and info.filename.endswith(".so"):
-                data = patch_export_library(data)
+            if info.filename.startswith("binaries/") and not info.filename.startswith("binaries/linux64/"):
+                continue
+            if info.filename == binary:
+                zf.writestr(f"binaries/linux64/{identifier}.pythonfmu.so", patch_export_library(data))
+                launcher = zipfile.ZipInfo(binary, date_time=info.date_time)
+                launcher.external_attr = 0o755 << 16
+                zf.writestr(launcher, compile_launcher(), compress_type=zipfile.ZIP_DEFLATED)
+                continue
             zf.writestr(info, data, compress_type=zipfile.ZIP_DEFLATED)
+        for name, data in extra.items():
+            zf.writestr(name, data)
 
 
 _SMOKE = """
@@ -190,20 +312,22 @@ def smoke_test(fmu: Path) -> None:
         raise RuntimeError(f"{fmu.name} does not run: {proc.stderr.strip()[-2000:]}")
 
 
-def build_fmus(out_dir=DEFAULT_OUT, model_path=None, engine_model=None,
-               lubricator_model=None, smoke: bool = True) -> dict[str, Path]:
+def build_fmus(out_dir=None, model_path=None, engine_model=None,
+               lubricator_model=None, smoke: bool = True, standalone: bool = False) -> dict[str, Path]:
     """Build RingPack.fmu, Engine.fmu and Lubricator.fmu.
 
     Parameters
     ----------
-    out_dir : path-like
-        Destination directory (default ``build/fmus``).
+    out_dir : path-like, optional
+        Destination directory (default ``build/fmus``, ``build/fmus-standalone`` standalone).
     model_path : path-like, optional
         Ring-pack model for RingPack (default ``models/4t50mex_pack4.toml``).
     engine_model, lubricator_model : path-like, optional
         Models bundled into Engine and Lubricator (defaults: the 4T50ME-X files).
     smoke : bool
         Run each FMU once after building (:func:`smoke_test`; also warms the numba cache).
+    standalone : bool
+        Bundle the Python runtime (:mod:`twin.standalone`): no Python needed where they run.
 
     Returns
     -------
@@ -211,7 +335,12 @@ def build_fmus(out_dir=DEFAULT_OUT, model_path=None, engine_model=None,
         Model identifier -> FMU file.
     """
     models = {"RingPack": model_path, "Engine": engine_model, "Lubricator": lubricator_model}
-    built = {spec.identifier: build_fmu(spec, Path(out_dir), models[spec.identifier]) for spec in FMUS}
+    out_dir = Path(out_dir or (DEFAULT_STANDALONE_OUT if standalone else DEFAULT_OUT))
+    if str(FMU_SRC) not in sys.path:
+        sys.path.insert(0, str(FMU_SRC))
+    for spec in FMUS:      # every model file first: a bad one leaves no FMU built
+        _check_model(spec.identifier, Path(models[spec.identifier] or REPO / spec.default_model).resolve())
+    built = {spec.identifier: build_fmu(spec, out_dir, models[spec.identifier], standalone) for spec in FMUS}
     if smoke:
         for fmu in built.values():
             smoke_test(fmu)
@@ -219,18 +348,14 @@ def build_fmus(out_dir=DEFAULT_OUT, model_path=None, engine_model=None,
 
 
 def host_environment(base: dict | None = None) -> dict[str, str]:
-    """Environment for a non-Python host (ecos, cosim CLI) to run these FMUs.
+    """Environment for a non-Python host (ecos, cosim CLI) to run the lean FMUs with this interpreter.
 
-    Preloads this interpreter's ``libpython`` (the pythonfmu binary does not
-    link it) and names this environment in ``RINGPACK_FMU_PYTHON_ENV``.
+    Names this environment in ``RINGPACK_FMU_PYTHON_ENV``; the FMU's launcher
+    loads its libpython and sets the interpreter's home itself (no ``LD_PRELOAD``,
+    no ``PYTHONHOME``).  Without the variable a lean FMU uses the environment it
+    was built in; a standalone FMU needs neither.
     """
-    import sysconfig
-
     env = dict(os.environ if base is None else base)
-    libdir, name = sysconfig.get_config_var("LIBDIR"), sysconfig.get_config_var("INSTSONAME")
-    libpython = Path(libdir or "", name or "")
-    if libpython.is_file():
-        env["LD_PRELOAD"] = " ".join(filter(None, [str(libpython), env.get("LD_PRELOAD", "")]))
     env["RINGPACK_FMU_PYTHON_ENV"] = sys.prefix
     return env
 
@@ -245,8 +370,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     parser.add_argument("--lubricator-model", type=Path, default=None,
                         help="lubricator model bundled into Lubricator.fmu "
                              "(default models/lubricator_4t50mex.toml)")
-    parser.add_argument("--out", type=Path, default=DEFAULT_OUT,
-                        help="output directory (default build/fmus)")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="output directory (default build/fmus, build/fmus-standalone with --standalone)")
+    parser.add_argument("--standalone", action="store_true",
+                        help="bundle CPython 3.11, the packages each FMU imports and the compiled numba "
+                             "kernels: the FMUs then run where no Python is installed")
     parser.add_argument("--no-smoke", dest="smoke", action="store_false",
                         help="skip running each FMU once after building (that run also warms the "
                              "numba cache)")
@@ -257,12 +385,12 @@ def run(args: argparse.Namespace) -> int:
     """Build the FMUs; print one line per FMU; 0 on success, 1 on failure."""
     try:
         built = build_fmus(args.out, args.model, args.engine_model, args.lubricator_model,
-                           getattr(args, "smoke", True))
+                           getattr(args, "smoke", True), getattr(args, "standalone", False))
     except (OSError, ValueError, RuntimeError) as exc:
         print(f"twin build: error: {exc}", file=sys.stderr)
         return 1
     for name, path in built.items():
-        print(f"{name:<11} {path}")
+        print(f"{name:<11} {path}  ({path.stat().st_size / 1e6:.1f} MB)")
     return 0
 
 

@@ -18,10 +18,42 @@ from pathlib import Path
 
 import numpy as np
 
+from .files import atomic_output
 from .mcapio import RunFile
 from .table import cycle_table, format_table
 
-__all__ = ["summary_text", "export_csv", "ringpack_crank_angle", "cycle_rows"]
+__all__ = ["summary_text", "export_csv", "ringpack_crank_angle", "cycle_rows", "film_field", "write_layout",
+           "ring_topics"]
+
+
+def ring_topics(run: RunFile) -> list[tuple[int, str]]:
+    """``[(k, "/ringpack/ring<k>")]`` of the rings in ``run``, in ring order."""
+    rings = []
+    for topic in run.topics():
+        if topic.startswith("/ringpack/ring") and topic[len("/ringpack/ring"):].isdigit():
+            rings.append((int(topic[len("/ringpack/ring"):]), topic))
+    return sorted(rings)
+
+
+def film_field(run: RunFile, topic: str) -> str:
+    """The film a ring channel shows best: ``h_gap`` (expected gap, > 0) if recorded, else ``h_min``."""
+    return "h_gap" if "h_gap" in run.fields(topic) else "h_min"
+
+
+def write_layout(run: RunFile, path: str | Path | None = None) -> Path:
+    """Write the Foxglove layout of ``run`` (:func:`twin.foxglove.layout`) to ``path``.
+
+    Default: next to the recording, ``<name>.foxglove-layout.json``.
+    """
+    from .foxglove import layout
+
+    rings = ring_topics(run)
+    films = (film_field(run, rings[0][1]),) if rings else ("h_min",)
+    grid = next((t for t in run.topics() if run.schema_name(t) == "foxglove.Grid"), None)
+    out = Path(path) if path is not None else run.path.with_suffix(".foxglove-layout.json")
+    with atomic_output(out) as part:
+        part.write_text(json.dumps(layout([k for k, _ in rings], films, grid), indent=1) + "\n", encoding="utf-8")
+    return out
 
 
 def cycle_rows(run: RunFile) -> list[dict]:
@@ -67,8 +99,12 @@ def summary_text(run: RunFile) -> str:
         lines.append(f"outcome     {outcome.get('status')}" + (f": {outcome['message']}" if outcome.get("message") else ""))
     else:
         lines.append("outcome     unknown (the run did not finish its file)")
-    last = max((m.log_time for m in run.messages), default=0)
+    last = max((m.log_time for m in run.messages), default=run.offset_ns) - run.offset_ns
     lines.append(f"simulated   {last * 1e-9:.4f} s, {len(run.messages)} messages")
+    recording = run.metadata.get("recording", {})
+    if recording:
+        lines.append(f"recorded    {recording.get('wall_clock_start', '?')} (wall clock at the start); log time = "
+                     f"{'wall clock' if run.offset_ns else 'simulation time'}")
     lines.append("")
     counts = run.counts()
     lines.append(format_table(["topic", "messages", "schema"],
@@ -97,10 +133,12 @@ def export_csv(run: RunFile, directory: str | Path) -> list[Path]:
     directory.mkdir(parents=True, exist_ok=True)
     written = []
     for topic in dict.fromkeys(run.topics()):
-        times, msgs = run.topic(topic)
-        if not msgs or topic == "/log":
+        if topic == "/log" or run.schema_name(topic) == "foxglove.Grid":   # the grid is /liner/film's array again
             continue
-        fields = list(msgs[0])
+        times, msgs = run.topic(topic)
+        if not msgs:
+            continue
+        fields = [f for f in (run.fields(topic) or list(msgs[0])) if f in msgs[0]]
         header, cols = ["time_s"], []
         for f in fields:
             if isinstance(msgs[0][f], list):
@@ -109,7 +147,7 @@ def export_csv(run: RunFile, directory: str | Path) -> list[Path]:
                 header.append(f)
             cols.append(f)
         path = directory / (_file_name(topic) + ".csv")
-        with open(path, "w", newline="") as fh:
+        with atomic_output(path) as part, open(part, "w", newline="") as fh:
             out = csv.writer(fh)
             out.writerow(header)
             for t, m in zip(times, msgs):
