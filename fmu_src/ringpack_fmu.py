@@ -195,6 +195,8 @@ class RingPack(SupportSlave):
         v = self.values
         v[i:i + k] = out[:k]
         v[i + k + m:i + k + 2 * m] = out[k:]   # liner.h (liner.y, fixed, lies between)
+        for offset, cast in self._casts:   # counters and flags: whole-valued floats -> Integer, Boolean
+            v[i + offset] = cast(v[i + offset])
 
     def _write_outputs(self, out):
         """Copy a PackOutputs into the output variables (value-reference order)."""

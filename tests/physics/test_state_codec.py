@@ -156,7 +156,7 @@ def test_values_out_of_range_are_refused(stepped, name, value, words):
     bad = ref.copy() if isinstance(ref, np.ndarray) else value
     if isinstance(bad, np.ndarray):
         bad[0] = value
-    forged = PackSimulator.__new__(PackSimulator)
+    forged = PackSimulator(sim.model)
     forged._state = dataclasses.replace(state, **{name: bad})
     _refused(sim, forged.serialize(), *words)
 
@@ -165,7 +165,7 @@ def test_h0_at_or_below_zero_is_accepted(stepped):
     """Heavy contact may drive the nominal separation to <= 0: not a reason to refuse."""
     sim, blob, _ = stepped
     state = sim.get_state()
-    forged = PackSimulator.__new__(PackSimulator)
+    forged = PackSimulator(sim.model)
     forged._state = dataclasses.replace(state, h0=-np.abs(state.h0))
     sim.deserialize(forged.serialize())
     assert np.all(sim.get_state().h0 <= 0)
