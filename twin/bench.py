@@ -15,12 +15,15 @@ numba cache and the OS file cache):
   engine and lubricator step in a second process and their doStep columns
   are their own time there, beside the ring pack; ``--single-process``
   measures everything in one process);
-- MCAP bytes per simulated engine cycle.
+- MCAP bytes per simulated engine cycle;
+- CPU time of the MCAP writer process per step (JSON encoding, chunking,
+  compression, writing: what it needs of the second core to keep up).
 
 Timing is reported, never asserted (tests do not time anything).
 """
 from __future__ import annotations
 
+import math
 import statistics
 import tempfile
 from pathlib import Path
@@ -28,7 +31,7 @@ from pathlib import Path
 __all__ = ["bench", "add_arguments", "run"]
 
 
-_MEDIANS = ("wall_s", "init_s", "simulated_s", "real_time_factor", "real_time_factor_whole",
+_MEDIANS = ("wall_s", "init_s", "simulated_s", "real_time_factor", "real_time_factor_whole", "writer_cpu_us_per_step",
             "outside_ringpack_share", "mcap_bytes_per_cycle")
 
 
@@ -66,6 +69,8 @@ def bench(scenario_path: Path, runs: int = 3, cycles: float | None = None, fmu_d
                     "mcap_bytes": report.bytes_written,
                     "revolutions": r.revolutions,
                     "mcap_bytes_per_cycle": report.bytes_written / r.revolutions,
+                    "writer_cpu_us_per_step": (math.nan if report.writer_cpu_s is None
+                                               else report.writer_cpu_s / r.steps * 1e6),
                     "pipelined": r.pipelined,
                 })
 
@@ -114,7 +119,9 @@ def _report(out: dict) -> None:
     print(f"\n{mode}; median of {len(rows)}: real-time factor {m['real_time_factor']:.2f} while stepping "
           f"({m['real_time_factor_whole']:.2f} with the {m['init_s']:.2f} s start-up), "
           f"{100 * m['outside_ringpack_share']:.1f} % of the wall time outside the ring-pack solver's doStep, "
-          f"{m['mcap_bytes_per_cycle'] / 1024:.1f} KiB of MCAP per simulated cycle\n")
+          f"{m['mcap_bytes_per_cycle'] / 1024:.1f} KiB of MCAP per simulated cycle, "
+          + (f"MCAP writer process {m['writer_cpu_us_per_step']:.0f} us CPU per step\n"
+             if math.isfinite(m["writer_cpu_us_per_step"]) else "recorded in the master's process\n"))
 
 
 def run(args) -> int:

@@ -28,6 +28,7 @@ from __future__ import annotations
 import json
 import os
 import signal
+import time
 from dataclasses import dataclass
 
 from mcap.data_stream import RecordBuilder
@@ -326,6 +327,7 @@ def writer_process(conn, setup: SinkSetup) -> None:
         conn.send(("error", str(exc) if isinstance(exc, RecordingError) else f"{type(exc).__name__}: {exc}"))
         return
     conn.send(("ready", None))
+    cpu = 0.0     # CPU time of encoding and writing, reported at the end [s]
     try:
         while True:
             try:
@@ -335,6 +337,7 @@ def writer_process(conn, setup: SinkSetup) -> None:
                              "recording (killed?); the writer process closed the file", "steps": "",
                              "end_log_time_ns": str(sink.last_ns), "wall_s": "", "dostep_s": "{}"})
                 return
+            t0 = time.process_time()
             if command == "steps":
                 sink.steps(args)
             elif command == "message":
@@ -342,8 +345,10 @@ def writer_process(conn, setup: SinkSetup) -> None:
             elif command == "flush":
                 sink.flush()
             elif command == "finish":
-                conn.send(("done", sink.finish(args)))
+                size = sink.finish(args)
+                conn.send(("done", (size, cpu + time.process_time() - t0)))
                 return
+            cpu += time.process_time() - t0
     except RecordingError as exc:      # the file could not be written: it is closed; tell the parent
         try:
             conn.send(("failed", str(exc)))

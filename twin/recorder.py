@@ -145,6 +145,7 @@ class McapRecorder:
         self.batch = batch
         self.check_space = check_space
         self.bytes_written = 0
+        self.writer_cpu_s = None   # CPU time of the writer process (encoding, writing) [s], once finished
         self.started = False
         self._sink = None      # McapSink in this process, or
         self._conn = None      # the pipe to the writer process
@@ -402,11 +403,12 @@ class McapRecorder:
         try:
             try:
                 self._conn.send(("finish", meta))
-                status, size = self._conn.recv()
+                status, detail = self._conn.recv()
             except (BrokenPipeError, ConnectionResetError, EOFError):
                 self._writer_failed()
             if status == "failed":
-                raise RecordingError(size)
+                raise RecordingError(detail)
+            size, self.writer_cpu_s = detail
             self.bytes_written = int(size)
             done = True
         finally:

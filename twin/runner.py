@@ -35,6 +35,7 @@ class RunReport:
     cycles: list[dict]
     path: Path | None
     bytes_written: int
+    writer_cpu_s: float | None = None   # CPU time of the MCAP writer process [s] (None: none ran)
 
 
 def check_output(path: Path, overwrite: bool) -> None:
@@ -108,7 +109,8 @@ class TwinRun:
         result = Master(self.system, self._chain).run()
         r = self.recorder
         return RunReport(system=self.system, result=result, cycles=list(self.cycles.rows),
-                         path=r.path if r else None, bytes_written=r.bytes_written if r else 0)
+                         path=r.path if r else None, bytes_written=r.bytes_written if r else 0,
+                         writer_cpu_s=r.writer_cpu_s if r else None)
 
 
 def run_scenario(scenario: Scenario, record: bool = True, progress: bool = False,

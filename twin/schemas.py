@@ -23,6 +23,8 @@ import json
 import math
 import re
 
+import orjson
+
 from .cycles import CYCLE_FIELDS
 from .system import Channel, Field
 
@@ -163,7 +165,21 @@ _ENCODER = json.JSONEncoder(allow_nan=False, separators=(",", ":"))
 
 
 def encode(message: dict) -> bytes:
-    """JSON bytes of ``message``; non-finite values go to ``nonfinite`` (see the module docstring)."""
+    """JSON bytes of ``message``; non-finite values go to ``nonfinite`` (see the module docstring).
+
+    orjson first (about ten times faster than the standard library's encoder, so
+    the writer keeps up with the simulation at any real-time factor); it writes
+    NaN and infinities as ``null`` and refuses types it does not know (numpy
+    scalars), so a message whose orjson text holds ``null`` at all, or that it
+    refuses, is encoded by the standard library's encoder as before. Both write
+    the shortest text that reads back as the same float.
+    """
+    try:
+        data = orjson.dumps(message)
+    except TypeError:
+        data = b"null"
+    if b"null" not in data:
+        return data
     try:
         return _ENCODER.encode(message).encode()
     except ValueError:
