@@ -117,6 +117,14 @@ def face_cell_of(s, par):
 
 
 @njit(inline="always")
+def span_cells(a, b, h0, par):
+    """``(ds, hdot, ia, ib)`` of the wetted interval [a, b]: face-cell length [m], squeeze rate [m/s],
+    and the face cells holding a and b (the split :func:`wetted_cells` makes)."""
+    nx = int(par[NX])
+    return par[L0] / (nx - 1), par[SV0] + par[SV1] * h0, face_cell_of(a, par), face_cell_of(b, par)
+
+
+@njit(inline="always")
 def _partial_cell(s0, s1, h0, par, tx, tf):
     """(Δ, G, c, e) of the partial cell [s0, s1] evaluated at its midpoint."""
     d = s1 - s0

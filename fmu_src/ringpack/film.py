@@ -33,7 +33,7 @@ from .cavitation import (CAVITATION_CODES, HALF_SOMMERFELD, REGIME_EMPTY, REGIME
                          dry_trailing_pressure, rupture_pressure, solve_span)
 from .errors import InputError, check_finite
 from .friction import film_friction
-from .facegrid import face_cell_of, face_precompute, face_profile, wetted_nodes
+from .facegrid import face_precompute, face_profile, span_cells, wetted_nodes
 from .reynolds import (BC, cell_between, cell_coefficients, E_COMP, EBS, ETA, F_C, F_DC, F_DE, F_DG, F_E, F_G, FLOWF,
                        KIND, L0, MU_S, NFACE, NPAR, NX, P_CAV, P_LEAD, P_SAT, P_TRAIL, RADIUS, REV, SIGMA, SOB, SV0,
                        SV1, TAU0, USPEED, VR, XH0, film_shape, grid_cells)
@@ -126,11 +126,7 @@ def load_pass_face(a, b, h0, p_lead, q_a, p_clip, clip, par, tx, tf, face):
     the same order, so the results are the same to the last bit; no array is
     allocated. Returns (W_oil, dW_oil/dh0, q_b, dq_a/dh0, B, ∫B ds, dE/dh0, p_max).
     """
-    nx = int(par[NX])
-    ds = par[L0] / (nx - 1)
-    hdot = par[SV0] + par[SV1] * h0
-    ia = face_cell_of(a, par)
-    ib = face_cell_of(b, par)
+    ds, hdot, ia, ib = span_cells(a, b, h0, par)
     if ia == ib:
         first = cell_between(a, b, h0, hdot, par, tx, tf)
         j_end = ia + 1          # no face cells, no last cell

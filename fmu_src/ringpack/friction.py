@@ -21,8 +21,8 @@ from __future__ import annotations
 from ._jit import njit
 from .contact import contact_area_fraction
 from .flowfactors import phi_f, phi_fp, phi_fs
-from .facegrid import face_cell_of
-from .reynolds import (H_CONT, EBS, ETA, F_C, F_E, F_G, F_H, FLOWF, L0, MU_S, NX, SIGMA, SV0, SV1, TAU0, USPEED,
+from .facegrid import span_cells
+from .reynolds import (H_CONT, EBS, ETA, F_C, F_E, F_G, F_H, FLOWF, L0, MU_S, NX, SIGMA, TAU0, USPEED,
                        cell_coefficients, film_shape)
 
 
@@ -79,11 +79,7 @@ def film_friction_span(a, b, h0, q_a, par, tx, tf, face):
     ``h0``; the two partial end cells evaluated), with the flux form's
     ``dp/ds = (c + E - q_a)/G`` per cell, so no cell or pressure array is built.
     """
-    nx = int(par[NX])
-    ds = par[L0] / (nx - 1)
-    hdot = par[SV0] + par[SV1] * h0
-    ia = face_cell_of(a, par)
-    ib = face_cell_of(b, par)
+    ds, hdot, ia, ib = span_cells(a, b, h0, par)
     if ia == ib:
         h = h0 + film_shape(0.5 * (a + b), par, tx, tf)
         G, c, e, _, _, _ = cell_coefficients(h, hdot, par)

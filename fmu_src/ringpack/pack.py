@@ -35,7 +35,7 @@ from .errors import ConvergenceError, InputError, check_finite
 from .gas import inter_ring_pressures, pressures_from_inputs
 from .kinematics import piston_position
 from .liner import liner_grid, remove_band
-from .outputs import PACK_OUTPUTS, RING_OUTPUTS, PackInputs, PackOutputs, RingOutputs
+from .outputs import PACK_OUTPUTS, PackInputs, PackOutputs, RingOutputs
 from .packloop import advance_rows, output_vector, pack_outputs, split_fraction
 from .ring import RingKernel, film_volume
 from .flowfactors import expected_gap

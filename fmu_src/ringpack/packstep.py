@@ -1,6 +1,7 @@
 """The pack's inner loop over its rings, compiled: sweep, solve, book, deposit.
 
-One call per pack step (:meth:`ringpack.pack.PackSimulator.step`); the rings are
+Called once per step (or part of a step split at a dead centre) by the compiled
+step loop (:func:`ringpack.packloop.advance_rows`); the rings are
 processed in the order they meet the oil (top ring first when oil enters at the
 top edges). Per ring (physics.md §6, §10): the leading edge takes up the liner
 oil it sweeps (:func:`ringpack.liner.take`), the ring solves its force balance
