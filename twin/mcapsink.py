@@ -238,28 +238,34 @@ class McapSink:
         self._guard(self._steps, batch)
 
     def _steps(self, batch) -> None:
-        add, ids, names, layouts = self._w.add_message, self._ids, self._names, self.setup.rows
-        seq, grids, file = self._sequence, self._grids, self._file
+        file = self._file
         for n, log_ns, rows in batch:
             at, before = file._pos, self.last_ns
-            for r, row in rows:
-                for index, fields in layouts[r].channels:
-                    message = {name: row[start] if length < 0 else list(row[start:start + length])
-                               for name, (start, length) in zip(names[index], fields)}
-                    seq[index] += 1
-                    add(channel_id=ids[index], log_time=log_ns, data=encode(message), publish_time=log_ns,
-                        sequence=seq[index])
-                    grid = grids.get(index)
-                    if grid is not None:
-                        frame = self._frames.get(index) or self._frame(grid, message, log_ns)
-                        if frame:
-                            seq[grid.target] += 1
-                            add(channel_id=ids[grid.target], log_time=log_ns, publish_time=log_ns,
-                                data=encode(grid_message(log_ns, message[grid.field], frame)),
-                                sequence=seq[grid.target])
+            try:
+                self._step_messages(rows, log_ns)
+            finally:   # a chunk that went to disk holds every step before this one, even if a later write failed
+                if file._pos != at:
+                    self._on_disk_ns = max(self._on_disk_ns, before)
             self.last_ns = log_ns
-            if file._pos != at:         # a chunk went to disk: it holds every step before this one, at least
-                self._on_disk_ns = before
+
+    def _step_messages(self, rows, log_ns: int) -> None:
+        add, ids, names, layouts = self._w.add_message, self._ids, self._names, self.setup.rows
+        seq, grids = self._sequence, self._grids
+        for r, row in rows:
+            for index, fields in layouts[r].channels:
+                message = {name: row[start] if length < 0 else list(row[start:start + length])
+                           for name, (start, length) in zip(names[index], fields)}
+                seq[index] += 1
+                add(channel_id=ids[index], log_time=log_ns, data=encode(message), publish_time=log_ns,
+                    sequence=seq[index])
+                grid = grids.get(index)
+                if grid is not None:
+                    frame = self._frames.get(index) or self._frame(grid, message, log_ns)
+                    if frame:
+                        seq[grid.target] += 1
+                        add(channel_id=ids[grid.target], log_time=log_ns, publish_time=log_ns,
+                            data=encode(grid_message(log_ns, message[grid.field], frame)),
+                            sequence=seq[grid.target])
 
     def _frame(self, grid: GridSetup, message: dict, log_ns: int) -> dict:
         """The fixed part of ``grid``'s messages, from its positions ({} if they cannot place a grid: logged)."""
@@ -283,17 +289,23 @@ class McapSink:
     def _message(self, index: int, log_ns: int, message: dict) -> None:
         self._sequence[index] += 1
         at = self._file._pos
-        self._w.add_message(channel_id=self._ids[index], log_time=log_ns, data=encode(message),
-                            publish_time=log_ns, sequence=self._sequence[index])
-        if self._file._pos != at:
-            self._on_disk_ns = max(self._on_disk_ns, min(log_ns, self.last_ns))
+        try:
+            self._w.add_message(channel_id=self._ids[index], log_time=log_ns, data=encode(message),
+                                publish_time=log_ns, sequence=self._sequence[index])
+        finally:   # a chunk that went to disk holds every step added before (even if its index write failed)
+            if self._file._pos != at:
+                self._on_disk_ns = max(self._on_disk_ns, self.last_ns)
 
     def flush(self) -> None:
         self._guard(self._flush)
 
     def _flush(self) -> None:
-        self._w.flush()
-        self._on_disk_ns = self.last_ns
+        at = self._file._pos
+        try:
+            self._w.flush()
+        finally:   # the chunk went to disk even if the write of its message indexes failed
+            if self._file._pos != at:
+                self._on_disk_ns = max(self._on_disk_ns, self.last_ns)
 
     def finish(self, outcome: dict) -> int:
         """Write the ``outcome`` metadata and the summary; close; return the file size. [bytes]

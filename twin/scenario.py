@@ -15,12 +15,12 @@ FMU as absolute paths.
 from __future__ import annotations
 
 import math
-import os
 import re
-import stat
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
+
+from ringpack.filelimits import read_text
 
 from .errors import ScenarioError
 from .loadprofile import LoadProfile, parse_load
@@ -195,19 +195,14 @@ def _read_text(file: Path) -> str:
     if file.is_dir():
         raise ScenarioError(f"{file}: is a directory, not a scenario file")
     try:
-        fd = os.open(file, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
-        with open(fd, "rb") as fh:
-            if not stat.S_ISREG(os.fstat(fd).st_mode):
-                raise ScenarioError(f"{file}: cannot read scenario file (not a regular file)")
-            data = fh.read(MAX_SCENARIO_BYTES + 1)
+        return read_text(file, MAX_SCENARIO_BYTES)
     except OSError as exc:
         raise ScenarioError(f"{file}: cannot read scenario file ({exc.strerror})") from None
-    if len(data) > MAX_SCENARIO_BYTES:
-        raise ScenarioError(f"{file}: scenario file larger than the limit of {MAX_SCENARIO_BYTES} bytes")
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ScenarioError(f"{file}: scenario file is not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+    except ValueError as exc:
+        reason = str(exc)
+        if reason == "not a regular file":
+            raise ScenarioError(f"{file}: cannot read scenario file (not a regular file)") from None
+        raise ScenarioError(f"{file}: scenario file {'is ' if reason.startswith('not ') else ''}{reason}") from None
 
 
 def load_scenario(path: str | Path) -> Scenario:

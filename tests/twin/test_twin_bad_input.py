@@ -297,7 +297,8 @@ def _assert_ended_cleanly(proc: subprocess.CompletedProcess, out: Path, words: s
     run = read_run(out)
     held = float(lines[0].split("up to t = ")[1].split(" s")[0])
     times, msgs = run.topic("/engine")
-    assert held > 0 and times[-1] * 1e-9 >= held - 5e-5 and len(run.topic("/cycle")[1]) >= 1   # t has 4 decimals
+    assert held > 0 and times[-1] * 1e-9 >= held - 5e-5, (lines[0], times[-1:])   # t has 4 decimals
+    assert len(run.topic("/cycle")[1]) >= 1, lines[0]
 
 
 def test_a_disk_that_fills_up_during_a_run_ends_it_cleanly(tmp_path, fmu_dir):
@@ -318,7 +319,7 @@ def test_a_disk_that_fills_up_during_a_run_ends_it_cleanly(tmp_path, fmu_dir):
         while time.monotonic() < deadline and proc.poll() is None and (not out.exists()
                                                                         or out.stat().st_size < 100_000):
             time.sleep(0.05)                           # the first cycles are on disk
-        with open(mount / "filler", "wb") as fh:       # someone else fills the disk
+        with open(mount / "filler", "wb", buffering=0) as fh:   # someone fills the disk (unbuffered)
             try:
                 while True:
                     fh.write(b"\0" * 65536)
