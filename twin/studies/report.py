@@ -217,6 +217,15 @@ def verdict_rows(spec, report: Report) -> list[list[str]]:
     return rows
 
 
+def failed_point_lines(spec, failed: list[dict], limit: int = 20) -> list[str]:
+    """Markdown list items naming each failed point (its grid values, its variant) and its error."""
+    lines = [f"- {', '.join(f'{k}={r[k]}' for k in spec.grid_keys() if k in r)} "
+             f"{('[' + r['variant'] + '] ') if r.get('variant') else ''}{r.get('message', '')}" for r in failed[:limit]]
+    if len(failed) > limit:
+        lines.append(f"- ... and {len(failed) - limit} more (points.csv)")
+    return lines
+
+
 def write_report(ctx: StudyContext, report: Report, sensitivity_metrics: list[str]) -> Path:
     """Write ``report.md`` in the study's folder; returns its path."""
     spec = ctx.spec
@@ -232,8 +241,8 @@ def write_report(ctx: StudyContext, report: Report, sensitivity_metrics: list[st
               + f". {len(ctx.ok_rows())} points ok, {len(failed)} failed.", ""]
     lines += ["## Published results and this project", "",
               _md_table(["quantity", "this project", "thesis", "tag", "verdict"], verdict_rows(spec, report)), ""]
-    lines += [f"Tags: [T] table value, [S] stated in the text, [A] read from an axis or colour-bar window, "
-              f"[D] derived from the stated inputs (a check, not published).", ""]
+    lines += ["Tags: [T] table value, [S] stated in the text, [A] read from an axis or colour-bar window, "
+              "[D] derived from the stated inputs (a check, not published).", ""]
     for para in report.notes:
         lines += [para, ""]
     for title, header, rows in report.tables:
@@ -246,11 +255,7 @@ def write_report(ctx: StudyContext, report: Report, sensitivity_metrics: list[st
         for name, caption in report.figures:
             lines += [f"![{caption}]({name})", "", f"*{caption}*", ""]
     if failed:
-        lines += ["## Failed points", ""]
-        lines += [f"- {', '.join(f'{k}={r[k]}' for k in spec.grid_keys() if k in r)} "
-                  f"{('[' + r['variant'] + '] ') if r.get('variant') else ''}{r.get('message', '')}"
-                  for r in failed[:20]]
-        lines.append("")
+        lines += ["## Failed points", ""] + failed_point_lines(spec, failed) + [""]
     path = ctx.out / "report.md"
     with atomic_output(path) as part:
         part.write_text("\n".join(lines), encoding="utf-8")

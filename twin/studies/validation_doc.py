@@ -14,7 +14,7 @@ import subprocess
 from pathlib import Path
 
 from ..files import atomic_output
-from .report import _md_table, verdict, verdict_rows
+from .report import _md_table, failed_point_lines, verdict, verdict_rows
 
 __all__ = ["write_validation", "tally", "record_timing"]
 
@@ -72,7 +72,7 @@ def write_validation(summaries: list[dict], out: Path, timing: dict, docs: bool 
         t = tally(s["spec"], s["report"])
         judged = t["agrees"] + t["disagrees"]
         link = f"[{s['name']}](#{s['name']})"
-        rows.append([link, s["spec"].cite, f"{s['points']}",
+        rows.append([link, s["spec"].cite, f"{s['points']}" + (f" ({s['failed']} failed)" if s.get("failed") else ""),
                      f"{t['agrees']}/{judged}" + (f" ({t['not computed']} not computed)" if t["not computed"] else ""),
                      s["report"].summary or _first_disagreements(s)])
     lines += [_md_table(["study", "source", "points", "agree", "main disagreement"], rows), ""]
@@ -106,6 +106,10 @@ def write_validation(summaries: list[dict], out: Path, timing: dict, docs: bool 
                 rel = Path(s["folder"].name) / report.key_figure
                 lines += [f"![{spec.name}]({rel.as_posix()})", ""]
         lines += [_md_table(["quantity", "this project", "thesis", "tag", "verdict"], verdict_rows(spec, report)), ""]
+        failed = [r for r in s["ctx"].rows if r.get("status") != "ok"]
+        if failed:
+            lines += [f"Points that failed ({len(failed)} of {len(s['ctx'].rows)}; the others were computed, and "
+                      f"each failure is in points.csv with its error):", ""] + failed_point_lines(spec, failed) + [""]
         lines += [f"Assumptions and their sensitivity rows: `twin study run {spec.name}` → "
                   f"`runs/studies/{s['folder'].name}/report.md`.", ""]
     path = out / "validation.md"
