@@ -157,19 +157,27 @@ def empty_film_equilibrium(h_guess, w_applied, w_ref, q_target, a_max, h0_tol, r
                            par, tx, tf, face, cum, res):
     """Ring whose innermost inlet (at the minimum film) still takes more oil than arrives.
 
-    The film is treated as empty (a stated simplification: the squeeze film such
-    an inlet would still carry is dropped): asperities and dry gas pressures
-    carry the ring, the oil ``q_target`` passes under it (MODE_EMPTY). Where they
-    cannot (the back pressure exceeds the saturating Greenwood–Tripp contact
-    plus the face pressures), the film from the innermost inlet is kept instead:
-    it carries the ring by squeeze while the pack books only the oil that
-    arrived (MODE_INLET at ``a_max``). Returns (h0, iterations, residual, status).
+    The film from the innermost inlet carries the ring (MODE_INLET at
+    ``a_max``): with the squeeze term its h0 falls at the rate the squeeze film
+    lets it, while the pack books only the oil that arrived (the film under the
+    ring gives the rest). Only where no such film balances the load (no
+    bracket, or it would lift the ring off) the film is treated as empty:
+    asperities and dry gas pressures carry the ring and the oil ``q_target``
+    passes under it (MODE_EMPTY).
+
+    The order matters for convergence in the crank step: the empty film has no
+    squeeze, so choosing it first made h0 jump to the asperity equilibrium
+    (1.3 µm from 10 µm in the 4T50ME-X pack) within one step whatever the
+    step, and a ring at that brink re-triggered it each time the step resolved
+    a drop of its supply: the collapses per cycle grew as the step fell and
+    the friction per cycle did not converge (physics.md, Convergence).
+    Returns (h0, iterations, residual, status).
     """
-    h, it, rel, st = equilibrium(h_guess, w_applied, w_ref, MODE_EMPTY, q_target, a_max,
+    h, it, rel, st = equilibrium(h_guess, w_applied, w_ref, MODE_INLET, 0.0, a_max,
                                  h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
     if st == CONVERGED:
         return h, it, rel, st
-    h, it2, rel, st = equilibrium(h_guess, w_applied, w_ref, MODE_INLET, 0.0, a_max,
+    h, it2, rel, st = equilibrium(h_guess, w_applied, w_ref, MODE_EMPTY, q_target, a_max,
                                   h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
     return h, it + it2, rel, st
 
@@ -188,14 +196,10 @@ def starved_equilibrium(h_flooded, q_flooded, a_guess, h_guess, w_applied, w_ref
     (last step's inlet) is tried first, from the film ``h_guess``; then secant
     steps through the last two trials, falling back to Illinois on the bracket
     [lo, hi] (``hi = a_max`` until evaluated). If even ``a = a_max`` (inlet at
-    the minimum film) takes more than the oil available, the film is treated
-    as empty (a stated simplification: the squeeze film that an inlet at the
-    minimum film would still carry is dropped): the ring rides on its
-    asperities and the dry gas pressures, the oil passes under it (MODE_EMPTY).
-    Where those cannot carry the ring (the back pressure exceeds what the
-    saturating Greenwood–Tripp contact and the face pressures give), the film
-    from the innermost inlet is kept instead: it carries the ring by squeeze
-    while the pack books only the oil that arrived.
+    the minimum film) takes more than the oil available,
+    :func:`empty_film_equilibrium` decides: the squeeze film of the innermost
+    inlet carries the ring while the pack books only the oil that arrived, or,
+    where no such film balances, the empty film (MODE_EMPTY).
 
     Returns (h0, iterations, relative residual, status, a).
     """

@@ -171,12 +171,12 @@ def solve_ring_kernel(h_prev, sv0, sv1, sliding_speed, direction, eta, p_above, 
         h0, it, rel, status = equilibrium(h_start, w_applied, w_ref, MODE_FLOODED, 0.0, a_max,
                                           h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
     elif dt > 0.0 and v_avail <= 0.0:
-        # no oil in front of the ring at all: no film can be fed, the film is empty
+        # no oil in front of the ring at all: the innermost inlet's squeeze film, else the empty film
         h0, it, rel, status = empty_film_equilibrium(h_prev, w_applied, w_ref, 0.0, a_max,
                                                      h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
         starved = True
     elif a_guess >= 1.0 and dt > 0.0:
-        # empty film last step (inlet at the minimum film): most likely still so. Solve it
+        # inlet at the minimum film last step (its squeeze film or the empty film): most likely still so. Solve it
         # directly and confirm that the innermost inlet still takes more than arrives.
         q_target = v_avail / dt
         h0, it, rel, status = empty_film_equilibrium(h_prev, w_applied, w_ref, q_target, a_max,
