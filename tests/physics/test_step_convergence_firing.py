@@ -98,3 +98,27 @@ def test_oil_lost_and_budget(runs):
     assert np.all(np.abs(np.diff(lost)) <= 0.03 * lost[-1]), lost
     for r in runs:
         assert np.max(np.abs(r[3])) <= 1e-12
+
+
+def table(cycles=3, steps=(1.0, 0.5, 0.25, 0.125, 0.0625, 0.03125)):
+    """Rows of docs/physics.md's 4-ring firing table: per revolution 2..cycles, per step, with and
+    without injection: friction energy [J], consumed and drained [mm³], mean h_min per ring [µm]."""
+    model = load_model(MODELS / "4t50mex_pack4.toml")
+    for inject in (False, True):
+        for s in steps:
+            r = simulate(model, cycles, RPM, pressure=firing_pressure, step_deg=s, inject=inject)
+            per = r.time.size // cycles
+            h = np.asarray(r.ring["h_min"])
+            for c in range(1, cycles):
+                i0, i1 = c * per - 1, (c + 1) * per - 1
+                yield (inject, s, c + 1, r.pack["E_fric"][i1] - r.pack["E_fric"][i0],
+                       (r.pack["V_consumed"][i1] - r.pack["V_consumed"][i0]) * 1e9,
+                       (r.pack["V_drained"][i1] - r.pack["V_drained"][i0]) * 1e9,
+                       h[i0 + 1:i1 + 1].mean(axis=0) * 1e6)
+
+
+if __name__ == "__main__":   # the table: .venv/bin/python tests/physics/test_step_convergence_firing.py
+    print("inject step_deg revolution E_fric_J consumed_mm3 drained_mm3 mean_h_min_um(rings 1-4)")
+    for inject, s, c, e, cons, drain, h in table():
+        print(f"{inject!s:6} {s:8.5f} {c} {e:10.4f} {cons:10.4f} {drain:10.4f} " + " ".join(f"{v:.4f}" for v in h),
+              flush=True)
