@@ -171,7 +171,7 @@ class RingPack(SupportSlave):
         p_land = tuple(v[i] for i in self._vr_land)
         n = substep_count(omega, step_size, self.max_step_angle, self.max_step_time)
         sim = self.sim
-        retries = v[self._vr_retries]
+        retries, jumps = v[self._vr_retries], sim.jump_steps
         try:
             # every sub-step in one compiled call; a failure leaves the solver as it was
             sim.advance_substeps(PackInputs(theta, omega, p_cyl, p_scav, t_top, t_bottom, q_inj, p_land),
@@ -186,6 +186,11 @@ class RingPack(SupportSlave):
             self.log(f"doStep at t = {current_time:.9g} s (crank angle {math.degrees(theta):.4f} deg): "
                      f"{v[self._vr_retries] - retries:.0f} sub-step(s) needed the solver's retries (smaller "
                      f"sub-steps, then a relaxed force tolerance); solved", Fmi2Status.warning)
+        if sim.jump_steps != jumps:
+            self.log(f"doStep at t = {current_time:.9g} s (crank angle {math.degrees(theta):.4f} deg): "
+                     f"{sim.jump_steps - jumps} sub-step(s) found no force balance (the film load jumps across the "
+                     f"applied load): the ring is held at the jump, its unbalanced load in ring[k].residual",
+                     Fmi2Status.warning)
 
     def _write_vector(self, vec):
         """Copy the solver's output vector (rings, pack, liner films: value-reference order) into the outputs."""

@@ -32,7 +32,7 @@ import math
 from ._jit import njit
 from ._roots import illinois_point, illinois_update
 from .film import MODE_EMPTY, MODE_INLET, R_DQ, R_DQA, R_DW, R_DWA, R_QA, R_W, evaluate
-from .reynolds import H_CEIL, H_FLOOR, H_LIN
+from .reynolds import H_CEIL, H_FLOOR, H_LIN, JUMP_OK
 
 CONVERGED, MAX_ITER, NO_BRACKET, PINNED_INNER, COLLAPSED = 0, 1, 2, 3, 4
 _STALL_TOL = 1e-6  # relative residual accepted when the iteration cannot improve further
@@ -87,6 +87,9 @@ def equilibrium(h_guess, w_applied, w_ref, mode, q_target, a_max, h0_tol, rtol, 
         is always at the returned value). Status NO_BRACKET: the ring needs a
         film below the floor; COLLAPSED: the film carries more than the
         applied load even at the ceiling (the ring lifts off the liner).
+        With ``par[JUMP_OK]`` set (the solver's last retry) a bracket that
+        closes on a jump of the film load (open-end cavitation, a film that
+        switches branch) is CONVERGED at the jump, with its residual.
     """
     h_floor, h_ceil, h_lin = par[H_FLOOR], par[H_CEIL], par[H_LIN]
     h = min(max(h_guess, h_floor), h_ceil)
@@ -145,11 +148,12 @@ def equilibrium(h_guess, w_applied, w_ref, mode, q_target, a_max, h0_tol, rtol, 
             return h, n_eval, rel, CONVERGED
         scale = max(abs(h), h_lin, 1e-300)
         if step < 1e-15 * scale:
-            # no representable progress: the residual is at its rounding floor
-            return h, n_eval, rel, CONVERGED if rel <= _STALL_TOL else MAX_ITER
+            # no representable progress: the residual is at its rounding floor (or at a jump)
+            return h, n_eval, rel, CONVERGED if rel <= _STALL_TOL or par[JUMP_OK] > 0.0 else MAX_ITER
         if have_lo and have_hi and hi - lo < 1e-13 * max(abs(hi), abs(lo), h_lin):
-            # bracket collapsed onto a jump of R(h0): not a solution
-            return h, n_eval, rel, CONVERGED if rel <= _STALL_TOL else MAX_ITER
+            # bracket collapsed onto a jump of R(h0): no root; the last retry holds the ring at the
+            # jump (the load changes sign across it) and reports the residual
+            return h, n_eval, rel, CONVERGED if rel <= _STALL_TOL or par[JUMP_OK] > 0.0 else MAX_ITER
 
 
 @njit

@@ -37,6 +37,7 @@ from .kinematics import piston_position
 from .liner import liner_grid, remove_band
 from .outputs import PACK_OUTPUTS, PackInputs, PackOutputs, RingOutputs
 from .packloop import advance_rows, output_vector, pack_outputs, split_fraction
+from .reynolds import JUMP_OK
 from .ring import RingKernel, film_volume
 from .flowfactors import expected_gap
 from .viscosity import Lubricant
@@ -153,6 +154,7 @@ class PackSimulator:
         self._n_out = n * pl.N_RING_OUT + pl.N_PACK_OUT + m
         self._out_vec = np.zeros(self._n_out)
         self.failed_row = -1   # the step row (sub-step) of the last failure, for the FMU's message
+        self.jump_steps = 0    # steps solved by the last fallback (a ring held at a jump of its film load)
         self._cp = None
         self.reset()
 
@@ -459,7 +461,16 @@ class PackSimulator:
             done = self._call(src, row, parts, numerics, self._no_record)
             if done >= 0:
                 return done
-        return -1
+        # last: where the film load jumps across the applied load (no root), hold the ring at the
+        # jump and report its residual (ring output ``residual``; counted in :attr:`jump_steps`)
+        self._pars[:, JUMP_OK] = 1.0
+        try:
+            done = self._call(src, row, _RETRY_SUBSTEPS[-1], relaxed, self._no_record)
+        finally:
+            self._pars[:, JUMP_OK] = 0.0
+        if done >= 0:
+            self.jump_steps += 1
+        return done
 
     def _call(self, src, rows, parts, numerics, record) -> int:
         return advance_rows(self._bufs, src, rows, parts, self._offsets, self._widths, self._xh0s, self._p_spring,

@@ -57,7 +57,8 @@ from .profile import profile_height
 L0, KIND, RADIUS, XH0, REV, SIGMA, VR, FLOWF, ETA, USPEED, SV0, SV1 = range(12)
 P_LEAD, P_TRAIL, P_CAV, P_SAT, BC, E_COMP, EBS, SOB, NX, MU_S, TAU0 = range(12, 23)
 H_FLOOR, H_CEIL, H_LIN = range(23, 26)  # film bounds of the force balance (ringpack.ring.film_bounds)
-NPAR = 26
+JUMP_OK = 26  # 1: a force balance whose bracket closes on a jump of the film load is accepted (the last retry)
+NPAR = 27
 
 # ---- rows of the face-grid array ``face`` (one column per face cell) -------------------------
 F_S, F_H, F_G, F_C, F_E, F_DG, F_DC, F_DE, F_PASP, F_DPASP, F_FFWD, F_FREV = range(12)

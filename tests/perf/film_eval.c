@@ -23,7 +23,7 @@
 
 /* par */
 enum { L0, KIND, RADIUS, XH0, REV, SIGMA, VR, FLOWF, ETA, USPEED, SV0, SV1, P_LEAD, P_TRAIL, P_CAV,
-       P_SAT, BC, E_COMP, EBS, SOB, NX, MU_S, TAU0, H_FLOOR, H_CEIL, H_LIN, NPAR };
+       P_SAT, BC, E_COMP, EBS, SOB, NX, MU_S, TAU0, H_FLOOR, H_CEIL, H_LIN, JUMP_OK, NPAR };
 /* face rows, cum rows, res rows */
 enum { F_S, F_H, F_G, F_C, F_E, F_DG, F_DC, F_DE, F_PASP, F_DPASP, F_FFWD, F_FREV, NFACE };
 enum { C_B, C_E, C_A };

@@ -161,3 +161,44 @@ def test_the_last_retry_relaxes_the_tolerance_and_then_gives_up_cleanly(pack4, m
         sim.step(replace(STEP, crank_angle=STEP.crank_angle + STEP.crank_speed * DT), DT)
     after = sim.get_state()
     assert after.step == before.step and np.array_equal(after.liner_h, before.liner_h)
+
+
+# P3's artificial combustion trace (models/studies/p3-transport.toml, absolute): deg after TDC, MPa
+_P3_THETA = np.radians([0.0, 5.0, 10.0, 20.0, 30.0, 45.0, 60.0, 90.0, 120.0, 128.0, 135.0, 180.0, 225.0, 270.0,
+                        300.0, 320.0, 335.0, 345.0, 352.0])
+_P3_P = 1e6 * np.array([16.0, 18.0, 17.2, 13.0, 9.5, 6.2, 4.4, 2.6, 1.9, 1.7, 0.2, 0.15, 0.15, 0.3, 0.8, 2.0, 4.5,
+                        8.0, 12.5])
+
+
+def _p3_pressure(theta):
+    t = theta % (2.0 * math.pi)
+    return float(np.interp(t, np.concatenate((_P3_THETA, [2.0 * math.pi])), np.concatenate((_P3_P, _P3_P[:1]))))
+
+
+def test_a_force_balance_without_a_root_holds_the_ring_at_the_jump(monkeypatch):
+    """The P3 ring with open-end cavitation under P3's combustion trace (18 MPa, p2 = 2/3 p1) at 40 RPM:
+    at 359.75° the film load jumps across the applied load, so no h0 balances it, not with 8 sub-steps nor
+    with the relaxed tolerance (the run used to end there with a ConvergenceError). The last retry holds the
+    ring at the jump: the run goes on, the step is counted (``jump_steps``, ``retries``), the oil budget
+    still closes to rounding and every output is finite."""
+    import importlib
+
+    from ringpack.model_overrides import apply_overrides
+
+    simulate_module = importlib.import_module("ringpack.simulate")   # the module (the package exports the function)
+
+    made = []
+
+    class Kept(PackSimulator):
+        def __init__(self, model):
+            super().__init__(model)
+            made.append(self)
+
+    monkeypatch.setattr(simulate_module, "PackSimulator", Kept)
+    model = apply_overrides(load_model(MODELS / "p3_injection_profiles.toml"), {"cavitation": 2.0})
+    r = simulate_module.simulate(model, 1.01, 40.0, pressure=_p3_pressure, step_deg=0.5, inject=False,
+                                 pressure_below=lambda th: max(1e5, 0.6667 * _p3_pressure(th)))
+    sim = made[0]
+    assert sim.jump_steps >= 1 and r.pack["retries"][-1] >= 1
+    assert np.all(np.abs(r.pack["budget_error"]) < 1e-12)
+    assert all(np.all(np.isfinite(v)) for v in r.ring.values()) and np.all(np.isfinite(r.liner_h))
