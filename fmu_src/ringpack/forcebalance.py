@@ -89,7 +89,8 @@ def equilibrium(h_guess, w_applied, w_ref, mode, q_target, a_max, h0_tol, rtol, 
         applied load even at the ceiling (the ring lifts off the liner).
         With ``par[JUMP_OK]`` set (the solver's last retry) a bracket that
         closes on a jump of the film load (open-end cavitation, a film that
-        switches branch) is CONVERGED at the jump, with its residual.
+        switches branch), or that is still closed when the iterations run
+        out, is CONVERGED at its last point, with its residual.
     """
     h_floor, h_ceil, h_lin = par[H_FLOOR], par[H_CEIL], par[H_LIN]
     h = min(max(h_guess, h_floor), h_ceil)
@@ -116,8 +117,10 @@ def equilibrium(h_guess, w_applied, w_ref, mode, q_target, a_max, h0_tol, rtol, 
             return h, n_eval, rel, CONVERGED
         if n_eval >= max_iter:
             # out of iterations: a stall within 1e-6 (the noise of regime switches in R)
-            # is kept, and reported as the step's residual
-            return h, n_eval, rel, CONVERGED if rel <= _STALL_TOL else MAX_ITER
+            # is kept, and reported as the step's residual; in the last retry a closed bracket
+            # (a root or a jump inside it) is kept too
+            done = rel <= _STALL_TOL or (par[JUMP_OK] > 0.0 and have_lo and have_hi)
+            return h, n_eval, rel, CONVERGED if done else MAX_ITER
         k = res[R_DW]
         xi = film_coordinate(h, h_lin)
         # Newton in ξ (W ~ h0^-n is far closer to linear in ln h0 than in h0)

@@ -175,11 +175,14 @@ def _p3_pressure(theta):
     return float(np.interp(t, np.concatenate((_P3_THETA, [2.0 * math.pi])), np.concatenate((_P3_P, _P3_P[:1]))))
 
 
-def test_a_force_balance_without_a_root_holds_the_ring_at_the_jump(monkeypatch):
+@pytest.mark.parametrize("profile", [{"inject": False}, {"inject": True, "liner.h_initial": 8.336e-6}],
+                         ids=["flat", "third"])
+def test_a_force_balance_without_a_root_holds_the_ring_at_the_jump(monkeypatch, profile):
     """The P3 ring with open-end cavitation under P3's combustion trace (18 MPa, p2 = 2/3 p1) at 40 RPM:
     at 359.75° the film load jumps across the applied load, so no h0 balances it, not with 8 sub-steps nor
     with the relaxed tolerance (the run used to end there with a ConvergenceError). The last retry holds the
-    ring at the jump: the run goes on, the step is counted (``jump_steps``, ``retries``), the oil budget
+    ring at the jump (or at the last point of a bracket still closed when the iterations run out: the 1/3
+    profile): the run goes on, the step is counted (``jump_steps``, ``retries``), the oil budget
     still closes to rounding and every output is finite."""
     import importlib
 
@@ -195,8 +198,9 @@ def test_a_force_balance_without_a_root_holds_the_ring_at_the_jump(monkeypatch):
             made.append(self)
 
     monkeypatch.setattr(simulate_module, "PackSimulator", Kept)
-    model = apply_overrides(load_model(MODELS / "p3_injection_profiles.toml"), {"cavitation": 2.0})
-    r = simulate_module.simulate(model, 1.01, 40.0, pressure=_p3_pressure, step_deg=0.5, inject=False,
+    overrides = {"cavitation": 2.0, **{k: v for k, v in profile.items() if k != "inject"}}
+    model = apply_overrides(load_model(MODELS / "p3_injection_profiles.toml"), overrides)
+    r = simulate_module.simulate(model, 1.01, 40.0, pressure=_p3_pressure, step_deg=0.5, inject=profile["inject"],
                                  pressure_below=lambda th: max(1e5, 0.6667 * _p3_pressure(th)))
     sim = made[0]
     assert sim.jump_steps >= 1 and r.pack["retries"][-1] >= 1
