@@ -189,7 +189,7 @@ class RingPack(SupportSlave):
         if sim.jump_steps != jumps:
             self.log(f"doStep at t = {current_time:.9g} s (crank angle {math.degrees(theta):.4f} deg): "
                      f"{sim.jump_steps - jumps} sub-step(s) found no force balance (the film load jumps across the "
-                     f"applied load): the ring is held at the jump, its unbalanced load in ring[k].residual",
+                     f"applied load): the ring is held at the jump with the load unbalanced there",
                      Fmi2Status.warning)
 
     def _write_vector(self, vec):

@@ -243,9 +243,8 @@ class McapSink:
             at, before = file._pos, self.last_ns
             try:
                 self._step_messages(rows, log_ns)
-            finally:   # a chunk that went to disk holds every step before this one, even if a later write failed
-                if file._pos != at:
-                    self._on_disk_ns = max(self._on_disk_ns, before)
+            finally:
+                self._chunk_written(at, before)
             self.last_ns = log_ns
 
     def _step_messages(self, rows, log_ns: int) -> None:
@@ -292,9 +291,8 @@ class McapSink:
         try:
             self._w.add_message(channel_id=self._ids[index], log_time=log_ns, data=encode(message),
                                 publish_time=log_ns, sequence=self._sequence[index])
-        finally:   # a chunk that went to disk holds every step added before (even if its index write failed)
-            if self._file._pos != at:
-                self._on_disk_ns = max(self._on_disk_ns, self.last_ns)
+        finally:
+            self._chunk_written(at, self.last_ns)
 
     def flush(self) -> None:
         self._guard(self._flush)
@@ -303,9 +301,17 @@ class McapSink:
         at = self._file._pos
         try:
             self._w.flush()
-        finally:   # the chunk went to disk even if the write of its message indexes failed
-            if self._file._pos != at:
-                self._on_disk_ns = max(self._on_disk_ns, self.last_ns)
+        finally:
+            self._chunk_written(at, self.last_ns)
+
+    def _chunk_written(self, at: int, held_ns: int) -> None:
+        """If the file grew past ``at``, a whole chunk went to disk holding every step up to ``held_ns``.
+
+        Called also when a later write failed (the chunk's message indexes, a next
+        chunk): the file is cut back only to the end of that chunk.
+        """
+        if self._file._pos != at:
+            self._on_disk_ns = max(self._on_disk_ns, held_ns)
 
     def finish(self, outcome: dict) -> int:
         """Write the ``outcome`` metadata and the summary; close; return the file size. [bytes]

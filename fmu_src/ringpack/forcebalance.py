@@ -69,6 +69,14 @@ def film_slope(h, h_lin):
 
 
 @njit
+def _stalled(rel, jump_ok, bracketed):
+    """Status of an iteration that cannot go on: CONVERGED within the stall tolerance, or, in the
+    last retry (``jump_ok``), at the last point of a closed bracket (a root or a jump of the load
+    inside it); else MAX_ITER."""
+    return CONVERGED if rel <= _STALL_TOL or (jump_ok > 0.0 and bracketed) else MAX_ITER
+
+
+@njit
 def equilibrium(h_guess, w_applied, w_ref, mode, q_target, a_max, h0_tol, rtol, max_iter,
                 par, tx, tf, face, cum, res):
     """Film ``h0`` [m] at which the ring's load equals ``w_applied`` [N/m].
@@ -119,8 +127,7 @@ def equilibrium(h_guess, w_applied, w_ref, mode, q_target, a_max, h0_tol, rtol, 
             # out of iterations: a stall within 1e-6 (the noise of regime switches in R)
             # is kept, and reported as the step's residual; in the last retry a closed bracket
             # (a root or a jump inside it) is kept too
-            done = rel <= _STALL_TOL or (par[JUMP_OK] > 0.0 and have_lo and have_hi)
-            return h, n_eval, rel, CONVERGED if done else MAX_ITER
+            return h, n_eval, rel, _stalled(rel, par[JUMP_OK], have_lo and have_hi)
         k = res[R_DW]
         xi = film_coordinate(h, h_lin)
         # Newton in ξ (W ~ h0^-n is far closer to linear in ln h0 than in h0)
@@ -152,11 +159,11 @@ def equilibrium(h_guess, w_applied, w_ref, mode, q_target, a_max, h0_tol, rtol, 
         scale = max(abs(h), h_lin, 1e-300)
         if step < 1e-15 * scale:
             # no representable progress: the residual is at its rounding floor (or at a jump)
-            return h, n_eval, rel, CONVERGED if rel <= _STALL_TOL or par[JUMP_OK] > 0.0 else MAX_ITER
+            return h, n_eval, rel, _stalled(rel, par[JUMP_OK], have_lo and have_hi)
         if have_lo and have_hi and hi - lo < 1e-13 * max(abs(hi), abs(lo), h_lin):
             # bracket collapsed onto a jump of R(h0): no root; the last retry holds the ring at the
             # jump (the load changes sign across it) and reports the residual
-            return h, n_eval, rel, CONVERGED if rel <= _STALL_TOL or par[JUMP_OK] > 0.0 else MAX_ITER
+            return h, n_eval, rel, _stalled(rel, par[JUMP_OK], True)
 
 
 @njit

@@ -462,7 +462,7 @@ class PackSimulator:
             if done >= 0:
                 return done
         # last: where the film load jumps across the applied load (no root), hold the ring at the
-        # jump and report its residual (ring output ``residual``; counted in :attr:`jump_steps`)
+        # jump, or at the last point of its closed bracket (counted in :attr:`jump_steps`)
         self._pars[:, JUMP_OK] = 1.0
         try:
             done = self._call(src, row, _RETRY_SUBSTEPS[-1], relaxed, self._no_record)
