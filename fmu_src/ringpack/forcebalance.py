@@ -213,7 +213,8 @@ def starved_equilibrium(h_flooded, q_flooded, a_guess, h_guess, w_applied, w_ref
     the minimum film) takes more than the oil available,
     :func:`empty_film_equilibrium` decides: the squeeze film of the innermost
     inlet carries the ring while the pack books only the oil that arrived, or,
-    where no such film balances, the empty film (MODE_EMPTY).
+    where no such film balances, the empty film (MODE_EMPTY). A search that
+    has not met ``q_target`` after 200 trial inlets returns MAX_ITER.
 
     Returns (h0, iterations, relative residual, status, a).
     """
@@ -258,7 +259,8 @@ def starved_equilibrium(h_flooded, q_flooded, a_guess, h_guess, w_applied, w_ref
         if f_hi == f_hi and hi > lo:
             h = h_lo + (h_hi - h_lo) * (a_new - lo) / (hi - lo)
         a = a_new
-    return h, n_total, rel, st, a
+    # the inlet search did not close on q_target: not a solution (the caller retries the step)
+    return h, n_total, rel, MAX_ITER, a
 
 
 @njit

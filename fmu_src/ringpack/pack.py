@@ -69,7 +69,8 @@ class PackState:
     Volumes per unit circumference [m³/m]; films [m]; angles [rad]; time [s].
     The rings are evaluated once per step, at its midpoint: ``h0`` is the film
     of the last evaluation and ``h0_old`` the one before (the squeeze history),
-    ``eval_lag`` the time from the last evaluation to the end of the last step
+    ``h0_older`` the one before that and ``a_older`` the starved inlet then
+    (with ``a_frac``, ``a_prev``: the Newton's quadratic start), ``eval_lag`` the time from the last evaluation to the end of the last step
     and ``eval_gap`` the time between the last two evaluations (0: none yet).
     """
 
@@ -90,6 +91,8 @@ class PackState:
     h_flood: np.ndarray
     deposit: np.ndarray
     y_top: np.ndarray
+    h0_older: np.ndarray
+    a_older: np.ndarray
     liner_h: np.ndarray
     v_consumed: float
     v_drained: float
@@ -204,6 +207,7 @@ class PackSimulator:
         n = self.n_rings
         self._load(PackState(0, 0.0, crank_angle, 1.0, False, h0, h0.copy(), 0.0, 0.0, np.zeros(n), v_under,
                              np.zeros(n), np.zeros(n), np.zeros(n), np.zeros((2, n)), np.zeros((2, n)), y_top,
+                             np.zeros(n), np.zeros(n),
                              liner, 0.0, 0.0, 0.0, 0.0, v0, 0.0, 0, ()))
 
     def _load(self, state: PackState) -> None:

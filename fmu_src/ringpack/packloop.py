@@ -42,10 +42,10 @@ SCALARS = ("step", "time", "crank_angle", "direction", "started", "eval_lag", "e
 NS = len(SCALARS)
 #: per-ring rows (n values each) after the scalars; (name, rows): h_flood and deposit have two
 RING_ROWS = (("h0", 1), ("h0_old", 1), ("v_acc", 1), ("v_under", 1), ("v_passed", 1), ("a_frac", 1),
-             ("a_prev", 1), ("h_flood", 2), ("deposit", 2), ("y_top", 1))
-(R_H0, R_H0OLD, R_VACC, R_VUNDER, R_VPASSED, R_AFRAC, R_APREV, R_HFLOOD, R_DEPOSIT, R_YTOP) = (0, 1, 2, 3, 4, 5, 6,
-                                                                                          7, 9, 11)
-N_RING_ROWS = 12
+             ("a_prev", 1), ("h_flood", 2), ("deposit", 2), ("y_top", 1), ("h0_older", 1), ("a_older", 1))
+(R_H0, R_H0OLD, R_VACC, R_VUNDER, R_VPASSED, R_AFRAC, R_APREV, R_HFLOOD, R_DEPOSIT, R_YTOP, R_H0OLDER,
+ R_AOLDER) = (0, 1, 2, 3, 4, 5, 6, 7, 9, 11, 12, 13)
+N_RING_ROWS = 14
 #: ring outputs of the last internal step (RING_OUTPUTS order), n rows of N_RING_OUT
 N_RING_OUT = 20
 (RO_FOIL, RO_FASP, RO_F, RO_P, RO_VACC, RO_VPASSED) = (10, 11, 12, 13, 14, 15)
@@ -148,6 +148,8 @@ def _advance_part(buf, n, theta0, omega, dt, row, offsets, widths, xh0s, p_sprin
     a_prev = _ring_row(buf, n, R_APREV)
     h_flood = _ring_row(buf, n, R_HFLOOD, 2).reshape((2, n))
     deposit = _ring_row(buf, n, R_DEPOSIT, 2).reshape((2, n))
+    h0_older = _ring_row(buf, n, R_H0OLDER)
+    a_older = _ring_row(buf, n, R_AOLDER)
     y_top = _ring_row(buf, n, R_YTOP)
     theta1 = theta0 + omega * dt
     theta_mid = theta0 + 0.5 * omega * dt
@@ -189,6 +191,7 @@ def _advance_part(buf, n, theta0, omega, dt, row, offsets, widths, xh0s, p_sprin
         # the inlet positions were measured from the former leading edges: start afresh
         a_frac[:] = 0.0
         a_prev[:] = 0.0
+        a_older[:] = 0.0
     spacing = buf[S_LAG] + 0.5 * dt
     c0, c1, c2 = squeeze_coefficients(spacing, buf[S_GAP])
     squeeze = np.array([c0, c1, c2])
@@ -198,8 +201,9 @@ def _advance_part(buf, n, theta0, omega, dt, row, offsets, widths, xh0s, p_sprin
     t_top = row[C_TTOP]
     failed = ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths, xh0s, p_spring, p_above,
                        p_below, t_top, row[C_TBOT] - t_top, z1, geo[G_STROKE], visc, geo[G_FLOODED] > 0.5, liner,
-                       y0, dy, v_acc, v_under, v_passed, books, h0, h0_old, a_frac, a_prev, h_flood, deposit,
-                       numerics[0], numerics[1], int(numerics[2]), pars, tx2d, tf2d, ntab, faces, cums, ress, outs)
+                       y0, dy, v_acc, v_under, v_passed, books, h0, h0_old, h0_older, a_frac, a_prev, a_older, h_flood,
+                       deposit, numerics[0], numerics[1], int(numerics[2]), pars, tx2d, tf2d, ntab, faces, cums, ress,
+                       outs)
     if failed >= 0:
         info[I_ANGLE] = theta_mid
         info[I_RESIDUAL] = outs[failed, O_REL]

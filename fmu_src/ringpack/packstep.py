@@ -38,6 +38,22 @@ def extrapolate(h1, h2):
 
 
 @njit
+def extrapolate3(h1, h2, h3):
+    """Next film from the last three, h1 newest [m]: quadratic in ln h, ``h1³ h3 / h2³``.
+
+    Within [h1/2, 2 h1], like :func:`extrapolate`, which it falls back to when
+    a film is ≤ 0 (heavy contact) or unknown (0). For a film smooth in time
+    its error is O(Δt³) against O(Δt²) of the linear one: the starved ring's
+    joint Newton (:func:`ringpack.forcebalance.starved_newton`) then
+    converges with one step more often (physics.md, Convergence).
+    """
+    if h1 <= 0.0 or h2 <= 0.0 or h3 <= 0.0:
+        return extrapolate(h1, h2)
+    r = h1 / h2
+    return min(max(h1 * r * r * (h3 / h2), 0.5 * h1), 2.0 * h1)
+
+
+@njit
 def squeeze_coefficients(spacing, spacing_prev):
     """Coefficients ``(c0, c1, c2)`` of the squeeze rate ``dh0/dt ≈ c0 h_new + c1 h_last + c2 h_before``. [1/s]
 
@@ -71,7 +87,7 @@ def squeeze_coefficients(spacing, spacing_prev):
 @njit
 def ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths, xh0s, p_spring, p_above,
               p_below, t_top, dt_liner, z1, stroke, visc, flooded_supply, liner, y0, dy, v_acc, v_under, v_passed,
-              books, h0, h0_old, a_frac, a_prev, h_flood, deposit, h0_tol, rtol, max_iter, pars, tx2d, tf2d, ntab,
+              books, h0, h0_old, h0_older, a_frac, a_prev, a_older, h_flood, deposit, h0_tol, rtol, max_iter, pars, tx2d, tf2d, ntab,
               faces, cums, ress, outs):
     """Step every ring of the pack over [t, t + dt]; returns the index of a ring that failed, or -1.
 
@@ -92,8 +108,9 @@ def ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths
     the supply and the film draws what it passes from it, so ``books[0]`` (the
     net volume the supply gave [m³/m]) grows by ``q* dt - V_swept``. Arrays
     ``liner``, ``v_acc``, ``v_under``, ``v_passed`` (volume left behind the
-    trailing edge so far), ``h0``, ``h0_old``, ``a_frac``, ``a_prev`` (the
-    previous step's inlet, for the extrapolated starved Newton start),
+    trailing edge so far), ``h0``, ``h0_old``, ``h0_older`` (the last three
+    films), ``a_frac``, ``a_prev``, ``a_older`` (the last three inlets, for the
+    extrapolated starved Newton start),
     ``h_flood``, ``deposit``, ``books`` and ``outs`` are updated in place; row k
     of ``outs`` holds ring k's solution (``ring.O_*``, ``O_REGIME`` the
     regime code of :mod:`ringpack.ring`).
@@ -118,12 +135,18 @@ def ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths
             frac = min(max((y_top_mid[k] - z1) / stroke, 0.0), 1.0)
             eta = walther_dynamic(t_top + frac * dt_liner, visc[1], visc[2], visc[3])
         out = outs[k]
-        # Newton starts extrapolated from the last two steps when both were starved
+        # the starved Newton starts extrapolated from the last steps while they were starved:
+        # quadratic from three, linear from two
         a_start = a_frac[k]
         h_starved = 0.0
         if 0.0 < a_start < 1.0 and a_prev[k] > 0.0:  # (a_start = 1: empty film, kept as a flag)
-            a_start = min(max(2.0 * a_start - a_prev[k], 1e-6), 1.0 - 1e-6)
-            h_starved = extrapolate(h0[k], h0_old[k])
+            if 0.0 < a_older[k] < 1.0:
+                a_start = min(max(3.0 * (a_start - a_prev[k]) + a_older[k], 1e-6), 1.0 - 1e-6)
+                h_starved = extrapolate3(h0[k], h0_old[k], h0_older[k])
+            else:
+                a_start = min(max(2.0 * a_start - a_prev[k], 1e-6), 1.0 - 1e-6)
+                h_starved = extrapolate(h0[k], h0_old[k])
+        a_older[k] = a_prev[k]
         a_prev[k] = a_frac[k]
         status = solve_ring_kernel(h0[k], c1 * h0[k] + c2 * h0_old[k], c0, u, direction, eta, p_above[k],
                                    p_below[k], p_spring[k], v_avail, dt, flooded_supply, a_start,
@@ -169,6 +192,7 @@ def ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths
         deposit[0, k] = h_dep
         deposit[1, k] = y_mid if length > 0.0 else 0.0
         v_under[k] += v_taken - v_dep
+        h0_older[k] = h0_old[k]
         h0_old[k] = h0[k]
         h0[k] = out[O_H0]
         a_frac[k] = out[O_AFRAC]
