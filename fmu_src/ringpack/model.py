@@ -364,6 +364,15 @@ class NumericsSpec:
         Largest internal crank-angle step. [rad]
     max_step_time : float
         Largest internal time step (bounds steps at low or zero speed). [s]
+    dead_centre_window : float
+        Half-width of the crank-angle window around each dead centre (θ = kπ)
+        in which steps are refined to ``dead_centre_step``; 0 turns it off. [rad]
+    dead_centre_step : float
+        Largest crank-angle step inside that window. [rad] The oil booked at
+        a reversal (consumption at TDC, drain at BDC) is settled by the
+        squeeze film and the regime switches of the last degrees before the
+        dead centre; it converges only at about 0.125° there, while the rest
+        of the stroke converges at 0.5° (docs/physics.md, Convergence).
     thesis_mode : bool
         Reproduce the thesis: oil accumulated at inner faces is lost at reversal.
     h0_tol : float
@@ -379,6 +388,8 @@ class NumericsSpec:
     p_sat: float = 0.0
     max_step_angle: float = math.radians(0.5)
     max_step_time: float = 0.01
+    dead_centre_window: float = math.radians(5.0)
+    dead_centre_step: float = math.radians(0.125)
     thesis_mode: bool = False
     h0_tol: float = 1e-12
     force_rtol: float = 1e-9
@@ -387,7 +398,8 @@ class NumericsSpec:
     def __post_init__(self):
         _set(self, "nx", check("numerics.nx", self.nx, integer=True))
         _set(self, "max_iterations", check("numerics.max_iterations", self.max_iterations, integer=True))
-        for name in ("p_sat", "max_step_angle", "max_step_time", "h0_tol", "force_rtol"):
+        for name in ("p_sat", "max_step_angle", "max_step_time", "dead_centre_window", "dead_centre_step", "h0_tol",
+                     "force_rtol"):
             _set(self, name, check(f"numerics.{name}", getattr(self, name)))
         if self.cavitation not in CAVITATION_MODELS:
             raise ModelFileError(f"numerics.cavitation = {self.cavitation!r} is not one of "

@@ -19,7 +19,8 @@ File layout (units in the key suffix; SI after loading)::
     [quill]     position  width_mm  volume_per_injection_cm3  cycles_per_injection
                 timing_deg  duration_deg                                   (optional)
     [gas]       p_scav_kPa  land_pressure_from_inputs                      (optional)
-    [numerics]  nx  cavitation  p_sat_kPa  max_step_angle_deg  max_step_time_s
+    [numerics]  nx  cavitation  p_sat_kPa  max_step_angle_deg  max_step_time_s  dead_centre_window_deg
+                dead_centre_step_deg
                 thesis_mode  h0_tol_m  force_rtol  max_iterations          (optional)
 
 Spring pressure from a tangential force ``p_sp = 2 F_tan/(D l0)`` (thesis §1.4,
@@ -88,7 +89,9 @@ _KEYS = {
     "gas": {"p_scav": [("p_scav_kPa", 1e3, 0)]},
     "numerics": {"nx": [("nx", 1, 0)], "p_sat": [("p_sat_kPa", 1e3, 0)],
                  "max_step_angle": [("max_step_angle_deg", _DEG, 0)],
-                 "max_step_time": [("max_step_time_s", 1.0, 0)], "h0_tol": [("h0_tol_m", 1.0, 0)],
+                 "max_step_time": [("max_step_time_s", 1.0, 0)],
+                 "dead_centre_window": [("dead_centre_window_deg", _DEG, 0)],
+                 "dead_centre_step": [("dead_centre_step_deg", _DEG, 0)], "h0_tol": [("h0_tol_m", 1.0, 0)],
                  "force_rtol": [("force_rtol", 1.0, 0)],
                  "max_iterations": [("max_iterations", 1, 0)]},
 }

@@ -86,6 +86,8 @@ LIMITS: dict[str, Limit] = {
     "numerics.p_sat": Limit(0.0, 10e6, "Pa"),
     "numerics.max_step_angle": Limit(0.0, math.radians(10.0), "rad", lo_open=True),
     "numerics.max_step_time": Limit(0.0, 1.0, "s", lo_open=True),
+    "numerics.dead_centre_window": Limit(0.0, math.radians(90.0), "rad"),
+    "numerics.dead_centre_step": Limit(0.0, math.radians(10.0), "rad", lo_open=True),
     "numerics.h0_tol": Limit(0.0, 1e-6, "m", lo_open=True),
     "numerics.force_rtol": Limit(0.0, 1e-2, lo_open=True),
     "numerics.max_iterations": Limit(1, 10000),

@@ -178,7 +178,8 @@ class PackSimulator:
         self._outs = np.stack([k.out for k in ks])
         self._xh0s = np.array([k.xh0 for k in ks])
         num = self.model.numerics
-        self._numerics = np.array([num.h0_tol, num.force_rtol, num.max_iterations], dtype=float)
+        self._numerics = np.array([num.h0_tol, num.force_rtol, num.max_iterations, num.dead_centre_window,
+                                   num.dead_centre_step], dtype=float)
         oil = self.model.oil
         self._visc = np.array([oil.eta_fixed, self._lube.C1, self._lube.C2, oil.density])
         self._flooded = self.model.liner.supply == "flooded"
@@ -459,8 +460,9 @@ class PackSimulator:
         Halve the sub-steps (2, 4, 8), then accept the stall tolerance with a larger
         iteration cap (physics.md: a physical input never ends a run).
         """
-        h0_tol, _, max_iter = self._numerics
-        relaxed = np.array([h0_tol, _RELAXED_RTOL, 4 * max_iter])
+        relaxed = self._numerics.copy()
+        relaxed[1] = _RELAXED_RTOL
+        relaxed[2] *= 4
         for parts, numerics in [(n, self._numerics) for n in _RETRY_SUBSTEPS] + [(_RETRY_SUBSTEPS[-1], relaxed)]:
             done = self._call(src, row, parts, numerics, self._no_record)
             if done >= 0:

@@ -129,6 +129,31 @@ def split_fraction(theta0, dtheta):
 
 
 @njit
+def dead_centre_parts(theta0, dtheta, window, max_step):
+    """Equal parts a step [θ0, θ0 + Δθ] is cut into so that near a dead centre no part exceeds ``max_step``. [-]
+
+    1 unless the step comes within ``window`` [rad] of a dead centre θ = kπ
+    (or ``window`` is 0); then ``ceil(|Δθ| / max_step)`` (physics.md §6: the
+    oil booked at a reversal converges only with about 0.125° steps there).
+    """
+    if window <= 0.0 or dtheta == 0.0:
+        return 1
+    span = abs(dtheta)
+    if span <= max_step:
+        return 1
+    lo = min(theta0, theta0 + dtheta)
+    hi = max(theta0, theta0 + dtheta)
+    k = math.floor(lo / math.pi)
+    # nearest dead centre to the interval [lo, hi]: k pi <= lo < (k + 1) pi
+    gap = min(lo - k * math.pi, max((k + 1) * math.pi - hi, 0.0))
+    if (k + 1) * math.pi <= hi:
+        gap = 0.0
+    if gap >= window:
+        return 1
+    return int(math.ceil(span / max_step * (1.0 - 1e-12)))
+
+
+@njit
 def _advance_part(buf, n, theta0, omega, dt, row, offsets, widths, xh0s, p_spring, geo, visc, z1, numerics, pars,
                   tx2d, tf2d, ntab, faces, cums, ress, outs, info):
     """One step (or part of one) within which the sliding direction does not change, in place on ``buf``.
@@ -261,10 +286,11 @@ def advance_rows(bufs, src, rows, parts, offsets, widths, xh0s, p_spring, geo, v
     """Advance over every step row of ``rows`` in turn, from state buffer ``src``; returns the buffer of the result.
 
     Row j is solved as ``parts`` equal sub-steps (1 normally; 2, 4, 8 on a retry),
-    each split at a dead centre it contains (:func:`split_fraction`). A failure stops
+    each cut into :func:`dead_centre_parts` equal parts near a dead centre and each
+    part split at a dead centre it contains (:func:`split_fraction`). A failure stops
     the call: it returns -1 with ``info`` = (row, ring, crank angle, residual,
     iterations, buffer holding the state after the last row that succeeded).
-    ``numerics`` = (h0_tol, force rtol, iteration cap). With ``record`` not empty
+    ``numerics`` = (h0_tol, force rtol, iteration cap, dead-centre window [rad], largest step in it [rad]). With ``record`` not empty
     (one row per step row), the outputs after each row (:func:`output_vector`).
     """
     n = widths.shape[0]
@@ -280,18 +306,24 @@ def advance_rows(bufs, src, rows, parts, offsets, widths, xh0s, p_spring, geo, v
         h = dt / parts
         failed = -1
         for p in range(parts):
-            start = theta0 + p * omega * h
-            frac = split_fraction(start, omega * h)
-            if frac < 0.0:
-                failed = _advance_part(buf, n, start, omega, h, row, offsets, widths, xh0s, p_spring, geo, visc, z1,
-                                       numerics, pars, tx2d, tf2d, ntab, faces, cums, ress, outs, info)
-            else:
-                failed = _advance_part(buf, n, start, omega, frac * h, row, offsets, widths, xh0s, p_spring, geo,
-                                       visc, z1, numerics, pars, tx2d, tf2d, ntab, faces, cums, ress, outs, info)
-                if failed < 0:
-                    failed = _advance_part(buf, n, start + frac * omega * h, omega, (1.0 - frac) * h, row, offsets,
-                                           widths, xh0s, p_spring, geo, visc, z1, numerics, pars, tx2d, tf2d, ntab,
-                                           faces, cums, ress, outs, info)
+            start_p = theta0 + p * omega * h
+            m = dead_centre_parts(start_p, omega * h, numerics[3], numerics[4])
+            hm = h / m if m > 1 else h
+            for q in range(m):
+                start = start_p + q * omega * hm if m > 1 else start_p
+                frac = split_fraction(start, omega * hm)
+                if frac < 0.0:
+                    failed = _advance_part(buf, n, start, omega, hm, row, offsets, widths, xh0s, p_spring, geo, visc,
+                                           z1, numerics, pars, tx2d, tf2d, ntab, faces, cums, ress, outs, info)
+                else:
+                    failed = _advance_part(buf, n, start, omega, frac * hm, row, offsets, widths, xh0s, p_spring, geo,
+                                           visc, z1, numerics, pars, tx2d, tf2d, ntab, faces, cums, ress, outs, info)
+                    if failed < 0:
+                        failed = _advance_part(buf, n, start + frac * omega * hm, omega, (1.0 - frac) * hm, row,
+                                               offsets, widths, xh0s, p_spring, geo, visc, z1, numerics, pars, tx2d,
+                                               tf2d, ntab, faces, cums, ress, outs, info)
+                if failed >= 0:
+                    break
             if failed >= 0:
                 break
         if failed >= 0:

@@ -52,8 +52,17 @@ def test_friction_opposes_sliding(three_cycles):
     f = r.ring["F_fric"][moving].sum(axis=1)
     assert np.all(np.sign(f) == -v_sign[moving] * -1) or np.mean(np.sign(f) == np.sign(np.sin(r.crank_angle[moving]))) > 0.99
     assert np.all(r.pack["P_fric"] >= 0)
-    e = np.cumsum(r.pack["P_fric"]) * (r.time[1] - r.time[0])
-    assert r.pack["E_fric"][-1] == pytest.approx(e[-1], rel=1e-12)
+    # E_fric integrates the power of every internal step: a step is one internal step, except within
+    # numerics.dead_centre_window of a dead centre, where it is solved in parts and its outputs are
+    # those of the last part (the speed, and the power, are small there)
+    dt = r.time[1] - r.time[0]
+    de = np.diff(np.concatenate([[0.0], r.pack["E_fric"]]))
+    start = r.crank_angle - math.radians(0.5)
+    to_dc = np.minimum(np.mod(start, math.pi), math.pi - np.mod(r.crank_angle, math.pi))
+    one_part = (to_dc > math.radians(5.0) + 1e-9) & (np.mod(start, math.pi) < np.mod(r.crank_angle, math.pi))
+    assert one_part.mean() > 0.9
+    assert np.allclose(de[one_part], r.pack["P_fric"][one_part] * dt, rtol=1e-9, atol=1e-12 * r.pack["E_fric"][-1])
+    assert r.pack["E_fric"][-1] == pytest.approx(np.sum(r.pack["P_fric"]) * dt, rel=2e-3)
 
 
 def run(sim, thetas, omega, p=2.5e5, q=0.0, dt=None):

@@ -5,6 +5,7 @@ Case: P3 (thesis Table 4.1), one ring, no gas load, 3 revolutions from TDC witho
 supply, as the thesis's Ch.4 runs it.
 """
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -34,9 +35,17 @@ def stroke_losses(result, strokes=6):
 
 @pytest.mark.parametrize("rpm", [40, 100])
 def test_stroke_losses_second_order_in_crank_step(p3, rpm):
+    # the scheme's order, with the same step everywhere (numerics.dead_centre_window = 0: the default
+    # refines steps near a dead centre to 0.125 deg, which leaves an error that no longer falls with
+    # the step above 0.125 deg; it is checked below that it only ever lowers the error)
+    uniform = replace(p3, numerics=replace(p3.numerics, dead_centre_window=0.0))
     # 3 revolutions (and a little, so the 6th stroke's dead centre is booked)
-    runs = [stroke_losses(simulate(p3, 3.02, rpm, step_deg=s, inject=False)) for s in (*STEPS, REFERENCE_STEP)]
+    runs = [stroke_losses(simulate(uniform, 3.02, rpm, step_deg=s, inject=False)) for s in (*STEPS, REFERENCE_STEP)]
     runs = np.array(runs)
+    refined = np.array([stroke_losses(simulate(p3, 3.02, rpm, step_deg=s, inject=False)) for s in STEPS[:2]])
+    whole = np.abs(runs[:2].sum(axis=1) - runs[-1].sum())
+    assert np.all(np.abs(refined.sum(axis=1) - runs[-1].sum()) <= 1.05 * whole + 1e-6 * runs[-1].sum()), (
+        refined.sum(axis=1), runs[:, :].sum(axis=1))
     ref, coarse = runs[-1], runs[:-1]
     total = ref.sum()
     share = ref / total
