@@ -147,6 +147,23 @@ class UnbufferedFile:
             self._fd = -1
 
 
+def _plan(layout: RowLayout) -> tuple[tuple[int, int, int, tuple | None], ...]:
+    """How :meth:`McapSink._step_messages` builds each message of a row of ``layout``.
+
+    ``(channel index, start, stop, fields)`` per channel: a channel of scalars only, at
+    consecutive places of the row, is ``row[start:stop]`` zipped with its field names
+    (``fields`` None: one C-level pass instead of a test and an index per field); any
+    other channel keeps its ``fields`` of :class:`RowLayout`. Either way the message
+    has the same keys in the same order, so the same JSON bytes.
+    """
+    plan = []
+    for index, fields in layout.channels:
+        start = fields[0][0] if fields else 0
+        packed = all(length < 0 and at == start + k for k, (at, length) in enumerate(fields))
+        plan.append((index, start, start + len(fields), None) if packed else (index, 0, 0, fields))
+    return tuple(plan)
+
+
 def _records(*records) -> bytes:
     builder = RecordBuilder()
     for record in records:
@@ -176,6 +193,7 @@ class McapSink:
         self._w = Writer(self._file, chunk_size=setup.chunk_bytes, compression=_COMPRESSION[setup.compression])
         self._sequence = [0] * len(setup.channels)
         self._grids = {g.source: g for g in setup.grids}
+        self._plans = tuple(_plan(layout) for layout in setup.rows)
         self._frames: dict[int, dict] = {}
         self._guard(self._start)
 
@@ -248,23 +266,24 @@ class McapSink:
             self.last_ns = log_ns
 
     def _step_messages(self, rows, log_ns: int) -> None:
-        add, ids, names, layouts = self._w.add_message, self._ids, self._names, self.setup.rows
+        add, ids, names, plans = self._w.add_message, self._ids, self._names, self._plans
         seq, grids = self._sequence, self._grids
         for r, row in rows:
-            for index, fields in layouts[r].channels:
-                message = {name: row[start] if length < 0 else list(row[start:start + length])
-                           for name, (start, length) in zip(names[index], fields)}
+            for index, start, stop, fields in plans[r]:
+                if fields is None:
+                    message = dict(zip(names[index], row[start:stop]))
+                else:
+                    message = {name: row[start] if length < 0 else list(row[start:start + length])
+                               for name, (start, length) in zip(names[index], fields)}
                 seq[index] += 1
-                add(channel_id=ids[index], log_time=log_ns, data=encode(message), publish_time=log_ns,
-                    sequence=seq[index])
+                add(ids[index], log_ns, encode(message), log_ns, seq[index])
                 grid = grids.get(index)
                 if grid is not None:
                     frame = self._frames.get(index) or self._frame(grid, message, log_ns)
                     if frame:
                         seq[grid.target] += 1
-                        add(channel_id=ids[grid.target], log_time=log_ns, publish_time=log_ns,
-                            data=encode(grid_message(log_ns, message[grid.field], frame)),
-                            sequence=seq[grid.target])
+                        add(ids[grid.target], log_ns, encode(grid_message(log_ns, message[grid.field], frame)),
+                            log_ns, seq[grid.target])
 
     def _frame(self, grid: GridSetup, message: dict, log_ns: int) -> dict:
         """The fixed part of ``grid``'s messages, from its positions ({} if they cannot place a grid: logged)."""
