@@ -473,3 +473,45 @@ def test_grid_messages_place_the_liner_film_top_down(tmp_path):
     cells = struct.unpack("<3f", base64.b64decode(first["data"]))
     np.testing.assert_allclose(cells, films[0]["h"][::-1], rtol=1e-7)                  # float32 of the film
     assert [g["timestamp"] for g in grids[:2]] == [{"sec": 0, "nsec": 0}, {"sec": 0, "nsec": 5 * STEP_NS}]
+
+
+
+def test_rows_split_into_messages_as_their_layout_says(tmp_path):
+    """McapSink alone: each message holds row[start] per scalar field and row[start:start+length] per array,
+    keys in the channel's field order (so the JSON text is fixed), for a channel of consecutive scalars
+    and for the others (an array between scalars, scalars in another order than the row's, one integer
+    field); log time = publish time, each channel counts its own sequence from 1; a NaN goes to
+    ``nonfinite`` as anywhere else."""
+    from twin.mcapsink import ChannelSetup, McapSink, RowLayout, SinkSetup
+    from twin.schemas import decode
+
+    names = (("a", "b", "c"), ("s", "arr", "t"), ("late", "early"), ("only",))
+    layout = RowLayout(((0, ((0, -1), (1, -1), (2, -1))), (1, ((3, -1), (4, 3), (7, -1))),
+                        (2, ((9, -1), (8, -1))), (3, ((10, -1),))))
+    channels = tuple(ChannelSetup(f"/c{i}", {"title": f"c{i}", "type": "object"}, {}, fields)
+                     for i, fields in enumerate(names))
+    setup = SinkSetup(path=str(tmp_path / "rows.mcap"), chunk_bytes=1 << 20, compression="zstd",
+                      flush_each_cycle=False, channels=channels, rows=(layout,), metadata=(), attachments=())
+    rows = [tuple(float(100 * n + k) for k in range(10)) + (n,) for n in range(4)]
+    rows[2] = (rows[2][0], math.nan) + rows[2][2:]
+    sink = McapSink(setup)
+    sink.steps([(n, n * 1000, [(0, row)]) for n, row in enumerate(rows)])
+    sink.finish({"status": "completed"})
+
+    with open(setup.path, "rb") as fh:
+        got = [(c.topic, m.log_time, m.publish_time, m.sequence, m.data)
+               for _, c, m in make_reader(fh).iter_messages()]
+    assert sorted((t, lt) for t, lt, _, _, _ in got) == sorted((f"/c{i}", n * 1000) for i in range(4) for n in range(4))
+    for topic, log_time, publish_time, sequence, data in got:
+        n = log_time // 1000
+        row = rows[n]
+        assert publish_time == log_time and sequence == n + 1
+        want = {"/c0": {"a": row[0], "b": row[1], "c": row[2]},
+                "/c1": {"s": row[3], "arr": list(row[4:7]), "t": row[7]},
+                "/c2": {"late": row[9], "early": row[8]},
+                "/c3": {"only": n}}[topic]
+        if topic == "/c0" and n == 2:
+            assert data == b'{"a":200.0,"c":202.0,"nonfinite":["b=nan"]}'
+            continue
+        assert data == json.dumps(want, separators=(",", ":")).encode()      # these keys, this order, these values
+        assert decode(data) == want
