@@ -31,14 +31,21 @@ def run(samples) -> np.ndarray:
 def pack_cycle(nx: int, steps: int, step_deg: float = 0.5, rpm: float = 96.7):
     """A callable running the 4-ring pack over ``steps`` steps of the firing cycle (as ``make bench``).
 
-    It returns (ring-steps, film evaluations) of the run.
+    It returns (ring-steps, film evaluations) of the run. One internal step per step: the
+    refinement near the dead centres (``numerics.dead_centre_window``, where the solver has it) is
+    off, so that the evaluations of every internal step are counted (the ``iterations`` output
+    holds those of a step's last part).
     """
+    import dataclasses
+
     from ringpack.bench import DEFAULT_MODEL, firing_pressure
     from ringpack.model_io import load_model
     from ringpack.model_overrides import apply_overrides
     from ringpack.simulate import simulate
 
     model = apply_overrides(load_model(DEFAULT_MODEL), {"nx": nx})
+    if hasattr(model.numerics, "dead_centre_window"):
+        model = dataclasses.replace(model, numerics=dataclasses.replace(model.numerics, dead_centre_window=0.0))
     cycles = steps * step_deg / 360.0
 
     def run_pack():
