@@ -96,8 +96,8 @@ def test_an_eighth_of_a_degree_is_converged_to_one_percent(eighth_and_sixteenth)
 
 @pytest.mark.soak
 @pytest.mark.xfail(strict=True, reason="known limitation (docs/physics.md, Under the engine): the top ring's "
-                                       "consumption at firing TDC differs by 16-18 % per cycle between 0.125 and "
-                                       "0.0625 deg (likely: a second root of its force balance there)")
+                                       "collapse into contact in the last 2 deg before firing TDC sets the "
+                                       "consumption, which converges at first order in the step there")
 def test_the_consumption_at_an_eighth_of_a_degree_is_converged_to_one_percent(eighth_and_sixteenth):
     ref, got = eighth_and_sixteenth
     total = abs(got["V_consumed"][1:].sum() - ref["V_consumed"][1:].sum()) / ref["V_consumed"][1:].sum()
