@@ -166,6 +166,40 @@ def equilibrium(h_guess, w_applied, w_ref, mode, q_target, a_max, h0_tol, rtol, 
             return h, n_eval, rel, _stalled(rel, par[JUMP_OK], True)
 
 
+_CONTINUITY = math.log(1.5)   # a root farther than this from the last film (in ξ) is checked against a second solve
+
+
+@njit
+def continued_equilibrium(h_start, h_prev, w_applied, w_ref, mode, a_max, h0_tol, rtol, max_iter,
+                          par, tx, tf, face, cum, res):
+    """:func:`equilibrium` with the inlet fixed by ``mode`` (q_target 0), from ``h_start``, keeping
+    the root that continues the last film ``h_prev`` [m].
+
+    In heavy contact the load can balance at two films (after firing TDC in the 4T50ME-X pack:
+    0.25 µm, continuing a film of 0.29 µm, and 0.82 µm, reached from a start of 0.57 µm or
+    more): the film does not jump between them, so when the root found from the (extrapolated)
+    start lies more than a factor 1.5 from ``h_prev`` (in ξ, :func:`film_coordinate`) the balance
+    is solved again from ``h_prev`` and the root nearer to it is kept. ``res`` holds the
+    solution at the returned h0. Returns (h0, iterations, relative residual, status).
+    """
+    h, it, rel, st = equilibrium(h_start, w_applied, w_ref, mode, 0.0, a_max, h0_tol, rtol, max_iter,
+                                 par, tx, tf, face, cum, res)
+    h_lin = par[H_LIN]
+    if st != CONVERGED or h_start == h_prev or (h_prev <= 0.0 and h_lin <= 0.0):
+        return h, it, rel, st
+    x_prev = film_coordinate(h_prev, h_lin)
+    d = abs(film_coordinate(h, h_lin) - x_prev)
+    if d <= _CONTINUITY:
+        return h, it, rel, st
+    h2, it2, rel2, st2 = equilibrium(h_prev, w_applied, w_ref, mode, 0.0, a_max, h0_tol, rtol, max_iter,
+                                     par, tx, tf, face, cum, res)
+    it += it2
+    if st2 == CONVERGED and abs(film_coordinate(h2, h_lin) - x_prev) < d - 1e-9:
+        return h2, it, rel2, st2
+    evaluate(h, mode, 0.0, a_max, par, tx, tf, face, cum, res)   # the first root's solution again
+    return h, it + 1, rel, st
+
+
 @njit
 def empty_film_equilibrium(h_guess, w_applied, w_ref, q_target, a_max, h0_tol, rtol, max_iter,
                            par, tx, tf, face, cum, res):

@@ -43,9 +43,8 @@ from ._jit import njit
 from .cavitation import CAVITATION_CODES, REGIME_EMPTY, dry_trailing_pressure
 from .film import (MODE_EMPTY, MODE_FLOODED, MODE_INLET, R_A, R_B, R_PMAX, R_QA, R_QB, R_REGIME, R_WASP, evaluate,
                    R_WOIL, make_par, work_arrays)
-from .forcebalance import (COLLAPSED, CONVERGED, MAX_ITER, NO_BRACKET, PINNED_INNER, empty_film_equilibrium,
-                           equilibrium,
-                           starved_equilibrium, starved_newton)
+from .forcebalance import (COLLAPSED, CONVERGED, MAX_ITER, NO_BRACKET, PINNED_INNER, continued_equilibrium,
+                           empty_film_equilibrium, starved_equilibrium, starved_newton)
 from .flowfactors import expected_gap
 from .friction import ring_friction
 from .reynolds import (ETA, FLOWF, H_CEIL, H_CONT, H_FLOOR, H_LIN, P_CAV, P_LEAD, P_TRAIL, REV, SIGMA, SV0, SV1,
@@ -168,8 +167,8 @@ def solve_ring_kernel(h_prev, sv0, sv1, sliding_speed, direction, eta, p_above, 
         collapsed = True  # the gas on the bare face alone pushes the ring off the liner
     elif flooded_supply:
         h_start = h_flooded_guess if h_flooded_guess != 0.0 else h_prev
-        h0, it, rel, status = equilibrium(h_start, w_applied, w_ref, MODE_FLOODED, 0.0, a_max,
-                                          h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
+        h0, it, rel, status = continued_equilibrium(h_start, h_prev, w_applied, w_ref, MODE_FLOODED, a_max,
+                                                    h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
     elif dt > 0.0 and v_avail <= 0.0:
         # no oil in front of the ring at all: the innermost inlet's squeeze film, else the empty film
         h0, it, rel, status = empty_film_equilibrium(h_prev, w_applied, w_ref, 0.0, a_max,
@@ -214,8 +213,8 @@ def solve_ring_kernel(h_prev, sv0, sv1, sliding_speed, direction, eta, p_above, 
     h_flooded = 0.0
     if not collapsed and not flooded_supply and not starved and status != COLLAPSED:
         h_start = h_flooded_guess if h_flooded_guess != 0.0 else h_prev
-        h0, it2, rel, status = equilibrium(h_start, w_applied, w_ref, MODE_FLOODED, 0.0, a_max,
-                                           h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
+        h0, it2, rel, status = continued_equilibrium(h_start, h_prev, w_applied, w_ref, MODE_FLOODED, a_max,
+                                                     h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
         it += it2
         h_flooded = h0
         if status == CONVERGED and dt > 0.0 and res[R_QA] * dt > v_avail:
