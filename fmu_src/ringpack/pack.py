@@ -70,8 +70,9 @@ class PackState:
     The rings are evaluated once per step, at its midpoint: ``h0`` is the film
     of the last evaluation and ``h0_old`` the one before (the squeeze history),
     ``h0_older`` the one before that and ``a_older`` the starved inlet then
-    (with ``a_frac``, ``a_prev``: the Newton's quadratic start), ``eval_lag`` the time from the last evaluation to the end of the last step
-    and ``eval_gap`` the time between the last two evaluations (0: none yet).
+    (with ``a_frac``, ``a_prev``: the Newton's quadratic start), ``eval_lag``
+    the time from the last evaluation to the end of the last step and
+    ``eval_gap`` the time between the last two evaluations (0: none yet).
     """
 
     step: int

@@ -143,12 +143,9 @@ def dead_centre_parts(theta0, dtheta, window, max_step):
         return 1
     lo = min(theta0, theta0 + dtheta)
     hi = max(theta0, theta0 + dtheta)
-    k = math.floor(lo / math.pi)
-    # nearest dead centre to the interval [lo, hi]: k pi <= lo < (k + 1) pi
-    gap = min(lo - k * math.pi, max((k + 1) * math.pi - hi, 0.0))
-    if (k + 1) * math.pi <= hi:
-        gap = 0.0
-    if gap >= window:
+    k = math.floor(lo / math.pi)   # the dead centres either side of lo: k pi <= lo < (k + 1) pi
+    contains = (k + 1) * math.pi <= hi
+    if not contains and min(lo - k * math.pi, (k + 1) * math.pi - hi) >= window:
         return 1
     return int(math.ceil(span / max_step * (1.0 - 1e-12)))
 
@@ -290,8 +287,9 @@ def advance_rows(bufs, src, rows, parts, offsets, widths, xh0s, p_spring, geo, v
     part split at a dead centre it contains (:func:`split_fraction`). A failure stops
     the call: it returns -1 with ``info`` = (row, ring, crank angle, residual,
     iterations, buffer holding the state after the last row that succeeded).
-    ``numerics`` = (h0_tol, force rtol, iteration cap, dead-centre window [rad], largest step in it [rad]). With ``record`` not empty
-    (one row per step row), the outputs after each row (:func:`output_vector`).
+    ``numerics`` = (h0_tol, force rtol, iteration cap, dead-centre window [rad], largest step in it
+    [rad]). With ``record`` not empty (one row per step row), the outputs after each row
+    (:func:`output_vector`).
     """
     n = widths.shape[0]
     cur = src
@@ -308,9 +306,9 @@ def advance_rows(bufs, src, rows, parts, offsets, widths, xh0s, p_spring, geo, v
         for p in range(parts):
             start_p = theta0 + p * omega * h
             m = dead_centre_parts(start_p, omega * h, numerics[3], numerics[4])
-            hm = h / m if m > 1 else h
+            hm = h / m
             for q in range(m):
-                start = start_p + q * omega * hm if m > 1 else start_p
+                start = start_p + q * omega * hm
                 frac = split_fraction(start, omega * hm)
                 if frac < 0.0:
                     failed = _advance_part(buf, n, start, omega, hm, row, offsets, widths, xh0s, p_spring, geo, visc,

@@ -87,8 +87,8 @@ def squeeze_coefficients(spacing, spacing_prev):
 @njit
 def ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths, xh0s, p_spring, p_above,
               p_below, t_top, dt_liner, z1, stroke, visc, flooded_supply, liner, y0, dy, v_acc, v_under, v_passed,
-              books, h0, h0_old, h0_older, a_frac, a_prev, a_older, h_flood, deposit, h0_tol, rtol, max_iter, pars, tx2d, tf2d, ntab,
-              faces, cums, ress, outs):
+              books, h0, h0_old, h0_older, a_frac, a_prev, a_older, h_flood, deposit, h0_tol, rtol, max_iter, pars,
+              tx2d, tf2d, ntab, faces, cums, ress, outs):
     """Step every ring of the pack over [t, t + dt]; returns the index of a ring that failed, or -1.
 
     Every ring is solved once, at the step's midpoint (physics.md §6, time
