@@ -8,6 +8,9 @@ factors (thesis [1.6.3]-[1.6.7])::
 
     τ = (φf + φfs) η u / h - φfp (h/2) dp/ds,     F'_oil = Σ_cells Δ τ(h_m, Δp/Δ)
 
+(the factors from :func:`ringpack.flowfactors.shear_factors`, tabulated to a
+relative 1e-11)
+
 evaluated on the wetted cells (cavitated and dry parts carry no shear, a stated
 simplification of physics.md §8). Asperity friction (Greenwood–Tripp, §7)::
 
@@ -20,7 +23,7 @@ from __future__ import annotations
 
 from ._jit import njit
 from .contact import contact_area_fraction
-from .flowfactors import phi_f, phi_fp, phi_fs
+from .flowfactors import shear_factors
 from .facegrid import span_cells
 from .reynolds import (H_CONT, EBS, ETA, F_C, F_E, F_G, F_H, FLOWF, L0, MU_S, NX, SIGMA, TAU0, USPEED,
                        cell_coefficients, film_shape)
@@ -40,8 +43,8 @@ def _shear(d, h, dpds, par):
     sigma = par[SIGMA]
     h = max(h, H_CONT * sigma)
     if par[FLOWF] > 0.5 and sigma > 0.0:
-        H = h / sigma
-        return d * ((phi_f(H) + phi_fs(H)) * eta * u / h - phi_fp(H) * 0.5 * h * dpds)
+        couette, poiseuille = shear_factors(h / sigma)
+        return d * (couette * eta * u / h - poiseuille * 0.5 * h * dpds)
     return d * (eta * u / h - 0.5 * h * dpds)
 
 

@@ -8,7 +8,7 @@ from scipy.integrate import quad
 
 from ringpack._jit import njit
 from ringpack.flowfactors import (dexpected_gap_dH, dphi_s_dH, dphi_x_dH, expected_gap, phi_f,
-                                  phi_fp, phi_fs, phi_s, phi_x)
+                                  phi_fp, phi_fs, phi_s, phi_x, shear_factors)
 
 
 def _central(fun, H, dH=1e-6):
@@ -109,3 +109,19 @@ def test_callable_from_compiled_code():
     ref = (phi_x(H) + dphi_x_dH(H) + phi_s(H) + dphi_s_dH(H) + expected_gap(H)
            + dexpected_gap_dH(H) + phi_f(H) + phi_fs(H) + phi_fp(H))
     assert combo(H) == pytest.approx(ref, rel=1e-14, abs=0)
+
+
+def test_tabulated_shear_factors_match_the_fits():
+    """The friction's table (flowfactors.shear_factors) against the exact fits: relative 1e-11
+    on 200,000 random H and every 1/64 from 0.5 to 70, the jump of phi_fs at H = 7 and the
+    kink of phi_fp at 0.75 kept (a smooth interpolation across them would be off by 1e-2)."""
+    rng = np.random.default_rng(7)
+    H = np.concatenate([rng.uniform(0.5, 70.0, 200_000), np.arange(0.5, 70.0, 1 / 64),
+                        [0.75, 0.75 + 1e-9, 3.0 - 1e-12, 3.0, 3.0625, 6.0, 7.0 - 1e-12, 7.0, 64.0, 0.2, 1e3]])
+    for h in H:
+        couette, poiseuille = shear_factors(h)
+        exact_c, exact_p = phi_f(h) + phi_fs(h), phi_fp(h)
+        assert abs(couette - exact_c) <= 1e-11 * abs(exact_c), (h, couette, exact_c)
+        assert abs(poiseuille - exact_p) <= 1e-11 * abs(exact_p), (h, poiseuille, exact_p)
+    # either side of the cut-off at H = 7 the tabulated Couette factor jumps as the fit does
+    assert shear_factors(7.0 - 1e-12)[0] - shear_factors(7.0)[0] == pytest.approx(phi_fs(7.0 - 1e-12), rel=1e-9)
