@@ -25,7 +25,7 @@ import numpy as np
 from ringpack._jit import njit
 
 __all__ = ["phi_x", "dphi_x_dH", "phi_s", "dphi_s_dH", "expected_gap", "dexpected_gap_dH",
-           "phi_f", "phi_fs", "phi_fp", "shear_factors", "shear_factor_table", "H_MIN_X", "H_SWITCH_S", "H_MIN_FS", "H_MAX_FS",
+           "phi_f", "phi_fs", "phi_fp", "shear_factors", "quintic_table", "H_MIN_X", "H_SWITCH_S", "H_MIN_FS", "H_MAX_FS",
            "H_MIN_FP", "EPS_STAR"]
 
 H_MIN_X = 0.5        # phi_x clamped below this H
@@ -202,13 +202,40 @@ def phi_fp(H):
     return 1.0 - 1.40 * math.exp(-0.66 * max(H, H_MIN_FP))
 
 
-# -- the shear factors tabulated for the friction of the converged film (one call per cell) -------
+# -- the shear factors tabulated: a quintic per interval of H -----------------------------------
+#
+# The friction needs phi_f + phi_fs and phi_fp in every wetted cell once per step: powers,
+# exponentials and (phi_f above H = 6) a series each time. Both are tabulated on intervals of H
+# by the quintic interpolating them at six Chebyshev points inside the interval (never at its
+# ends, so the interval before a jump takes its left-hand value); the kinks and jumps (0.5,
+# 0.75, 7) fall on interval ends. Outside the table, and where phi_f is not smooth enough (at
+# H = 3, (1 - z²)³ ln(z - 1)), the exact functions are used. Error: tests/physics/test_flowfactors.py.
+# (Tabulating phi_x and the expected gap of the film evaluation the same way, 2026-12-22, made
+# the C evaluation no faster, 8.72 against 8.89 us at nx = 200, and numba's slower, 9.79 against
+# 8.66 us: libm's exp and erf are not where an evaluation's time goes.)
 
-_TAB_H0 = 0.5           # the table starts at H_CONT = 0.5 (below it the friction holds h at 0.5 sigma)
-_TAB_H1 = 64.0          # and ends here (phi_fs = 0, phi_fp = 1 - 1e-18 beyond; exact functions used)
-_TAB_STEP = 1.0 / 32.0  # interval width in H: the kinks and jumps (0.5, 0.75, 3, 7) fall on interval ends
-_TAB_DEG = 5            # a quintic per interval, interpolating at 6 Chebyshev points inside it
-_TAB_EXACT = (3.0, 3.0 + 2.0 * _TAB_STEP)  # phi_f's (1 - z²)³ ln(z - 1) at H = 3: exact functions here
+_TAB_DEG = 5
+
+
+def quintic_table(sample, h_start, h_end, step):
+    """Coefficients (n, rows, 6) of the quintics of ``sample(H) -> (rows, H.size)`` on [h_start, h_end). [-]
+
+    Interval i is ``[h_start + i step, h_start + (i + 1) step)``; its row r
+    holds c_0 … c_5 of ``Σ c_j t^j``, ``t = (H - H_i)/step`` in [0, 1).
+    """
+    n = int(round((h_end - h_start) / step))
+    k = _TAB_DEG + 1
+    t = 0.5 - 0.5 * np.cos(np.pi * (2.0 * np.arange(k) + 1.0) / (2.0 * k))
+    inv = np.linalg.inv(np.vander(t, k, increasing=True))
+    starts = h_start + step * np.arange(n)
+    y = sample((starts[:, None] + step * t[None, :]).ravel())
+    y = y.reshape((y.shape[0], n, k))
+    return np.ascontiguousarray(np.einsum("jk,fnk->nfj", inv, y))
+
+
+@njit(inline="always")
+def _quintic(c, r, t):
+    return c[r, 0] + t * (c[r, 1] + t * (c[r, 2] + t * (c[r, 3] + t * (c[r, 4] + t * c[r, 5]))))
 
 
 @njit
@@ -221,44 +248,29 @@ def _shear_samples(H):
     return out
 
 
-def shear_factor_table():
-    """Polynomial coefficients of the shear factors on each interval of H. [-]
-
-    Returns an array (n, 2, 6): for interval i, ``[H_i, H_i + ΔH)`` with
-    ``H_i = 0.5 + i ΔH`` and ΔH = 1/32, the coefficients c_0 … c_5 in
-    ``t = (H - H_i)/ΔH`` of the quintic interpolating ``phi_f + phi_fs`` (row
-    0) and ``phi_fp`` (row 1) at the six Chebyshev points inside the interval
-    (never at its ends, so the interval before a jump takes its left-hand
-    value). Its relative error is below 1e-11 on every interval outside
-    :data:`_TAB_EXACT` (checked by ``tests/physics/test_flowfactors.py``).
-    """
-    n = int(round((_TAB_H1 - _TAB_H0) / _TAB_STEP))
-    k = _TAB_DEG + 1
-    t = 0.5 - 0.5 * np.cos(np.pi * (2.0 * np.arange(k) + 1.0) / (2.0 * k))
-    inv = np.linalg.inv(np.vander(t, k, increasing=True))
-    starts = _TAB_H0 + _TAB_STEP * np.arange(n)
-    y = _shear_samples((starts[:, None] + _TAB_STEP * t[None, :]).ravel()).reshape((2, n, k))
-    return np.ascontiguousarray(np.einsum("jk,fnk->nfj", inv, y))
+_SHEAR_T = (0.5, 64.0, 1.0 / 32.0)   # shear factors: from H_CONT (the friction holds h >= 0.5 σ) to 64
+_SHEAR_EXACT = (3.0, 3.0 + 2.0 / 32.0)  # phi_f's (1 - z²)³ ln(z - 1) at H = 3: exact functions here
+_SHEAR_TABLE = quintic_table(_shear_samples, *_SHEAR_T)
 
 
-_SHEAR_TABLE = shear_factor_table()
+@njit(inline="always")
+def _interval(H, spec, n):
+    x = (H - spec[0]) / spec[2]
+    i = min(int(x), n - 1)
+    return i, x - i
 
 
 @njit
 def shear_factors(H):
-    """(phi_f + phi_fs, phi_fp) at H, from :func:`shear_factor_table` where it holds. [-]
+    """(phi_f + phi_fs, phi_fp) at H, tabulated on [0.5, 64) by 1/32 (relative error < 1e-11). [-]
 
     The friction of a film evaluates both in every wetted cell once per step
-    (:mod:`ringpack.friction`); the exact functions cost about 70 ns a cell
-    (phi_f's series above H = 6, two powers and three exponentials), the
-    table a few. Outside [0.5, 64) and on [3, 3.0625) the exact functions.
+    (:mod:`ringpack.friction`): the exact functions cost about 35 ns a cell
+    (phi_f's series above H = 6, two powers, exponentials), the table about
+    10. Outside [0.5, 64) and on [3, 3.0625) the exact functions.
     """
-    if H < _TAB_H0 or H >= _TAB_H1 or _TAB_EXACT[0] <= H < _TAB_EXACT[1]:
+    if not _SHEAR_T[0] <= H < _SHEAR_T[1] or _SHEAR_EXACT[0] <= H < _SHEAR_EXACT[1]:  # NaN too
         return phi_f(H) + phi_fs(H), phi_fp(H)
-    x = (H - _TAB_H0) / _TAB_STEP
-    i = min(int(x), _SHEAR_TABLE.shape[0] - 1)
-    t = x - i
+    i, t = _interval(H, _SHEAR_T, _SHEAR_TABLE.shape[0])
     c = _SHEAR_TABLE[i]
-    couette = c[0, 0] + t * (c[0, 1] + t * (c[0, 2] + t * (c[0, 3] + t * (c[0, 4] + t * c[0, 5]))))
-    poiseuille = c[1, 0] + t * (c[1, 1] + t * (c[1, 2] + t * (c[1, 3] + t * (c[1, 4] + t * c[1, 5]))))
-    return couette, poiseuille
+    return _quintic(c, 0, t), _quintic(c, 1, t)
