@@ -41,6 +41,49 @@ CYCLES = 3
 QUANTITIES = ("V_consumed", "V_drained", "E_fric", "h_gap_min")
 
 
+def _engine_inputs(o, model, h: float) -> PackInputs:
+    """The pack's inputs over a communication step of ``h`` [s] from engine outputs ``o`` (quill flow included)."""
+    theta0 = np.array([o.crank_angle])
+    v_inj = injection_volumes(theta0, theta0 + o.crank_speed * h, model.quill)[0]
+    return PackInputs(o.crank_angle, o.crank_speed, o.p_cyl, o.p_scav, o.T_liner_top, o.T_liner_bottom, v_inj / h)
+
+
+def trace_top_ring(step_deg: float, until_deg: float, span_deg: float = 2.0, load: float = 0.75) -> list[str]:
+    """Ring 1 step by step in the ``span_deg`` before crank angle ``until_deg`` (continuous) [deg].
+
+    Steps of ``step_deg`` within 6° of every dead centre, 0.5° elsewhere
+    (the refinement off, so that each step is a recorded row): regime, h_min,
+    inlet, oil in front, force-balance iterations and the consumption, every
+    1/16° (physics.md, "Under the engine", known limitation 1).
+    """
+    from ringpack.outputs import PACK_OUTPUTS, RING_OUTPUTS
+
+    model = load_model(MODELS / "4t50mex_pack4.toml")
+    model = dataclasses.replace(model, numerics=dataclasses.replace(model.numerics, dead_centre_window=0.0))
+    eng = EngineSimulator(load_engine_params(MODELS / "engine_4t50mex.toml"))
+    sim = PackSimulator(model)
+    h = math.radians(COMM_DEG) / abs(eng.outputs().crank_speed)
+    names = [n for n, _, _ in RING_OUTPUTS]
+    cons = sim.n_rings * len(names) + [n for n, _, _ in PACK_OUTPUTS].index("V_consumed")
+    lines = []
+    for _ in range(int(until_deg / COMM_DEG)):
+        o = eng.outputs()
+        deg = math.degrees(o.crank_angle)
+        n = int(round(COMM_DEG / step_deg)) if min(deg % 180.0, 180.0 - deg % 180.0) < 6.0 else 2
+        rows = sim._rows(_engine_inputs(o, model, h), h, n)
+        rec = np.empty((n, sim.n_outputs))
+        sim.run_rows(rows, rec)
+        eng.step(load, h)
+        if deg >= until_deg - span_deg:
+            for j in range(0, n, max(1, n // 16)):
+                r = dict(zip(names, rec[j, :len(names)]))
+                lines.append(f"{deg + (j + 1) * COMM_DEG / n:9.4f} deg: regime {r['regime']:.0f}, h_min "
+                             f"{r['h_min'] * 1e6:+.4f} um, x_inlet {r['x_inlet'] * 1e3:.3f} mm, V_acc "
+                             f"{r['V_acc'] * 1e9:.4f} mm3, iterations {r['iterations']:.0f}, consumed "
+                             f"{rec[j, cons] * 1e9:.3f} mm3")
+    return lines
+
+
 def per_cycle(max_step_deg: float, cycles: int = CYCLES, load: float = 0.75,
               dead_centre_step_deg: float | None = None) -> dict[str, np.ndarray]:
     """Per-cycle figures of the engine-driven pack with sub-steps of at most ``max_step_deg``.
@@ -56,17 +99,13 @@ def per_cycle(max_step_deg: float, cycles: int = CYCLES, load: float = 0.75,
             model.numerics, dead_centre_step=math.radians(dead_centre_step_deg)))
     eng = EngineSimulator(load_engine_params(MODELS / "engine_4t50mex.toml"))
     sim = PackSimulator(model)
-    omega0 = abs(eng.outputs().crank_speed)
-    h = math.radians(COMM_DEG) / omega0
+    h = math.radians(COMM_DEG) / abs(eng.outputs().crank_speed)
     steps = int(round(cycles * 360.0 / COMM_DEG))
     rows = []
     for _ in range(steps):
         o = eng.outputs()
-        theta0 = np.array([o.crank_angle])
-        v_inj = injection_volumes(theta0, theta0 + o.crank_speed * h, model.quill)[0]
         n = substep_count(o.crank_speed, h, math.radians(max_step_deg), model.numerics.max_step_time)
-        sim.advance_substeps(PackInputs(o.crank_angle, o.crank_speed, o.p_cyl, o.p_scav, o.T_liner_top,
-                                        o.T_liner_bottom, v_inj / h), h, n)
+        sim.advance_substeps(_engine_inputs(o, model, h), h, n)
         eng.step(load, h)
         out = sim.outputs()
         rows.append((out.crank_angle, out.V_consumed, out.V_drained, out.E_fric, min(r.h_gap for r in out.rings)))
@@ -132,7 +171,15 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", type=float, nargs="+", default=[0.125, 0.25, 0.5, 1.0])
     ap.add_argument("--dead-centre-steps", type=float, nargs="+", default=None, metavar="DEG",
                     help="instead: max_step_angle 0.5 deg and these dead_centre_step values, per cycle")
+    ap.add_argument("--trace", type=float, default=None, metavar="DEG",
+                    help="instead: ring 1 step by step in the 2 deg before this crank angle, at each of "
+                         "--dead-centre-steps (within 6 deg of the dead centres)")
     args = ap.parse_args(argv)
+    if args.trace is not None:
+        for dc in args.dead_centre_steps or [0.125]:
+            print(f"== steps of {dc:g} deg near the dead centres")
+            print("\n".join(trace_top_ring(dc, args.trace)))
+        return 0
     if args.dead_centre_steps:
         print("4T50ME-X, 75 % load, 1 deg communication steps, max_step_angle 0.5 deg: per cycle from cycle 2")
         for dc in args.dead_centre_steps:
