@@ -4,8 +4,8 @@ Not a test: prints medians of repeated runs on this machine. One ring and the
 4-ring 4T50ME-X pack, nx = 200, 0.5° steps, one cycle of a firing cycle per
 run (the synthetic pressure of :func:`firing_pressure`), after a warm-up run
 that also fills the numba cache. Ring-steps count the steps of the run (720
-per cycle at 0.5°); the steps refined near the dead centres
-(``numerics.dead_centre_window``) are inside them.
+per cycle at 0.5°); the steps refined near and just after the dead centres
+(``numerics.dead_centre_window``, ``numerics.reversal_window``) are inside them.
 """
 from __future__ import annotations
 
@@ -59,15 +59,22 @@ def main(argv=None) -> int:
     ap.add_argument("--dead-centre-window-deg", type=float, default=None,
                     help="numerics.dead_centre_window [deg] (default: the model's; 0: no refined steps near the "
                          "dead centres, one internal step per step)")
+    ap.add_argument("--reversal-window-deg", type=float, default=None,
+                    help="numerics.reversal_window [deg] (default: the model's; 0: no refined steps just after the "
+                         "dead centres)")
     args = ap.parse_args(argv)
     pack = apply_overrides(load_model(args.model), {"nx": args.nx})
-    if args.dead_centre_window_deg is not None:
-        pack = dataclasses.replace(pack, numerics=dataclasses.replace(
-            pack.numerics, dead_centre_window=math.radians(args.dead_centre_window_deg)))
+    windows = {name: math.radians(deg) for name, deg in (("dead_centre_window", args.dead_centre_window_deg),
+                                                        ("reversal_window", args.reversal_window_deg))
+               if deg is not None}
+    if windows:
+        pack = dataclasses.replace(pack, numerics=dataclasses.replace(pack.numerics, **windows))
     single = dataclasses.replace(pack, rings=pack.rings[:1])
     print(f"ringpack benchmark: {os.cpu_count()} cores, nx = {args.nx}, step {args.step_deg} deg "
           f"(refined to {math.degrees(pack.numerics.dead_centre_step):g} deg within "
-          f"{math.degrees(pack.numerics.dead_centre_window):g} deg of a dead centre), "
+          f"{math.degrees(pack.numerics.dead_centre_window):g} deg of a dead centre, to "
+          f"{math.degrees(pack.numerics.reversal_step):g} deg within {math.degrees(pack.numerics.reversal_window):g} "
+          f"deg after it), "
           f"{args.rpm} RPM, {args.cycles} cycle(s) per run, median of {args.runs} runs")
     print(f"{'case':<10}{'ring-steps/s':>14}{'s/cycle':>10}{'median s':>10}{'min s':>8}{'max s':>8}{'iter/step':>11}")
     for name, model in (("1 ring", single), (f"{pack.n_rings} rings", pack)):

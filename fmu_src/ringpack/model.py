@@ -373,6 +373,18 @@ class NumericsSpec:
         squeeze film and the regime switches of the last degrees before the
         dead centre; it converges only at about 0.125° there, while the rest
         of the stroke converges at 0.5° (docs/physics.md, Convergence).
+    reversal_window : float
+        Width of the crank-angle window just after each dead centre (in the
+        direction of motion) in which steps are graded from ``reversal_step``;
+        0 turns it off. [rad]
+    reversal_step : float
+        Largest crank-angle step at the dead centre. [rad] Whether the top
+        ring's film lifts off the liner in the first degree after firing TDC
+        decides the oil it loses at the next one (docs/physics.md, "Under the
+        engine").
+    reversal_step_ratio : float
+        Growth of the largest step with the angle past the dead centre:
+        ``max(reversal_step, reversal_step_ratio · offset)``. [-]
     thesis_mode : bool
         Reproduce the thesis: oil accumulated at inner faces is lost at reversal.
     h0_tol : float
@@ -390,6 +402,9 @@ class NumericsSpec:
     max_step_time: float = 0.01
     dead_centre_window: float = math.radians(5.0)
     dead_centre_step: float = math.radians(0.125)
+    reversal_window: float = math.radians(1.0)
+    reversal_step: float = math.radians(1.0 / 1024.0)
+    reversal_step_ratio: float = 1.0 / 16.0
     thesis_mode: bool = False
     h0_tol: float = 1e-12
     force_rtol: float = 1e-9
@@ -398,7 +413,8 @@ class NumericsSpec:
     def __post_init__(self):
         _set(self, "nx", check("numerics.nx", self.nx, integer=True))
         _set(self, "max_iterations", check("numerics.max_iterations", self.max_iterations, integer=True))
-        for name in ("p_sat", "max_step_angle", "max_step_time", "dead_centre_window", "dead_centre_step", "h0_tol",
+        for name in ("p_sat", "max_step_angle", "max_step_time", "dead_centre_window", "dead_centre_step", "reversal_window",
+                     "reversal_step", "reversal_step_ratio", "h0_tol",
                      "force_rtol"):
             _set(self, name, check(f"numerics.{name}", getattr(self, name)))
         if self.cavitation not in CAVITATION_MODELS:

@@ -20,7 +20,7 @@ File layout (units in the key suffix; SI after loading)::
                 timing_deg  duration_deg                                   (optional)
     [gas]       p_scav_kPa  land_pressure_from_inputs                      (optional)
     [numerics]  nx  cavitation  p_sat_kPa  max_step_angle_deg  max_step_time_s  dead_centre_window_deg
-                dead_centre_step_deg
+                dead_centre_step_deg  reversal_window_deg  reversal_step_deg  reversal_step_ratio
                 thesis_mode  h0_tol_m  force_rtol  max_iterations          (optional)
 
 Spring pressure from a tangential force ``p_sp = 2 F_tan/(D l0)`` (thesis §1.4,
@@ -91,7 +91,10 @@ _KEYS = {
                  "max_step_angle": [("max_step_angle_deg", _DEG, 0)],
                  "max_step_time": [("max_step_time_s", 1.0, 0)],
                  "dead_centre_window": [("dead_centre_window_deg", _DEG, 0)],
-                 "dead_centre_step": [("dead_centre_step_deg", _DEG, 0)], "h0_tol": [("h0_tol_m", 1.0, 0)],
+                 "dead_centre_step": [("dead_centre_step_deg", _DEG, 0)],
+                 "reversal_window": [("reversal_window_deg", _DEG, 0)],
+                 "reversal_step": [("reversal_step_deg", _DEG, 0)],
+                 "reversal_step_ratio": [("reversal_step_ratio", 1.0, 0)], "h0_tol": [("h0_tol_m", 1.0, 0)],
                  "force_rtol": [("force_rtol", 1.0, 0)],
                  "max_iterations": [("max_iterations", 1, 0)]},
 }

@@ -180,7 +180,8 @@ class PackSimulator:
         self._xh0s = np.array([k.xh0 for k in ks])
         num = self.model.numerics
         self._numerics = np.array([num.h0_tol, num.force_rtol, num.max_iterations, num.dead_centre_window,
-                                   num.dead_centre_step], dtype=float)
+                                   num.dead_centre_step, num.reversal_window, num.reversal_step,
+                                   num.reversal_step_ratio], dtype=float)
         oil = self.model.oil
         self._visc = np.array([oil.eta_fixed, self._lube.C1, self._lube.C2, oil.density])
         self._flooded = self.model.liner.supply == "flooded"

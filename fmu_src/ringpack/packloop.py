@@ -151,6 +151,36 @@ def dead_centre_parts(theta0, dtheta, window, max_step):
 
 
 @njit
+def reversal_offset(theta0, dtheta, window):
+    """How far [rad] a step [θ0, θ0 + Δθ] starts past a dead centre θ = kπ in its direction of motion; -1 if not in ``window``.
+
+    Δθ > 0 runs ahead, < 0 astern; a start within 1 % of the step short of the
+    dead centre counts as at it (offset 0), as in :func:`split_fraction`. -1
+    also for a stopped engine (Δθ = 0), ``window`` 0, a start ``window`` [rad]
+    or more past the dead centre, or one approaching it.
+    """
+    if window <= 0.0 or dtheta == 0.0:
+        return -1.0
+    k = math.floor(theta0 / math.pi + 0.5)   # the nearest dead centre
+    behind = (theta0 - k * math.pi) * math.copysign(1.0, dtheta)  # > 0: passed, < 0: ahead
+    if behind < -_SPLIT_MIN * abs(dtheta) or behind >= window:
+        return -1.0
+    return max(behind, 0.0)
+
+
+@njit
+def reversal_step(offset, first_step, ratio):
+    """Largest step [rad] at ``offset`` [rad] past a dead centre: ``max(first_step, ratio · offset)``.
+
+    The sliding speed grows from zero in proportion to the angle past the dead
+    centre, so a step in proportion to it resolves the same relative change of
+    the speed everywhere in the window (a graded mesh: about
+    ln(window / first_step) / ratio steps, instead of window / first_step).
+    """
+    return max(first_step, ratio * offset)
+
+
+@njit
 def _advance_part(buf, n, theta0, omega, dt, row, offsets, widths, xh0s, p_spring, geo, visc, z1, numerics, pars,
                   tx2d, tf2d, ntab, faces, cums, ress, outs, info):
     """One step (or part of one) within which the sliding direction does not change, in place on ``buf``.
@@ -278,18 +308,59 @@ def _advance_part(buf, n, theta0, omega, dt, row, offsets, widths, xh0s, p_sprin
 
 
 @njit
+def _advance_after(buf, n, theta0, omega, dt, row, offsets, widths, xh0s, p_spring, geo, visc, z1, numerics, pars,
+                   tx2d, tf2d, ntab, faces, cums, ress, outs, info):
+    """:func:`_advance_part` over [θ0, θ0 + ω dt], cut at the graded breakpoints after a dead centre; the failed
+    ring or -1.
+
+    ``numerics[5:8]`` = (window after a dead centre [rad], first step [rad], growth ratio [-]). The
+    breakpoints are offsets past the dead centre, the same for every step: g₀ = 0,
+    g_{i+1} = g_i + :func:`reversal_step` (g_i), up to the window. A part that starts in the window
+    (:func:`reversal_offset`) is cut at those inside it, except those closer than 1 % of the local
+    step to its ends, so that the internal steps do not depend on where the importer's steps fall.
+    """
+    pos = reversal_offset(theta0, omega * dt, numerics[5])
+    if pos < 0.0:
+        return _advance_part(buf, n, theta0, omega, dt, row, offsets, widths, xh0s, p_spring, geo, visc, z1,
+                             numerics, pars, tx2d, tf2d, ntab, faces, cums, ress, outs, info)
+    end = pos + abs(omega * dt)
+    speed = abs(omega)
+    start = pos
+    g = 0.0
+    while g < end:
+        step = reversal_step(g, numerics[6], numerics[7])
+        g += step
+        if g >= numerics[5]:
+            break
+        if start + 0.01 * step < g < end - 0.01 * step:
+            failed = _advance_part(buf, n, theta0 + math.copysign(start - pos, omega), omega, (g - start) / speed,
+                                   row, offsets, widths, xh0s, p_spring, geo, visc, z1, numerics, pars, tx2d, tf2d,
+                                   ntab, faces, cums, ress, outs, info)
+            if failed >= 0:
+                return failed
+            start = g
+    if start == pos:   # not cut: the part as given
+        return _advance_part(buf, n, theta0, omega, dt, row, offsets, widths, xh0s, p_spring, geo, visc, z1,
+                             numerics, pars, tx2d, tf2d, ntab, faces, cums, ress, outs, info)
+    return _advance_part(buf, n, theta0 + math.copysign(start - pos, omega), omega, (end - start) / speed, row,
+                         offsets, widths, xh0s, p_spring, geo, visc, z1, numerics, pars, tx2d, tf2d, ntab, faces,
+                         cums, ress, outs, info)
+
+
+@njit
 def advance_rows(bufs, src, rows, parts, offsets, widths, xh0s, p_spring, geo, visc, z1, numerics, pars, tx2d, tf2d,
                  ntab, faces, cums, ress, outs, info, record, dy, circ, sample_cells):
     """Advance over every step row of ``rows`` in turn, from state buffer ``src``; returns the buffer of the result.
 
     Row j is solved as ``parts`` equal sub-steps (1 normally; 2, 4, 8 on a retry),
-    each cut into :func:`dead_centre_parts` equal parts near a dead centre and each
-    part split at a dead centre it contains (:func:`split_fraction`). A failure stops
+    each cut into :func:`dead_centre_parts` equal parts near a dead centre, each
+    part split at a dead centre it contains (:func:`split_fraction`), and each
+    piece that starts just after a dead centre cut into graded steps (:func:`reversal_step`). A failure stops
     the call: it returns -1 with ``info`` = (row, ring, crank angle, residual,
     iterations, buffer holding the state after the last row that succeeded).
     ``numerics`` = (h0_tol, force rtol, iteration cap, dead-centre window [rad], largest step in it
-    [rad]). With ``record`` not empty (one row per step row), the outputs after each row
-    (:func:`output_vector`).
+    [rad], window after a dead centre [rad], its first step [rad], growth ratio: :func:`reversal_step`). With
+    ``record`` not empty (one row per step row), the outputs after each row (:func:`output_vector`).
     """
     n = widths.shape[0]
     cur = src
@@ -311,13 +382,13 @@ def advance_rows(bufs, src, rows, parts, offsets, widths, xh0s, p_spring, geo, v
                 start = start_p + q * omega * hm
                 frac = split_fraction(start, omega * hm)
                 if frac < 0.0:
-                    failed = _advance_part(buf, n, start, omega, hm, row, offsets, widths, xh0s, p_spring, geo, visc,
+                    failed = _advance_after(buf, n, start, omega, hm, row, offsets, widths, xh0s, p_spring, geo, visc,
                                            z1, numerics, pars, tx2d, tf2d, ntab, faces, cums, ress, outs, info)
                 else:
                     failed = _advance_part(buf, n, start, omega, frac * hm, row, offsets, widths, xh0s, p_spring, geo,
                                            visc, z1, numerics, pars, tx2d, tf2d, ntab, faces, cums, ress, outs, info)
                     if failed < 0:
-                        failed = _advance_part(buf, n, start + frac * omega * hm, omega, (1.0 - frac) * hm, row,
+                        failed = _advance_after(buf, n, start + frac * omega * hm, omega, (1.0 - frac) * hm, row,
                                                offsets, widths, xh0s, p_spring, geo, visc, z1, numerics, pars, tx2d,
                                                tf2d, ntab, faces, cums, ress, outs, info)
                 if failed >= 0:

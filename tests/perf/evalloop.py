@@ -32,8 +32,8 @@ def pack_cycle(nx: int, steps: int, step_deg: float = 0.5, rpm: float = 96.7):
     """A callable running the 4-ring pack over ``steps`` steps of the firing cycle (as ``make bench``).
 
     It returns (ring-steps, film evaluations) of the run. One internal step per step: the
-    refinement near the dead centres (``numerics.dead_centre_window``, where the solver has it) is
-    off, so that the evaluations of every internal step are counted (the ``iterations`` output
+    refinement near and after the dead centres (``numerics.dead_centre_window``,
+    ``numerics.reversal_window``, where the solver has them) is off, so that the evaluations of every internal step are counted (the ``iterations`` output
     holds those of a step's last part).
     """
     import dataclasses
@@ -44,8 +44,9 @@ def pack_cycle(nx: int, steps: int, step_deg: float = 0.5, rpm: float = 96.7):
     from ringpack.simulate import simulate
 
     model = apply_overrides(load_model(DEFAULT_MODEL), {"nx": nx})
-    if hasattr(model.numerics, "dead_centre_window"):
-        model = dataclasses.replace(model, numerics=dataclasses.replace(model.numerics, dead_centre_window=0.0))
+    off = {k: 0.0 for k in ("dead_centre_window", "reversal_window") if hasattr(model.numerics, k)}
+    if off:
+        model = dataclasses.replace(model, numerics=dataclasses.replace(model.numerics, **off))
     cycles = steps * step_deg / 360.0
 
     def run_pack():

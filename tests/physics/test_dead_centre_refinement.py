@@ -4,10 +4,16 @@
 The oil the top ring pushes into the chamber at TDC (consumption) and the bottom ring leaves at
 BDC (drain) is what has accumulated in front of the ring when it stops: it is settled by the
 squeeze film and the regime switches of the last degrees before the dead centre. With a uniform
-step it converges only from about 0.125° (4-ring pack, firing, revolution 3 per cycle:
+step it converges only from about 0.125° (4-ring pack, nx = 200, firing, revolution 4:
 consumption 0.093, 0.204, 0.258, 0.268, 0.265, 0.268 mm³ at 1° … 0.03125°), so the solver
 refines any step that comes within ``numerics.dead_centre_window`` (5°) of a dead centre to
-``numerics.dead_centre_step`` (0.125°): then 0.266, 0.267, 0.268 mm³ at 1°, 0.5°, 0.25°.
+``numerics.dead_centre_step`` (0.125°): then 0.2694, 0.2695, 0.2704 mm³ at 1°, 0.5°, 0.25°.
+
+Steps that start less than ``numerics.reversal_window`` (1°) after a dead centre are cut into steps
+of ``numerics.reversal_step`` (1/1024°) at the dead centre, growing as 1/16 of the angle past it
+(``numerics.reversal_step_ratio``), at breakpoints fixed past the dead centre: under the engine model the top ring's film lifts off
+the liner there or not, and that decides the oil it loses one revolution later (physics.md,
+"Under the engine"; ``tests/soak/test_step_convergence.py``).
 
 Case: ``models/4t50mex_pack4.toml`` at nx = 100, 96.7 RPM, ``ringpack.bench.firing_pressure``, no
 injection, three revolutions from TDC; revolution 3 is compared.
@@ -21,7 +27,7 @@ import pytest
 from ringpack import load_model, simulate
 from ringpack.bench import firing_pressure
 from ringpack.model_overrides import apply_overrides
-from ringpack.packloop import dead_centre_parts
+from ringpack.packloop import dead_centre_parts, reversal_offset, reversal_step
 
 MODELS = Path(__file__).resolve().parents[2] / "models"
 RPM = 96.7
@@ -47,6 +53,37 @@ def test_no_window_no_refinement():
     assert dead_centre_parts(179.8 * DEG, 0.5 * DEG, 0.0, 0.125 * DEG) == 1
 
 
+FINE = math.radians(1.0 / 1024.0)
+
+
+@pytest.mark.parametrize("theta0, dtheta, offset", [
+    (0.0, 0.5 * DEG, 0.0),                    # starting at TDC
+    (180.3 * DEG, 0.125 * DEG, 0.3 * DEG),    # 0.3° past BDC
+    (360.99 * DEG, 0.125 * DEG, 0.99 * DEG),  # 0.99° past TDC, reaching beyond the window
+    (181.2 * DEG, 0.5 * DEG, -1.0),           # 1.2° past BDC: outside the window
+    (179.8 * DEG, 0.5 * DEG, -1.0),           # containing BDC: split there first, its part after is graded
+    (179.999 * DEG, 0.5 * DEG, 0.0),          # 0.001° short of BDC (0.2 % of the step): at it
+    (179.7 * DEG, 0.25 * DEG, -1.0),          # ending 0.05° before BDC: approaching
+    (0.0, -0.5 * DEG, 0.0),                   # astern from TDC
+    (359.7 * DEG, -0.5 * DEG, 0.3 * DEG),     # astern, 0.3° past TDC (360°)
+    (0.3 * DEG, -0.5 * DEG, -1.0),            # astern, 0.3° before TDC: approaching
+    (0.0, 0.0, -1.0),                         # a stopped engine at TDC
+])
+def test_how_far_a_step_starts_past_a_dead_centre(theta0, dtheta, offset):
+    assert reversal_offset(theta0, dtheta, 1.0 * DEG) == pytest.approx(offset, abs=1e-12)
+
+
+def test_no_reversal_window_no_refinement():
+    assert reversal_offset(0.0, 0.5 * DEG, 0.0) == -1.0
+
+
+def test_the_step_after_a_dead_centre_grows_in_proportion_to_the_angle_past_it():
+    assert reversal_step(0.0, FINE, 1 / 16) == FINE
+    assert reversal_step(8 * FINE, FINE, 1 / 16) == FINE          # below 16 first steps: the first step
+    assert reversal_step(1.0 * DEG, FINE, 1 / 16) == pytest.approx(DEG / 16, rel=1e-15)
+    assert reversal_step(1.0 * DEG, FINE, 0.0) == FINE              # ratio 0: uniform
+
+
 def third_revolution(model, step_deg):
     """(oil consumed, oil drained) in revolution 3 [m³]."""
     r = simulate(model, 3, RPM, pressure=firing_pressure, step_deg=step_deg, inject=False)
@@ -54,14 +91,28 @@ def third_revolution(model, step_deg):
     return tuple(r.pack[k][-1] - r.pack[k][-n - 1] for k in ("V_consumed", "V_drained"))
 
 
-def test_consumption_and_drain_at_half_a_degree_are_within_one_percent_of_an_eighth():
+def test_consumption_and_drain_at_half_a_degree_are_within_the_resolution_of_a_thirty_second():
+    """Measured 2026-12-22: consumed 0.3346 mm³ at the default against 0.3353 uniform at 0.03125° (uniform
+    0.125°, 0.0625°: 0.3318, 0.3414 — a consumption figure resolves to about 1.5 %), drained 1.5000
+    against 1.4978 mm³ (0.15 %); 0.5° with no refinement: 0.1905 mm³."""
     base = apply_overrides(load_model(MODELS / "4t50mex_pack4.toml"), {"nx": 100})
-    uniform = dataclasses.replace(base, numerics=dataclasses.replace(base.numerics, dead_centre_window=0.0))
-    ref = third_revolution(uniform, 0.125)          # uniform 0.125°: the converged figure (±1 %)
-    refined = third_revolution(base, 0.5)           # the default: 0.5°, refined to 0.125° within 5°
+    uniform = dataclasses.replace(base, numerics=dataclasses.replace(base.numerics, dead_centre_window=0.0,
+                                                                     reversal_window=0.0))
+    ref = third_revolution(uniform, 0.03125)        # uniform 0.03125°: the converged figure (±1.5 %)
+    refined = third_revolution(base, 0.5)           # the default: 0.5°, refined near and after the dead centres
     coarse = third_revolution(uniform, 0.5)         # 0.5° everywhere
-    for name, r, got, bad in zip(("consumed", "drained"), ref, refined, coarse):
+    for name, r, got in zip(("consumed", "drained"), ref, refined):
         assert r > 0.0, name
-        assert abs(got - r) <= 0.01 * r, (name, got, r)
-    # without the refinement the consumption at 0.5° is a fifth short (the test can fail)
+        assert abs(got - r) <= 0.015 * r, (name, got, r)
+    # without the refinement the consumption at 0.5° is 43 % short (the test can fail)
     assert coarse[0] < 0.9 * ref[0], (coarse[0], ref[0])
+
+
+def test_the_reversal_grading_alone_moves_the_consumption_by_less_than_three_percent_here():
+    """Without a bistable booking (this synthetic trace) the step after the dead centre matters little:
+    measured 0.3302 mm³ without it against 0.3346 (1.3 %); the drain 1.5003 against 1.5000 mm³."""
+    base = apply_overrides(load_model(MODELS / "4t50mex_pack4.toml"), {"nx": 100})
+    off = dataclasses.replace(base, numerics=dataclasses.replace(base.numerics, reversal_window=0.0))
+    with_it, without = third_revolution(base, 0.5), third_revolution(off, 0.5)
+    assert 0.0 < abs(with_it[0] - without[0]) <= 0.03 * with_it[0], (with_it, without)
+    assert abs(with_it[1] - without[1]) <= 0.001 * with_it[1], (with_it, without)

@@ -27,7 +27,8 @@ MODELS = Path(__file__).resolve().parents[2] / "models"
 @pytest.fixture(scope="module")
 def after_third_tdc():
     model = apply_overrides(load_model(MODELS / "4t50mex_pack4.toml"), {"nx": 200})
-    model = dataclasses.replace(model, numerics=dataclasses.replace(model.numerics, dead_centre_window=0.0))
+    model = dataclasses.replace(model, numerics=dataclasses.replace(model.numerics, dead_centre_window=0.0,
+                                                                    reversal_window=0.0))
     sim = PackSimulator(model)
     omega = 96.7 * 2.0 * math.pi / 60.0
     d = math.radians(0.5)

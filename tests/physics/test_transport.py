@@ -35,10 +35,11 @@ def stroke_losses(result, strokes=6):
 
 @pytest.mark.parametrize("rpm", [40, 100])
 def test_stroke_losses_second_order_in_crank_step(p3, rpm):
-    # the scheme's order, with the same step everywhere (numerics.dead_centre_window = 0: the default
-    # refines steps near a dead centre to 0.125 deg, which leaves an error that no longer falls with
-    # the step above 0.125 deg; it is checked below that it only ever lowers the error)
-    uniform = replace(p3, numerics=replace(p3.numerics, dead_centre_window=0.0))
+    # the scheme's order, with the same step everywhere (numerics.dead_centre_window = 0 and
+    # reversal_window = 0: the default refines steps near a dead centre to 0.125 deg, and just after
+    # it to 1/1024 deg, which leaves an error that no longer falls with the step above 0.125 deg; it
+    # is checked below that it only ever lowers the error)
+    uniform = replace(p3, numerics=replace(p3.numerics, dead_centre_window=0.0, reversal_window=0.0))
     # 3 revolutions (and a little, so the 6th stroke's dead centre is booked)
     runs = [stroke_losses(simulate(uniform, 3.02, rpm, step_deg=s, inject=False)) for s in (*STEPS, REFERENCE_STEP)]
     runs = np.array(runs)

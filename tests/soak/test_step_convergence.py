@@ -8,13 +8,15 @@ sub-stepped as RingPack.fmu does it (:meth:`PackSimulator.advance_substeps`).
 Compared per engine cycle after the first (which starts from the initial
 film): oil consumed, oil drained, friction energy, smallest film (the expected
 gap h_gap of the thinnest ring). Measured 2026-12-22 (docs/physics.md, "Under
-the engine"), with the steps near the dead centres refined to 0.125°: 0.125° is
-within 0.25 % of 0.0625° for the film per cycle and 0.96 % for the friction
-energy of cycles 2-6 together (asserted); the friction per cycle is 1.0-2.1 % off
-in cycles 4-6 and the drain summed 3.0 % off, the consumption summed 29 % (cycle
-2; the booking at firing TDC is bistable in the dead-centre step): strict
-expected failures. The tests take about 10 s; the script prints the whole table,
-or the figures per cycle against the dead-centre step:
+the engine"), with the steps near the dead centres refined to 0.125° and those
+in the first degree after them graded from 1/1024°: the consumption per cycle
+at every ``max_step_angle`` from 0.125° to 1° within 0.18 % of 0.0625°, also with
+the communication steps off the dead centres (asserted: it was bistable before the
+grading, 0.14 or 4.13 mm³ per revolution); 0.125° within 0.35 % for the film per
+cycle and 0.45 % for the friction energy of cycles 2-6 together (asserted); the
+friction per cycle up to 1.87 % off and the drain summed 2.9 % off: a strict expected
+failure. Not marked soak: the tests take about 15 s, and run in ``make test``. The
+script prints the whole table, or the figures per cycle against the numerics:
 
     .venv/bin/python tests/soak/test_step_convergence.py --cycles 6 --steps 0.0625 0.125 0.25 0.5 1
     .venv/bin/python tests/soak/test_step_convergence.py --cycles 5 --dead-centre-steps 0.125 0.0078125 0.0009765625
@@ -52,14 +54,15 @@ def trace_top_ring(step_deg: float, until_deg: float, span_deg: float = 2.0, loa
     """Ring 1 step by step in the ``span_deg`` before crank angle ``until_deg`` (continuous) [deg].
 
     Steps of ``step_deg`` within 6° of every dead centre, 0.5° elsewhere
-    (the refinement off, so that each step is a recorded row): regime, h_min,
+    (the refinements off, so that each step is a recorded row): regime, h_min,
     inlet, oil in front, force-balance iterations and the consumption, every
     1/16° (physics.md, "Under the engine", known limitation 1).
     """
     from ringpack.outputs import PACK_OUTPUTS, RING_OUTPUTS
 
     model = load_model(MODELS / "4t50mex_pack4.toml")
-    model = dataclasses.replace(model, numerics=dataclasses.replace(model.numerics, dead_centre_window=0.0))
+    model = dataclasses.replace(model, numerics=dataclasses.replace(model.numerics, dead_centre_window=0.0,
+                                                                    reversal_window=0.0))
     eng = EngineSimulator(load_engine_params(MODELS / "engine_4t50mex.toml"))
     sim = PackSimulator(model)
     h = math.radians(COMM_DEG) / abs(eng.outputs().crank_speed)
@@ -85,19 +88,27 @@ def trace_top_ring(step_deg: float, until_deg: float, span_deg: float = 2.0, loa
 
 
 def per_cycle(max_step_deg: float, cycles: int = CYCLES, load: float = 0.75,
-              dead_centre_step_deg: float | None = None) -> dict[str, np.ndarray]:
+              dead_centre_step_deg: float | None = None, start_deg: float = 0.0,
+              **numerics_deg) -> dict[str, np.ndarray]:
     """Per-cycle figures of the engine-driven pack with sub-steps of at most ``max_step_deg``.
 
     Returns arrays (one value per revolution) of the oil consumed and drained
     [m³], the friction energy [J] and the smallest h_gap of any ring [m].
     ``dead_centre_step_deg``: the refined step near the dead centres (default
-    the model's, 0.125°).
+    the model's, 0.125°); ``numerics_deg``: other fields of ``[numerics]`` by
+    name, angles in degrees (``reversal_window=0.5``, ``reversal_step_ratio=0.125``); ``start_deg``: the
+    engine's initial crank angle (0: the communication steps end on the dead
+    centres).
     """
     model = load_model(MODELS / "4t50mex_pack4.toml")
     if dead_centre_step_deg is not None:
+        numerics_deg["dead_centre_step"] = dead_centre_step_deg
+    if numerics_deg:
         model = dataclasses.replace(model, numerics=dataclasses.replace(
-            model.numerics, dead_centre_step=math.radians(dead_centre_step_deg)))
-    eng = EngineSimulator(load_engine_params(MODELS / "engine_4t50mex.toml"))
+            model.numerics, **{k: v if k.endswith("ratio") else math.radians(v) for k, v in numerics_deg.items()}))
+    params = dataclasses.replace(load_engine_params(MODELS / "engine_4t50mex.toml"),
+                                 initial_crank_angle=math.radians(start_deg))
+    eng = EngineSimulator(params)
     sim = PackSimulator(model)
     h = math.radians(COMM_DEG) / abs(eng.outputs().crank_speed)
     steps = int(round(cycles * 360.0 / COMM_DEG))
@@ -124,43 +135,56 @@ def per_cycle(max_step_deg: float, cycles: int = CYCLES, load: float = 0.75,
 
 
 @pytest.fixture(scope="module")
-def eighth_and_sixteenth():
-    return per_cycle(0.0625, cycles=6), per_cycle(0.125, cycles=6)
+def runs():
+    """Cycles 1-6 at 0.0625° (the reference), 0.125° and the default 0.5°."""
+    return {deg: per_cycle(deg, cycles=6) for deg in (0.0625, 0.125, 0.5)}
 
 
-def _summed(runs, name):
-    ref, got = runs
-    return abs(got[name][1:].sum() - ref[name][1:].sum()) / abs(ref[name][1:].sum())
+def _per_cycle_error(runs, deg, name):
+    ref, got = runs[0.0625][name][1:], runs[deg][name][1:]
+    return np.abs(got - ref) / np.abs(ref)
 
 
-@pytest.mark.soak
-def test_film_and_friction_together_at_an_eighth_of_a_degree(eighth_and_sixteenth):
-    """Smallest film per cycle within 1 % (measured 2026-12-22: 0.25 %), friction energy of cycles
-    2-6 together within 1.5 % (measured 0.96 %) of 0.0625°."""
-    ref, got = eighth_and_sixteenth
-    rel = np.abs(got["h_gap_min"][1:] - ref["h_gap_min"][1:]) / ref["h_gap_min"][1:]
+def _summed(runs, deg, name):
+    ref, got = runs[0.0625][name][1:].sum(), runs[deg][name][1:].sum()
+    return abs(got - ref) / abs(ref)
+
+
+def test_film_and_friction_together_at_an_eighth_of_a_degree(runs):
+    """Smallest film per cycle within 1 % (measured 2026-12-22: 0.35 %), friction energy of cycles
+    2-6 together within 1.5 % (measured 0.45 %) of 0.0625°."""
+    assert np.all(_per_cycle_error(runs, 0.125, "h_gap_min") <= 0.01), _per_cycle_error(runs, 0.125, "h_gap_min")
+    assert _summed(runs, 0.125, "E_fric") <= 0.015
+    assert np.all(runs[0.0625]["V_consumed"][1:] > 0.0) and np.all(runs[0.0625]["E_fric"] > 0.0)
+
+
+def test_the_consumption_per_cycle_is_converged_to_one_percent_at_the_default_step(runs):
+    """Consumption per cycle at 0.125° and at the default 0.5° within 1 % of 0.0625° (measured 0.18 % at
+    both); before the steps after the dead centres were graded it was bistable (0.14 or 4.13 mm³ per
+    revolution, 0.14 at the default)."""
+    for deg in (0.125, 0.5):
+        err = _per_cycle_error(runs, deg, "V_consumed")
+        assert np.all(err <= 0.01), (deg, err)
+    assert np.all(runs[0.0625]["V_consumed"][2:] > 3e-9)     # the fine-step branch: ≈ 4.1 mm³ per revolution
+
+
+def test_the_consumption_does_not_depend_on_where_the_communication_steps_fall(runs):
+    """With the engine started 0.3° after TDC no communication step ends on a dead centre: revolutions 3-6
+    within 1 % of the aligned run (measured 0.34 %); a refinement that missed the part after a dead centre
+    that a step straddles gave 0.14 mm³ there instead of 4.14."""
+    shifted = per_cycle(0.5, cycles=6, start_deg=0.3)
+    ref = runs[0.5]["V_consumed"][2:]
+    rel = np.abs(shifted["V_consumed"][2:] - ref) / ref
     assert np.all(rel <= 0.01), rel
-    assert _summed(eighth_and_sixteenth, "E_fric") <= 0.015
-    assert np.all(ref["V_consumed"][1:] > 0.0) and np.all(ref["E_fric"] > 0.0)
 
 
-@pytest.mark.soak
 @pytest.mark.xfail(strict=True, reason="known limitation (docs/physics.md, Under the engine): friction per cycle "
-                                       "1.0-2.1 % off in cycles 4-6 (rings 2 and 3 in the first 20 deg after "
-                                       "firing TDC), the drain of cycles 2-6 3.0 % off")
-def test_friction_per_cycle_and_drain_at_an_eighth_of_a_degree_are_converged_to_one_percent(eighth_and_sixteenth):
-    ref, got = eighth_and_sixteenth
-    rel = np.abs(got["E_fric"][1:] - ref["E_fric"][1:]) / ref["E_fric"][1:]
-    assert np.all(rel <= 0.01), rel
-    assert _summed(eighth_and_sixteenth, "V_drained") <= 0.01
-
-
-@pytest.mark.soak
-@pytest.mark.xfail(strict=True, reason="known limitation (docs/physics.md, Under the engine): the top ring's "
-                                       "booking at firing TDC is bistable in the dead-centre step (0.14 or "
-                                       "4.13 mm3 per revolution); cycle 2 is 30 % off at 0.125 deg")
-def test_the_consumption_at_an_eighth_of_a_degree_is_converged_to_one_percent(eighth_and_sixteenth):
-    assert _summed(eighth_and_sixteenth, "V_consumed") <= 0.01
+                                       "up to 1.87 % off at 0.125 deg (rings 2 and 3 in the first 20 deg after "
+                                       "firing TDC), the drain of cycles 2-6 2.9 % off (69 % at 0.5 deg)")
+def test_friction_per_cycle_and_drain_at_an_eighth_of_a_degree_are_converged_to_one_percent(runs):
+    err = _per_cycle_error(runs, 0.125, "E_fric")
+    assert np.all(err <= 0.01), err
+    assert _summed(runs, 0.125, "V_drained") <= 0.01
 
 
 def main(argv=None) -> int:
@@ -171,6 +195,9 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", type=float, nargs="+", default=[0.125, 0.25, 0.5, 1.0])
     ap.add_argument("--dead-centre-steps", type=float, nargs="+", default=None, metavar="DEG",
                     help="instead: max_step_angle 0.5 deg and these dead_centre_step values, per cycle")
+    ap.add_argument("--variants", nargs="+", default=None, metavar="KEY=VALUE[,KEY=VALUE]",
+                    help="instead: max_step_angle 0.5 deg with these [numerics] fields (angles in deg) or "
+                         "start_deg, per cycle; e.g. reversal_step_ratio=0 reversal_window=0 start_deg=0.3")
     ap.add_argument("--trace", type=float, default=None, metavar="DEG",
                     help="instead: ring 1 step by step in the 2 deg before this crank angle, at each of "
                          "--dead-centre-steps (within 6 deg of the dead centres)")
@@ -180,11 +207,14 @@ def main(argv=None) -> int:
             print(f"== steps of {dc:g} deg near the dead centres")
             print("\n".join(trace_top_ring(dc, args.trace)))
         return 0
-    if args.dead_centre_steps:
+    if args.dead_centre_steps or args.variants:
         print("4T50ME-X, 75 % load, 1 deg communication steps, max_step_angle 0.5 deg: per cycle from cycle 2")
-        for dc in args.dead_centre_steps:
-            r = per_cycle(0.5, args.cycles, dead_centre_step_deg=dc)
-            print(f"dead_centre_step {dc:g} deg: consumed " + " ".join(f"{v * 1e9:.3f}" for v in r["V_consumed"][1:])
+        variants = [(f"dead_centre_step {dc:g} deg", {"dead_centre_step_deg": dc}) for dc in args.dead_centre_steps or []]
+        for v in args.variants or []:
+            variants.append((v or "default", {k: float(x) for k, x in (kv.split("=", 1) for kv in v.split(",") if kv)}))
+        for label, kw in variants:
+            r = per_cycle(0.5, args.cycles, **kw)
+            print(f"{label}: consumed " + " ".join(f"{v * 1e9:.3f}" for v in r["V_consumed"][1:])
                   + " mm3; drained " + " ".join(f"{v * 1e9:.3f}" for v in r["V_drained"][1:])
                   + " mm3; friction " + " ".join(f"{v:.1f}" for v in r["E_fric"][1:]) + " J")
         return 0
