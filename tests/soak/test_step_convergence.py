@@ -56,7 +56,7 @@ def trace_top_ring(step_deg: float, until_deg: float, span_deg: float = 2.0, loa
     Steps of ``step_deg`` within 6° of every dead centre, 0.5° elsewhere
     (the refinements off, so that each step is a recorded row): regime, h_min,
     inlet, oil in front, force-balance iterations and the consumption, every
-    1/16° (physics.md, "Under the engine", known limitation 1).
+    1/16° (physics.md, "Under the engine": the consumption that was bistable).
     """
     from ringpack.outputs import PACK_OUTPUTS, RING_OUTPUTS
 
