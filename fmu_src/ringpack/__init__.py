@@ -26,7 +26,7 @@ _PUBLIC = {
     "PACK_OUTPUTS": "outputs", "RING_OUTPUTS": "outputs", "PackInputs": "outputs", "PackOutputs": "outputs",
     "RingOutputs": "outputs", "PackSimulator": "pack", "PackState": "pack",
     "BarrelProfile": "profile", "TabulatedProfile": "profile",
-    "SimulationResult": "simulate", "simulate": "simulate",
+    "SimulationResult": "simulation", "simulate": "simulation",
 }
 
 

@@ -21,7 +21,7 @@ import numpy as np
 
 from .model_io import load_model
 from .model_overrides import apply_overrides
-from .simulate import simulate
+from .simulation import simulate
 
 DEFAULT_MODEL = Path(__file__).resolve().parents[2] / "models" / "4t50mex_pack4.toml"
 

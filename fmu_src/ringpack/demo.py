@@ -14,7 +14,7 @@ import numpy as np
 
 from .bench import DEFAULT_MODEL, firing_pressure
 from .model_io import load_model
-from .simulate import simulate
+from .simulation import simulate
 
 
 def summary_lines(model, result, cycles: float) -> list[str]:

@@ -13,7 +13,7 @@ import numpy as np
 from .film import solve_film
 from .model_io import load_model
 from .profile import BarrelProfile, TabulatedProfile
-from .simulate import simulate
+from .simulation import simulate
 
 MODELS = Path(__file__).resolve().parents[2] / "models"
 

@@ -41,7 +41,7 @@ def pack_cycle(nx: int, steps: int, step_deg: float = 0.5, rpm: float = 96.7):
     from ringpack.bench import DEFAULT_MODEL, firing_pressure
     from ringpack.model_io import load_model
     from ringpack.model_overrides import apply_overrides
-    from ringpack.simulate import simulate
+    from ringpack import simulate
 
     model = apply_overrides(load_model(DEFAULT_MODEL), {"nx": nx})
     off = {k: 0.0 for k in ("dead_centre_window", "reversal_window") if hasattr(model.numerics, k)}

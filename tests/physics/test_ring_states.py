@@ -188,7 +188,7 @@ def test_a_force_balance_without_a_root_holds_the_ring_at_the_jump(monkeypatch, 
 
     from ringpack.model_overrides import apply_overrides
 
-    simulate_module = importlib.import_module("ringpack.simulate")   # the module (the package exports the function)
+    simulate_module = importlib.import_module("ringpack.simulation")   # the module (the package exports the function)
 
     made = []
 

@@ -35,7 +35,7 @@ from enginemodel.engine import EngineSimulator
 from enginemodel.parameters import load_engine_params
 from fmi_support.substep import substep_count
 from ringpack import PackInputs, PackSimulator, load_model
-from ringpack.simulate import injection_volumes
+from ringpack.simulation import injection_volumes
 
 MODELS = Path(__file__).resolve().parents[2] / "models"
 COMM_DEG = 1.0

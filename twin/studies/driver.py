@@ -5,7 +5,7 @@ and Ch.5 runs at BDC (studies.md §0), which matters for a run's first
 stroke: from TDC the rings first sweep the whole initial film down to BDC.
 :func:`run_cycles` steps the solver's own simulator the way ``simulate`` does
 (angle and time from the integer step count, the model's injections shared by
-overlap with ``ringpack.simulate.injection_volumes``) from ``start_deg``, with
+overlap with ``ringpack.simulation.injection_volumes``) from ``start_deg``, with
 the pressure below the last ring as a function of the crank angle. It returns
 a ``ringpack.SimulationResult``; from TDC it equals ``simulate`` bit for bit
 (tests/validation/test_studies_infrastructure.py).
@@ -52,7 +52,7 @@ def run_cycles(model, cycles: float, rpm: float, start_deg: float = 0.0, pressur
     """
     import ringpack
     from ringpack.errors import InputError
-    from ringpack.simulate import SimulationResult, injection_volumes
+    from ringpack.simulation import SimulationResult, injection_volumes
 
     if not (rpm > 0.0 and math.isfinite(rpm)):
         raise InputError(f"rpm = {rpm!r} must be > 0")
