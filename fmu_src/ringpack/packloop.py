@@ -174,8 +174,10 @@ def reversal_step(offset, first_step, ratio):
 
     The sliding speed grows from zero in proportion to the angle past the dead
     centre, so a step in proportion to it resolves the same relative change of
-    the speed everywhere in the window (a graded mesh: about
-    ln(window / first_step) / ratio steps, instead of window / first_step).
+    the speed everywhere in the window (a graded mesh: 1/ratio steps of
+    ``first_step``, then ln(ratio · window / first_step) / ln(1 + ratio)
+    growing ones — 85 in a 1° window at 1/1024° and 1/16, instead of 1024).
+    ``ratio`` 0: ``first_step`` everywhere.
     """
     return max(first_step, ratio * offset)
 
