@@ -322,31 +322,27 @@ def _advance_after(buf, n, theta0, omega, dt, row, offsets, widths, xh0s, p_spri
     step to its ends, so that the internal steps do not depend on where the importer's steps fall.
     """
     pos = reversal_offset(theta0, omega * dt, numerics[5])
-    if pos < 0.0:
-        return _advance_part(buf, n, theta0, omega, dt, row, offsets, widths, xh0s, p_spring, geo, visc, z1,
-                             numerics, pars, tx2d, tf2d, ntab, faces, cums, ress, outs, info)
-    end = pos + abs(omega * dt)
-    speed = abs(omega)
     start = pos
-    g = 0.0
-    while g < end:
-        step = reversal_step(g, numerics[6], numerics[7])
-        g += step
-        if g >= numerics[5]:
-            break
-        if start + 0.01 * step < g < end - 0.01 * step:
-            failed = _advance_part(buf, n, theta0 + math.copysign(start - pos, omega), omega, (g - start) / speed,
-                                   row, offsets, widths, xh0s, p_spring, geo, visc, z1, numerics, pars, tx2d, tf2d,
-                                   ntab, faces, cums, ress, outs, info)
-            if failed >= 0:
-                return failed
-            start = g
-    if start == pos:   # not cut: the part as given
-        return _advance_part(buf, n, theta0, omega, dt, row, offsets, widths, xh0s, p_spring, geo, visc, z1,
-                             numerics, pars, tx2d, tf2d, ntab, faces, cums, ress, outs, info)
-    return _advance_part(buf, n, theta0 + math.copysign(start - pos, omega), omega, (end - start) / speed, row,
-                         offsets, widths, xh0s, p_spring, geo, visc, z1, numerics, pars, tx2d, tf2d, ntab, faces,
-                         cums, ress, outs, info)
+    if pos >= 0.0:
+        end = pos + abs(omega * dt)
+        speed = abs(omega)
+        g = 0.0
+        while g < end:
+            step = reversal_step(g, numerics[6], numerics[7])
+            g += step
+            if g >= numerics[5]:
+                break
+            if start + 0.01 * step < g < end - 0.01 * step:
+                failed = _advance_part(buf, n, theta0 + math.copysign(start - pos, omega), omega,
+                                       (g - start) / speed, row, offsets, widths, xh0s, p_spring, geo, visc, z1,
+                                       numerics, pars, tx2d, tf2d, ntab, faces, cums, ress, outs, info)
+                if failed >= 0:
+                    return failed
+                start = g
+        if start != pos:   # the rest after the last cut (uncut: the part as given, its dt exactly)
+            theta0, dt = theta0 + math.copysign(start - pos, omega), (end - start) / speed
+    return _advance_part(buf, n, theta0, omega, dt, row, offsets, widths, xh0s, p_spring, geo, visc, z1, numerics,
+                         pars, tx2d, tf2d, ntab, faces, cums, ress, outs, info)
 
 
 @njit

@@ -87,22 +87,19 @@ def trace_top_ring(step_deg: float, until_deg: float, span_deg: float = 2.0, loa
     return lines
 
 
-def per_cycle(max_step_deg: float, cycles: int = CYCLES, load: float = 0.75,
-              dead_centre_step_deg: float | None = None, start_deg: float = 0.0,
+def per_cycle(max_step_deg: float, cycles: int = CYCLES, load: float = 0.75, start_deg: float = 0.0,
               **numerics_deg) -> dict[str, np.ndarray]:
     """Per-cycle figures of the engine-driven pack with sub-steps of at most ``max_step_deg``.
 
     Returns arrays (one value per revolution) of the oil consumed and drained
     [m³], the friction energy [J] and the smallest h_gap of any ring [m].
-    ``dead_centre_step_deg``: the refined step near the dead centres (default
-    the model's, 0.125°); ``numerics_deg``: other fields of ``[numerics]`` by
-    name, angles in degrees (``reversal_window=0.5``, ``reversal_step_ratio=0.125``); ``start_deg``: the
+    ``numerics_deg``: fields of ``[numerics]`` by name, angles in degrees
+    (``dead_centre_step=0.0078125``, ``reversal_window=0.5``,
+    ``reversal_step_ratio=0.125``; default the model's); ``start_deg``: the
     engine's initial crank angle (0: the communication steps end on the dead
     centres).
     """
     model = load_model(MODELS / "4t50mex_pack4.toml")
-    if dead_centre_step_deg is not None:
-        numerics_deg["dead_centre_step"] = dead_centre_step_deg
     if numerics_deg:
         model = dataclasses.replace(model, numerics=dataclasses.replace(
             model.numerics, **{k: v if k.endswith("ratio") else math.radians(v) for k, v in numerics_deg.items()}))
@@ -209,7 +206,7 @@ def main(argv=None) -> int:
         return 0
     if args.dead_centre_steps or args.variants:
         print("4T50ME-X, 75 % load, 1 deg communication steps, max_step_angle 0.5 deg: per cycle from cycle 2")
-        variants = [(f"dead_centre_step {dc:g} deg", {"dead_centre_step_deg": dc}) for dc in args.dead_centre_steps or []]
+        variants = [(f"dead_centre_step {dc:g} deg", {"dead_centre_step": dc}) for dc in args.dead_centre_steps or []]
         for v in args.variants or []:
             variants.append((v or "default", {k: float(x) for k, x in (kv.split("=", 1) for kv in v.split(",") if kv)}))
         for label, kw in variants:
