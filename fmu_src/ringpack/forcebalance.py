@@ -36,6 +36,7 @@ from .reynolds import H_CEIL, H_FLOOR, H_LIN, JUMP_OK
 
 CONVERGED, MAX_ITER, NO_BRACKET, PINNED_INNER, COLLAPSED = 0, 1, 2, 3, 4
 _STALL_TOL = 1e-6  # relative residual accepted when the iteration cannot improve further
+_INLET_BISECT = 100  # trial inlets after which the starved search bisects its bracket (a flux that jumps)
 _LN4 = math.log(4.0)
 
 
@@ -247,8 +248,14 @@ def starved_equilibrium(h_flooded, q_flooded, a_guess, h_guess, w_applied, w_ref
     the minimum film) takes more than the oil available,
     :func:`empty_film_equilibrium` decides: the squeeze film of the innermost
     inlet carries the ring while the pack books only the oil that arrived, or,
-    where no such film balances, the empty film (MODE_EMPTY). A search that
-    has not met ``q_target`` after 200 trial inlets returns MAX_ITER.
+    where no such film balances, the empty film (MODE_EMPTY). Where ``q(a)``
+    jumps across ``q_target`` (no root: just after a dead centre, where the
+    squeeze film of a ring in contact turns the inlet flux from a few 1e-11 to
+    -1e-8 m²/s within the bracket) the secant and Illinois steps crawl towards
+    the jump; after ``_INLET_BISECT`` trial inlets the search bisects the
+    bracket, and the ring is held at the jump once the bracket is 1e-13 of
+    ``a_max`` (the pack books the oil that arrived, as for any starved ring). A
+    search that has not met ``q_target`` after 200 trial inlets returns MAX_ITER.
 
     Returns (h0, iterations, relative residual, status, a).
     """
@@ -262,7 +269,7 @@ def starved_equilibrium(h_flooded, q_flooded, a_guess, h_guess, w_applied, w_ref
     rel = 0.0
     st = CONVERGED
     side = 0
-    for _ in range(200):
+    for trial in range(200):
         h, it, rel, st = equilibrium(h, w_applied, w_ref, MODE_INLET, 0.0, a,
                                      h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
         n_total += it
@@ -284,7 +291,9 @@ def starved_equilibrium(h_flooded, q_flooded, a_guess, h_guess, w_applied, w_ref
             return h, n_total, rel, st, a
         a_new = a - f * (a - a_last) / (f - f_last) if f != f_last else math.nan
         a_last, f_last = a, f
-        if not (lo < a_new < hi):
+        if trial >= _INLET_BISECT and f_hi == f_hi:
+            a_new = 0.5 * (lo + hi)
+        elif not (lo < a_new < hi):
             if f_hi == f_hi:
                 a_new = illinois_point(lo, hi, f_lo, f_hi)
             else:

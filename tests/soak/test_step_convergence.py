@@ -175,6 +175,20 @@ def test_the_consumption_does_not_depend_on_where_the_communication_steps_fall(r
     assert np.all(rel <= 0.01), rel
 
 
+def test_a_finer_first_step_after_the_dead_centres_runs_through_and_agrees():
+    """At 50 % load a first graded step of 1/4096° (a quarter of the default) used to end the run at the
+    eleventh firing TDC: ring 1, in contact, found the flux its inlet takes jumping across the oil that
+    arrived (+3.2e-11 to -1.7e-8 m²/s between 0.59 and 0.60 of its inlet range, 1.5e-11 available), and
+    the inlet search ran out of trial inlets (``forcebalance.starved_equilibrium`` now bisects to the jump).
+    Consumption per revolution 2-13 within 1.5 % of the default's, the resolution of a consumption figure
+    (measured 2026-12-22: 0.65 %; 1/8192° and 1/2048° within 0.7 %)."""
+    ref = per_cycle(0.5, cycles=14, load=0.5)["V_consumed"][1:-1]
+    fine = per_cycle(0.5, cycles=14, load=0.5, reversal_step=1.0 / 4096.0)["V_consumed"][1:-1]
+    rel = np.abs(fine - ref) / ref
+    assert np.all(rel <= 0.015), rel
+    assert np.all(ref[1:] > 3e-9), ref
+
+
 @pytest.mark.xfail(strict=True, reason="known limitation (docs/physics.md, Under the engine): friction per cycle "
                                        "up to 1.87 % off at 0.125 deg (rings 2 and 3 in the first 20 deg after "
                                        "firing TDC), the drain of cycles 2-6 2.9 % off (69 % at 0.5 deg)")
