@@ -87,6 +87,13 @@ def trace_top_ring(step_deg: float, until_deg: float, span_deg: float = 2.0, loa
     return lines
 
 
+def _numerics_value(name: str, value: float):
+    """A ``[numerics]`` field from the command line's units: nx a count, a ratio as is, angles in degrees."""
+    if name == "nx":
+        return int(value)
+    return value if name.endswith("ratio") else math.radians(value)
+
+
 def per_cycle(max_step_deg: float, cycles: int = CYCLES, load: float = 0.75, start_deg: float = 0.0,
               **numerics_deg) -> dict[str, np.ndarray]:
     """Per-cycle figures of the engine-driven pack with sub-steps of at most ``max_step_deg``.
@@ -95,14 +102,14 @@ def per_cycle(max_step_deg: float, cycles: int = CYCLES, load: float = 0.75, sta
     [m³], the friction energy [J] and the smallest h_gap of any ring [m].
     ``numerics_deg``: fields of ``[numerics]`` by name, angles in degrees
     (``dead_centre_step=0.0078125``, ``reversal_window=0.5``,
-    ``reversal_step_ratio=0.125``; default the model's); ``start_deg``: the
+    ``reversal_step_ratio=0.125``, ``nx=200``; default the model's); ``start_deg``: the
     engine's initial crank angle (0: the communication steps end on the dead
     centres).
     """
     model = load_model(MODELS / "4t50mex_pack4.toml")
     if numerics_deg:
         model = dataclasses.replace(model, numerics=dataclasses.replace(
-            model.numerics, **{k: v if k.endswith("ratio") else math.radians(v) for k, v in numerics_deg.items()}))
+            model.numerics, **{k: _numerics_value(k, v) for k, v in numerics_deg.items()}))
     params = dataclasses.replace(load_engine_params(MODELS / "engine_4t50mex.toml"),
                                  initial_crank_angle=math.radians(start_deg))
     eng = EngineSimulator(params)
@@ -208,7 +215,7 @@ def main(argv=None) -> int:
                     help="instead: max_step_angle 0.5 deg and these dead_centre_step values, per cycle")
     ap.add_argument("--variants", nargs="+", default=None, metavar="KEY=VALUE[,KEY=VALUE]",
                     help="instead: max_step_angle 0.5 deg with these [numerics] fields (angles in deg) or "
-                         "start_deg, per cycle; e.g. reversal_step_ratio=0 reversal_window=0 start_deg=0.3")
+                         "start_deg, per cycle; e.g. reversal_step_ratio=0 reversal_window=0 start_deg=0.3 nx=200")
     ap.add_argument("--trace", type=float, default=None, metavar="DEG",
                     help="instead: ring 1 step by step in the 2 deg before this crank angle, at each of "
                          "--dead-centre-steps (within 6 deg of the dead centres)")
