@@ -95,7 +95,7 @@ def _numerics_value(name: str, value: float):
 
 
 def per_cycle(max_step_deg: float, cycles: int = CYCLES, load: float = 0.75, start_deg: float = 0.0,
-              **numerics_deg) -> dict[str, np.ndarray]:
+              part_load_from: int | None = None, **numerics_deg) -> dict[str, np.ndarray]:
     """Per-cycle figures of the engine-driven pack with sub-steps of at most ``max_step_deg``.
 
     Returns arrays (one value per revolution) of the oil consumed and drained
@@ -104,7 +104,9 @@ def per_cycle(max_step_deg: float, cycles: int = CYCLES, load: float = 0.75, sta
     (``dead_centre_step=0.0078125``, ``reversal_window=0.5``,
     ``reversal_step_ratio=0.125``, ``nx=200``; default the model's); ``start_deg``: the
     engine's initial crank angle (0: the communication steps end on the dead
-    centres).
+    centres); ``part_load_from``: from this communication step on the load is
+    50 % (the default scenario: 1440, after 4 revolutions at 75 %). Revolutions
+    the run does not reach (the engine slows at part load) are left out.
     """
     model = load_model(MODELS / "4t50mex_pack4.toml")
     if numerics_deg:
@@ -121,13 +123,13 @@ def per_cycle(max_step_deg: float, cycles: int = CYCLES, load: float = 0.75, sta
         o = eng.outputs()
         n = substep_count(o.crank_speed, h, math.radians(max_step_deg), model.numerics.max_step_time)
         sim.advance_substeps(_engine_inputs(o, model, h), h, n)
-        eng.step(load, h)
+        eng.step(load if part_load_from is None or len(rows) < part_load_from else 0.5, h)
         out = sim.outputs()
         rows.append((out.crank_angle, out.V_consumed, out.V_drained, out.E_fric, min(r.h_gap for r in out.rings)))
     a = np.array(rows)
     cycle = np.floor(a[:, 0] / (2.0 * math.pi) + 1e-9).astype(int)
     out = {name: [] for name in QUANTITIES}
-    for c in range(cycles):
+    for c in range(min(cycles, cycle.max() + 1)):
         inside = cycle == c
         last = np.flatnonzero(inside)[-1]
         first = np.flatnonzero(inside)[0]
@@ -214,8 +216,11 @@ def main(argv=None) -> int:
     ap.add_argument("--dead-centre-steps", type=float, nargs="+", default=None, metavar="DEG",
                     help="instead: max_step_angle 0.5 deg and these dead_centre_step values, per cycle")
     ap.add_argument("--variants", nargs="+", default=None, metavar="KEY=VALUE[,KEY=VALUE]",
-                    help="instead: max_step_angle 0.5 deg with these [numerics] fields (angles in deg) or "
-                         "start_deg, per cycle; e.g. reversal_step_ratio=0 reversal_window=0 start_deg=0.3 nx=200")
+                    help="instead: with these [numerics] fields (angles in deg), start_deg or max_step (deg, "
+                         "default 0.5), per cycle; e.g. reversal_step_ratio=0 reversal_window=0 start_deg=0.3 "
+                         "nx=200 max_step=0.0625,dead_centre_step=0.0078125")
+    ap.add_argument("--scenario-load", action="store_true",
+                    help="the default scenario's load: 75 %% for 4 revolutions, then 50 %% (with --variants)")
     ap.add_argument("--trace", type=float, default=None, metavar="DEG",
                     help="instead: ring 1 step by step in the 2 deg before this crank angle, at each of "
                          "--dead-centre-steps (within 6 deg of the dead centres)")
@@ -226,12 +231,14 @@ def main(argv=None) -> int:
             print("\n".join(trace_top_ring(dc, args.trace)))
         return 0
     if args.dead_centre_steps or args.variants:
-        print("4T50ME-X, 75 % load, 1 deg communication steps, max_step_angle 0.5 deg: per cycle from cycle 2")
+        print(f"4T50ME-X, {'75 % then 50 %' if args.scenario_load else '75 %'} load, 1 deg communication steps, "
+              "max_step_angle 0.5 deg unless given: per cycle from cycle 2")
         variants = [(f"dead_centre_step {dc:g} deg", {"dead_centre_step": dc}) for dc in args.dead_centre_steps or []]
         for v in args.variants or []:
             variants.append((v or "default", {k: float(x) for k, x in (kv.split("=", 1) for kv in v.split(",") if kv)}))
         for label, kw in variants:
-            r = per_cycle(0.5, args.cycles, **kw)
+            r = per_cycle(kw.pop("max_step", 0.5), args.cycles, part_load_from=1440 if args.scenario_load else None,
+                          **kw)
             print(f"{label}: consumed " + " ".join(f"{v * 1e9:.3f}" for v in r["V_consumed"][1:])
                   + " mm3; drained " + " ".join(f"{v * 1e9:.3f}" for v in r["V_drained"][1:])
                   + " mm3; friction " + " ".join(f"{v:.1f}" for v in r["E_fric"][1:]) + " J")
