@@ -8,7 +8,12 @@ flux form, and returns the radial load and its stiffness.
 
 Load per unit circumference (physics.md §5, thesis [1.4.1] plus asperities)::
 
-    W = ∫_a^b p ds + p_lead a + p_dry (l0 - b) + ∫_0^l0 p_asp ds
+    W = ∫_a^b p ds + p_lead a + ∫_b^l0 p_gas ds + ∫_0^l0 p_asp ds
+
+with ``p_gas`` the gas on the unwetted face behind the film
+(:func:`ringpack.gasface.leak_face_load`: the trailing gas pressure where the
+film ruptures at it, else a leak from it to the meniscus, so the load stays
+continuous as the wetted length goes to zero).
 
 Stiffness ``dW/dh0`` by the perturbation method in its linearised form
 (thesis §1.4.1, eqs. 1.4.3-1.4.6 with Δz → 0): on the same wetted grid the
@@ -18,8 +23,8 @@ differentiated right-hand side and homogeneous end conditions, so
 ``p_Δ(b) = 0``; ``Kz = ∫ p_Δ ds + dW_asp/dh0``. Moving a contributes nothing
 to first order (the dry pressure equals the film pressure there), nor does
 moving b where the film ruptures at the dry-part pressure; where it does not
-(adverse gas gradient, :func:`rupture_shift_load`) the jump times db/dh0 is
-added, so the stiffness is the residual's derivative and the Newton converges
+(adverse gas gradient) ``(p_r + ∂W_gas/∂b) db/dh0`` (:func:`rupture_shift`) is
+added, and the leak's own change with h0, so the stiffness is the residual's derivative and the Newton converges
 quadratically.
 """
 from __future__ import annotations
@@ -33,6 +38,7 @@ from .cavitation import (CAVITATION_CODES, HALF_SOMMERFELD, REGIME_EMPTY, REGIME
                          dry_trailing_pressure, rupture_pressure, solve_span)
 from .errors import InputError, check_finite
 from .friction import film_friction
+from .gasface import leak_face_load
 from .facegrid import face_precompute, face_profile, span_cells, wetted_nodes
 from .reynolds import (BC, cell_between, cell_coefficients, E_COMP, EBS, ETA, F_C, F_DC, F_DE, F_DG, F_E, F_G, FLOWF,
                        KIND, L0, MU_S, NFACE, NPAR, NX, P_CAV, P_LEAD, P_SAT, P_TRAIL, RADIUS, REV, SIGMA, SOB, SV0,
@@ -162,21 +168,16 @@ def load_pass_face(a, b, h0, p_lead, q_a, p_clip, clip, par, tx, tf, face):
 
 
 @njit
-def rupture_shift_load(h0, b, dq, de_span, par, tx, tf):
-    """The load's change with h0 through the rupture point's movement, ``(p_r - p_dry) db/dh0``. [N/m²]
+def rupture_shift(h0, b, dq, de_span, par, tx, tf):
+    """How the rupture point moves with the film, ``db/dh0`` at the new h0. [-]
 
-    Zero where the film ruptures at the dry-part pressure (Reynolds with
-    ``p_r = p_cav``, open-end at p_sat). With an adverse gas gradient the
-    Reynolds film ruptures at ``p_r = p_lead < p_cav`` and the face jumps to
-    ``p_dry = p_cav`` behind b, so moving b changes the load at first order.
-    ``db/dh0`` from differentiating the rupture condition ``c(b) + E(b) - q = 0``
-    at the new h0 (continuous limit; the pressure condition fixes ``dq/dh0``):
-    ``db/dh0 = -(∂c/∂h0 + ∂E/∂h0 - dq/dh0) / (∂c/∂s + e)`` at b.
+    From differentiating the rupture condition ``c(b) + E(b) - q = 0``
+    (continuous limit; the pressure condition fixes ``dq/dh0``):
+    ``db/dh0 = -(∂c/∂h0 + ∂E/∂h0 - dq/dh0) / (∂c/∂s + e)`` at b. The load changes
+    with it by ``(p_r + ∂W_gas/∂b) db/dh0`` (the film gains ``p_r db``, the
+    unwetted face :func:`ringpack.gasface.leak_face_load` changes by ``∂W_gas/∂b``;
+    zero where the film ruptures at the trailing gas pressure).
     """
-    p_r = rupture_pressure(par)
-    p_d = dry_trailing_pressure(par)
-    if p_r == p_d:
-        return 0.0
     l0 = par[L0]
     ds = 1e-4 * l0
     hb = h0 + film_shape(b, par, tx, tf)
@@ -186,7 +187,7 @@ def rupture_shift_load(h0, b, dq, de_span, par, tx, tf):
     denom = dc * slope + e   # d(c + E)/ds at b: dc/dh = dc/dh0, dE/ds = e
     if denom == 0.0:
         return 0.0
-    return (p_r - p_d) * (-(dc + de_span - dq) / denom)
+    return -(dc + de_span - dq) / denom
 
 
 @njit
@@ -217,14 +218,20 @@ def evaluate_span(h0, mode, q_target, a_max, w_asp, dw_asp, par, tx, tf, face, c
         a = 0.0
         b, q_a, regime = solve_span(h0, a, par, tx, tf, face, cum)
     clip = int(par[BC]) == HALF_SOMMERFELD
+    vented = regime == REGIME_RUPTURE or regime == REGIME_EMPTY
+    if vented:   # the unwetted face behind the film: a leak from the trailing gas to the meniscus
+        w_gas, dw_gas, dw_gas_db = leak_face_load(b, rupture_pressure(par), dry_trailing_pressure(par), par, face)
+    else:        # a full film reaches the trailing edge: no unwetted face behind it
+        w_gas, dw_gas, dw_gas_db = par[P_TRAIL] * (l0 - b), 0.0, 0.0
     if regime == REGIME_EMPTY or b <= a:
         w_oil, dw_oil, q_b, p_max, dq = 0.0, 0.0, q_a, par[P_LEAD], 0.0
         dqa, dwa = 0.0, 0.0
     else:
         w_oil, dw_oil, q_b, dq, bsum, ib, de_span, p_max = load_pass_face(a, b, h0, par[P_LEAD], q_a, par[P_CAV],
                                                                           clip, par, tx, tf, face)
-        if regime == REGIME_RUPTURE:
-            dw_oil += rupture_shift_load(h0, b, dq, de_span, par, tx, tf)
+        jump = rupture_pressure(par) + dw_gas_db
+        if regime == REGIME_RUPTURE and jump != 0.0:
+            dw_oil += jump * rupture_shift(h0, b, dq, de_span, par, tx, tf)
         # inlet derivatives at fixed h0 (flux form, continuous limit; the rupture point's
         # movement drops out at first order): dq_a/da and dW/da
         g_a, c_a, e_a, _, _, _ = cell_coefficients(h0 + film_shape(a, par, tx, tf),
@@ -233,9 +240,8 @@ def evaluate_span(h0, mode, q_target, a_max, w_asp, dw_asp, par, tx, tf, face, c
         dwa = (q_a - c_a) / g_a * (b - a) - (e_a + dqa) * ib
         if clip and p_max < par[P_CAV]:
             p_max = par[P_CAV]
-    p_dry = dry_trailing_pressure(par) if regime == REGIME_RUPTURE or regime == REGIME_EMPTY else par[P_TRAIL]
-    res[R_W] = w_oil + par[P_LEAD] * a + p_dry * (l0 - b) + w_asp
-    res[R_DW] = dw_oil + dw_asp
+    res[R_W] = w_oil + par[P_LEAD] * a + w_gas + w_asp
+    res[R_DW] = dw_oil + dw_gas + dw_asp
     res[R_A] = a
     res[R_B] = b
     res[R_QA] = q_a

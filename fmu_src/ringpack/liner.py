@@ -13,6 +13,9 @@ volume between the liner and a named store, so nothing appears or vanishes:
   the band the trailing edge swept, linearly varying from the previous
   deposit (the conservative remap between the ring's band and the grid); a
   zero-length band puts it into the cell holding that point;
+* :func:`lay_bank` — the oil banked in front of a ring, laid back on the
+  liner at a reversal as a film no thicker than the gap it was held in, over
+  the length that takes (within the land to the next ring);
 * :func:`remove_band` — the initial film under a ring's footprint, which the
   ring holds as its own store;
 * :func:`inject_triangle` — a lubricator volume spread as a triangle of base
@@ -130,6 +133,27 @@ def put(h, y0, dy, y_a, y_b, vol, slope=0.0):
             placed += dv
     if placed != vol:  # rounding of the overlap sum, or part of the band outside the grid
         h[c1] += (vol - placed) / dy
+
+
+@njit
+def lay_bank(h, y0, dy, edge, toward, vol, height, limit):
+    """Lay a bank ``vol`` [m³/m] on the liner from the ring edge ``edge`` [m] away from the ring.
+
+    The bank was held in the gap at the ring's leading edge, of height
+    ``height`` [m] there (physics.md §10, "Banks at a reversal"), and at the
+    reversal it stays on the liner as a film of that height: over
+    ``[edge, edge + vol/height]`` in the direction ``toward`` (-1 up, toward
+    TDC; +1 down), but no further than ``limit`` [m] (the next ring's edge: the
+    land between the two rings), where a bank too large for the land is laid
+    thicker. ``height <= 0``: into the cell at the edge. Exact: ``vol`` is added.
+    """
+    if vol == 0.0:
+        return
+    room = abs(limit - edge)
+    length = vol / height if height > 0.0 else 0.0
+    if length > room:
+        length = room
+    put(h, y0, dy, edge, edge + toward * length, vol)
 
 
 @njit

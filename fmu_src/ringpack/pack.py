@@ -103,6 +103,7 @@ class PackState:
     e_fric: float
     retries: int
     last_ring_outputs: tuple
+    v_short: float = 0.0
 
     def copy(self) -> "PackState":
         """Deep copy (arrays copied)."""

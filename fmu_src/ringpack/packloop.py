@@ -28,7 +28,8 @@ import numpy as np
 
 from ._jit import njit
 from .kinematics import position_of, root_argument, velocity_of
-from .liner import inject_triangle, put
+from .liner import inject_triangle, lay_bank, put
+from .reynolds import film_shape
 from .packstep import ring_loop, squeeze_coefficients
 from .ring import (O_FASP, O_FOIL, O_HA, O_HB, O_HGAP, O_HOUT, O_H0, O_IT, O_PMAX, O_REGIME, O_REL, O_STARVED,
                    O_WASP, O_WOIL, O_XEND, O_XIN)
@@ -36,9 +37,9 @@ from .ring import (O_FASP, O_FOIL, O_HA, O_HB, O_HGAP, O_HOUT, O_H0, O_IT, O_PMA
 # ---- layout of a state buffer ----------------------------------------------------------------
 #: scalars, in this order at the start of the buffer
 SCALARS = ("step", "time", "crank_angle", "direction", "started", "eval_lag", "eval_gap", "v_consumed",
-           "v_drained", "v_injected", "v_supplied", "v_initial", "e_fric", "retries", "has_outputs")
+           "v_drained", "v_injected", "v_supplied", "v_initial", "e_fric", "retries", "v_short", "has_outputs")
 (S_STEP, S_TIME, S_ANGLE, S_DIR, S_STARTED, S_LAG, S_GAP, S_CONS, S_DRAIN, S_INJ, S_SUPP, S_INIT, S_EFRIC,
- S_RETRIES, S_HASOUT) = range(len(SCALARS))
+ S_RETRIES, S_SHORT, S_HASOUT) = range(len(SCALARS))
 NS = len(SCALARS)
 #: per-ring rows (n values each) after the scalars; (name, rows): h_flood and deposit have two
 RING_ROWS = (("h0", 1), ("h0_old", 1), ("v_acc", 1), ("v_under", 1), ("v_passed", 1), ("a_frac", 1),
@@ -225,17 +226,19 @@ def _advance_part(buf, n, theta0, omega, dt, row, offsets, widths, xh0s, p_sprin
             vol = v_acc[k]
             if vol == 0.0:
                 continue
+            # the bank was held in the gap at the ring's leading edge (s = 0 of the last step's flow frame)
+            height = max(h0[k], 0.0) + film_shape(0.0, pars[k], tx2d[k, :ntab[k]], tf2d[k, :ntab[k]])
             if buf[S_DIR] > 0:  # end of upstroke (TDC): oil sits on the top side
                 if k == 0 or thesis:
                     buf[S_CONS] += vol
                 else:
-                    put(liner, y0, dy, y_top_old[k] - dy, y_top_old[k], vol)
+                    lay_bank(liner, y0, dy, y_top_old[k], -1.0, vol, height, y_top_old[k - 1] + widths[k - 1])
             else:  # end of downstroke (BDC): oil sits on the bottom side
                 edge = y_top_old[k] + widths[k]
                 if k == n - 1 or thesis:
                     buf[S_DRAIN] += vol
                 else:
-                    put(liner, y0, dy, edge, edge + dy, vol)
+                    lay_bank(liner, y0, dy, edge, 1.0, vol, height, y_top_old[k + 1])
             v_acc[k] = 0.0
     q_inj = row[C_QINJ]
     v_inj = q_inj * dt / circ
@@ -249,12 +252,14 @@ def _advance_part(buf, n, theta0, omega, dt, row, offsets, widths, xh0s, p_sprin
     spacing = buf[S_LAG] + 0.5 * dt
     c0, c1, c2 = squeeze_coefficients(spacing, buf[S_GAP])
     squeeze = np.array([c0, c1, c2])
-    books = np.array([buf[S_SUPP]])
+    books = np.array([buf[S_SUPP], 0.0])
     p_above = row[N_ROW_FIXED:N_ROW_FIXED + n]
     p_below = row[N_ROW_FIXED + n:N_ROW_FIXED + 2 * n]
     t_top = row[C_TTOP]
+    bounded = not thesis   # the store under each ring bounded by its film's content (physics.md §6)
     failed = ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths, xh0s, p_spring, p_above,
-                       p_below, t_top, row[C_TBOT] - t_top, z1, geo[G_STROKE], visc, geo[G_FLOODED] > 0.5, liner,
+                       p_below, t_top, row[C_TBOT] - t_top, z1, geo[G_STROKE], visc, geo[G_FLOODED] > 0.5, bounded,
+                       liner,
                        y0, dy, v_acc, v_under, v_passed, books, h0, h0_old, h0_older, a_frac, a_prev, a_older, h_flood,
                        deposit, numerics[0], numerics[1], int(numerics[2]), pars, tx2d, tf2d, ntab, faces, cums, ress,
                        outs)
@@ -304,6 +309,7 @@ def _advance_part(buf, n, theta0, omega, dt, row, offsets, widths, xh0s, p_sprin
     buf[S_GAP] = spacing
     buf[S_INJ] = buf[S_INJ] + v_inj
     buf[S_SUPP] = books[0]
+    buf[S_SHORT] = books[1]
     buf[S_EFRIC] = buf[S_EFRIC] + p_total * dt
     buf[S_HASOUT] = 1.0
     return -1

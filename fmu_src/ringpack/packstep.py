@@ -16,6 +16,8 @@ import math
 
 from ._jit import njit
 from .forcebalance import CONVERGED
+from .content import film_content
+from .film import R_A, R_B
 from .liner import put, take
 from .ring import (O_AFRAC, O_COLLAPSED, O_H0, O_HFLOOD, O_QA, O_QB, O_REGIME, O_STARVED, REGIME_ACCUMULATING,
                    REGIME_ASPERITY, REGIME_COLLAPSED, REGIME_CONSUMING, REGIME_FLOODED, REGIME_STARVED,
@@ -86,7 +88,7 @@ def squeeze_coefficients(spacing, spacing_prev):
 
 @njit
 def ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths, xh0s, p_spring, p_above,
-              p_below, t_top, dt_liner, z1, stroke, visc, flooded_supply, liner, y0, dy, v_acc, v_under, v_passed,
+              p_below, t_top, dt_liner, z1, stroke, visc, flooded_supply, bounded, liner, y0, dy, v_acc, v_under, v_passed,
               books, h0, h0_old, h0_older, a_frac, a_prev, a_older, h_flood, deposit, h0_tol, rtol, max_iter, pars,
               tx2d, tf2d, ntab, faces, cums, ress, outs):
     """Step every ring of the pack over [t, t + dt]; returns the index of a ring that failed, or -1.
@@ -156,10 +158,10 @@ def ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths
         if status != CONVERGED or not (math.isfinite(out[O_H0]) and math.isfinite(out[O_QA])
                                        and math.isfinite(out[O_QB])):
             return k
-        # starved: the film takes exactly what is available (its flux equals q_target to the
-        # search tolerance); book the available volume so the budget is exact
+        # the oil the film takes: its inlet flux, and never more than arrived (a starved film takes
+        # what arrives to the search tolerance; what it does not take stays in the bank in front)
         if out[O_STARVED] > 0.5:
-            v_taken = v_avail
+            v_taken = min(out[O_QA] * dt, v_avail)
         elif flooded_supply:
             v_taken = out[O_QA] * dt
             books[0] += v_taken - v_avail  # the supply makes up the difference (either sign)
@@ -167,6 +169,23 @@ def ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths
         else:
             v_taken = out[O_QA] * dt
         v_acc[k] = v_avail - v_taken
+        if bounded:
+            # the store under the ring is oil the film holds: the Reynolds outflow leaves it, and what
+            # the film cannot hold (ringpack.content) leaves with it; books[1]: what the films lack
+            res = ress[k]
+            v_film = film_content(res[R_A], res[R_B], out[O_H0], pars[k], tx2d[k, :ntab[k]], tf2d[k, :ntab[k]],
+                                  faces[k]) if out[O_COLLAPSED] < 0.5 else 0.0
+            v_dep = min(max(out[O_QB], 0.0) * dt, max(v_under[k] + v_taken, 0.0))
+            store = v_under[k] + v_taken - v_dep
+            if store > v_film:  # more than the film holds: the rest leaves it at the trailing edge
+                v_dep += store - v_film
+                store = v_film
+            v_under[k] = store
+            books[1] += v_film - store
+        else:
+            # the thesis's booking: the Reynolds outflow, while the store under the ring lasts
+            v_dep = min(max(out[O_QB], 0.0) * dt, max(v_under[k] + v_taken, 0.0))
+            v_under[k] += v_taken - v_dep
         if out[O_COLLAPSED] > 0.5:
             out[O_REGIME] = REGIME_COLLAPSED
         elif out[O_REGIME] != REGIME_ASPERITY:
@@ -178,8 +197,6 @@ def ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths
                 out[O_REGIME] = REGIME_CONSUMING
             else:
                 out[O_REGIME] = REGIME_FLOODED
-        # the film under the ring never goes below empty: it cannot leave more than it holds
-        v_dep = min(max(out[O_QB], 0.0) * dt, max(v_under[k] + v_taken, 0.0))
         # the film left behind varies linearly along the band, from the last deposit's film
         length = abs(trail1 - trail0)
         y_mid = 0.5 * (trail0 + trail1)
@@ -191,7 +208,6 @@ def ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths
         v_passed[k] += v_dep
         deposit[0, k] = h_dep
         deposit[1, k] = y_mid if length > 0.0 else 0.0
-        v_under[k] += v_taken - v_dep
         h0_older[k] = h0_old[k]
         h0_old[k] = h0[k]
         h0[k] = out[O_H0]

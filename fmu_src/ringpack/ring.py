@@ -207,7 +207,13 @@ def solve_ring_kernel(h_prev, sv0, sv1, sliding_speed, direction, eta, p_above, 
             h0, it2, rel, status = empty_film_equilibrium(h0, w_applied, w_ref, q_target, a_max,
                                                           h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
             it += it2
-            starved = True
+            # starved only where the balanced innermost inlet takes at least what arrives (the Newton
+            # can stop pinned at unbalanced iterates): else the flooded solve and the bracketed search
+            if status == CONVERGED and (int(res[R_REGIME]) == REGIME_EMPTY
+                                        or res[R_QA] >= q_target * (1.0 - 1e-9)):
+                starved = True
+            else:
+                status = MAX_ITER
         else:
             status = MAX_ITER
     h_flooded = 0.0
