@@ -92,27 +92,32 @@ def third_revolution(model, step_deg):
 
 
 def test_consumption_and_drain_at_half_a_degree_are_within_the_resolution_of_a_thirty_second():
-    """Measured 2026-12-22: consumed 0.3346 mm³ at the default against 0.3353 uniform at 0.03125° (uniform
-    0.125°, 0.0625°: 0.3318, 0.3414 — a consumption figure resolves to about 1.5 %), drained 1.5000
-    against 1.4978 mm³ (0.15 %); 0.5° with no refinement: 0.1905 mm³."""
+    """Measured 2026-12-23 (issue 19): the drain of revolution 3 is 1.5000 mm³ at the default against
+    1.4978 uniform at 0.03125° (0.15 %; uniform 0.0625°, 0.125°: 1.4979), 1.5222 at 0.5° with no
+    refinement (1.6 %). The top ring throws nothing off at TDC at any step: the 0.33 mm³ "consumed"
+    here before was its spurious lift after firing TDC (a film of zero length that held the
+    cylinder-to-land pressure step, docs/physics.md §4), which the gas leak over the unwetted face
+    removed."""
     base = apply_overrides(load_model(MODELS / "4t50mex_pack4.toml"), {"nx": 100})
     uniform = dataclasses.replace(base, numerics=dataclasses.replace(base.numerics, dead_centre_window=0.0,
                                                                      reversal_window=0.0))
-    ref = third_revolution(uniform, 0.03125)        # uniform 0.03125°: the converged figure (±1.5 %)
+    ref = third_revolution(uniform, 0.03125)        # uniform 0.03125°: the converged figure
     refined = third_revolution(base, 0.5)           # the default: 0.5°, refined near and after the dead centres
     coarse = third_revolution(uniform, 0.5)         # 0.5° everywhere
-    for name, r, got in zip(("consumed", "drained"), ref, refined):
-        assert r > 0.0, name
-        assert abs(got - r) <= 0.015 * r, (name, got, r)
-    # without the refinement the consumption at 0.5° is 43 % short (the test can fail)
-    assert coarse[0] < 0.9 * ref[0], (coarse[0], ref[0])
+    for run in (ref, refined, coarse):
+        assert 0.0 <= run[0] <= 1e-3 * run[1], run  # no throw-off at TDC: the ring does not lift
+    assert ref[1] > 0.0
+    assert abs(refined[1] - ref[1]) <= 0.005 * ref[1], (refined, ref)
+    # without the refinement the drain is further off (the test can fail)
+    assert abs(coarse[1] - ref[1]) > 3.0 * abs(refined[1] - ref[1]), (coarse, refined, ref)
 
 
-def test_the_reversal_grading_alone_moves_the_consumption_by_less_than_three_percent_here():
-    """Without a bistable booking (this synthetic trace) the step after the dead centre matters little:
-    measured 0.3302 mm³ without it against 0.3346 (1.3 %); the drain 1.5003 against 1.5000 mm³."""
+def test_the_reversal_grading_alone_moves_the_drain_by_less_than_a_tenth_of_a_percent_here():
+    """Without a second root of the force balance (this synthetic trace) the step after the dead centre
+    matters little: measured 2026-12-23 the drain 1.5003 mm³ without the grading against 1.5000, nothing
+    consumed either way."""
     base = apply_overrides(load_model(MODELS / "4t50mex_pack4.toml"), {"nx": 100})
     off = dataclasses.replace(base, numerics=dataclasses.replace(base.numerics, reversal_window=0.0))
     with_it, without = third_revolution(base, 0.5), third_revolution(off, 0.5)
-    assert 0.0 < abs(with_it[0] - without[0]) <= 0.03 * with_it[0], (with_it, without)
+    assert with_it[0] <= 1e-3 * with_it[1] and without[0] <= 1e-3 * without[1], (with_it, without)
     assert abs(with_it[1] - without[1]) <= 0.001 * with_it[1], (with_it, without)

@@ -7,15 +7,13 @@ nx = 100, liner cells 0.5 mm, the quill injecting) every 1°, and the pack is
 sub-stepped as RingPack.fmu does it (:meth:`PackSimulator.advance_substeps`).
 Compared per engine cycle after the first (which starts from the initial
 film): oil consumed, oil drained, friction energy, smallest film (the expected
-gap h_gap of the thinnest ring). Measured 2026-12-22 (docs/physics.md, "Under
-the engine"), with the steps near the dead centres refined to 0.125° and those
-in the first degree after them graded from 1/1024°: the consumption per cycle
-at every ``max_step_angle`` from 0.125° to 1° within 0.18 % of 0.0625°, also with
-the communication steps off the dead centres (asserted: it was bistable before the
-grading, 0.14 or 4.13 mm³ per revolution); 0.125° within 0.35 % for the film per
-cycle and 0.45 % for the friction energy of cycles 2-6 together (asserted); the
-friction per cycle up to 1.87 % off and the drain summed 2.9 % off: a strict expected
-failure. Not marked soak: the tests take about 15 s, and run in ``make test``. The
+gap h_gap of the thinnest ring). Measured 2026-12-23 (docs/physics.md, "Under
+the engine"), after the unwetted face behind a film became a gas leak (issue 19):
+the friction per cycle at 0.125° and 0.5° within 0.09 % and 0.59 % of 0.0625°
+(up to 1.9 and 2.6 % before), the top ring no longer lifting after firing TDC
+(0.005-0.11 mm³ thrown off per revolution at every step instead of 0.14 or
+4.1), the smallest film within 0.3 % from cycle 5, the drain of cycles 2-6
+2.6 % and 3.6 % off (a strict expected failure). Not marked soak: the tests take about 15 s, and run in ``make test``. The
 script prints the whole table, or the figures per cycle against the numerics:
 
     .venv/bin/python tests/soak/test_step_convergence.py --cycles 6 --steps 0.0625 0.125 0.25 0.5 1
@@ -156,54 +154,64 @@ def _summed(runs, deg, name):
     return abs(got - ref) / abs(ref)
 
 
-def test_film_and_friction_together_at_an_eighth_of_a_degree(runs):
-    """Smallest film per cycle within 1 % (measured 2026-12-22: 0.35 %), friction energy of cycles
-    2-6 together within 1.5 % (measured 0.45 %) of 0.0625°."""
-    assert np.all(_per_cycle_error(runs, 0.125, "h_gap_min") <= 0.01), _per_cycle_error(runs, 0.125, "h_gap_min")
-    assert _summed(runs, 0.125, "E_fric") <= 0.015
-    assert np.all(runs[0.0625]["V_consumed"][1:] > 0.0) and np.all(runs[0.0625]["E_fric"] > 0.0)
-
-
-def test_the_consumption_per_cycle_is_converged_to_one_percent_at_the_default_step(runs):
-    """Consumption per cycle at 0.125° and at the default 0.5° within 1 % of 0.0625° (measured 0.18 % at
-    both); before the steps after the dead centres were graded it was bistable (0.14 or 4.13 mm³ per
-    revolution, 0.14 at the default)."""
+def test_films_per_cycle_at_an_eighth_of_a_degree(runs):
+    """Smallest film per cycle at 0.125° and 0.5° within 0.5 % of 0.0625° in cycles 5-6 (measured 2026-12-23:
+    0.10-0.29 %), within 5 % in cycles 2-4 (4.8, 3.8, 1.4 %: both steps alike, the reference apart, while the
+    rings settle from the flat start-up film)."""
     for deg in (0.125, 0.5):
-        err = _per_cycle_error(runs, deg, "V_consumed")
+        err = _per_cycle_error(runs, deg, "h_gap_min")
+        assert np.all(err[3:] <= 0.005) and np.all(err[:3] <= 0.05), (deg, err)
+    assert np.all(runs[0.0625]["E_fric"] > 0.0)
+
+
+def test_friction_per_cycle_is_converged_to_one_percent_at_the_default_step(runs):
+    """Friction energy per cycle at 0.125° and 0.5° within 1 % of 0.0625° (measured 2026-12-23: 0.09 % and
+    0.59 %; before the unwetted face became a gas leak, issue 19: up to 1.9 % and 2.6 %)."""
+    for deg in (0.125, 0.5):
+        err = _per_cycle_error(runs, deg, "E_fric")
         assert np.all(err <= 0.01), (deg, err)
-    assert np.all(runs[0.0625]["V_consumed"][2:] > 3e-9)     # the fine-step branch: ≈ 4.1 mm³ per revolution
 
 
-def test_the_consumption_does_not_depend_on_where_the_communication_steps_fall(runs):
-    """With the engine started 0.3° after TDC no communication step ends on a dead centre: revolutions 3-6
-    within 1 % of the aligned run (measured 0.34 %); a refinement that missed the part after a dead centre
-    that a step straddles gave 0.14 mm³ there instead of 4.14."""
+def test_the_top_ring_does_not_lift_after_firing_tdc(runs):
+    """Single-valued consumption: revolutions 3-6 throw off 0.005-0.11 mm³ each at every step (measured
+    2026-12-23), never the 3.9-4.1 mm³ of the spurious lift of the top ring after firing TDC (a second root
+    of its force balance where a film of zero length held the cylinder-to-land pressure step: 0.14 or 4.13
+    mm³ by step before the reversal grading, 4.11 with it); cycles 2-6 together within 1 % of 0.0625°
+    (measured 0.31 %, most of it the start-up film thrown off at the first TDC)."""
+    for deg in (0.0625, 0.125, 0.5):
+        assert np.all(runs[deg]["V_consumed"][2:] < 1e-9), (deg, runs[deg]["V_consumed"])
+    for deg in (0.125, 0.5):
+        assert _summed(runs, deg, "V_consumed") <= 0.01
+
+
+def test_the_friction_does_not_depend_on_where_the_communication_steps_fall(runs):
+    """With the engine started 0.3° after TDC no communication step ends on a dead centre: the friction of
+    revolutions 3-6 within 0.5 % of the aligned run, the throw-off still below 1 mm³ per revolution."""
     shifted = per_cycle(0.5, cycles=6, start_deg=0.3)
-    ref = runs[0.5]["V_consumed"][2:]
-    rel = np.abs(shifted["V_consumed"][2:] - ref) / ref
-    assert np.all(rel <= 0.01), rel
+    ref = runs[0.5]["E_fric"][2:]
+    rel = np.abs(shifted["E_fric"][2:] - ref) / ref
+    assert np.all(rel <= 0.005), rel
+    assert np.all(shifted["V_consumed"][2:] < 1e-9), shifted["V_consumed"]
 
 
 def test_a_finer_first_step_after_the_dead_centres_runs_through_and_agrees():
     """At 50 % load a first graded step of 1/4096° (a quarter of the default) used to end the run at the
-    eleventh firing TDC: ring 1, in contact, found the flux its inlet takes jumping across the oil that
-    arrived (+3.2e-11 to -1.7e-8 m²/s between 0.59 and 0.60 of its inlet range, 1.5e-11 available), and
-    the inlet search ran out of trial inlets (``forcebalance.starved_equilibrium`` now bisects to the jump).
-    Consumption per revolution 2-13 within 1.5 % of the default's, the resolution of a consumption figure
-    (measured 2026-12-22: 0.65 %; 1/8192° and 1/2048° within 0.7 %)."""
-    ref = per_cycle(0.5, cycles=14, load=0.5)["V_consumed"][1:-1]
-    fine = per_cycle(0.5, cycles=14, load=0.5, reversal_step=1.0 / 4096.0)["V_consumed"][1:-1]
-    rel = np.abs(fine - ref) / ref
-    assert np.all(rel <= 0.015), rel
-    assert np.all(ref[1:] > 3e-9), ref
+    eleventh firing TDC (the starved inlet search ran out of trial inlets where the inlet flux jumps,
+    ``forcebalance.starved_equilibrium`` now bisects to the jump). Revolutions 2-13 against the default
+    (measured 2026-12-23): friction within 7e-5, drain within 5e-4, smallest film within 1.1 %, the
+    throw-off below 0.11 mm³ per revolution at both."""
+    ref = per_cycle(0.5, cycles=14, load=0.5)
+    fine = per_cycle(0.5, cycles=14, load=0.5, reversal_step=1.0 / 4096.0)
+    for name, tol in (("E_fric", 1e-3), ("V_drained", 5e-3), ("h_gap_min", 0.02)):
+        rel = np.abs(fine[name][1:-1] - ref[name][1:-1]) / np.abs(ref[name][1:-1])
+        assert np.all(rel <= tol), (name, rel)
+    assert np.all(ref["V_consumed"][2:-1] < 1e-9) and np.all(fine["V_consumed"][2:-1] < 1e-9)
 
 
-@pytest.mark.xfail(strict=True, reason="known limitation (docs/physics.md, Under the engine): friction per cycle "
-                                       "up to 1.87 % off at 0.125 deg (rings 2 and 3 in the first 20 deg after "
-                                       "firing TDC), the drain of cycles 2-6 2.9 % off (69 % at 0.5 deg)")
-def test_friction_per_cycle_and_drain_at_an_eighth_of_a_degree_are_converged_to_one_percent(runs):
-    err = _per_cycle_error(runs, 0.125, "E_fric")
-    assert np.all(err <= 0.01), err
+@pytest.mark.xfail(strict=True, reason="known limitation (docs/physics.md, Under the engine): the drain of "
+                                       "cycles 2-6 2.6 % off at 0.125 deg, 3.6 % at 0.5 deg (0.07-0.2 mm3 per "
+                                       "revolution, the middle rings' banks)")
+def test_the_drain_at_an_eighth_of_a_degree_is_converged_to_one_percent(runs):
     assert _summed(runs, 0.125, "V_drained") <= 0.01
 
 

@@ -1,0 +1,116 @@
+"""The oil under the rings and the oil budget over a long run under the engine (issue 19, docs/physics.md §6).
+
+The 4T50ME-X engine model at 75 % load drives the 4-ring pack every 1° (sub-stepped as
+RingPack.fmu does), the quill injecting 350 mm³ every second cycle, from the flat 10 µm
+start-up film, for 80 revolutions. Asserted at every 4th communication step: the oil the
+pack books under the rings is at most what their films hold (their full-film capacity at the
+current films, ``ringpack.ring.film_volume``; before issue 19 the store grew to 8-31 times
+that); at every step: the budget closes to rounding. Over the
+run: the oil in the model reaches a periodic state (per feed period of two revolutions the
+oil in the model changes by less than 1 % of the feed, and the feed leaves as consumed plus
+drained within 1 %) — measured 2026-12-23: from revolution 42 at 75 % load, from revolution
+56 at 50 % (``--load 0.5``). Not marked soak (about 50 s). The script prints the budget per period:
+
+    .venv/bin/python tests/soak/test_oil_budget.py [--cycles 300] [--load 0.5]
+"""
+from __future__ import annotations
+
+import math
+import sys
+
+import numpy as np
+import pytest
+
+from enginemodel.engine import EngineSimulator
+from enginemodel.parameters import load_engine_params
+from fmi_support.substep import substep_count
+from ringpack import PackSimulator, load_model
+from ringpack.ring import film_volume
+from test_step_convergence import COMM_DEG, MODELS, _engine_inputs
+
+CYCLES = 80
+STORES = ("V_liner", "V_acc_total", "V_under_rings")
+
+
+def budget_run(cycles: int = CYCLES, load: float = 0.75, check=None) -> np.ndarray:
+    """Per revolution: (injected, consumed, drained, oil in the model at its end) [m³]; ``check(sim)`` each step."""
+    model = load_model(MODELS / "4t50mex_pack4.toml")
+    eng = EngineSimulator(load_engine_params(MODELS / "engine_4t50mex.toml"))
+    sim = PackSimulator(model)
+    h = math.radians(COMM_DEG) / abs(eng.outputs().crank_speed)
+    rows = []
+    for step in range(int(round(cycles * 360.0 / COMM_DEG))):
+        o = eng.outputs()
+        n = substep_count(o.crank_speed, h, model.numerics.max_step_angle, model.numerics.max_step_time)
+        sim.advance_substeps(_engine_inputs(o, model, h), h, n)
+        eng.step(load, h)
+        if check is not None:
+            check(sim)
+        if (step + 1) % int(round(360.0 / COMM_DEG)) == 0:
+            out = sim.outputs()
+            rows.append((out.V_injected, out.V_consumed, out.V_drained, sum(getattr(out, k) for k in STORES)))
+    a = np.array(rows)
+    return np.column_stack([np.diff(a[:, :3], axis=0, prepend=0.0), a[:, 3]])
+
+
+@pytest.fixture(scope="module")
+def run():
+    worst = {"over": -np.inf, "budget": 0.0, "step": 0}
+    model = load_model(MODELS / "4t50mex_pack4.toml")
+    circ = math.pi * model.geometry.bore
+
+    def check(sim):
+        out = sim.outputs()
+        worst["budget"] = max(worst["budget"], abs(out.budget_error))
+        worst["step"] += 1
+        if worst["step"] % 4:
+            return
+        state = sim.get_state()
+        capacity = sum(film_volume(k, h) for k, h in zip(sim._kernels, state.h0)) * circ
+        worst["over"] = max(worst["over"], (out.V_under_rings - capacity) / capacity)
+
+    return budget_run(check=check), worst
+
+
+def test_the_oil_under_the_rings_is_at_most_what_their_films_hold(run):
+    _, worst = run
+    # the capacity by a 201-point trapezoid, the store by the face cells: 1e-3 covers the quadrature
+    assert worst["over"] <= 1e-3, worst
+
+
+def test_the_budget_closes_at_every_step(run):
+    _, worst = run
+    assert worst["budget"] <= 1e-12, worst
+
+
+def test_a_periodic_state_by_the_end_of_the_run(run):
+    per_rev, _ = run
+    period = per_rev[-4:].reshape(2, 2, 4)          # the last two feed periods (two revolutions each)
+    for p in period:
+        feed = p[:, 0].sum()
+        change = p[-1, 3] - (per_rev[-5, 3] if p is period[0] else period[0][-1, 3])
+        assert feed > 0.0
+        assert abs(change) <= 0.01 * feed, (change, feed)
+        assert abs(feed - p[:, 1].sum() - p[:, 2].sum()) <= 0.01 * feed, p
+
+
+def main(argv=None) -> int:
+    import argparse
+
+    ap = argparse.ArgumentParser(description="per feed period: injected, consumed, drained, change in the model")
+    ap.add_argument("--cycles", type=int, default=CYCLES)
+    ap.add_argument("--load", type=float, default=0.75)
+    args = ap.parse_args(argv)
+    per_rev = budget_run(args.cycles, args.load)
+    last = 0.0
+    print("revolutions  injected  consumed  drained  change_in_model  (mm3, per two revolutions)")
+    for i in range(1, per_rev.shape[0], 2):
+        p = per_rev[i - 1:i + 1]
+        change = p[-1, 3] - (per_rev[i - 2, 3] if i >= 2 else last)
+        print(f"{i:4d}-{i + 1:<4d} {p[:, 0].sum() * 1e9:9.2f} {p[:, 1].sum() * 1e9:9.3f} {p[:, 2].sum() * 1e9:9.2f}"
+              f" {change * 1e9:10.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
