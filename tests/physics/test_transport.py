@@ -144,3 +144,23 @@ def test_accumulation_switches_monotonically_at_the_dead_centres(p3):
         flooded = seq[(seq == REGIME_ACCUMULATING) | (seq == REGIME_CONSUMING)]
         switches = np.count_nonzero(np.diff(flooded) != 0)
         assert switches <= 2 * 2, (centre, seq)  # at most acc -> cons once per passage (2 cycles)
+
+
+def test_a_bank_laid_at_a_reversal_is_spread_at_the_edge_gap():
+    """A middle ring's bank goes back on the liner as a film no thicker than the gap it was held in
+    (ringpack.liner.lay_bank), over the length that takes, within the land: never into one cell."""
+    from ringpack.liner import lay_bank
+
+    dy, n = 0.5e-3, 400
+    h = np.zeros(n)
+    vol, height, edge = 2e-6, 40e-6, 0.1        # 2e-6 m³/m at 40 µm: 50 mm of land
+    lay_bank(h, 0.0, dy, edge, 1.0, vol, height, edge + 0.08)
+    assert h.sum() * dy == pytest.approx(vol, rel=1e-12)
+    assert h.max() <= height * (1 + 1e-12)
+    assert np.count_nonzero(h) == pytest.approx(0.05 / dy, abs=1)
+    assert np.all(h[:int(edge / dy)] == 0.0)       # laid away from the ring, below its edge
+    # a bank too large for the land fills it, thicker, and nothing passes the next ring
+    h[:] = 0.0
+    lay_bank(h, 0.0, dy, edge, -1.0, vol, height, edge - 0.02)
+    assert h.sum() * dy == pytest.approx(vol, rel=1e-12)
+    assert np.count_nonzero(h) == pytest.approx(0.02 / dy, abs=1) and h.max() == pytest.approx(vol / 0.02)
