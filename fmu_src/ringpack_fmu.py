@@ -29,6 +29,7 @@ from fmi_support.substep import substep_angles, substep_count  # noqa: E402
 from fmi_support.units import default_display_unit  # noqa: E402
 from pythonfmu.enums import Fmi2Status  # noqa: E402
 from ringpack.errors import ModelFileError  # noqa: E402
+from ringpack.filelimits import MAX_STATE_BYTES, read_bytes  # noqa: E402
 from ringpack.model_io import load_model  # noqa: E402
 from ringpack.model_overrides import apply_overrides, override_names  # noqa: E402
 from ringpack.outputs import FMI_TYPES, PACK_OUTPUTS, RING_OUTPUTS, PackInputs  # noqa: E402
@@ -108,6 +109,12 @@ def ringpack_interface(model) -> tuple[Variable, ...]:
                                "position at TDC (fixed by the model)", "mm") for j in range(1, m + 1)]
     v += [typed_output(f"liner.h[{j}]", "Real", "m", f"Liner oil film thickness at liner.y[{j}]", FILM)
           for j in range(1, m + 1)]
+    # last, so that every earlier value reference stays as it was
+    v.append(string_parameter("initial_state", "Saved ring-pack state (a run-in's save_state) to start from: "
+                              "its films, liner and banks, the counters from zero; empty = the model's "
+                              "start-up film"))
+    v.append(string_parameter("save_state", "File the ring-pack state is written to at fmi2Terminate (a "
+                              "warm start for initial_state); empty = none"))
     return tuple(v)
 
 
@@ -161,9 +168,32 @@ class RingPack(SupportSlave):
         self.model = model
         self.sim = PackSimulator(model)
         self.sim.reset(self.values[self._vr_in[0]])  # rings seated at the crank angle the host starts from
+        warm = parameters["initial_state"].strip()
+        if warm:
+            try:
+                self.sim.warm_start(read_bytes(warm, MAX_STATE_BYTES), self.values[self._vr_in[0]])
+            except (OSError, ValueError) as exc:
+                raise ModelFileError(f"initial_state {warm}: {exc}") from None
+        self._save_to = parameters["save_state"].strip()
         self.max_step_angle = model.numerics.max_step_angle
         self.max_step_time = model.numerics.max_step_time
         self._write_outputs(self.sim.outputs())  # the initial state, before the first step
+
+    def terminate(self):
+        """Write the state to ``save_state`` (atomically: a temporary file renamed), then terminate."""
+        path = getattr(self, "_save_to", "")
+        if path and self.sim is not None:
+            tmp = f"{path}.tmp{os.getpid()}"
+            try:
+                with open(tmp, "wb") as fh:
+                    fh.write(self.sim.serialize())
+                os.replace(tmp, path)
+                self.log(f"ring-pack state saved to {path}")
+            except OSError as exc:
+                self.log(f"save_state {path}: not written ({exc})", Fmi2Status.error)
+                if os.path.exists(tmp):
+                    os.unlink(tmp)
+        super().terminate()
 
     def step(self, current_time, step_size):
         v = self.values

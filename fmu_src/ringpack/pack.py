@@ -303,6 +303,40 @@ class PackSimulator:
 
         self.set_state(state_from_bytes(data, self.get_state()))
 
+    def warm_start(self, data: bytes, crank_angle: float) -> None:
+        """Start a new run from a saved state (:meth:`serialize` of a run-in) at ``crank_angle`` [rad].
+
+        The films, the liner, the banks and the stores under the rings are the
+        saved ones; the run's counters start again (consumed, drained, injected,
+        supplied, friction energy, retries, step, time: 0), the oil in the model
+        becomes the run's initial oil (so the budget closes from here), and the
+        crank angle is the new start's. A run-in of whole revolutions at a
+        constant load reaches a periodic state (physics.md, "The oil under the
+        rings": 42 revolutions at 75 % load, 56 at 50 %), so the new run's
+        per-cycle figures are not a transient of the start-up film; save it after
+        a whole number of feed periods (the lubricator's injections every n
+        revolutions) so that the feed's phase matches.
+
+        Raises
+        ------
+        ringpack.state_codec.StateFormatError
+            Not a state of this simulator (another model: ring count, liner grid).
+        InputError
+            The saved state stands at another point of the revolution than ``crank_angle``.
+        """
+        from .state_codec import state_from_bytes
+
+        crank_angle = check_finite("crank_angle", crank_angle, "rad")
+        s = state_from_bytes(data, self.get_state())
+        offset = math.remainder(s.crank_angle - crank_angle, 2.0 * math.pi)
+        if abs(offset) > 1e-6:
+            raise InputError(f"the saved state stands at {math.degrees(s.crank_angle) % 360.0:.4f} deg of the "
+                             f"revolution, the run starts at {math.degrees(crank_angle) % 360.0:.4f} deg: save it "
+                             "after whole revolutions from the same angle")
+        oil = self.grid.volume(s.liner_h) + float(s.v_acc.sum()) + float(s.v_under.sum())
+        self.set_state(replace(s, step=0, time=0.0, crank_angle=crank_angle, v_consumed=0.0, v_drained=0.0,
+                               v_injected=0.0, v_supplied=0.0, v_initial=oil, e_fric=0.0, retries=0))
+
     # ---------------------------------------------------------------- step
     def _check(self, inputs: PackInputs, dt: float, started: bool, previous_angle: float):
         """Checked inputs of one step: (dt, θ, ω, q_inj, p_above, p_below); ``previous_angle`` for the jump test."""

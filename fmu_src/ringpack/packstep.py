@@ -175,7 +175,10 @@ def ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths
             res = ress[k]
             v_film = film_content(res[R_A], res[R_B], out[O_H0], pars[k], tx2d[k, :ntab[k]], tf2d[k, :ntab[k]],
                                   faces[k]) if out[O_COLLAPSED] < 0.5 else 0.0
-            v_dep = min(max(out[O_QB], 0.0) * dt, max(v_under[k] + v_taken, 0.0))
+            if v_under[k] + v_taken < 0.0:  # a film flowing back out of its inlet gives at most what it holds
+                v_acc[k] += v_under[k] + v_taken   # the bank gets back only that
+                v_taken = -v_under[k]
+            v_dep = min(max(out[O_QB], 0.0) * dt, v_under[k] + v_taken)
             store = v_under[k] + v_taken - v_dep
             if store > v_film:  # more than the film holds: the rest leaves it at the trailing edge
                 v_dep += store - v_film

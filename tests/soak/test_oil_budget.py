@@ -68,6 +68,7 @@ def run():
         state = sim.get_state()
         capacity = sum(film_volume(k, h) for k, h in zip(sim._kernels, state.h0)) * circ
         worst["over"] = max(worst["over"], (out.V_under_rings - capacity) / capacity)
+        worst["under_min"] = min(worst.get("under_min", 0.0), float(state.v_under.min()))
 
     return budget_run(check=check), worst
 
@@ -76,6 +77,8 @@ def test_the_oil_under_the_rings_is_at_most_what_their_films_hold(run):
     _, worst = run
     # the capacity by a 201-point trapezoid, the store by the face cells: 1e-3 covers the quadrature
     assert worst["over"] <= 1e-3, worst
+    # and never below empty (a film flowing back out of its inlet gives at most what it holds)
+    assert worst["under_min"] >= -1e-18, worst
 
 
 def test_the_budget_closes_at_every_step(run):
