@@ -209,6 +209,8 @@ def build_fmu(spec: FmuSpec, out_dir: Path, model_path: Path | None = None, stan
 
 
 LAUNCHER_SOURCE = FMU_SRC / "fmi_support" / "launcher.c"
+#: Every C source of the launcher (compiled together; resource_uri.h lies beside them).
+LAUNCHER_SOURCES = (LAUNCHER_SOURCE, FMU_SRC / "fmi_support" / "resource_uri.c")
 
 
 @functools.lru_cache(maxsize=1)
@@ -229,7 +231,7 @@ def compile_launcher() -> bytes:
     with tempfile.TemporaryDirectory(prefix="launcher_") as tmp:
         target = Path(tmp) / "launcher.so"
         proc = subprocess.run([cc, "-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-Wall",
-                               "-Wno-format-truncation", "-o", str(target), str(LAUNCHER_SOURCE),
+                               "-Wno-format-truncation", "-o", str(target), *map(str, LAUNCHER_SOURCES),
                                f"-I{include}", "-ldl", "-lpthread"], capture_output=True, text=True)
         if proc.returncode != 0:
             raise RuntimeError(f"compiling {LAUNCHER_SOURCE.name} failed: {proc.stderr.strip()[-2000:]}")

@@ -24,6 +24,20 @@
  * (as pythonfmu passes them: the text, '%' doubled); when an instance cannot be created the reason also goes to
  * stderr, so a host that shows nothing still tells the user what is missing.
  *
+ * Resource location: fmi2Instantiate decodes fmuResourceLocation (resource_uri.c: file:///path,
+ * file:/path, file://localhost/path, percent escapes, raw UTF-8) and checks the directory holds
+ * the slave before pythonfmu sees it; pythonfmu 0.7.0 itself only strips "file://" and "%20"
+ * and crashes the host on anything else.  pythonfmu gets the plain decoded path.  A location
+ * that is not usable makes fmi2Instantiate return NULL with one message naming what is wrong.
+ * The interpreter runs in UTF-8 mode, so a non-ASCII path works whatever the host's locale.
+ *
+ * Statuses: pythonfmu 0.7.0 returns fmi2OK from every call whose Python side does not raise
+ * (raising is fmi2Fatal and destroys the instance).  The slave refuses an FMU state it cannot
+ * use with a message of status fmi2Error and keeps its state; the launcher turns that into
+ * the returned status: fmi2GetFMUstate and fmi2SetFMUstate return fmi2Error when the call
+ * logged an error, fmi2DeSerializeFMUstate returns fmi2Error (and no state) when the state it
+ * read carries a refusal (the slave's FmuState.refusal, read through the C API).
+ *
  * The interpreter is never finalised by the launcher (numpy cannot be re-initialised, and the
  * libraries stay loaded until the process exits).
  */
@@ -37,6 +51,8 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+
+#include "resource_uri.h"
 
 /* ---- FMI 2.0 types (fmi2TypesPlatform.h, fmi2FunctionTypes.h of the standard) ------------ */
 typedef void *fmi2Component;
@@ -127,6 +143,7 @@ typedef struct {
     fmi2CallbackFunctions proxy;  /* what pythonfmu gets: proxy_logger, environment = this */
     int logging_on;               /* the host's loggingOn / fmi2SetDebugLogging */
     int instantiating;            /* collect error messages for stderr while fmi2Instantiate runs */
+    fmi2Status worst;             /* the worst status pythonfmu logged since it was last reset */
     char name[256];
     char errors[MESSAGE_MAX];
 } Instance;
@@ -315,6 +332,9 @@ static int start_python(void) {
         }
     }
     if (standalone) preload_dependencies(runtime);
+    PYFN(PyPreConfig_InitPythonConfig);
+    PYFN(PyPreConfig_InitIsolatedConfig);
+    PYFN(Py_PreInitialize);
     PYFN(PyConfig_InitPythonConfig);
     PYFN(PyConfig_InitIsolatedConfig);
     PYFN(PyConfig_SetBytesString);
@@ -322,9 +342,22 @@ static int start_python(void) {
     PYFN(Py_InitializeFromConfig);
     PYFN(PyStatus_Exception);
     PYFN(PyEval_SaveThread);
-    if (!(p_PyConfig_InitPythonConfig && p_PyConfig_InitIsolatedConfig && p_PyConfig_SetBytesString &&
+    if (!(p_PyPreConfig_InitPythonConfig && p_PyPreConfig_InitIsolatedConfig && p_Py_PreInitialize &&
+          p_PyConfig_InitPythonConfig && p_PyConfig_InitIsolatedConfig && p_PyConfig_SetBytesString &&
           p_PyConfig_Clear && p_Py_InitializeFromConfig && p_PyStatus_Exception && p_PyEval_SaveThread)) {
         fail("%s.fmu: %s lacks the CPython " PYTHON_VERSION " initialisation API", model_id, libpython);
+        return 0;
+    }
+    PyPreConfig preconfig;
+    if (standalone)
+        p_PyPreConfig_InitIsolatedConfig(&preconfig);
+    else
+        p_PyPreConfig_InitPythonConfig(&preconfig);
+    preconfig.utf8_mode = 1;                        /* paths are UTF-8 whatever the host's locale */
+    PyStatus pre = p_Py_PreInitialize(&preconfig);
+    if (p_PyStatus_Exception(pre)) {
+        fail("%s.fmu: Python (home %s) did not pre-initialise: %s", model_id, home,
+             pre.err_msg ? pre.err_msg : "");
         return 0;
     }
     PyConfig config;
@@ -350,6 +383,48 @@ static int start_python(void) {
     return 1;
 }
 
+/* The C API the launcher uses itself: reading the refusal a deserialized state carries. */
+static struct {
+    int (*gil_ensure)(void);
+    void (*gil_release)(int);
+    void *(*get_attr)(void *, const char *);
+    const char *(*as_utf8)(void *);
+    void (*dec_ref)(void *);
+    void (*err_clear)(void);
+    void *none;
+} C;
+
+static int resolve_c_api(void) {
+    *(void **)&C.gil_ensure = dlsym(RTLD_DEFAULT, "PyGILState_Ensure");
+    *(void **)&C.gil_release = dlsym(RTLD_DEFAULT, "PyGILState_Release");
+    *(void **)&C.get_attr = dlsym(RTLD_DEFAULT, "PyObject_GetAttrString");
+    *(void **)&C.as_utf8 = dlsym(RTLD_DEFAULT, "PyUnicode_AsUTF8");
+    *(void **)&C.dec_ref = dlsym(RTLD_DEFAULT, "Py_DecRef");
+    *(void **)&C.err_clear = dlsym(RTLD_DEFAULT, "PyErr_Clear");
+    C.none = dlsym(RTLD_DEFAULT, "_Py_NoneStruct");
+    if (C.gil_ensure && C.gil_release && C.get_attr && C.as_utf8 && C.dec_ref && C.err_clear && C.none) return 1;
+    fail("%s.fmu: the Python in this process lacks the C API the launcher uses (PyGILState_Ensure ...)", model_id);
+    return 0;
+}
+
+/* The slave's refusal of a deserialized state (FmuState.refusal) into `out`; 1 if it has one. */
+static int state_refusal(fmi2FMUstate state, char *out, size_t size) {
+    int gil = C.gil_ensure(), refused = 0;
+    void *text = C.get_attr(state, "refusal");
+    if (!text) {
+        snprintf(out, size, "the state read is not an FMU state of this FMU");
+        refused = 1;
+    } else if (text != C.none) {
+        const char *utf8 = C.as_utf8(text);
+        snprintf(out, size, "%s", utf8 ? utf8 : "the state was refused (no readable reason)");
+        refused = 1;
+    }
+    if (text) C.dec_ref(text);
+    C.err_clear();
+    C.gil_release(gil);
+    return refused;
+}
+
 static int load_pythonfmu(void) {
     char path[PATH_MAX];
     snprintf(path, sizeof path, "%s/binaries/linux64/%s.pythonfmu.so", fmu_root, model_id);
@@ -373,7 +448,7 @@ static int setup(void) {
     if (setup_done == 0) {
         if (!locate_self())
             fail("the FMU launcher cannot find its own path (dladdr)");
-        else if (start_python() && load_pythonfmu())
+        else if (start_python() && resolve_c_api() && load_pythonfmu())
             setup_done = 1;
     }
     pthread_mutex_unlock(&setup_lock);
@@ -409,6 +484,7 @@ static void proxy_logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Stat
     vsnprintf(text, sizeof text, message ? message : "", ap);
     va_end(ap);
     if (inst->instantiating && status >= fmi2Error) append(inst->errors, sizeof inst->errors, text);
+    if (status > inst->worst && status <= fmi2Pending) inst->worst = status;
     if ((status >= fmi2Warning || inst->logging_on) && inst->host.logger)
         log_text(&inst->host, name, status, category, text);
 }
@@ -420,26 +496,69 @@ static void proxy_logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Stat
 EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }
 EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
 
+/* fmi2Instantiate's refusal: one line to stderr and, if the host gave a logger, to it. */
+static fmi2Component refuse_instance(fmi2String instanceName, const fmi2CallbackFunctions *functions,
+                                     const char *reason) {
+    fprintf(stderr, "[%s] %s.fmu: fmi2Instantiate failed: %s\n", instanceName ? instanceName : "?",
+            model_id[0] ? model_id : "FMU", reason);
+    if (functions && functions->logger)
+        log_text(functions, instanceName ? instanceName : "", fmi2Error, "logStatusError", reason);
+    return NULL;
+}
+
+/* The resources directory of fmuResourceLocation, checked to hold the slave pythonfmu loads
+ * (slavemodule.txt and the module it names); 1, or 0 with the reason in `why`. */
+static int resources_directory(const char *uri, char *out, size_t size, char *why, size_t why_size) {
+    char decoded[PATH_MAX], module[256] = "", file[PATH_MAX + 300];
+    if (!resource_path(uri, decoded, sizeof decoded, why, why_size)) return 0;
+    if (!realpath(decoded, out) || !is_dir(out)) {
+        snprintf(why, why_size, "the resources directory %.1000s of fmuResourceLocation '%.1000s' %s", decoded,
+                 uri, is_file(decoded) ? "is a file, not a directory" : "does not exist");
+        return 0;
+    }
+    (void)size;
+    if (strstr(out, "%20")) {   /* pythonfmu 0.7.0 would turn it into a space */
+        snprintf(why, why_size, "the resources directory %.1000s has '%%20' in its name, which pythonfmu "
+                 "0.7.0 cannot take: unpack the FMU elsewhere", out);
+        return 0;
+    }
+    snprintf(file, sizeof file, "%s/slavemodule.txt", out);
+    FILE *fh = fopen(file, "r");
+    if (fh) {
+        if (!fgets(module, sizeof module, fh)) module[0] = '\0';
+        fclose(fh);
+        module[strcspn(module, "\r\n")] = '\0';
+    }
+    snprintf(file, sizeof file, "%s/%s.py", out, module);
+    if (!module[0] || !is_file(file)) {
+        snprintf(why, why_size, "fmuResourceLocation '%.1000s' is not the resources directory of %s.fmu "
+                 "(no %s there)", uri, model_id, module[0] ? file + strlen(out) + 1 : "slavemodule.txt");
+        return 0;
+    }
+    return 1;
+}
+
 EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
                                      fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
                                      fmi2Boolean visible, fmi2Boolean loggingOn) {
-    if (!setup()) {
-        fprintf(stderr, "[%s] fmi2Instantiate failed: %s\n", instanceName ? instanceName : "?", setup_error);
-        if (functions && functions->logger)
-            log_text(functions, instanceName, fmi2Error, "logStatusError", setup_error);
-        return NULL;
-    }
+    char resources[PATH_MAX], why[MESSAGE_MAX];
+    if (!setup()) return refuse_instance(instanceName, functions, setup_error);
+    if (!instanceName) return refuse_instance(instanceName, functions, "instanceName is NULL");
+    if (!fmuGUID) return refuse_instance(instanceName, functions, "fmuGUID is NULL");
+    if (!functions || !functions->logger)
+        return refuse_instance(instanceName, functions, "no callback functions (or no logger) given");
+    if (!resources_directory(fmuResourceLocation, resources, sizeof resources, why, sizeof why))
+        return refuse_instance(instanceName, functions, why);
     Instance *inst = calloc(1, sizeof *inst);
-    if (!inst) return NULL;
-    if (functions) inst->host = *functions;
+    if (!inst) return refuse_instance(instanceName, functions, "out of memory");
+    inst->host = *functions;
     inst->proxy = inst->host;
     inst->proxy.logger = proxy_logger;
     inst->proxy.componentEnvironment = inst;
     inst->logging_on = loggingOn;
     inst->instantiating = 1;
-    snprintf(inst->name, sizeof inst->name, "%s", instanceName ? instanceName : "");
-    inst->inner = F.fmi2Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, &inst->proxy,
-                                    visible, fmi2True);
+    snprintf(inst->name, sizeof inst->name, "%s", instanceName);
+    inst->inner = F.fmi2Instantiate(instanceName, fmuType, fmuGUID, resources, &inst->proxy, visible, fmi2True);
     inst->instantiating = 0;
     if (!inst->inner) {
         fprintf(stderr, "[%s] %s.fmu: fmi2Instantiate failed: %s\n", inst->name, model_id,
@@ -485,9 +604,33 @@ GETSET(Integer, fmi2Integer)
 GETSET(Boolean, fmi2Boolean)
 GETSET(String, fmi2String)
 
-EXPORT fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) { return F.fmi2GetFMUstate(INNER(c), s); }
-EXPORT fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) { return F.fmi2SetFMUstate(INNER(c), s); }
-EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) { return F.fmi2FreeFMUstate(INNER(c), s); }
+/* fmi2Error for a call pythonfmu reported as fmi2OK while the slave logged an error (set
+ * inst->worst = fmi2OK before the call). */
+static fmi2Status with_logged(const Instance *inst, fmi2Status status) {
+    return status == fmi2OK && inst->worst >= fmi2Error ? fmi2Error : status;
+}
+
+EXPORT fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) {
+    Instance *inst = (Instance *)c;
+    if (!s) return fmi2Error;
+    inst->worst = fmi2OK;
+    return with_logged(inst, F.fmi2GetFMUstate(INNER(c), s));
+}
+EXPORT fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) {
+    Instance *inst = (Instance *)c;
+    if (!s) {
+        log_text(&inst->host, inst->name, fmi2Error, "logStatusError", "fmi2SetFMUstate: the FMU state is NULL");
+        return fmi2Error;
+    }
+    inst->worst = fmi2OK;
+    return with_logged(inst, F.fmi2SetFMUstate(INNER(c), s));
+}
+EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) {
+    if (!s || !*s) return fmi2OK;   /* FMI 2.0: a NULL state is ignored */
+    fmi2Status status = F.fmi2FreeFMUstate(INNER(c), s);
+    *s = NULL;
+    return status;
+}
 EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *size) {
     return F.fmi2SerializedFMUstateSize(INNER(c), s, size);
 }
@@ -496,7 +639,16 @@ EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byt
 }
 EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size,
                                           fmi2FMUstate *s) {
-    return F.fmi2DeSerializeFMUstate(INNER(c), bytes, size, s);
+    Instance *inst = (Instance *)c;
+    char reason[MESSAGE_MAX], text[MESSAGE_MAX + 64];
+    if (!s || (!bytes && size)) return fmi2Error;
+    fmi2Status status = F.fmi2DeSerializeFMUstate(INNER(c), bytes ? bytes : "", size, s);
+    if (status != fmi2OK || !*s || !state_refusal(*s, reason, sizeof reason)) return status;
+    F.fmi2FreeFMUstate(INNER(c), s);
+    *s = NULL;
+    snprintf(text, sizeof text, "fmi2DeSerializeFMUstate: %s", reason);
+    log_text(&inst->host, inst->name, fmi2Error, "logStatusError", text);
+    return fmi2Error;
 }
 EXPORT fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu,
                                                const fmi2ValueReference z[], size_t nz, const fmi2Real dv[],

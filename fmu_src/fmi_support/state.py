@@ -74,6 +74,16 @@ class FmuState:
     solver: object = None
     extra: dict = field(default_factory=dict)
 
+    @property
+    def refusal(self) -> str | None:
+        """Why this state cannot be used (it stands for bytes or a snapshot that failed), else None.
+
+        The FMU's launcher reads it after ``fmi2DeSerializeFMUstate`` and returns
+        ``fmi2Error`` with this message for a refused state.
+        """
+        error = self.extra.get("error")
+        return None if error is None else str(error)
+
 
 @dataclass(frozen=True)
 class EncodedSolver:
@@ -105,11 +115,18 @@ def state_to_bytes(state: FmuState) -> bytes:
     return frame(MAGIC, header, body)
 
 
-def state_from_bytes(data) -> FmuState:
+def state_from_bytes(data, model_identifier: str | None = None) -> FmuState:
     """Check the form of serialized bytes and return the :class:`FmuState` they hold.
 
     The solver part stays an :class:`EncodedSolver`; :func:`decode_solver`
     checks it against the instance it is set on.
+
+    Parameters
+    ----------
+    data : bytes
+        The serialized state.
+    model_identifier : str, optional
+        The FMU reading it: a state of another model is refused here already.
 
     Raises
     ------
@@ -125,6 +142,8 @@ def state_from_bytes(data) -> FmuState:
     if not (isinstance(model, str) and isinstance(guid, str) and isinstance(values, list)
             and isinstance(extra, dict)):
         raise StateError(f"{_WHAT}: model, guid, values or extra missing or of the wrong type")
+    if model_identifier is not None and model != model_identifier:
+        raise StateError(f"{_WHAT}: a state of {model[:80]!r}, this FMU is {model_identifier!r}")
     solver = header.get("solver")
     declared = 0
     if solver is not None:

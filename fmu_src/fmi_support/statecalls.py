@@ -7,6 +7,13 @@ variable values, the slave's bookkeeping and the solver's full state
 (:meth:`solver_state`); see :mod:`fmi_support.state` for the byte format.
 A state that does not belong to this instance is refused with a message of
 status ``fmi2Error`` naming what is wrong, and the instance keeps its state.
+
+pythonfmu 0.7.0 reports ``fmi2OK`` for every call that does not raise, so the
+status reaches the host through the FMU's launcher (``launcher.c``): it returns
+``fmi2Error`` from ``fmi2SetFMUstate`` and ``fmi2GetFMUstate`` when the call
+logged a message of status ``fmi2Error``, and from ``fmi2DeSerializeFMUstate``
+when the state read carries a :attr:`~fmi_support.state.FmuState.refusal`
+(bytes that fail :func:`~fmi_support.state.state_from_bytes`).
 """
 from __future__ import annotations
 
@@ -64,9 +71,9 @@ class FmuStateCalls:
             broken = FmuState("", "", [], None, {"error": f"serialization failed: {describe_exception(exc)}"})
             return state_to_bytes(broken)
 
-    @staticmethod
-    def _fmu_state_from_bytes(data):
+    @classmethod
+    def _fmu_state_from_bytes(cls, data):
         try:
-            return state_from_bytes(data)
+            return state_from_bytes(data, cls.__name__)
         except BaseException as exc:  # noqa: BLE001
             return FmuState("", "", [], None, {"error": f"deserialization failed: {describe_exception(exc)}"})

@@ -1,4 +1,4 @@
-"""Fixtures of the FMU tests: the three FMUs are built once per test session."""
+"""Fixtures of the FMU tests: the three FMUs, lean and standalone, are built once per test session."""
 from __future__ import annotations
 
 import pytest
@@ -15,3 +15,9 @@ def fmus(tmp_path_factory):
 @pytest.fixture(scope="session")
 def ringpack_fmu(fmus):
     return fmus["RingPack"]
+
+
+@pytest.fixture(scope="session")
+def standalone_fmus(tmp_path_factory):
+    """The three standalone FMUs (their own CPython and packages; about a minute each)."""
+    return build_fmus(tmp_path_factory.mktemp("fmus_standalone"), smoke=False, standalone=True)

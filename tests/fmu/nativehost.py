@@ -8,8 +8,14 @@ The host loads ``binaries/linux64/<id>.so`` with ``dlopen``, instantiates it wit
     get  <n> <vr> ... <vr>     fmi2GetReal, prints "get v1 v2 ..." (%.17g)
     geti <n> <vr> ... <vr>     fmi2GetInteger, prints "geti ..."
     getb <n> <vr> ... <vr>     fmi2GetBoolean, prints "getb ..."
+    save <file>                fmi2GetFMUstate + fmi2SerializeFMUstate into <file>
+                               (prints "save <status>")
+    load <file>                fmi2DeSerializeFMUstate of <file>'s bytes (prints "deserialize
+                               <status>"), then, if it gave a state, fmi2SetFMUstate and
+                               fmi2FreeFMUstate (prints "setstate <status>")
 
-Every logger call is printed as ``log <status> <message>``; the time from
+The resource URI ``NULL`` stands for a NULL pointer.  Every logger call is printed as
+``log <status> <message>``; the time from
 ``fmi2Instantiate`` to the end of ``fmi2ExitInitializationMode`` is printed
 as ``init_s <seconds>``.  It frees the instance and exits without ``dlclose``
 (what most C++ importers do), or unloads first with ``unload``.
@@ -64,16 +70,50 @@ int main(int argc, char **argv) {
     SYM(int (*)(fmi2Component, const unsigned *, size_t, int *), fmi2GetBoolean)
     SYM(int (*)(fmi2Component), fmi2Terminate)
     SYM(void (*)(fmi2Component), fmi2FreeInstance)
+    SYM(int (*)(fmi2Component, void **), fmi2GetFMUstate)
+    SYM(int (*)(fmi2Component, void *), fmi2SetFMUstate)
+    SYM(int (*)(fmi2Component, void **), fmi2FreeFMUstate)
+    SYM(int (*)(fmi2Component, void *, size_t *), fmi2SerializedFMUstateSize)
+    SYM(int (*)(fmi2Component, void *, char *, size_t), fmi2SerializeFMUstate)
+    SYM(int (*)(fmi2Component, const char *, size_t, void **), fmi2DeSerializeFMUstate)
     callbacks_t cb = {logger, calloc, free, NULL, NULL};
     double t0 = now();
-    fmi2Component c = fmi2Instantiate("native", 1, argv[2], argv[3], &cb, 0, atoi(argv[4]));
+    const char *uri = strcmp(argv[3], "NULL") ? argv[3] : NULL;
+    fmi2Component c = fmi2Instantiate("native", 1, argv[2], uri, &cb, 0, atoi(argv[4]));
     if (!c) { printf("instantiate failed\n"); return 3; }
     int status = fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) + fmi2EnterInitializationMode(c)
                  + fmi2ExitInitializationMode(c);
     printf("init %d\ninit_s %.6f\n", status, now() - t0);
-    char cmd[16];
+    char cmd[16], file[4096];
     while (scanf("%15s", cmd) == 1) {
-        if (!strcmp(cmd, "set")) {
+        if (!strcmp(cmd, "save") || !strcmp(cmd, "load")) {
+            if (scanf("%4095s", file) != 1) return 4;
+            void *state = NULL; size_t size = 0; char *bytes = NULL;
+            if (!strcmp(cmd, "save")) {
+                int s = fmi2GetFMUstate(c, &state);
+                if (!s) s = fmi2SerializedFMUstateSize(c, state, &size);
+                if (!s && (bytes = malloc(size + 1))) s = fmi2SerializeFMUstate(c, state, bytes, size);
+                FILE *fh = fopen(file, "wb");
+                if (!s && fh) fwrite(bytes, 1, size, fh);
+                if (fh) fclose(fh);
+                fmi2FreeFMUstate(c, &state);
+                printf("save %d\n", s);
+                status += s;
+            } else {
+                FILE *fh = fopen(file, "rb");
+                if (!fh) return 4;
+                fseek(fh, 0, SEEK_END); size = (size_t)ftell(fh); fseek(fh, 0, SEEK_SET);
+                bytes = malloc(size + 1);
+                if (!bytes || fread(bytes, 1, size, fh) != size) return 4;
+                fclose(fh);
+                printf("deserialize %d\n", fmi2DeSerializeFMUstate(c, bytes, size, &state));
+                if (state) {
+                    printf("setstate %d\n", fmi2SetFMUstate(c, state));
+                    fmi2FreeFMUstate(c, &state);
+                }
+            }
+            free(bytes);
+        } else if (!strcmp(cmd, "set")) {
             unsigned vr; double v;
             if (scanf("%u %lf", &vr, &v) != 2) return 4;
             status += fmi2SetReal(c, &vr, 1, &v);
@@ -169,13 +209,29 @@ def hidden_python(command: list[str], hide: list[str] | None = None, env: dict |
     return ["unshare", "-m", "--propagation", "private", "sh", "-c", f"{mounts} exec {inner}"]
 
 
+#: Address space of a host process run with ``limited=True`` [bytes]: an FMU with numba needs ~3 GiB.
+MEMORY_LIMIT = 8 << 30
+
+
+def _limit_memory() -> None:
+    import resource
+
+    resource.setrlimit(resource.RLIMIT_AS, (MEMORY_LIMIT, MEMORY_LIMIT))
+
+
 def run_host(host: Path, fmu_dir: tuple[str, str, str], script: str = "", logging_on: bool = False,
-             wrap=None, timeout: float = 300.0, unload: bool = False) -> subprocess.CompletedProcess:
-    """Run the host on an unpacked FMU with ``script`` on stdin; ``wrap`` turns the command into another."""
+             wrap=None, timeout: float = 300.0, unload: bool = False,
+             limited: bool = False) -> subprocess.CompletedProcess:
+    """Run the host on an unpacked FMU with ``script`` on stdin; ``wrap`` turns the command into another.
+
+    ``limited``: under an address-space limit (:data:`MEMORY_LIMIT`), for hostile input, so that a
+    regression fails instead of taking the machine down.
+    """
     command = [str(host), *fmu_dir, "1" if logging_on else "0"] + (["unload"] if unload else [])
     if wrap is not None:
         command = wrap(command)
-    return subprocess.run(command, input=script, capture_output=True, text=True, timeout=timeout)
+    return subprocess.run(command, input=script, capture_output=True, text=True, timeout=timeout,
+                          preexec_fn=_limit_memory if limited else None)
 
 
 def lines(proc: subprocess.CompletedProcess, tag: str) -> list[list[str]]:

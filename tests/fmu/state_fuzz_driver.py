@@ -7,10 +7,14 @@ instance B is initialised and then receives, one after another: the genuine
 state, pickles that would write a file (in the old pickle format and inside
 the new one), empty and random bytes, headers claiming huge lengths, cuts of
 the genuine state and N seeded mutants of it. After every case B must have
-logged an fmi2Error-level message and kept its outputs, or taken a state that
-steps (doStep returns fmi2OK or fmi2Discard); B is then put back to the
-genuine state. One JSON line per FMU with counts and the anomalies found, then
-the process's peak memory; the caller sees a crash as a non-zero exit status.
+refused it -- ``fmi2DeSerializeFMUstate`` or ``fmi2SetFMUstate`` returning
+fmi2Error with an fmi2Error-level message, outputs kept -- or taken a state that
+steps (doStep returns fmi2OK or fmi2Discard); a returned status that disagrees
+with the log is an anomaly. B is then put back to the genuine state. One JSON
+line per FMU with counts and the anomalies found, then the process's peak
+memory; the caller sees a crash as a non-zero exit status.  The process runs
+under an address-space limit (``MEMORY_LIMIT``), so a claim that were honoured
+fails instead of taking the machine down.
 
 The byte layout is written here again from the documented format (magic, u32
 little-endian header length, JSON header, body), independently of the FMU code.
@@ -26,6 +30,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from fmpy.fmi1 import FMICallException
 from fmuhelp import OMEGA, Slave, ring_inputs
 
 MAGIC = b"RPFMUST\x02"
@@ -37,6 +42,7 @@ INPUTS = {
     "Lubricator": lambda k: {"crank_angle": k * 0.2, "shaft_power": 1.1e6, "load": 0.75},
 }
 STEP = {"RingPack": H_RING, "Engine": 0.02, "Lubricator": 0.02}
+MEMORY_LIMIT = 8 << 30   # address space of this process [bytes]
 LEAVES = [0.0, -1.0, 1e308, -1e-300, 1 << 62, -(1 << 62), "x", None, True, False, [], {}, [1, 2, 3],
           "RingPack", 2 ** 40]
 
@@ -154,18 +160,22 @@ def fuzz(name: str, fmu: str, out_dir: Path, rng, n: int) -> dict:
         for label, data in cases:
             result["cases"] += 1
             before, logged = b.get(outs), len(b.messages)
-            state = b.fmu.deSerializeFMUstate(data)
-            status = b.call(b.fmu.setFMUstate, state)
-            b.fmu.freeFMUstate(state)
+            try:
+                state, status, call = b.fmu.deSerializeFMUstate(data), 0, "fmi2SetFMUstate: "
+            except FMICallException as exc:
+                state, status, call = None, exc.status, "fmi2DeSerializeFMUstate: "
+            if state is not None:
+                status = b.call(b.fmu.setFMUstate, state)
+                b.fmu.freeFMUstate(state)
             errors = [m for s, m in b.messages[logged:] if s >= 3]
-            if status != 0:
-                result["anomalies"].append((label, f"setFMUstate returned {status}"))
+            if status not in (0, 3) or (status == 3) != bool(errors):
+                result["anomalies"].append((label, f"{call}returned {status} with {len(errors)} error messages"))
             if errors:
                 result["refused"] += 1
                 refusals.add(errors[0][:200])
                 if b.get(outs) != before:
                     result["anomalies"].append((label, "outputs changed by a refused state"))
-                if not errors[0].startswith("fmi2SetFMUstate: "):
+                if not errors[0].startswith(call):
                     result["anomalies"].append((label, errors[0][:200]))
             else:
                 result["accepted"] += 1
@@ -190,6 +200,7 @@ def fuzz(name: str, fmu: str, out_dir: Path, rng, n: int) -> dict:
 
 
 def main(out_dir: str, seed: str, n: str, *fmus: str) -> None:
+    resource.setrlimit(resource.RLIMIT_AS, (MEMORY_LIMIT, MEMORY_LIMIT))
     rng = np.random.default_rng(int(seed))
     for path in fmus:
         name = Path(path).stem

@@ -29,7 +29,6 @@ from fmpy import read_model_description
 from fmuhelp import Slave, ring_inputs
 from nativehost import compile_host, hidden_python, lines, namespace_reason, run_host, unpack
 
-from twin.build import build_fmus
 
 H = 2.0 ** -7      # communication step [s], exact in binary and in integer ns
 N = 20
@@ -41,11 +40,6 @@ def isolation():
     reason = namespace_reason()
     if reason:
         pytest.skip(reason)
-
-
-@pytest.fixture(scope="session")
-def standalone_fmus(tmp_path_factory):
-    return build_fmus(tmp_path_factory.mktemp("fmus_standalone"), smoke=False, standalone=True)
 
 
 @pytest.fixture(scope="module")

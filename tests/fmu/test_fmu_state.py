@@ -8,8 +8,10 @@ restore the outputs but not the film, and the rerun would differ.
 
 Serialized states are untrusted input (they travel in files and bug reports):
 crafted ones (pickles, huge claims, cuts, seeded mutants) go through fmpy in
-a subprocess (``state_fuzz_driver.py``) and must each be refused with an
-fmi2Error-level message, the instance keeping its state, or be a state that steps.
+a subprocess (``state_fuzz_driver.py``) and must each be refused -- the
+deserialization or the set returning fmi2Error with a message of that status,
+the instance keeping its state -- or be a state that steps.  The returned
+status is what a master rolling back relies on, so it is checked, not only the log.
 """
 from __future__ import annotations
 
@@ -80,13 +82,41 @@ def test_foreign_bytes_are_refused_and_the_instance_lives_on(ringpack_fmu):
         assert slave.initialize() == 0
         _steps(slave, 0, 3)
         before = slave.outputs()
-        state = slave.fmu.deSerializeFMUstate(b"not a state at all")
-        assert slave.call(slave.fmu.setFMUstate, state) == 0    # logged, not fatal
-        assert any("deserialization failed" in m for s, m in slave.messages if s == 3)
+        assert slave.call(slave.fmu.deSerializeFMUstate, b"not a state at all") == 3   # fmi2Error, not fatal
+        assert any(m.startswith("fmi2DeSerializeFMUstate: deserialization failed") for s, m in slave.messages
+                   if s == 3), slave.messages[-2:]
         assert slave.outputs() == before
         _steps(slave, 3, 5)                                      # still steps
     finally:
         slave.free()
+
+
+def test_a_huge_header_claim_is_an_error_from_deserialize(ringpack_fmu):
+    """The issue's case: the right magic and a header length of 1.4e9 bytes (no allocation, fmi2Error)."""
+    slave = Slave(ringpack_fmu)
+    try:
+        assert slave.initialize() == 0
+        _steps(slave, 0, 3)
+        before = slave.outputs()
+        crafted = b"RPFMUST\x02" + (1409286144).to_bytes(4, "little") + b"{}"
+        assert slave.call(slave.fmu.deSerializeFMUstate, crafted) == 3
+        assert "header length 1409286144 bytes exceeds the limit" in slave.messages[-1][1]
+        assert slave.outputs() == before
+        _steps(slave, 3, 5)
+    finally:
+        slave.free()
+
+
+def test_a_state_of_another_model_is_an_error_from_deserialize(fmus):
+    engine, ring = Slave(fmus["Engine"]), Slave(fmus["RingPack"])
+    try:
+        assert engine.initialize() == 0 and ring.initialize() == 0
+        data = engine.fmu.serializeFMUstate(engine.fmu.getFMUstate())
+        assert ring.call(ring.fmu.deSerializeFMUstate, data) == 3
+        assert "a state of 'Engine', this FMU is 'RingPack'" in ring.messages[-1][1]
+    finally:
+        engine.free()
+        ring.free()
 
 
 @pytest.mark.parametrize("name,inputs", [
@@ -161,7 +191,7 @@ def test_refused_state_keeps_the_instance_and_names_the_problem(ringpack_fmu):
         data = a.fmu.serializeFMUstate(a.fmu.getFMUstate())
         before = b.outputs()
         state = b.fmu.deSerializeFMUstate(data)
-        assert b.call(b.fmu.setFMUstate, state) == 0        # pythonfmu 0.7.0: fmi2Error only as a message
+        assert b.call(b.fmu.setFMUstate, state) == 3        # fmi2Error returned, not only logged
         b.fmu.freeFMUstate(state)
         errors = [m for s, m in b.messages if s == 3]
         assert errors and "parameter oil.nu40" in errors[0], errors
