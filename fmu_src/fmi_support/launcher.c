@@ -36,7 +36,9 @@
  * use with a message of status fmi2Error and keeps its state; the launcher turns that into
  * the returned status: fmi2GetFMUstate and fmi2SetFMUstate return fmi2Error when the call
  * logged an error, fmi2DeSerializeFMUstate returns fmi2Error (and no state) when the state it
- * read carries a refusal (the slave's FmuState.refusal, read through the C API).
+ * read carries a refusal (the slave's FmuState.refusal, read through the C API).  A slave that
+ * logged an error while it was being built (fmi_support.slave: bad manifest, another build's
+ * code in the process) is freed again and fmi2Instantiate returns NULL.
  *
  * The interpreter is never finalised by the launcher (numpy cannot be re-initialised, and the
  * libraries stay loaded until the process exits).
@@ -559,7 +561,13 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
     inst->instantiating = 1;
     snprintf(inst->name, sizeof inst->name, "%s", instanceName);
     inst->inner = F.fmi2Instantiate(instanceName, fmuType, fmuGUID, resources, &inst->proxy, visible, fmi2True);
+    if (inst->inner)   /* pythonfmu's constructor keeps the slave's messages: a call without values passes them on */
+        F.fmi2GetReal(inst->inner, NULL, 0, NULL);
     inst->instantiating = 0;
+    if (inst->inner && inst->errors[0]) {   /* the slave could not be built: it said why */
+        F.fmi2FreeInstance(inst->inner);
+        inst->inner = NULL;
+    }
     if (!inst->inner) {
         fprintf(stderr, "[%s] %s.fmu: fmi2Instantiate failed: %s\n", inst->name, model_id,
                 inst->errors[0] ? inst->errors : "(pythonfmu gave no reason)");

@@ -24,6 +24,10 @@ happened.  pythonfmu 0.7.0 can only report ``fmi2OK`` or ``fmi2Discard``
 
 * bad inputs, solver failures: ``fmi2Discard`` from ``fmi2DoStep``, state rolled
   back to the start of the step, message with status ``fmi2Discard``;
+* an instance that cannot be built (unreadable manifest, bad interface, code of
+  another build already running in the process: :mod:`fmi_support.provenance`):
+  message with status ``fmi2Error``; the launcher then frees it and
+  ``fmi2Instantiate`` returns NULL;
 * bad parameters at initialisation: message with status ``fmi2Error`` from
   ``fmi2ExitInitializationMode``, and every later ``fmi2DoStep`` returns
   ``fmi2Discard`` with the same message; the instance can still be freed.
@@ -43,6 +47,7 @@ from pythonfmu.variables import Boolean, Integer, Real, String
 from .embed import MANIFEST
 from .guard import describe_exception
 from .interface import CASTS, Variable, validate_interface
+from .provenance import foreign_code
 from .statecalls import FmuStateCalls
 from .xmldesc import Experiment, build_identity, complete, interface_guid
 
@@ -86,6 +91,9 @@ class SupportSlave(FmuStateCalls, Fmi2Slave):
             super().__init__(**kwargs)
             self.modelName = type(self).__name__
             self.manifest = read_manifest(self.resources)
+            conflict = foreign_code(self.resources, type(self).__module__)
+            if conflict:
+                raise RuntimeError(conflict)
             self.variables = validate_interface(self.build_interface())
             self.values = [_ZERO[v.type] if v.start is None else v.start for v in self.variables]
             self._by_type = {t: frozenset(i for i, v in enumerate(self.variables) if v.type == t)
@@ -177,6 +185,8 @@ class SupportSlave(FmuStateCalls, Fmi2Slave):
 
     # ------------------------------------------------------------ getters
     def _get(self, kind: str, vrs):
+        if not vrs:
+            return []   # (the launcher's call that passes on the messages of the instantiation)
         try:
             if self.mode == "initialization" and self._dirty and not self.broken:
                 self._try_initialize()
