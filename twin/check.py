@@ -17,7 +17,12 @@ Three independent checkers per FMU:
   fix (:mod:`fmi_support.binary`); plus the rules for strict importers listed
   in :func:`check_model_description`.
 
-Usage: ``python -m twin check [--fmus build/fmus]``; exit status 1 on any error.
+Each FMU's Linux baseline is reported too: the newest glibc and libstdc++
+symbol versions its binaries (launcher, pythonfmu's binary and, standalone, the
+bundled runtime) need from the machine (:mod:`twin.abi`).
+
+Usage: ``python -m twin check [--fmus build/fmus | --fmus path/to/X.fmu]``; exit
+status 1 on any error.
 """
 from __future__ import annotations
 
@@ -31,6 +36,8 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from xml.etree import ElementTree
+
+from .abi import abi_baseline, describe_baseline
 
 __all__ = ["Finding", "run_checks", "check_fmu", "check_model_description", "add_arguments", "run"]
 
@@ -284,8 +291,8 @@ def check_fmu(path: Path) -> list[Finding]:
 
 
 def run_checks(fmu_dir=DEFAULT_DIR) -> list[Finding]:
-    """Check every ``*.fmu`` in ``fmu_dir``; also that their slave module names differ."""
-    paths = sorted(Path(fmu_dir).glob("*.fmu"))
+    """Check every ``*.fmu`` in ``fmu_dir`` (or the one FMU it names); also that their slave module names differ."""
+    paths = _fmu_paths(fmu_dir)
     if not paths:
         return [Finding(str(fmu_dir), "project", "error", "no .fmu files found (run twin build first)")]
     findings: list[Finding] = []
@@ -301,10 +308,16 @@ def run_checks(fmu_dir=DEFAULT_DIR) -> list[Finding]:
     return findings
 
 
+def _fmu_paths(fmu_dir) -> list[Path]:
+    """The FMU ``fmu_dir`` names, or every ``*.fmu`` in it."""
+    fmu_dir = Path(fmu_dir)
+    return [fmu_dir] if fmu_dir.suffix == ".fmu" and fmu_dir.is_file() else sorted(fmu_dir.glob("*.fmu"))
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """Options of ``twin check``."""
     parser.add_argument("--fmus", type=Path, default=DEFAULT_DIR,
-                        help="directory with the built FMUs (default build/fmus)")
+                        help="directory with the built FMUs, or one .fmu file (default build/fmus)")
     return parser
 
 
@@ -313,8 +326,11 @@ def run(args: argparse.Namespace) -> int:
     findings = run_checks(args.fmus)
     for f in findings:
         print(f)
+    paths = _fmu_paths(args.fmus)
+    for path in paths:
+        print(f"{path.name} needs on Linux: {describe_baseline(abi_baseline(path))}")
     errors = sum(f.severity == "error" for f in findings)
-    n = len(list(Path(args.fmus).glob("*.fmu")))
+    n = len(paths)
     print(f"twin check: {n} FMU(s), {errors} error(s), {len(findings) - errors} warning(s)")
     return 1 if errors else 0
 
