@@ -28,6 +28,7 @@ from fmi_support.slave import SupportSlave  # noqa: E402
 from fmi_support.substep import substep_angles, substep_count  # noqa: E402
 from fmi_support.units import default_display_unit  # noqa: E402
 from pythonfmu.enums import Fmi2Status  # noqa: E402
+from ringpack._jit import cache_choice  # noqa: E402
 from ringpack.errors import ModelFileError  # noqa: E402
 from ringpack.model_io import load_model  # noqa: E402
 from ringpack.model_overrides import apply_overrides, override_names  # noqa: E402
@@ -120,6 +121,9 @@ class RingPack(SupportSlave):
     rollback_failed_steps = False  # step() restores the solver itself when a sub-step fails
 
     def build_interface(self):
+        note = cache_choice().note   # the kernel cache is not the configured one (read-only install)
+        if note:
+            self.log(note, Fmi2Status.warning)
         self.bundled = load_model(os.path.join(self.resources, self.manifest["model_file"]))
         variables = ringpack_interface(self.bundled)
         vr = {var.name: i for i, var in enumerate(variables)}

@@ -10,8 +10,10 @@ installation compiles once and every later process, FMU instance or copy of the
 same source loads the cached machine code.
 
 Cache directory: ``$RINGPACK_CACHE_DIR`` if set, else
-``$XDG_CACHE_HOME/ringpack/numba`` (``~/.cache/ringpack/numba``). If it is not
-writable numba falls back to its own locators.
+``$XDG_CACHE_HOME/ringpack/numba`` (``~/.cache/ringpack/numba``). If that is not
+writable, a writable fallback seeded with its kernels (:mod:`ringpack.kernel_cache`);
+if nothing is writable, the configured cache read-only, and a kernel that must
+be compiled and saved fails with a message naming every path tried.
 """
 from __future__ import annotations
 
@@ -21,7 +23,9 @@ import os
 import numba
 from numba.core import caching
 
-__all__ = ["njit", "cache_dir"]
+from .kernel_cache import CacheChoice, choose_cache, unwritable_message
+
+__all__ = ["njit", "cache_dir", "cache_choice"]
 
 
 def cache_dir() -> str:
@@ -34,6 +38,20 @@ def cache_dir() -> str:
 
 
 _DIGESTS: dict[str, str] = {}
+_CHOICES: dict[tuple[str, str], CacheChoice] = {}
+
+
+def cache_choice(package_dir: str | None = None) -> CacheChoice:
+    """The cache directory of a package's kernels (default: this package), chosen once per process.
+
+    See :func:`ringpack.kernel_cache.choose_cache`; ``note`` says when a fallback is used.
+    """
+    digest = _package_digest(package_dir or os.path.dirname(os.path.abspath(__file__)))
+    key = (cache_dir(), digest)
+    choice = _CHOICES.get(key)
+    if choice is None:
+        choice = _CHOICES[key] = choose_cache(*key)
+    return choice
 
 
 def _package_digest(package_dir: str) -> str:
@@ -58,14 +76,22 @@ def _package_digest(package_dir: str) -> str:
 class _ContentHashLocator(caching._CacheLocator):
     """Cache locator keyed on the content hash of the whole ``ringpack`` package."""
 
-    def __init__(self, py_func, py_file, digest):
+    def __init__(self, py_func, py_file, digest, choice: CacheChoice):
         self._py_file = py_file
         self._lineno = py_func.__code__.co_firstlineno
         self._digest = digest
-        self._path = os.path.join(cache_dir(), digest)
+        self._choice = choice
+        self._path = choice.path
 
     def get_cache_path(self):
         return self._path
+
+    def ensure_cache_path(self):
+        """numba's check before it saves a kernel; with no writable cache, say where it looked."""
+        try:
+            super().ensure_cache_path()
+        except OSError as exc:
+            raise PermissionError(exc.errno, unwritable_message(self._choice)) from exc
 
     def get_source_stamp(self):
         return self._digest
@@ -79,7 +105,8 @@ class _ContentHashLocator(caching._CacheLocator):
             return None
         if os.path.basename(os.path.dirname(os.path.abspath(py_file))) != "ringpack":
             return None  # only this package's kernels use the content-addressed cache
-        return cls(py_func, py_file, _package_digest(os.path.dirname(os.path.abspath(py_file))))
+        package_dir = os.path.dirname(os.path.abspath(py_file))
+        return cls(py_func, py_file, _package_digest(package_dir), cache_choice(package_dir))
 
 
 if _ContentHashLocator not in caching.CacheImpl._locator_classes:
