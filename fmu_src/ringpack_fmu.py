@@ -5,7 +5,8 @@ interface once (:func:`ringpack_interface`, built from the bundled model, the
 solver's ``RING_OUTPUTS``/``PACK_OUTPUTS`` and ``override_names``), maps FMI
 variables to :class:`~ringpack.outputs.PackInputs`, sub-steps every
 communication step to at most ``max_step_angle`` (and the model's
-``max_step_time``), and lets :class:`fmi_support.slave.SupportSlave` turn
+``max_step_time``; on the crank-angle grid when the step starts and ends on it,
+:func:`fmi_support.substep.grid_substeps`), and lets :class:`fmi_support.slave.SupportSlave` turn
 failures into logged ``fmi2Discard``.
 
 The module name ``ringpack_fmu`` is unique among the project's FMUs: pythonfmu
@@ -25,7 +26,7 @@ from operator import attrgetter  # noqa: E402
 from fmi_support.interface import (CASTS, Variable, calculated_parameter, parameter,  # noqa: E402
                                    real_input, string_parameter, typed_output)
 from fmi_support.slave import SupportSlave  # noqa: E402
-from fmi_support.substep import substep_angles, substep_count  # noqa: E402
+from fmi_support.substep import grid_substeps, substep_angles, substep_count  # noqa: E402
 from fmi_support.units import default_display_unit  # noqa: E402
 from pythonfmu.enums import Fmi2Status  # noqa: E402
 from ringpack._jit import cache_choice  # noqa: E402
@@ -173,16 +174,17 @@ class RingPack(SupportSlave):
         v = self.values
         theta, omega, p_cyl, p_scav, t_top, t_bottom, q_inj = (v[i] for i in self._vr_in)
         p_land = tuple(v[i] for i in self._vr_land)
-        n = substep_count(omega, step_size, self.max_step_angle, self.max_step_time)
+        grid = grid_substeps(theta, omega, step_size, self.max_step_angle, self.max_step_time)
+        n = substep_count(omega, step_size, self.max_step_angle, self.max_step_time) if grid is None else len(grid[0])
         sim = self.sim
         retries, jumps = v[self._vr_retries], sim.jump_steps
         try:
             # every sub-step in one compiled call; a failure leaves the solver as it was
             sim.advance_substeps(PackInputs(theta, omega, p_cyl, p_scav, t_top, t_bottom, q_inj, p_land),
-                                 step_size, n)
+                                 step_size, n, grid)
         except BaseException:
             k = max(sim.failed_row, 0)
-            angles, dt = substep_angles(theta, omega, step_size, n)
+            angles, dt = substep_angles(theta, omega, step_size, n) if grid is None else (grid[0], grid[1][0])
             self._where = (current_time + k * dt, angles[k], k, n)
             raise
         self._write_vector(sim.output_vector())

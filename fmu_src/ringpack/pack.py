@@ -402,16 +402,21 @@ class PackSimulator:
         """
         self.run_rows(self._rows(inputs, dt))
 
-    def advance_substeps(self, inputs: PackInputs, step_size: float, n: int) -> None:
+    def advance_substeps(self, inputs: PackInputs, step_size: float, n: int, grid=None) -> None:
         """A communication step of ``step_size`` [s] as ``n`` equal sub-steps, inputs held: one compiled call.
 
         Sub-step k starts at ``θ + k ω h/n`` (:func:`fmi_support.substep.substep_angles`'s
         rule) and is :meth:`advance` in every respect (dead centres, retries). A
         failure of any sub-step leaves the state as it was before the call;
-        :attr:`failed_row` then names the sub-step (0-based).
+        :attr:`failed_row` then names the sub-step (0-based). ``grid`` = (start
+        angles [rad], durations [s]) of the n sub-steps replaces the equal ones
+        (:func:`fmi_support.substep.grid_substeps`: anchored to the crank angle).
         """
         self.failed_row = 0
-        self.run_rows(self._rows(inputs, step_size, n))
+        rows = self._rows(inputs, step_size, n)
+        if grid is not None:
+            rows[:, pl.C_THETA], rows[:, pl.C_DT] = grid
+        self.run_rows(rows)
 
     def run_rows(self, rows: np.ndarray, record: np.ndarray | None = None) -> None:
         """Advance over every step of a step table (:func:`ringpack.packloop.advance_rows`), retrying failed steps.
