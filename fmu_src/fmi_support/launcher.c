@@ -469,6 +469,7 @@ static void log_text(const fmi2CallbackFunctions *host, fmi2String name, fmi2Sta
                      fmi2String category, const char *text) {
     char escaped[2 * MESSAGE_MAX];
     size_t n = 0;
+    if (!host->logger) return;   /* a host without a logger hears nothing */
     for (const char *p = text; *p && n + 2 < sizeof escaped; p++) {
         if (*p == '%') escaped[n++] = '%';
         escaped[n++] = *p;
@@ -547,8 +548,7 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
     if (!setup()) return refuse_instance(instanceName, functions, setup_error);
     if (!instanceName) return refuse_instance(instanceName, functions, "instanceName is NULL");
     if (!fmuGUID) return refuse_instance(instanceName, functions, "fmuGUID is NULL");
-    if (!functions || !functions->logger)
-        return refuse_instance(instanceName, functions, "no callback functions (or no logger) given");
+    if (!functions) return refuse_instance(instanceName, functions, "the callback functions are NULL");
     if (!resources_directory(fmuResourceLocation, resources, sizeof resources, why, sizeof why))
         return refuse_instance(instanceName, functions, why);
     Instance *inst = calloc(1, sizeof *inst);
