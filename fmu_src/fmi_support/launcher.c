@@ -622,7 +622,12 @@ EXPORT fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) {
     Instance *inst = (Instance *)c;
     if (!s) return fmi2Error;
     inst->worst = fmi2OK;
-    return with_logged(inst, F.fmi2GetFMUstate(INNER(c), s));
+    fmi2Status status = with_logged(inst, F.fmi2GetFMUstate(INNER(c), s));
+    if (status == fmi2Error && *s) {   /* the slave could not take its state: no half state returned */
+        F.fmi2FreeFMUstate(INNER(c), s);
+        *s = NULL;
+    }
+    return status;
 }
 EXPORT fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) {
     Instance *inst = (Instance *)c;

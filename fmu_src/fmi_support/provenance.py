@@ -11,7 +11,10 @@ when they are not; then :func:`foreign_code` names the difference and the FMU
 refuses to instantiate.
 
 The comparison is by content (sha256 over every ``.py`` file below a package,
-by relative path), not by path: importers unpack every instance elsewhere.
+by relative path), not by path: importers unpack every instance elsewhere, and
+many delete an instance's directory when it is freed -- so the digest of the
+running copy is taken while it is there (when the FMU that loaded it is
+instantiated) and kept for the process.
 """
 from __future__ import annotations
 
@@ -26,6 +29,7 @@ __all__ = ["foreign_code", "tree_digest", "PROJECT_PACKAGES"]
 PROJECT_PACKAGES = ("fmi_support", "ringpack", "enginemodel")
 
 _DIGESTS: dict[str, str] = {}
+_RUNNING: dict[tuple[str, str], str] = {}   # (module name, where it was loaded from) -> digest
 
 
 def tree_digest(path: str) -> str:
@@ -83,9 +87,14 @@ def foreign_code(resources: str, slave_module: str) -> str | None:
                 if os.path.isfile(os.path.join(resources, name, "__init__.py"))]
     for name, own in bundled:
         loaded = _loaded_from(name)
-        if loaded is None or not os.path.exists(own) or os.path.realpath(loaded) == os.path.realpath(own):
+        if loaded is None or not os.path.exists(own):
             continue
-        if tree_digest(loaded) != tree_digest(own):
+        running = _RUNNING.get((name, loaded))
+        if running is None and os.path.exists(loaded):
+            running = _RUNNING[(name, loaded)] = tree_digest(loaded)
+        if running is None or os.path.realpath(loaded) == os.path.realpath(own):
+            continue   # (the running copy is gone and was never seen: nothing to compare with)
+        if running != tree_digest(own):
             return (f"this process already runs '{name}' from {loaded}, whose sources differ from this FMU's "
                     f"copy {own} (another build): Python runs one copy of a module per process, so this "
                     f"FMU would run the other build's code. Load FMUs of different builds in separate "

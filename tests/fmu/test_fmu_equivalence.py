@@ -1,9 +1,12 @@
 """RingPack.fmu driven through fmpy gives exactly what PackSimulator gives when called directly.
 
-The communication step equals the model's max_step_angle, so the FMU makes one
+The communication step equals the model's max_step_angle d, so the FMU makes one
 solver step per doStep and the direct loop below is the plain use of the
-solver API, not a copy of the FMU's sub-stepping.  Assertion: every output of
-every step identical (tolerance 0) over one full revolution (a two-stroke cycle).
+solver API, not a copy of the FMU's sub-stepping.  The host's crank angles
+k omega h are on the crank-angle grid to rounding, so the FMU takes the step
+at the grid angle k d (fmi_support.substep.grid_substeps); the direct loop
+calls the solver at k d.  Assertion: every output of every step identical
+(tolerance 0) over one full revolution (a two-stroke cycle).
 """
 from __future__ import annotations
 
@@ -27,7 +30,7 @@ def test_fmu_equals_direct_solver_over_a_cycle(ringpack_fmu):
     sim = PackSimulator(model)
     for k in range(n):
         u = ring_inputs(k, h)
-        out = sim.step(PackInputs(u["crank_angle"], u["crank_speed"], u["p_cyl"], u["p_scav"],
+        out = sim.step(PackInputs(k * model.numerics.max_step_angle, u["crank_speed"], u["p_cyl"], u["p_scav"],
                                   u["T_liner_top"], u["T_liner_bottom"], u["q_inj"]), h).as_dict()
         mismatch = {name: (value, fmu_rows[k][name]) for name, value in out.items()
                     if fmu_rows[k][name] != value}
@@ -49,6 +52,7 @@ def test_land_pressures_from_inputs_reach_the_solver(ringpack_fmu):
         for k in range(10):
             u = ring_inputs(k, h, constant_pressure=True)
             assert slave.step(k * h, h, {**u, **lands}) == 0, slave.messages[-2:]
+            u["crank_angle"] = k * model.numerics.max_step_angle   # the grid angle the FMU steps from
             out = sim.step(PackInputs(*u.values(), p_land=tuple(lands.values())), h)
             assert slave.get(["ring[2].W_oil", "ring[3].h_min"]) == [out.rings[1].W_oil, out.rings[2].h_min]
     finally:

@@ -20,6 +20,7 @@ Every host runs in a subprocess under an address-space limit (nativehost.MEMORY_
 from __future__ import annotations
 
 import json
+import math
 import struct
 import urllib.parse
 from pathlib import Path
@@ -29,7 +30,7 @@ from fmpy import read_model_description
 from fmuhelp import OMEGA, ring_inputs
 from nativehost import compile_host, lines, run_host, unpack
 
-H = 0.5 * 3.141592653589793 / 180.0 / OMEGA   # half a degree at MCR [s]
+H = math.radians(0.5) / OMEGA   # half a degree at MCR [s]
 STEPS = "".join(f"step {k * H!r} {H!r}\n" for k in range(2))
 
 
