@@ -190,6 +190,7 @@ class RingPack(SupportSlave):
         if path and self.sim is not None:
             tmp = f"{path}.tmp{os.getpid()}"
             try:
+                os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
                 with open(tmp, "wb") as fh:
                     fh.write(self.sim.serialize())
                 os.replace(tmp, path)

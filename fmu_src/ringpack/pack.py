@@ -62,6 +62,10 @@ def dead_centre_split(theta0: float, dtheta: float) -> float | None:
     return None if frac < 0.0 else frac
 
 
+#: How far from the start angle, within a revolution, a saved state may stand (:meth:`PackSimulator.warm_start`). [rad]
+WARM_START_TOLERANCE = math.radians(2.0)
+
+
 @dataclass(frozen=True)
 class PackState:
     """Everything that persists between steps (copied on get/set).
@@ -329,13 +333,18 @@ class PackSimulator:
         crank_angle = check_finite("crank_angle", crank_angle, "rad")
         s = state_from_bytes(data, self.get_state())
         offset = math.remainder(s.crank_angle - crank_angle, 2.0 * math.pi)
-        if abs(offset) > 1e-6:
+        if abs(offset) > WARM_START_TOLERANCE:
             raise InputError(f"the saved state stands at {math.degrees(s.crank_angle) % 360.0:.4f} deg of the "
-                             f"revolution, the run starts at {math.degrees(crank_angle) % 360.0:.4f} deg: save it "
-                             "after whole revolutions from the same angle")
+                             f"revolution, the run starts at {math.degrees(crank_angle) % 360.0:.4f} deg (at "
+                             f"most {math.degrees(WARM_START_TOLERANCE):g} deg apart): save it after whole "
+                             "revolutions from the same angle")
         oil = self.grid.volume(s.liner_h) + float(s.v_acc.sum()) + float(s.v_under.sum())
-        self.set_state(replace(s, step=0, time=0.0, crank_angle=crank_angle, v_consumed=0.0, v_drained=0.0,
-                               v_injected=0.0, v_supplied=0.0, v_initial=oil, e_fric=0.0, retries=0))
+        # the rings reseated at the new angle (a co-simulation ends within a step of a whole revolution:
+        # 1 deg from TDC moves them 0.15 mm on the 4T50ME-X), the liner film where it was
+        y_top = self._offsets + piston_position(crank_angle, self._R, self._L)
+        self.set_state(replace(s, step=0, time=0.0, crank_angle=crank_angle, y_top=y_top, v_consumed=0.0,
+                               v_drained=0.0, v_injected=0.0, v_supplied=0.0, v_initial=oil, e_fric=0.0,
+                               retries=0))
 
     # ---------------------------------------------------------------- step
     def _check(self, inputs: PackInputs, dt: float, started: bool, previous_angle: float):

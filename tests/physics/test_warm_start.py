@@ -44,11 +44,12 @@ def test_the_saved_state_starts_a_new_run_with_its_films_and_fresh_counters(run_
     new = PackSimulator(model)
     new.warm_start(data, 0.0)
     a, b = old.get_state(), new.get_state()
-    for name in ("h0", "v_acc", "v_under", "liner_h", "y_top"):
+    for name in ("h0", "v_acc", "v_under", "liner_h"):
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
     out = new.outputs()
     assert (out.V_consumed, out.V_drained, out.V_injected, out.E_fric) == (0.0, 0.0, 0.0, 0.0)
     assert b.crank_angle == 0.0 and b.step == 0
+    assert np.allclose(a.y_top, b.y_top, rtol=0.0, atol=1e-9)   # 720° on: the same seats
     # the oil in the model is the new run's initial oil: the budget closes from here
     assert out.budget_error == 0.0 or abs(out.budget_error) <= 1e-15
 
@@ -74,7 +75,7 @@ def test_a_state_from_another_point_of_the_revolution_is_refused(run_in):
     model, _, data = run_in
     sim = PackSimulator(model)
     before = sim.get_state()
-    with pytest.raises(InputError, match="stands at 0.0000 deg of the revolution, the run starts at 90.0000"):
+    with pytest.raises(InputError, match="stands at 0.0000 deg of the revolution, the run starts at 90.0000 deg"):
         sim.warm_start(data, math.radians(90.0))
     assert np.array_equal(sim.get_state().liner_h, before.liner_h)   # nothing changed
 
