@@ -26,15 +26,18 @@ import json
 import logging
 import re
 import sys
-import tempfile
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from xml.etree import ElementTree
 
+from .files import FMU_LIMITS, open_archive, read_entry
+
 __all__ = ["Finding", "run_checks", "check_fmu", "check_model_description", "add_arguments", "run"]
 
 DEFAULT_DIR = Path(__file__).resolve().parents[1] / "build" / "fmus"
+#: Largest binary read into memory to be checked (the launcher, pythonfmu's library). [bytes]
+_BINARY_BYTES = 64 << 20
 
 
 @dataclass(frozen=True)
@@ -219,10 +222,22 @@ def check_model_description(xml: bytes, name: str = "FMU", manifest: dict | None
     return out
 
 
+def _entries_sha256(zf: zipfile.ZipFile, root: str, names: list[str]) -> str:
+    """:func:`twin.build.tree_sha256` of the entries ``names`` below ``root``, streamed from the archive."""
+    import hashlib
+
+    h = hashlib.sha256()
+    for name in sorted(names):
+        h.update(name[len(root):].encode() + b"\0")
+        with zf.open(name) as fh:
+            while piece := fh.read(1 << 20):
+                h.update(piece)
+        h.update(b"\0")
+    return h.hexdigest()
+
+
 def _archive(path: Path, zf: zipfile.ZipFile, manifest: dict, model_identifier: str) -> list[Finding]:
     """Rules on the FMU's files: platforms shipped, the bundled model's hash."""
-    from twin.build import tree_sha256
-
     found = []
     names = zf.namelist()
     platforms = sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2})
@@ -232,10 +247,7 @@ def _archive(path: Path, zf: zipfile.ZipFile, manifest: dict, model_identifier: 
     if f"binaries/linux64/{model_identifier}.so" not in names:
         found.append(Finding(path.name, "project", "error", f"binaries/linux64/{model_identifier}.so missing"))
     model = [n for n in names if n.startswith("resources/model/") and not n.endswith("/")]
-    with tempfile.TemporaryDirectory() as tmp:
-        for n in model:
-            zf.extract(n, tmp)
-        digest = tree_sha256(Path(tmp) / "resources" / "model")
+    digest = _entries_sha256(zf, "resources/model/", model)
     if manifest.get("model_sha256") != digest:
         found.append(Finding(path.name, "project", "error", f"the bundled model's sha256 is {digest}, the "
                              f"manifest says {manifest.get('model_sha256')}"))
@@ -249,13 +261,13 @@ def _binary(path: Path, zf: zipfile.ZipFile, model_identifier: str) -> list[Find
     found = []
     names = zf.namelist()
     launcher, pythonfmu = (f"binaries/linux64/{model_identifier}{s}" for s in (".so", ".pythonfmu.so"))
-    if launcher in names and b"RINGPACK_FMU_PYTHON_ENV" not in zf.read(launcher):
+    if launcher in names and b"RINGPACK_FMU_PYTHON_ENV" not in read_entry(zf, launcher, _BINARY_BYTES):
         found.append(Finding(path.name, "project", "error", f"{launcher} is not the project's launcher "
                              f"(fmi_support/launcher.c); rebuild with twin build"))
     if pythonfmu not in names:
         found.append(Finding(path.name, "project", "error", f"{pythonfmu} missing (rebuild with twin build)"))
         return found
-    data = zf.read(pythonfmu)
+    data = read_entry(zf, pythonfmu, _BINARY_BYTES)
     try:
         if patch_export_library(data) != data:
             found.append(Finding(path.name, "project", "error", f"{pythonfmu} lacks the exit-crash fix "
@@ -266,13 +278,19 @@ def _binary(path: Path, zf: zipfile.ZipFile, model_identifier: str) -> list[Find
 
 
 def check_fmu(path: Path) -> list[Finding]:
-    """All checks of one FMU file."""
+    """All checks of one FMU file; an archive over the limits of :data:`twin.files.FMU_LIMITS` (or with
+    ``..`` entries) is one finding, and no checker reads it."""
+    from .system import fmu_archive_problem
+
     path = Path(path)
+    problem = fmu_archive_problem(path)
+    if problem:
+        return [Finding(path.name, "project", "error", problem)]
     findings = _fmpy(path) + _fmutool(path)
-    with zipfile.ZipFile(path) as zf:
-        xml = zf.read("modelDescription.xml")
+    with open_archive(path, FMU_LIMITS) as zf:
+        xml = read_entry(zf, "modelDescription.xml", FMU_LIMITS.text_bytes)
         try:
-            manifest = json.loads(zf.read("resources/fmu_build.json"))
+            manifest = json.loads(read_entry(zf, "resources/fmu_build.json", FMU_LIMITS.text_bytes))
         except KeyError:
             manifest = {}
             findings.append(Finding(path.name, "project", "error", "resources/fmu_build.json missing"))
@@ -285,6 +303,8 @@ def check_fmu(path: Path) -> list[Finding]:
 
 def run_checks(fmu_dir=DEFAULT_DIR) -> list[Finding]:
     """Check every ``*.fmu`` in ``fmu_dir``; also that their slave module names differ."""
+    from .system import fmu_archive_problem
+
     paths = sorted(Path(fmu_dir).glob("*.fmu"))
     if not paths:
         return [Finding(str(fmu_dir), "project", "error", "no .fmu files found (run twin build first)")]
@@ -292,8 +312,10 @@ def run_checks(fmu_dir=DEFAULT_DIR) -> list[Finding]:
     modules: dict[str, str] = {}
     for path in paths:
         findings += check_fmu(path)
-        with zipfile.ZipFile(path) as zf:
-            module = zf.read("resources/slavemodule.txt").decode().strip()
+        if fmu_archive_problem(path):
+            continue                      # refused: its one finding is above
+        with open_archive(path, FMU_LIMITS) as zf:
+            module = read_entry(zf, "resources/slavemodule.txt", FMU_LIMITS.text_bytes).decode().strip()
         if module in modules:
             findings.append(Finding(path.name, "project", "error", f"slave module {module!r} is also used by "
                                     f"{modules[module]}; one process would run only one of them"))

@@ -6,7 +6,6 @@ the command line can show what was simulated before the error;
 """
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
@@ -19,7 +18,8 @@ from .recorder import McapRecorder
 from .scenario import Scenario
 from .system import System, resolve
 
-__all__ = ["RunReport", "TwinRun", "run_scenario", "check_output", "DEFAULT_SCENARIO", "REPO"]
+__all__ = ["RunReport", "TwinRun", "run_scenario", "check_output", "recording_problem", "MCAP_MAGIC",
+           "DEFAULT_SCENARIO", "REPO"]
 
 REPO = Path(__file__).resolve().parents[1]
 #: The scenario ``twin run`` uses without an argument.
@@ -38,26 +38,48 @@ class RunReport:
     writer_cpu_s: float | None = None   # CPU time of the MCAP writer process [s] (None: none ran)
 
 
+#: The first bytes of every MCAP file (also of one a killed run left unfinished).
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+
+def recording_problem(path: Path) -> str:
+    """Why the existing file ``path`` is not an MCAP recording ("" if it is one: it starts with the MCAP magic)."""
+    from .files import open_regular
+
+    try:
+        with open_regular(path, 1 << 62) as fh:
+            head = fh.read(len(MCAP_MAGIC))
+    except OSError as exc:
+        return f"cannot read it ({exc.strerror or exc})"
+    except ValueError as exc:
+        return str(exc)
+    return "" if head == MCAP_MAGIC else "it does not start like an MCAP file"
+
+
 def check_output(path: Path, overwrite: bool) -> None:
-    """Refuse an output file that exists (unless ``overwrite``), is a folder, or cannot be created.
+    """Refuse an output file that exists (unless ``overwrite`` and it is an MCAP recording), is a folder,
+    or cannot be created.
 
     Raises
     ------
     RecordingError
         Naming the file and what to do.
     """
+    from .files import writable_folder_problem
+
     path = Path(path)
     if path.is_dir():
         raise RecordingError(f"{path}: is a directory; give an .mcap file name (--out)")
-    if path.exists() and not overwrite:
-        raise RecordingError(f"{path}: exists (an earlier run?); pass --force to overwrite it, or --out NEW.mcap")
-    folder = path.parent
-    while not folder.exists() and folder != folder.parent:    # the nearest existing folder must take new files
-        folder = folder.parent
-    if not folder.is_dir():
-        raise RecordingError(f"{path}: cannot create it: {folder} is not a folder")
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise RecordingError(f"{path}: cannot create it: {folder} is not writable")
+    if path.exists() or path.is_symlink():
+        if not overwrite:
+            raise RecordingError(f"{path}: exists (an earlier run?); pass --force to overwrite it, or --out NEW.mcap")
+        problem = recording_problem(path)
+        if problem:
+            raise RecordingError(f"{path}: exists and is not an MCAP recording ({problem}); --force replaces only "
+                                 "a recording: give another --out, or remove the file yourself")
+    problem = writable_folder_problem(path.parent)
+    if problem:
+        raise RecordingError(f"{path}: cannot create it: {problem}")
 
 
 class TwinRun:

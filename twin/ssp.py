@@ -28,7 +28,6 @@ from __future__ import annotations
 import json
 import math
 import re
-import stat
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,7 +35,7 @@ from xml.etree import ElementTree
 from xml.sax.saxutils import quoteattr
 
 from .errors import ScenarioError
-from .files import atomic_output
+from .files import ArchiveLimits, atomic_output, bad_entry_name, open_archive, read_entry
 from .scenario import LOAD_SOURCE
 from .system import System
 
@@ -168,9 +167,10 @@ def write_ssp(system: System, out: str | Path, step_ns: int, stop_s: float | Non
     return out
 
 
-#: Limits of an archive read back: entries, declared uncompressed bytes in all, SSD and JSON text
-#: [bytes], and the largest compression ratio of one entry.
-SSP_LIMITS = {"entries": 1000, "total_bytes": 8 << 30, "text_bytes": 16 << 20, "ratio": 1000}
+#: Limits of an archive read back (:class:`twin.files.ArchiveLimits`): entries, declared uncompressed
+#: bytes of one entry and in all, SSD and JSON text [bytes], the largest compression ratio of one entry.
+SSP_LIMITS = ArchiveLimits(file_bytes=8 << 30, entries=1000, entry_bytes=8 << 30, total_bytes=8 << 30,
+                           ratio=1000, text_bytes=16 << 20)
 _SSD = "{http://ssp-standard.org/SSP1/SystemStructureDescription}"
 
 
@@ -199,47 +199,8 @@ class SspArchive:
     load_profile: dict | None
 
 
-def _bad_name(name: str) -> str | None:
-    """Why an entry name (or a component source) is not a plain relative path inside the archive."""
-    parts = re.split(r"[/\\]", name)
-    if not name or "\0" in name:
-        return "is empty or holds a NUL character"
-    if name.startswith(("/", "\\")) or re.match(r"^[A-Za-z]:", name):
-        return "is an absolute path"
-    if ".." in parts:
-        return "climbs out with '..'"
-    if re.match(r"^[A-Za-z][A-Za-z0-9+.-]*:", name):
-        return "is a URI, not a path inside the archive"
-    return None
-
-
-def _text(zf: zipfile.ZipFile, name: str, where: Path) -> str:
-    with zf.open(name) as fh:
-        data = fh.read(SSP_LIMITS["text_bytes"] + 1)
-    if len(data) > SSP_LIMITS["text_bytes"]:
-        raise ScenarioError(f"{where}: {name} is larger than {SSP_LIMITS['text_bytes']} bytes")
-    return data.decode("utf-8")
-
-
-def _check_entries(infos: list, where: Path) -> None:
-    if len(infos) > SSP_LIMITS["entries"]:
-        raise ScenarioError(f"{where}: {len(infos)} entries, at most {SSP_LIMITS['entries']} are read")
-    seen, total = set(), 0
-    for info in infos:
-        why = _bad_name(info.filename)
-        if why is None and stat.S_ISLNK(info.external_attr >> 16):
-            why = "is a symbolic link"
-        if why is None and info.filename in seen:
-            why = "appears twice"
-        if why is None and info.compress_size and info.file_size > SSP_LIMITS["ratio"] * info.compress_size:
-            why = f"expands {info.file_size // info.compress_size}-fold (a zip bomb?)"
-        if why:
-            raise ScenarioError(f"{where}: entry {info.filename[:200]!r} {why}")
-        seen.add(info.filename)
-        total += info.file_size
-    if total > SSP_LIMITS["total_bytes"]:
-        raise ScenarioError(f"{where}: entries declare {total} bytes uncompressed, at most "
-                            f"{SSP_LIMITS['total_bytes']} are read")
+def _text(zf: zipfile.ZipFile, name: str) -> str:
+    return read_entry(zf, name, SSP_LIMITS.text_bytes).decode("utf-8")
 
 
 def read_ssp(path: str | Path) -> SspArchive:
@@ -255,18 +216,20 @@ def read_ssp(path: str | Path) -> SspArchive:
     """
     where = Path(path)
     try:
-        with zipfile.ZipFile(where) as zf:
-            infos = zf.infolist()
-            _check_entries(infos, where)
-            names = tuple(i.filename for i in infos)
+        with open_archive(where, SSP_LIMITS) as zf:
+            names = tuple(i.filename for i in zf.infolist())
             if "SystemStructure.ssd" not in names:
                 raise ScenarioError(f"{where}: no SystemStructure.ssd in the archive")
-            ssd = _text(zf, "SystemStructure.ssd", where)
-            profile = (json.loads(_text(zf, "resources/twin_load_profile.json", where))
+            ssd = _text(zf, "SystemStructure.ssd")
+            profile = (json.loads(_text(zf, "resources/twin_load_profile.json"))
                        if "resources/twin_load_profile.json" in names else None)
     except ScenarioError:
         raise
-    except Exception as exc:   # zipfile, zlib, json and decoding errors of a damaged archive
+    except OSError as exc:
+        raise ScenarioError(f"{where}: cannot read it ({exc.strerror or exc})") from None
+    except ValueError as exc:   # a limit, a bad entry name, not a zip (json and decoding errors are ValueErrors)
+        raise ScenarioError(f"{where}: not a readable SSP archive ({str(exc)[:240]})") from None
+    except Exception as exc:   # zipfile and zlib errors of a damaged archive
         raise ScenarioError(f"{where}: not a readable SSP archive ({type(exc).__name__}: {str(exc)[:200]})") from None
     if "<!DOCTYPE" in ssd or "<!ENTITY" in ssd:
         raise ScenarioError(f"{where}: SystemStructure.ssd declares a DTD or entities, which SSP does not use")
@@ -277,7 +240,7 @@ def read_ssp(path: str | Path) -> SspArchive:
     components = {}
     for comp in root.iter(f"{_SSD}Component"):
         name, source = comp.get("name", ""), comp.get("source", "")
-        why = _bad_name(source) or (None if source in names else "is not an entry of the archive")
+        why = bad_entry_name(source) or (None if source in names else "is not an entry of the archive")
         if why:
             raise ScenarioError(f"{where}: component {name[:80]!r}: source {source[:200]!r} {why}")
         components[name] = source

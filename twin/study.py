@@ -19,14 +19,13 @@ import csv
 import hashlib
 import json
 import math
-import os
 import sys
 import time
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .files import atomic_output
+from .files import atomic_output, writable_folder_problem
 
 __all__ = ["plan", "run_studies", "study_folder", "read_rows", "add_arguments", "run", "parse_study_sets"]
 
@@ -86,12 +85,26 @@ def _model_text(path: Path | None) -> str:
     return text
 
 
+def _engine_text(settings: dict) -> str:
+    """The text of the engine model a point names (``engine``), read as a model file: bounded, regular files only."""
+    from ringpack.filelimits import MAX_MODEL_BYTES, read_text
+
+    if "engine" not in settings:
+        return ""
+    path = Path(str(settings["engine"]))
+    try:
+        return read_text(path, MAX_MODEL_BYTES)
+    except (OSError, ValueError) as exc:
+        why = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        raise ValueError(f"engine = {str(path)[:200]!r}: cannot read the engine model: {why}") from None
+
+
 def _settings_hash(task, model_text: str) -> str:
     used = {k: v for k, v in task.pressures.items() if task.settings.get("pressure") == k}
     payload = json.dumps({"kind": task.kind, "model": model_text, "settings": task.settings,
                           "pressures": {k: [list(map(float, a)) for a in v] for k, v in used.items()},
                           "metrics": list(task.metrics), "traces": task.traces, "source": _source_hash(),
-                          "engine": Path(task.settings["engine"]).read_text() if "engine" in task.settings else ""},
+                          "engine": _engine_text(task.settings)},
                          sort_keys=True, default=str)
     return hashlib.sha1(payload.encode()).hexdigest()[:16]
 
@@ -367,9 +380,9 @@ def run(args) -> int:
     if args.workers is not None and args.workers < 0:
         raise ValueError(f"--workers must be >= 0, got {args.workers}")
     for folder in [args.out] + ([args.docs] if args.docs is not None else []):
-        folder.mkdir(parents=True, exist_ok=True)         # before the runs: an unwritable folder fails here
-        if not os.access(folder, os.W_OK | os.X_OK):
-            raise OSError(13, "not writable", str(folder))
+        problem = writable_folder_problem(folder)   # before the runs; created only once the points are planned
+        if problem:
+            raise ValueError(f"{folder}: cannot write there: {problem}")
     t0 = time.perf_counter()
     summaries = run_studies(names, quick=args.quick, out=args.out, scheduler=args.scheduler, workers=args.workers,
                             sets=parse_study_sets(args.set), fresh=args.fresh, progress=not args.no_progress)

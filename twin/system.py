@@ -19,6 +19,7 @@ from .errors import ScenarioError
 from .scenario import ChannelSpec, Connection, GridSpec, Scenario, VarRef
 
 __all__ = ["Variable", "FmuInfo", "Field", "Channel", "System", "resolve", "read_fmu_info", "file_problem",
+           "fmu_archive_problem",
            "array_description"]
 
 _TYPES = ("Real", "Integer", "Boolean", "String")
@@ -247,19 +248,27 @@ def _names_a_file(name: str, value: str, spec) -> bool:
 def file_problem(path: Path) -> str:
     """What keeps ``path`` from being a model file the FMU can read ("" if nothing).
 
-    The twin checks the file itself (there, a regular file, not empty, UTF-8
-    TOML); the FMU checks its content (keys, ranges) when it is initialised.
+    The twin checks the file itself (there, a regular file of at most
+    ``MAX_MODEL_BYTES``, checked on the open descriptor before it is read, not
+    empty, UTF-8 TOML); the FMU checks its content (keys, ranges) when it is
+    initialised.
     """
     import tomllib
 
-    if not path.exists():
-        return "no such file"
+    from ringpack.filelimits import MAX_MODEL_BYTES
+
+    from .files import read_bytes
+
     if path.is_dir():
         return "is a directory, not a model file"
     try:
-        data = path.read_bytes()
+        data = read_bytes(path, MAX_MODEL_BYTES)
+    except FileNotFoundError:
+        return "no such file"
     except OSError as exc:
         return f"cannot read it ({exc.strerror})"
+    except ValueError as exc:        # a device, a FIFO, or too large: nothing read
+        return f"{exc}; a model file is a regular file of at most {MAX_MODEL_BYTES} bytes"
     if not data.strip():
         return "the file is empty"
     try:
@@ -270,6 +279,37 @@ def file_problem(path: Path) -> str:
         tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         return f"not valid TOML: {exc}"
+    except RecursionError:
+        return "not valid TOML: arrays or tables nested too deeply"
+    return ""
+
+
+def fmu_archive_problem(path: Path) -> str:
+    """What keeps the FMU file ``path`` from being read safely ("" if nothing; see :data:`twin.files.FMU_LIMITS`).
+
+    Checked before fmpy reads or extracts anything: a regular file, a zip
+    archive, entry names inside it (no ``..``, no absolute path, no link), the
+    declared sizes and compression ratios, and a ``modelDescription.xml`` within
+    the text limit.
+    """
+    from .files import FMU_LIMITS, open_archive, open_regular
+
+    try:
+        if path.suffix.lower() == ".xml":       # a modelDescription.xml given on its own
+            with open_regular(path, FMU_LIMITS.text_bytes):
+                return ""
+        with open_archive(path, FMU_LIMITS) as zf:
+            try:
+                info = zf.getinfo("modelDescription.xml")
+            except KeyError:
+                return "not an FMU: no modelDescription.xml in the archive"
+            if info.file_size > FMU_LIMITS.text_bytes:
+                return (f"its modelDescription.xml declares {info.file_size} bytes, more than the limit of "
+                        f"{FMU_LIMITS.text_bytes}")
+    except OSError as exc:
+        return f"cannot read it ({exc.strerror or exc})"
+    except ValueError as exc:
+        return f"not a readable FMU archive: {exc}"
     return ""
 
 
@@ -395,6 +435,9 @@ def resolve(scenario: Scenario, descriptions: dict | None = None) -> System:
         if given is None and not spec.path.is_file():
             raise ScenarioError(f"{scenario.file}: key '{spec.key}.file': FMU {spec.path} not found "
                                 f"(build it with `twin build`, or pass --fmu-dir)")
+        problem = fmu_archive_problem(spec.path) if given is None else ""
+        if problem:
+            raise ScenarioError(f"{scenario.file}: key '{spec.key}.file': {spec.path}: {problem}")
         try:
             fmus[spec.name] = read_fmu_info(spec.name, spec.path, given)
         except ScenarioError:

@@ -85,15 +85,15 @@ def test_duplicate_entries_are_refused(tmp_path, ssd):
 
 
 def test_too_many_entries_and_zip_bombs_are_refused(tmp_path, ssd):
-    many = {**_genuine(ssd), **{f"resources/f{i}": b"" for i in range(SSP_LIMITS["entries"])}}
-    with pytest.raises(ScenarioError, match="at most 1000"):
+    many = {**_genuine(ssd), **{f"resources/f{i}": b"" for i in range(SSP_LIMITS.entries)}}
+    with pytest.raises(ScenarioError, match="more than the limit of 1000"):
         read_ssp(_archive(tmp_path / "many.ssp", many))
     zeros = bytes(64 << 20)
     with pytest.raises(ScenarioError, match="expands .*-fold"):
         read_ssp(_archive(tmp_path / "bomb.ssp", {**_genuine(ssd), "resources/zeros": zeros}))
     # a header lying about the size does not get the reader further than the text limit
     big_ssd = ssd.replace("</ssd:SystemStructureDescription>",
-                          "<!--" + "x" * SSP_LIMITS["text_bytes"] + "--></ssd:SystemStructureDescription>")
+                          "<!--" + "x" * SSP_LIMITS.text_bytes + "--></ssd:SystemStructureDescription>")
     with pytest.raises(ScenarioError, match="larger than"):
         read_ssp(_archive(tmp_path / "big.ssp", {**_genuine(ssd), "SystemStructure.ssd": big_ssd}))
 
