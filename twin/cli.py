@@ -95,26 +95,19 @@ def _run(args) -> int:
 
 
 def _replay(args) -> int:
-    from .mcapio import read_run, recover
-    from .replay import export_csv, summary_text, write_layout
+    from .replay import replay_file
 
-    if args.recover is not None:
-        run = recover(args.file, args.recover)
-        print(f"recovered {len(run.messages)} messages from {args.file} into {args.recover}")
-        run = read_run(args.recover)
-    else:
-        run = read_run(args.file)
-    print(summary_text(run))
-    if args.csv is not None:
-        files = export_csv(run, args.csv)
-        print(f"\nCSV: {len(files)} files in {args.csv}")
-    if args.plot is not None:
-        from .plots import make_plots
-
-        files = make_plots(run, args.plot)
-        print(f"plots: {', '.join(str(f) for f in files) or 'none (channels missing)'}")
-    if args.foxglove_layout:
-        print(f"Foxglove layout: {write_layout(run)} (Foxglove: Layouts > Import from file)")
+    result = replay_file(args.file, plot=args.plot, csv=args.csv, recover_to=args.recover,
+                         layout=args.foxglove_layout, progress=not args.no_progress)
+    if result.recovered is not None:
+        print(f"recovered {result.recovered} messages from {args.file} into {args.recover}")
+    print(result.summary)
+    if result.csv is not None:
+        print(f"\nCSV: {len(result.csv)} files in {args.csv}")
+    if result.plots is not None:
+        print(f"plots: {', '.join(str(f) for f in result.plots) or 'none (channels missing)'}")
+    if result.layout is not None:
+        print(f"Foxglove layout: {result.layout} (Foxglove: Layouts > Import from file)")
     return 0
 
 
@@ -163,12 +156,13 @@ def build_parser() -> argparse.ArgumentParser:
                                    "optionally write PNG plots and CSV files, or recover it into a valid file.")
     p.add_argument("file", type=Path, help="the .mcap file")
     p.add_argument("--plot", type=Path, metavar="DIR", default=None,
-                   help="write films.png, friction.png, liner_film.png, consumption.png into DIR")
+                   help="write films.png, friction.png, liner_film.png, consumption.png, oil_balance.png into DIR")
     p.add_argument("--csv", type=Path, metavar="DIR", default=None, help="write one CSV per topic into DIR")
     p.add_argument("--recover", type=Path, metavar="OUT", default=None,
                    help="rewrite the readable part of FILE into a valid MCAP file OUT")
     p.add_argument("--foxglove-layout", action="store_true",
                    help="write a Foxglove layout for this recording next to it (FILE.foxglove-layout.json)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(_func=_replay)
 
     p = sub.add_parser("check", help="run the FMU compliance checks on the built FMUs",

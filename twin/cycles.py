@@ -40,13 +40,19 @@ CYCLE_FIELDS = (
     ("V_injected", "m3", "oil injected into the ring pack"),
     ("V_consumed", "m3", "oil consumed (lost to the combustion chamber)"),
     ("V_drained", "m3", "oil drained (scraped to the scavenge space)"),
+    ("V_liner", "m3", "oil on the liner at the end of the cycle"),
+    ("V_banks", "m3", "oil in the banks in front of the rings at the end of the cycle"),
+    ("V_films", "m3", "oil in the films under the rings at the end of the cycle"),
+    ("V_model_start", "m3", "oil in the model (liner, banks, films) at the start of the cycle"),
     ("consumption", "g/kWh", "cylinder-oil consumption, rho V_consumed / E_shaft"),
     ("feed_rate", "g/kWh", "oil delivered per shaft energy, rho V_injected / E_shaft"),
     ("budget_error_max", "-", "largest |budget_error| the ring pack reported in the cycle"),
 )
 
 _ENGINE = ("cycle", "shaft_power", "piston_velocity")
-_PACK = ("E_fric", "V_consumed", "V_drained", "V_injected", "budget_error")
+_PACK = ("E_fric", "V_consumed", "V_drained", "V_injected", "budget_error", "V_liner", "V_acc_total", "V_under_rings")
+#: The ring pack's volumes of oil still in the model, (row key, FMU output).
+_HELD = (("V_liner", "V_liner"), ("V_banks", "V_acc_total"), ("V_films", "V_under_rings"))
 _RING = ("F_fric_asp", "P_fric")
 
 
@@ -84,6 +90,8 @@ class _Acc:
     theta_start: float = 0.0
     theta: float = 0.0
     omega: float = 0.0
+    held_start: float = 0.0
+    held: dict[str, float] = field(default_factory=dict)
 
 
 class CycleObserver:
@@ -122,8 +130,13 @@ class CycleObserver:
     def _open(self, t_ns: int, values: dict[str, float], complete: bool) -> _Acc:
         base = {name: values[self._k[name]] for name in ("E_fric", "V_consumed", "V_drained", "V_injected")}
         theta = values[self._angle]
+        held = self._held(values)
         return _Acc(cycle=values[self._k["cycle"]], complete=complete, t_start_ns=t_ns, base=base,
-                    t_end_ns=t_ns, last=dict(base), theta_start=theta, theta=theta)
+                    t_end_ns=t_ns, last=dict(base), theta_start=theta, theta=theta,
+                    held_start=sum(held.values()), held=held)
+
+    def _held(self, values: dict[str, float]) -> dict[str, float]:
+        return {key: values[self._k[name]] for key, name in _HELD}
 
     def step(self, n: int, t_ns: int, values: dict[str, float]) -> None:
         k = self._k
@@ -136,7 +149,8 @@ class CycleObserver:
             self._close(acc)
             acc = self._acc = _Acc(cycle=values[k["cycle"]], complete=True, t_start_ns=acc.t_end_ns,
                                    base=dict(acc.last), t_end_ns=acc.t_end_ns, last=dict(acc.last),
-                                   theta_start=acc.theta, theta=acc.theta)
+                                   theta_start=acc.theta, theta=acc.theta,
+                                   held_start=sum(acc.held.values()), held=dict(acc.held))
         h = self._h
         v = values[k["piston_velocity"]]
         acc.n += 1
@@ -155,6 +169,7 @@ class CycleObserver:
             acc.e_fric_rings += values[kp] * h
         for name in acc.last:
             acc.last[name] = values[k[name]]
+        acc.held = self._held(values)
 
     def _close(self, acc: _Acc) -> None:
         if acc.n == 0:
@@ -172,6 +187,7 @@ class CycleObserver:
             "asperity_share": acc.e_asp / acc.e_fric_rings if acc.e_fric_rings > 0 else math.nan,
             "E_shaft": acc.e_shaft,
             "V_injected": d["V_injected"], "V_consumed": d["V_consumed"], "V_drained": d["V_drained"],
+            **acc.held, "V_model_start": acc.held_start,
             "consumption": self.density * d["V_consumed"] * 1e3 / kwh if kwh > 0 else math.nan,
             "feed_rate": self.density * d["V_injected"] * 1e3 / kwh if kwh > 0 else math.nan,
             "budget_error_max": acc.budget,

@@ -18,26 +18,34 @@ what came before, with a note saying where and why -- which is also how a
 run killed with SIGKILL (no summary, ending inside a chunk) is read.
 :func:`recover` writes what was readable into a new, valid file (plus a
 ``recovery`` metadata record).
+
+Memory: :func:`scan` holds one record at a time -- at most one chunk as stored
+and its content, each at most :attr:`ReadLimits.max_chunk_bytes` -- and hands
+the messages one by one to its caller, so a pass over a file (``twin replay``,
+:func:`recover`) needs the same memory for 8 cycles as for 2,000.
+:func:`read_run` keeps every message (tests and small files).
 """
 from __future__ import annotations
 
-import dataclasses
 import io
 import json
+import os
 import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 from mcap.records import Attachment, Channel, Chunk, Footer, Header, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader, breakup_chunk
+from mcap.data_stream import ReadDataStream
+from mcap.opcode import Opcode
+from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
 from .errors import RecordingError
 from .files import atomic_output
 from .schemas import NONFINITE, decode
 
-__all__ = ["RunFile", "ReadLimits", "read_run", "recover"]
+__all__ = ["RunIndex", "RunFile", "ReadLimits", "scan", "read_run", "recover"]
 
 _PIECE = 1 << 20   # decompression step [bytes]
 
@@ -49,15 +57,16 @@ class ReadLimits:
     Parameters
     ----------
     max_chunk_bytes : int
-        Uncompressed size one chunk may declare (the recorder writes chunks of at
-        most ``record.chunk_kib`` <= 1 GiB). [bytes]
+        Uncompressed size one chunk may declare, and the largest record read (the
+        recorder writes chunks of ``record.chunk_kib`` = 1 MiB by default, at most
+        64 MiB); a pass over the file holds at most two such buffers. [bytes]
     max_total_bytes : int
         Uncompressed size of all chunks of the file together. [bytes]
     max_messages : int
         Messages kept from the file. [-]
     """
 
-    max_chunk_bytes: int = 1 << 30
+    max_chunk_bytes: int = 64 << 20
     max_total_bytes: int = 4 << 30
     max_messages: int = 50_000_000
 
@@ -106,38 +115,66 @@ class _Budget:
             raise RecordingError(f"more than the limit of {self.limits.max_messages} messages")
 
 
-def _inflate(chunk: Chunk) -> bytes:
-    """The chunk's records, decompressed in pieces: never more than it declares, CRC checked."""
+def _inflate(chunk: Chunk) -> bytes | bytearray:
+    """The chunk's records, decompressed in pieces into one buffer: never more than it declares, CRC checked."""
     size = chunk.uncompressed_size
     if chunk.compression == "":
-        reader = io.BytesIO(chunk.data)
-    elif chunk.compression == "zstd":
-        import zstandard
-        reader = zstandard.ZstdDecompressor().stream_reader(io.BytesIO(chunk.data))
-    elif chunk.compression == "lz4":
-        import lz4.frame
-        reader = lz4.frame.LZ4FrameFile(io.BytesIO(chunk.data))
+        data = chunk.data
+        if len(data) != size:
+            raise RecordingError(f"a chunk holds {len(data)} bytes, it declares {size}")
     else:
-        raise RecordingError(f"a chunk has the unknown compression {chunk.compression[:40]!r}")
-    pieces, n = [], 0
-    while n <= size:
-        piece = reader.read(min(_PIECE, size + 1 - n))
-        if not piece:
-            break
-        pieces.append(piece)
-        n += len(piece)
-    if n != size:
-        raise RecordingError(f"a chunk decompresses to {'more than' if n > size else n} bytes, it declares {size}")
-    data = b"".join(pieces)
+        if chunk.compression == "zstd":
+            import zstandard
+            reader = zstandard.ZstdDecompressor().stream_reader(io.BytesIO(chunk.data))
+        elif chunk.compression == "lz4":
+            import lz4.frame
+            reader = lz4.frame.LZ4FrameFile(io.BytesIO(chunk.data))
+        else:
+            raise RecordingError(f"a chunk has the unknown compression {chunk.compression[:40]!r}")
+        data, n = bytearray(size), 0
+        while True:
+            piece = reader.read(min(_PIECE, size + 1 - n))
+            if not piece:
+                break
+            if n + len(piece) > size:
+                raise RecordingError(f"a chunk decompresses to more than {size} bytes, it declares {size}")
+            data[n:n + len(piece)] = piece
+            n += len(piece)
+        if n != size:
+            raise RecordingError(f"a chunk decompresses to {n} bytes, it declares {size}")
     if chunk.uncompressed_crc != 0 and zlib.crc32(data) != chunk.uncompressed_crc:
         raise RecordingError("a chunk's CRC does not match its content")
     return data
 
 
-def _chunk_records(chunk: Chunk, budget: _Budget) -> list:
+class _View:
+    """``read(n)`` over a buffer without copying it whole (``io.BytesIO`` would)."""
+
+    def __init__(self, data):
+        self._mv, self._pos = memoryview(data), 0
+
+    def read(self, n: int) -> bytes:
+        piece = bytes(self._mv[self._pos:self._pos + n])
+        self._pos += len(piece)
+        return piece
+
+
+def _chunk_records(chunk: Chunk, budget: "_Budget"):
+    """The schema, channel and message records of a chunk, one at a time (never a list of them all)."""
     budget.chunk(chunk)
-    plain = dataclasses.replace(chunk, compression="", data=_inflate(chunk))
-    return breakup_chunk(plain, validate_crc=False)
+    data = _inflate(chunk)
+    stream = ReadDataStream(_View(data))
+    while stream.count < len(data):
+        opcode = stream.read1()
+        length = stream.read8()
+        if opcode == Opcode.MESSAGE:
+            yield Message.read(stream, length)
+        elif opcode == Opcode.CHANNEL:
+            yield Channel.read(stream)
+        elif opcode == Opcode.SCHEMA:
+            yield Schema.read(stream)
+        else:
+            stream.read(length)
 
 
 def _json_object(text) -> dict:
@@ -150,22 +187,25 @@ def _json_object(text) -> dict:
 
 
 @dataclass
-class RunFile:
-    """Everything readable in one ``.mcap`` run file.
+class RunIndex:
+    """What a run file says about itself: header, schemas, channels, metadata (no messages).
 
-    ``complete`` is True when the file has its summary section (the writer
-    finished); ``note`` says why the linear fallback was used, if it was.
+    ``complete`` is True when the file has its footer (the writer finished); ``note`` says why
+    the linear reading stopped early, if it did; ``message_counts`` and ``last_log_time`` are
+    those of the messages read; ``attachments`` their count.
     """
 
     path: Path
-    complete: bool
+    complete: bool = False
     note: str = ""
     header: Header | None = None
     schemas: dict[int, Schema] = field(default_factory=dict)
     channels: dict[int, Channel] = field(default_factory=dict)
-    messages: list[Message] = field(default_factory=list)
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
-    attachments: list[Attachment] = field(default_factory=list)
+    message_counts: dict[int, int] = field(default_factory=dict)
+    last_log_time: int | None = None
+    attachment_count: int = 0
+    file_size: int = 0
 
     def topics(self) -> list[str]:
         return [c.topic for c in self.channels.values()]
@@ -174,6 +214,10 @@ class RunFile:
     def offset_ns(self) -> int:
         """What was added to the simulation time to form ``log_time`` (the wall-clock start, or 0). [ns]"""
         return int(self.metadata.get("recording", {}).get("log_time_offset_ns", "0") or 0)
+
+    @property
+    def n_messages(self) -> int:
+        return sum(self.message_counts.values())
 
     def channel(self, topic: str) -> Channel | None:
         return next((c for c in self.channels.values() if c.topic == topic), None)
@@ -194,9 +238,49 @@ class RunFile:
         if schema is not None and schema.encoding == "jsonschema":
             props = _json_object(schema.data).get("properties")
             names = [n for n in props if n != NONFINITE] if isinstance(props, dict) else []
-        constants = _json_object(channel.metadata.get("constants", "{}"))
+        constants = self.constants(channel)
         order = _json_object(channel.metadata.get("variables", "{}"))
         return [n for n in order if n in names or n in constants] if order else names
+
+    def constants(self, channel: Channel) -> dict:
+        """The fields recorded once, in the channel's metadata (put into every message on reading)."""
+        cache = self.__dict__.setdefault("_constants", {})
+        if channel.id not in cache:
+            cache[channel.id] = _json_object(channel.metadata.get("constants", "{}"))
+        return cache[channel.id]
+
+    def decode(self, message: Message) -> dict:
+        """The message as a dict, with its channel's constant fields (a :class:`RecordingError` if not JSON)."""
+        channel = self.channels.get(message.channel_id)
+        topic = channel.topic if channel is not None else f"channel {message.channel_id}"
+        try:
+            decoded = decode(message.data)
+        except (ValueError, RecursionError, AttributeError) as exc:   # (UnicodeDecodeError is a ValueError)
+            decoded = exc
+        if not isinstance(decoded, dict):
+            raise RecordingError(f"{self.path}: the message on {topic} at log time {message.log_time} ns is not "
+                                 f"a JSON object of the twin ({str(decoded)[:80]})")
+        if channel is not None:
+            constants = self.constants(channel)
+            if constants:
+                decoded.update(constants)
+        return decoded
+
+    def counts(self) -> dict[str, int]:
+        """Messages read per topic."""
+        out = {c.topic: 0 for c in self.channels.values()}
+        for cid, n in self.message_counts.items():
+            if cid in self.channels:
+                out[self.channels[cid].topic] += n
+        return out
+
+
+@dataclass
+class RunFile(RunIndex):
+    """Everything readable in one ``.mcap`` run file, every message held (:func:`read_run`)."""
+
+    messages: list[Message] = field(default_factory=list)
+    attachments: list[Attachment] = field(default_factory=list)
 
     def topic(self, topic: str) -> tuple[np.ndarray, list[dict]]:
         """(times since the run start [ns], decoded messages) of ``topic``, in log-time order.
@@ -206,69 +290,102 @@ class RunFile:
         """
         cache = self.__dict__.setdefault("_decoded", {})
         if topic not in cache:
-            cache[topic] = self._decode_topic(topic)
+            ids = {cid for cid, c in self.channels.items() if c.topic == topic}
+            chosen = sorted((m for m in self.messages if m.channel_id in ids), key=lambda m: (m.log_time, m.sequence))
+            msgs = [self.decode(m) for m in chosen]
+            cache[topic] = (np.array([m.log_time for m in chosen], dtype=np.int64) - self.offset_ns, msgs)
         times, msgs = cache[topic]
         return times.copy(), msgs
-
-    def _decode_topic(self, topic: str) -> tuple[np.ndarray, list[dict]]:
-        ids = {cid for cid, c in self.channels.items() if c.topic == topic}
-        chosen = sorted((m for m in self.messages if m.channel_id in ids), key=lambda m: (m.log_time, m.sequence))
-        channel = self.channel(topic)
-        constants = _json_object(channel.metadata.get("constants", "{}")) if channel is not None else {}
-        msgs = [self._decode(topic, m) for m in chosen]
-        if constants:
-            for m in msgs:
-                m.update(constants)
-        times = np.array([m.log_time for m in chosen], dtype=np.int64) - self.offset_ns
-        return times, msgs
-
-    def _decode(self, topic: str, message: Message) -> dict:
-        try:
-            decoded = decode(message.data)
-        except (ValueError, RecursionError, AttributeError) as exc:   # (UnicodeDecodeError is a ValueError)
-            decoded = exc
-        if not isinstance(decoded, dict):
-            raise RecordingError(f"{self.path}: the message on {topic} at log time {message.log_time} ns is not "
-                                 f"a JSON object of the twin ({str(decoded)[:80]})")
-        return decoded
 
     def series(self, topic: str, name: str) -> tuple[np.ndarray, np.ndarray]:
         """(log times [ns], values) of field ``name`` of ``topic``; arrays come as 2-D."""
         times, msgs = self.topic(topic)
         return times, np.array([m[name] for m in msgs], dtype=float)
 
-    def counts(self) -> dict[str, int]:
-        out = {c.topic: 0 for c in self.channels.values()}
-        for m in self.messages:
-            out[self.channels[m.channel_id].topic] += 1
-        return out
+
+class _CallerError(Exception):
+    """An exception raised by a callback of :func:`scan`, passed through unchanged (not a damaged record)."""
+
+    def __init__(self, error: Exception):
+        super().__init__(str(error))
+        self.error = error
 
 
-def _read(path: Path, limits: ReadLimits) -> RunFile:
-    run = RunFile(path=path, complete=False)
+def _open_recording(path: Path):
+    """The file opened for reading, type checked on the descriptor: (file object, size)."""
+    from .files import open_regular
+
+    if path.is_dir():
+        raise RecordingError(f"{path}: is a directory, not an MCAP file")
+    try:
+        fh = open_regular(path, 1 << 62)
+    except FileNotFoundError:
+        raise RecordingError(f"{path}: no such file") from None
+    except ValueError as exc:
+        raise RecordingError(f"{path}: {exc}, not an MCAP file") from None
+    return fh, os.fstat(fh.fileno()).st_size
+
+
+def scan(path: str | Path, on_message, limits: ReadLimits = ReadLimits(), index: RunIndex | None = None,
+         on_record=None, on_progress=None) -> RunIndex:
+    """Read ``path`` front to back, record by record (see the module docstring), holding one at a time.
+
+    Parameters
+    ----------
+    on_message : callable
+        ``on_message(index, message)`` for each message in file order; ``index`` knows the
+        channels and schemas seen so far. It may raise :class:`RecordingError` (the scan stops).
+    index : RunIndex, optional
+        Filled in and returned (default: a new one).
+    on_record : callable, optional
+        ``on_record(record)`` for every other record (schemas, channels, metadata, attachments).
+    on_progress : callable, optional
+        ``on_progress(bytes read so far, file size)`` after each top-level record.
+
+    Raises
+    ------
+    RecordingError
+        No such file, not a regular file, not MCAP (no readable header).
+    """
+    path = Path(path)
+    run = index if index is not None else RunIndex(path=path)
     budget = _Budget(limits)
+    fh, size = _open_recording(path)
+    run.file_size = size
 
     def take(record) -> None:
+        if isinstance(record, Message):
+            budget.message()
+            run.message_counts[record.channel_id] = run.message_counts.get(record.channel_id, 0) + 1
+            if run.last_log_time is None or record.log_time > run.last_log_time:
+                run.last_log_time = record.log_time
+            try:
+                on_message(run, record)
+            except Exception as exc:
+                raise _CallerError(exc) from exc
+            return
         if isinstance(record, Header):
             run.header = record
         elif isinstance(record, Schema):
             run.schemas[record.id] = record
         elif isinstance(record, Channel):
             run.channels[record.id] = record
-        elif isinstance(record, Message):
-            budget.message()
-            run.messages.append(record)
         elif isinstance(record, Metadata):
             run.metadata[record.name] = dict(record.metadata)
         elif isinstance(record, Attachment):
-            run.attachments.append(record)
+            run.attachment_count += 1
         elif isinstance(record, Footer):
             run.complete = True
+        if on_record is not None:
+            try:
+                on_record(record)
+            except Exception as exc:
+                raise _CallerError(exc) from exc
 
-    size = path.stat().st_size
-    with open(path, "rb") as fh:
+    with fh:
         stream = _Bounded(fh, size)
-        records = StreamReader(stream, emit_chunks=True, validate_crcs=False, record_size_limit=size).records
+        records = StreamReader(stream, emit_chunks=True, validate_crcs=False,
+                               record_size_limit=min(size, limits.max_chunk_bytes + 4096)).records
         while True:
             at = stream.tell()
             try:
@@ -277,22 +394,25 @@ def _read(path: Path, limits: ReadLimits) -> RunFile:
                     take(r)
             except StopIteration:
                 break
+            except _CallerError as wrapped:   # the caller's own error (a message it refused, a full disk)
+                raise wrapped.error from None
             except Exception as exc:   # a truncated or damaged record, or a limit: keep what came before
                 why = str(exc) if isinstance(exc, RecordingError) else f"{type(exc).__name__} {str(exc)[:100]}"
                 run.note = (f"read linearly; stopped at the record at byte {at} of {size}: {why}"
                             if at < size else "")
                 run.complete = False
                 break
+            if on_progress is not None:
+                on_progress(stream.tell(), size)
     if run.header is None:
         raise RecordingError(f"{path}: not an MCAP file, or nothing readable in it ({run.note})")
     if not run.complete and not run.note:
         run.note = "read linearly; the file ends without its footer"
-    run.messages.sort(key=lambda m: (m.log_time, m.sequence))
     return run
 
 
 def read_run(path: str | Path, limits: ReadLimits = ReadLimits()) -> RunFile:
-    """Read a run file (also a truncated or damaged one; see the module docstring).
+    """Read a run file (also a truncated or damaged one; see the module docstring), every message kept.
 
     Parameters
     ----------
@@ -307,39 +427,62 @@ def read_run(path: str | Path, limits: ReadLimits = ReadLimits()) -> RunFile:
         No such file, not an MCAP file, or not even its header is readable.
     """
     path = Path(path)
-    if path.is_dir():
-        raise RecordingError(f"{path}: is a directory, not an MCAP file")
-    if not path.is_file():
-        raise RecordingError(f"{path}: no such file")
-    return _read(path, limits)
+    run = RunFile(path=path)
+
+    def keep(record) -> None:
+        if isinstance(record, Attachment):
+            run.attachments.append(record)
+
+    scan(path, lambda _, m: run.messages.append(m), limits, index=run, on_record=keep)
+    run.messages.sort(key=lambda m: (m.log_time, m.sequence))
+    return run
 
 
-def recover(source: str | Path, target: str | Path, limits: ReadLimits = ReadLimits()) -> RunFile:
-    """Rewrite the readable part of ``source`` into a valid MCAP file ``target``.
+def recover(source: str | Path, target: str | Path, limits: ReadLimits = ReadLimits(),
+            on_progress=None) -> RunIndex:
+    """Rewrite the readable part of ``source`` into a valid MCAP file ``target``, one record at a time.
 
-    Returns the :class:`RunFile` read from ``source`` (with ``limits``).
+    Returns the :class:`RunIndex` read from ``source`` (with ``limits``).
     """
-    run = read_run(source, limits)
-    target = Path(target)
-    if target.resolve() == Path(source).resolve():
+    source, target = Path(source), Path(target)
+    if target.resolve() == source.resolve():
         raise RecordingError(f"{target}: recover into a new file, not over the damaged one")
+    _open_recording(source)[0].close()          # a missing or non-MCAP source: no output file at all
     with atomic_output(target) as part, open(part, "wb") as fh:
         writer = Writer(fh, compression=CompressionType.ZSTD)
-        writer.start(profile=run.header.profile, library=run.header.library)
-        schema_map = {sid: writer.register_schema(s.name, s.encoding, s.data) for sid, s in sorted(run.schemas.items())}
-        chan_map = {cid: writer.register_channel(c.topic, c.message_encoding, schema_map.get(c.schema_id, 0),
-                                                 dict(c.metadata)) for cid, c in sorted(run.channels.items())}
-        for m in run.messages:
+        started, schema_map, chan_map = [], {}, {}
+
+        def start(run: RunIndex) -> None:
+            if not started and run.header is not None:
+                writer.start(profile=run.header.profile, library=run.header.library)
+                started.append(True)
+
+        def record(r) -> None:
+            if isinstance(r, Header):
+                writer.start(profile=r.profile, library=r.library)
+                started.append(True)
+            elif not started:
+                return
+            elif isinstance(r, Schema) and r.id not in schema_map:
+                schema_map[r.id] = writer.register_schema(r.name, r.encoding, r.data)
+            elif isinstance(r, Channel) and r.id not in chan_map:
+                chan_map[r.id] = writer.register_channel(r.topic, r.message_encoding,
+                                                         schema_map.get(r.schema_id, 0), dict(r.metadata))
+            elif isinstance(r, Metadata):
+                writer.add_metadata(r.name, dict(r.metadata))
+            elif isinstance(r, Attachment):
+                writer.add_attachment(r.create_time, r.log_time, r.name, r.media_type, r.data)
+
+        def message(run: RunIndex, m: Message) -> None:
+            start(run)
             if m.channel_id in chan_map:
                 writer.add_message(chan_map[m.channel_id], m.log_time, m.data, m.publish_time, m.sequence)
-        for name, data in run.metadata.items():
-            writer.add_metadata(name, data)
-        for a in run.attachments:
-            writer.add_attachment(a.create_time, a.log_time, a.name, a.media_type, a.data)
-        last = max((m.log_time for m in run.messages), default=0)
+
+        run = scan(source, message, limits, on_record=record, on_progress=on_progress)
+        last = run.last_log_time or 0
         writer.add_metadata("recovery", {
-            "source": str(Path(source).resolve()), "source_complete": str(run.complete).lower(),
-            "messages": str(len(run.messages)), "last_log_time_ns": str(last), "note": run.note})
+            "source": str(source.resolve()), "source_complete": str(run.complete).lower(),
+            "messages": str(run.n_messages), "last_log_time_ns": str(last), "note": run.note})
         if "outcome" not in run.metadata:
             writer.add_metadata("outcome", {"status": "killed", "message": "the run ended without finishing "
                                             "its file; recovered from its finished chunks",

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import json
 import math
-import re
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path

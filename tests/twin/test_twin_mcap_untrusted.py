@@ -171,7 +171,7 @@ def test_csv_file_names_from_topics_stay_in_the_folder(tmp_path):
                    *[Message(channel_id=i, sequence=0, log_time=1, publish_time=1, data=b'{"v": 1.0}')
                      for i in range(1, 5)])
     path.write_bytes(_file(_chunk(inner)))
-    files = export_csv(read_run(path), tmp_path / "csv")
+    files = export_csv(path, tmp_path / "csv")
     assert len(files) == 4 and all(f.parent == tmp_path / "csv" for f in files)
     assert {f.name for f in files} >= {".._.._escape.csv", "a_b_c.csv", "topic.csv"}
 

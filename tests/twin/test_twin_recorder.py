@@ -21,7 +21,8 @@ from twin.cycles import CycleObserver
 from twin.errors import RecordingError
 from twin.mcapio import read_run, recover
 from twin.observers import RunInfo
-from twin.plots import make_plots
+from twin.plotdata import gather
+from twin.plots import PLOTS, make_plots
 from twin.recorder import McapRecorder
 from twin.replay import export_csv, summary_text
 from twin.scenario import load_scenario, with_overrides
@@ -195,16 +196,16 @@ def test_not_mcap_is_a_recording_error(tmp_path):
 
 def test_replay_summary_csv_and_plots(tmp_path):
     _, path, _, _, _ = _record(tmp_path)
-    run = read_run(path)
-    text = summary_text(run)
+    index, data, rows = gather(path)
+    text = summary_text(index, rows)
     assert "/ringpack/ring2" in text and "consumption [g/kWh]" in text
-    files = export_csv(run, tmp_path / "csv")
+    files = export_csv(path, tmp_path / "csv")
     names = {f.name for f in files}
     assert {"engine.csv", "ringpack_ring1.csv", "liner_film.csv", "cycle.csv"} <= names
     header = (tmp_path / "csv" / "liner_film.csv").read_text().splitlines()[0]
     assert header == "time_s,y[1],y[2],y[3],h[1],h[2],h[3]"
-    pngs = make_plots(run, tmp_path / "plots")
-    assert {p.name for p in pngs} == {"films.png", "friction.png", "liner_film.png", "consumption.png"}
+    pngs = make_plots(data, rows, tmp_path / "plots")
+    assert {p.name for p in pngs} == set(PLOTS)
     assert all(p.stat().st_size > 10_000 for p in pngs)
 
 
@@ -399,18 +400,19 @@ def test_plots_scale_to_long_runs_and_never_take_the_log_of_nothing(tmp_path):
                                     gap=False)           # no h_gap: films.png shows h_min, 0 and below included
     assert system.film == "h_min" and "h_gap" not in read_run(path).fields("/ringpack/ring1")
     run = read_run(path)
+    _, data, rows = gather(path)
     with warnings.catch_warnings():
         warnings.simplefilter("error")                    # log of 0 or less, a legend over the panels: no
-        pngs = make_plots(run, tmp_path / "plots")
-    assert {p.name for p in pngs} == {"films.png", "friction.png", "liner_film.png", "consumption.png"}
-    numbers, consumed, drained, per_cycle = oil_leaving(run)
+        pngs = make_plots(data, rows, tmp_path / "plots")
+    assert {p.name for p in pngs} == set(PLOTS)
+    numbers, consumed, drained, per_cycle = oil_leaving(data)
     assert per_cycle and 14 > STROKE_BARS_CYCLES and len(numbers) == 15
     _, v_cons = run.series("/ringpack/pack", "V_consumed")
     _, v_drain = run.series("/ringpack/pack", "V_drained")
     assert consumed.sum() == pytest.approx((v_cons[-1] - v_cons[0]) * 1e9, rel=1e-9)   # the bars add up
     assert drained.sum() == pytest.approx((v_drain[-1] - v_drain[0]) * 1e9, rel=1e-9)
     (tmp_path / "short").mkdir()
-    numbers, consumed, _, per_cycle = oil_leaving(read_run(_record(tmp_path / "short", steps=400)[1]))
+    numbers, consumed, _, per_cycle = oil_leaving(gather(_record(tmp_path / "short", steps=400)[1])[1])
     assert not per_cycle and list(numbers) == [0, 1, 2]              # 1.27 revolutions: strokes 0d, 0u, 1d
     assert 14 > LEGEND_CYCLES
 
