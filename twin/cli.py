@@ -71,7 +71,12 @@ def _run(args) -> int:
     record = not args.no_record
     if record:
         check_output(scenario.record.path, overwrite=args.force)
-    run = TwinRun(scenario, record=record, progress=not args.no_progress)
+    from .runner import MAX_STEPS
+
+    args.max_steps = MAX_STEPS if args.max_steps is None else args.max_steps
+    if args.max_steps < 0:
+        raise ValueError(f"--max-steps must be >= 0 (0: no limit), got {args.max_steps}")
+    run = TwinRun(scenario, record=record, progress=not args.no_progress, max_steps=args.max_steps)
     try:
         report = run.run()
     except (KeyboardInterrupt, FMUError, ScenarioError, RecordingError) as exc:
@@ -140,12 +145,15 @@ def build_parser() -> argparse.ArgumentParser:
                                    "record every channel to MCAP and print the per-cycle summary.")
     _scenario_args(p)
     p.add_argument("--out", type=Path, default=None, help="MCAP file (default: the scenario's, runs/<name>.mcap)")
-    p.add_argument("--force", action="store_true", help="overwrite the MCAP file if it exists (default: refuse)")
+    p.add_argument("--force", action="store_true",
+                   help="overwrite the MCAP file if it exists and is an MCAP recording (default: refuse)")
     p.add_argument("--no-record", action="store_true", help="do not write an MCAP file")
     p.add_argument("--log-time", choices=("simulation", "wall"), default=None,
                    help="MCAP log_time: simulation time since the start (default: the scenario's record.log_time), "
                         "or that plus the wall-clock start, so that players show dates")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--max-steps", type=int, default=None, metavar="N",
+                   help="refuse a run estimated to take more than N steps (default 20,000,000; 0: no limit)")
     p.add_argument("--single-process", action="store_true",
                    help="step every FMU in this process (default: the scenario's run.pipeline, on: the "
                         "engine and lubricator run ahead in a second process; the results are the same)")

@@ -218,7 +218,9 @@ def _liner(data: PlotData, rows: list[dict], plt, out: Path) -> Path | None:
     _load_steps(ax0, rows, "cycle")
     x = np.array([(c[0] + c[1]) / 2 for c in liner.columns], dtype=float)
     h = np.array([c[2] for c in liner.columns]) * 1e6
-    vmax = float(np.nanpercentile(h, 99.5)) if np.any(np.isfinite(h)) else None
+    window = np.array([s[1] for cycle in liner.window for s in cycle[2]])
+    finite = np.concatenate([h[np.isfinite(h)], window[np.isfinite(window)] * 1e6])
+    vmax = float(np.percentile(finite, 99.5)) if finite.size else None
     mesh = ax1.pcolormesh(x, y, h.T, shading="nearest", cmap="magma", vmin=0, vmax=vmax)
     ax1.invert_yaxis()
     ax1.set_ylabel("liner position below TDC [m]")
@@ -267,7 +269,7 @@ def oil_leaving(data: PlotData) -> tuple[np.ndarray, np.ndarray, np.ndarray, boo
 def _bars(ax, values: np.ndarray, colour: str) -> None:
     """Bars on a linear axis from 0; one far above the rest is cut at the axis and labelled; zeros marked."""
     x = np.arange(len(values))
-    ax.bar(x, values, 0.8, color=colour)
+    ax.bar(x, values, 0.8 if len(values) <= 60 else 1.0, color=colour, lw=0)
     ordered = np.sort(values[np.isfinite(values)])
     if ordered.size >= 3 and ordered[-2] > 0 and ordered[-1] > 5 * ordered[-2]:
         top = 1.6 * ordered[-2]
@@ -279,7 +281,7 @@ def _bars(ax, values: np.ndarray, colour: str) -> None:
         ax.set_ylim(0, max(float(ordered[-1]) * 1.1, 1e-12) if ordered.size else 1.0)
     zeros = np.nonzero(values == 0)[0]
     if zeros.size:
-        ax.plot(x[zeros], np.zeros(zeros.size), "x", color="k", ms=4, label="zero")
+        ax.plot(x[zeros], np.zeros(zeros.size), "x", color="k", ms=4, label="zero", clip_on=False, zorder=3)
 
 
 def _consumption(data: PlotData, rows: list[dict], plt, out: Path) -> Path | None:

@@ -11,14 +11,15 @@ from pathlib import Path
 from typing import Sequence
 
 from .cycles import CycleObserver
-from .errors import RecordingError
+from .errors import RecordingError, ScenarioError
 from .master import Master, RunResult
 from .observers import Observer, ProgressObserver
 from .recorder import McapRecorder
 from .scenario import Scenario
 from .system import System, resolve
 
-__all__ = ["RunReport", "TwinRun", "run_scenario", "check_output", "recording_problem", "MCAP_MAGIC",
+__all__ = ["RunReport", "TwinRun", "run_scenario", "check_output", "recording_problem", "MCAP_MAGIC", "StepLimit",
+           "MAX_STEPS",
            "DEFAULT_SCENARIO", "REPO"]
 
 REPO = Path(__file__).resolve().parents[1]
@@ -82,6 +83,42 @@ def check_output(path: Path, overwrite: bool) -> None:
         raise RecordingError(f"{path}: cannot create it: {problem}")
 
 
+#: Runs estimated to take more steps than this are refused unless the caller raises the limit
+#: (``twin run --max-steps``): at the default scenario's ~1-2 ms of wall time a step, 20 million
+#: steps are 6-11 hours (2,000 cycles at 1 deg are 720,000 steps).
+MAX_STEPS = 20_000_000
+
+
+class StepLimit:
+    """Observer that refuses, before the first step, a run estimated to take more than ``max_steps`` steps.
+
+    The estimate is the clock's (:attr:`twin.observers.RunInfo.expected_steps`: exact for a duration,
+    at the initial speed for cycles). ``max_steps`` 0: no limit.
+    """
+
+    def __init__(self, max_steps: int = MAX_STEPS):
+        self.max_steps = int(max_steps)
+
+    def wants(self, system: System):
+        return []
+
+    def start(self, info) -> None:
+        n = info.expected_steps
+        if self.max_steps and n is not None and n > self.max_steps:
+            run = info.system.scenario.run
+            key = "run.step_deg" if run.step_angle is not None else "run.step_s"
+            raise ScenarioError(
+                f"{info.system.scenario.file}: key '{key}': the run would take about {n:.3g} "
+                f"steps of {info.step_ns * 1e-9:.3g} s, more than the limit of {self.max_steps:.3g}; choose a "
+                f"larger step or a shorter run, or pass --max-steps {n} to run it anyway")
+
+    def step(self, n: int, t_ns: int, values) -> None:
+        pass
+
+    def finish(self, outcome) -> None:
+        pass
+
+
 class TwinRun:
     """A scenario made ready to run: resolved against its FMUs, observers chosen.
 
@@ -95,6 +132,8 @@ class TwinRun:
         Show a tqdm progress bar on stderr.
     observers : sequence of Observer
         More observers, called after the built-in ones.
+    max_steps : int
+        Refuse a run estimated above this many steps (:class:`StepLimit`; 0: no limit).
 
     Raises
     ------
@@ -103,10 +142,10 @@ class TwinRun:
     """
 
     def __init__(self, scenario: Scenario, record: bool = True, progress: bool = False,
-                 observers: Sequence[Observer] = ()):
+                 observers: Sequence[Observer] = (), max_steps: int = MAX_STEPS):
         self.system = resolve(scenario)
         self.cycles = CycleObserver()
-        chain: list[Observer] = [self.cycles]
+        chain: list[Observer] = [StepLimit(max_steps), self.cycles]
         self.recorder = McapRecorder(scenario.record.path, self.cycles) if record else None
         if self.recorder is not None:
             chain.append(self.recorder)

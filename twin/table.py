@@ -8,6 +8,7 @@ oil column counts.
 from __future__ import annotations
 
 import math
+import textwrap
 from typing import Iterable, Sequence
 
 __all__ = ["format_table", "cycle_table", "CYCLE_COLUMNS", "OIL_LEGEND", "FILM_SHOWN_FROM"]
@@ -83,5 +84,5 @@ def cycle_table(rows: Iterable[dict]) -> str:
     if whole and partial:
         out.append(f"partial cycles, not in the table (in the 'all cycles' totals): "
                    f"{', '.join(_partial_note(r) for r in partial)}")
-    out.append(OIL_LEGEND)
+    out.append(textwrap.fill(OIL_LEGEND, width=120))
     return "\n".join(out)

@@ -133,6 +133,25 @@ def test_run_refuses_to_overwrite_a_recording(tmp_path, capsys, fmu_dir):
     assert out.read_bytes() == b"an earlier run"
 
 
+def test_force_replaces_only_an_mcap_recording(tmp_path, capsys, fmu_dir):
+    """--force over a file that is not a recording (a copy of README.md): refused, the file unchanged."""
+    out = tmp_path / "notes.mcap"
+    out.write_bytes((REPO / "README.md").read_bytes())
+    err = _one_line(capsys, ["run", "--fmu-dir", str(fmu_dir), "--out", str(out), "--force", "--no-progress"])
+    assert "notes.mcap: exists and is not an MCAP recording" in err and "--force replaces only a recording" in err
+    assert out.read_bytes() == (REPO / "README.md").read_bytes()
+
+
+@pytest.mark.parametrize("step_deg, extra, words", [
+    (1e-6, [], "e+09 steps of 1e-09 s"),                      # 8 cycles at a micro-degree (1 ns steps)
+    (1.0, ["--max-steps", "100"], "more than the limit of 100"),
+])
+def test_a_run_of_too_many_steps_is_refused_unless_asked(tmp_path, capsys, fmu_dir, step_deg, extra, words):
+    path = write_scenario(tmp_path, fmu_dir, name="tiny", cycles=8.0, step_deg=step_deg)
+    err = _one_line(capsys, ["run", str(path), "--no-record", "--no-progress"] + extra)
+    assert "scenario_tiny.toml: key 'run.step_deg'" in err and words in err and "--max-steps" in err
+
+
 @pytest.mark.parametrize("where, words", [("folder", "is a directory"), ("under_a_file", "is not a folder")])
 def test_run_output_that_cannot_be_a_file(tmp_path, capsys, fmu_dir, where, words):
     (tmp_path / "a_file").write_text("x")

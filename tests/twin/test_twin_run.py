@@ -110,6 +110,25 @@ def test_oil_budget_over_the_run(short_run):
     np.testing.assert_allclose(held - held[0], inj - inj[0], rtol=0, atol=1e-9 * total)
 
 
+def test_replay_shows_where_the_oil_went(short_run, tmp_path):
+    """The summary's oil balance and oil_balance.png close: start + injected = consumed + drained + held."""
+    from twin.plotdata import gather
+    from twin.replay import replay_file
+
+    _, _, _, budget, _, path = short_run
+    result = replay_file(path, plot=tmp_path / "plots")
+    assert "oil_balance.png" in {p.name for p in result.plots}
+    assert "oil balance  in the model at the start" in result.summary and "on liner [mm3]" in result.summary
+    _, data, rows = gather(path)
+    start = rows[0]["V_model_start"]
+    flows = sum(r["V_injected"] - r["V_consumed"] - r["V_drained"] for r in rows)
+    held = rows[-1]["V_liner"] + rows[-1]["V_banks"] + rows[-1]["V_films"]
+    assert abs(start + flows - held) < 1e-9 * (start + sum(r["V_injected"] for r in rows))
+    last = dict(zip(data.balance_fields, data.balance.array()[-1, 1:]))
+    for name in BUDGET:
+        assert last[name] == pytest.approx(budget.series(f"RingPack.{name}")[1][-1], rel=1e-12)
+
+
 def test_cycle_summary_has_the_consumption(short_run):
     _, _, _, _, cycles, path = short_run
     rows = read_run(path).topic("/cycle")[1]
