@@ -17,7 +17,8 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e ".[test]"
 	@echo "== compiling the solver's numba kernels into ~/.cache/ringpack/numba"
-	@echo "   (usually 40 s the first time on a machine, a few seconds when the cache is there)"
+	@echo "   (the first time: measured 205-296 s on a 2-core machine shared with other jobs, 167 s of CPU time;"
+	@echo "   a few seconds when the cache is there)"
 	$(PY) -m ringpack.warmup
 	touch $(STAMP)
 

@@ -313,7 +313,8 @@ def smoke_test(fmu: Path) -> None:
 
 
 def build_fmus(out_dir=None, model_path=None, engine_model=None,
-               lubricator_model=None, smoke: bool = True, standalone: bool = False) -> dict[str, Path]:
+               lubricator_model=None, smoke: bool = True, standalone: bool = False,
+               progress: bool = False) -> dict[str, Path]:
     """Build RingPack.fmu, Engine.fmu and Lubricator.fmu.
 
     Parameters
@@ -328,6 +329,9 @@ def build_fmus(out_dir=None, model_path=None, engine_model=None,
         Run each FMU once after building (:func:`smoke_test`; also warms the numba cache).
     standalone : bool
         Bundle the Python runtime (:mod:`twin.standalone`): no Python needed where they run.
+    progress : bool
+        A progress bar on stderr (tqdm; off when stderr is not a terminal): one tick per FMU built
+        and per smoke test.
 
     Returns
     -------
@@ -340,10 +344,19 @@ def build_fmus(out_dir=None, model_path=None, engine_model=None,
         sys.path.insert(0, str(FMU_SRC))
     for spec in FMUS:      # every model file first: a bad one leaves no FMU built
         _check_model(spec.identifier, Path(models[spec.identifier] or REPO / spec.default_model).resolve())
-    built = {spec.identifier: build_fmu(spec, out_dir, models[spec.identifier], standalone) for spec in FMUS}
-    if smoke:
-        for fmu in built.values():
+    from tqdm import tqdm
+
+    with tqdm(total=len(FMUS) * (2 if smoke else 1), desc="build", unit="step", leave=False,
+              disable=True if not progress else None) as bar:
+        built = {}
+        for spec in FMUS:
+            bar.set_postfix_str(f"{spec.identifier}.fmu")
+            built[spec.identifier] = build_fmu(spec, out_dir, models[spec.identifier], standalone)
+            bar.update()
+        for fmu in built.values() if smoke else ():
+            bar.set_postfix_str(f"running {fmu.name} once")
             smoke_test(fmu)
+            bar.update()
     return built
 
 
@@ -375,6 +388,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     parser.add_argument("--standalone", action="store_true",
                         help="bundle CPython 3.11, the packages each FMU imports and the compiled numba "
                              "kernels: the FMUs then run where no Python is installed")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--no-smoke", dest="smoke", action="store_false",
                         help="skip running each FMU once after building (that run also warms the "
                              "numba cache)")
@@ -385,7 +399,8 @@ def run(args: argparse.Namespace) -> int:
     """Build the FMUs; print one line per FMU; 0 on success, 1 on failure."""
     try:
         built = build_fmus(args.out, args.model, args.engine_model, args.lubricator_model,
-                           getattr(args, "smoke", True), getattr(args, "standalone", False))
+                           getattr(args, "smoke", True), getattr(args, "standalone", False),
+                           progress=not getattr(args, "no_progress", False))
     except (OSError, ValueError, RuntimeError) as exc:
         print(f"twin build: error: {exc}", file=sys.stderr)
         return 1

@@ -227,7 +227,9 @@ def _liner(data: PlotData, rows: list[dict], plt, out: Path) -> Path | None:
     ax1.set_xlabel("engine cycle")
     ax0.sharex(ax1)
     group = liner.cycles_per_column
-    ax1.set_title(f"mean over each {'cycle' if group == 1 else f'{group} cycles'}", fontsize=10)
+    ax1.set_title("mean over each cycle" if group == 1 else
+                  f"mean over groups of up to {group} cycles (columns merged in pairs to stay at most "
+                  f"{liner.max_columns})", fontsize=10)
     _window_map(fig, ax2, data, vmax)
     ax2.set_title(f"the last {len(liner.window)} cycles, time-resolved (same colour scale)", fontsize=10)
     fig.colorbar(mesh, ax=[ax1, ax2], label="oil film on the liner [um]", orientation="horizontal", fraction=0.04)

@@ -187,7 +187,7 @@ def _parse_grid(entry: Table, arrays: dict[str, str], topics: set[str]) -> GridS
 def parse_record(root: Table, name: str) -> RecordSpec:
     record = root.table("record", {}) if root.has("record") else Table({}, root.file, "record")
     path = Path(_path(record, "file", f"runs/{name}.mcap").replace("{name}", name))
-    chunk_kib = record.int("chunk_kib", 1024, minimum=1, maximum=1 << 20)
+    chunk_kib = record.int("chunk_kib", 1024, minimum=1, maximum=1 << 16)   # 64 MiB: what replay reads
     compression = record.str("compression", "zstd", choices=COMPRESSIONS)
     flush_each_cycle = record.bool("flush_each_cycle", True)
     log_time = record.str("log_time", "simulation", choices=LOG_TIMES)
