@@ -8,8 +8,9 @@ through fmpy; it never computes physics itself. Main entry points:
 - :class:`twin.master.Master`: the fixed-step master (Gauss-Seidel or Jacobi);
 - :class:`twin.recorder.McapRecorder`, :class:`twin.observers.MemoryObserver`:
   observers;
-- :func:`twin.mcapio.read_run`, :func:`twin.mcapio.recover`, :mod:`twin.replay`,
-  :mod:`twin.plots`: reading and showing runs;
+- :func:`twin.replay.replay_file` (one pass over a recording: :func:`twin.mcapio.scan`,
+  :mod:`twin.replaypass`, :mod:`twin.plotdata`, :mod:`twin.plots`), :func:`twin.mcapio.recover`,
+  :func:`twin.mcapio.read_run` (every message held: tests, small files): reading and showing runs;
 - :mod:`twin.cli`: the ``twin`` command.
 """
 __all__ = ["__version__"]

@@ -36,7 +36,7 @@ BINS = 720
 #: Whole cycles whose curves are kept, spread evenly over the run.
 KEPT_CYCLES = 24
 #: Columns (cycles, or groups of cycles) of the per-cycle liner map.
-MAX_COLUMNS = 1000
+MAX_COLUMNS = 500
 #: Cycles of the time-resolved liner window (the whole run when it is this short).
 WINDOW_CYCLES = 12
 #: Liner samples kept per cycle of the window.

@@ -2,9 +2,10 @@
 
 Bookkeeping only, from the FMUs' own outputs: differences of the ring pack's
 cumulative counters (friction energy, oil consumed/drained/injected) over a
-cycle, extremes of the minimum film, and sums of step values times the
-communication step for the shaft energy and the asperity share. No physics is
-recomputed.
+cycle, the oil still in the model (on the liner, in the banks, in the films
+under the rings) at the cycle's start and end, extremes of the minimum film,
+and sums of step values times the communication step for the shaft energy and
+the asperity share. No physics is recomputed.
 
 A cycle is the stretch over which the Engine's ``cycle`` output keeps one
 value; each communication step is booked to the cycle its end belongs to, so

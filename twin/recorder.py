@@ -40,7 +40,6 @@
 """
 from __future__ import annotations
 
-import hashlib
 import json
 import platform
 import shutil
@@ -53,6 +52,7 @@ from pathlib import Path
 
 from .cycles import CycleObserver
 from .errors import RecordingError
+from .files import read_bytes
 from .mcapsink import ChannelSetup, GridSetup, McapSink, RowLayout, SinkSetup, writer_process
 from .observers import Outcome, RunInfo
 from .reaper import reap, reap_later
@@ -71,6 +71,9 @@ BYTES_PER_NUMBER = 26
 BYTES_PER_MESSAGE = 60
 COMPRESSION_FACTOR = {"zstd": 5.0, "lz4": 2.5, "none": 1.0}
 
+#: Largest file a path parameter names that is attached to the recording. [bytes]
+ATTACHMENT_BYTES = (1 << 22) - 1
+
 _LEVEL = {"ok": 2, "warning": 3, "discard": 4, "error": 4, "fatal": 5, "pending": 2}
 _PACKAGES = ("ringpack-twin", "fmpy", "pythonfmu", "mcap", "numpy", "scipy", "numba", "jsonschema",
              "libcosimpy", "dask", "distributed", "matplotlib", "tqdm")
@@ -88,13 +91,13 @@ def package_versions() -> dict[str, str]:
 
 
 def _sha256(path: Path) -> str:
-    if not Path(path).is_file():
+    """The FMU file's sha256, streamed ("" if it is not a regular file within the FMU archive limit)."""
+    from .files import FMU_LIMITS, sha256_of
+
+    try:
+        return sha256_of(path, FMU_LIMITS.file_bytes)
+    except (OSError, ValueError):
         return ""
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 def estimate_bytes(system: System, steps: int, cycles: float, compression: str) -> int:
@@ -308,9 +311,14 @@ class McapRecorder:
         for spec in s.fmus:
             for pname, value in spec.parameters:
                 p = Path(value) if isinstance(value, str) else None
-                if p is not None and p.is_absolute() and p.is_file() and p.stat().st_size < (1 << 22):
-                    media = "application/toml" if p.suffix == ".toml" else "application/octet-stream"
-                    out.append((f"{spec.name}.{pname}/{p.name}", media, p.read_bytes()))
+                if p is None or not p.is_absolute():
+                    continue
+                try:
+                    data = read_bytes(p, ATTACHMENT_BYTES)
+                except (OSError, ValueError):       # not a regular file, or larger: not attached
+                    continue
+                media = "application/toml" if p.suffix == ".toml" else "application/octet-stream"
+                out.append((f"{spec.name}.{pname}/{p.name}", media, data))
         return out
 
     # -- transport ----------------------------------------------------------------

@@ -429,6 +429,23 @@ def test_many_cycles_get_a_colour_bar_few_a_legend():
         plt.close(fig)
 
 
+def test_the_table_names_partial_cycles_and_shows_the_oil_still_in_the_model():
+    """Whole cycles are rows; a partial last cycle is a line under the table; the oil held is in columns."""
+    from twin.table import cycle_table
+
+    row = {"cycle": 0, "complete": True, "t_start": 0.0, "t_end": 0.5, "E_fric": 700.0, "V_liner": 1.8e-5,
+           "V_banks": 4.3e-9, "V_films": 5.5e-8, "V_consumed": 4.1e-9}
+    text = cycle_table([row, dict(row, cycle=1), dict(row, cycle=2, complete=False, t_end=0.0015, E_fric=0.9)])
+    lines = text.splitlines()
+    assert "on liner [mm3]" in lines[0] and "in banks [mm3]" in lines[0] and "in films [mm3]" in lines[0]
+    assert len([line for line in lines[2:] if line.lstrip()[:1].isdigit()]) == 2          # two rows
+    assert "partial cycles, not in the table" in text and "cycle 2 (0.0015 s, 0.9 J)" in text
+    assert "18000.0" in lines[2] and "4.30" in lines[2] and "55.00" in lines[2]             # mm3
+    assert "what 'consumption'" in text
+    only = cycle_table([dict(row, complete=False)])                                         # nothing whole
+    assert "0 (partial)" in only
+
+
 def test_the_summary_table_shows_no_film_below_the_physical_range():
     from twin.table import cycle_table
 

@@ -35,7 +35,6 @@ def write_long_recording(path: Path, cycles: int, steps_per_cycle: int = 90, rin
                          liner: int = 460, liner_every: int = 5) -> Path:
     """Write ``cycles`` engine cycles of ``steps_per_cycle`` steps to ``path`` (zstd chunks of 1 MiB)."""
     step_ns = round(2 * math.pi / OMEGA / steps_per_cycle * 1e9)
-    h = step_ns * 1e-9
     engine_f = ["crank_angle", "crank_speed", "load", "cycle", "shaft_power"]
     pack_f = ["F_fric", "E_fric", "V_liner", "V_acc_total", "V_under_rings", "V_consumed", "V_drained",
               "V_injected", "V_supplied", "budget_error"]
@@ -61,7 +60,6 @@ def write_long_recording(path: Path, cycles: int, steps_per_cycle: int = 90, rin
             seq[channel] = seq.get(channel, 0) + 1
             w.add_message(channel, t, encode(message), t, seq[channel])
 
-        start = None
         for n in range(cycles * steps_per_cycle + 1):
             t = n * step_ns
             theta = OMEGA * t * 1e-9
@@ -86,8 +84,6 @@ def write_long_recording(path: Path, cycles: int, steps_per_cycle: int = 90, rin
                            V_liner=held[0], V_banks=held[1], V_films=held[2], V_model_start=sum(held),
                            consumption=0.013, feed_rate=0.5, film_min=1e-6, film_ring=1)
                 put(cyc, t, row)
-            if start is None:
-                start = t
         w.add_metadata("outcome", {"status": "completed", "message": ""})
         w.finish()
     return path
