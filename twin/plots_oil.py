@@ -11,6 +11,8 @@ from .plotting import save as _save
 __all__ = ["oil_leaving", "consumption_plot", "oil_balance_plot", "STROKE_BARS_CYCLES"]
 
 
+#: Up to this many bars are drawn as bars; more as one filled outline (the same picture, one artist).
+BARS = 60
 #: Runs longer than this many cycles get their oil volumes per cycle, not per stroke.
 STROKE_BARS_CYCLES = 12
 
@@ -44,7 +46,10 @@ def oil_leaving(data: PlotData) -> tuple[np.ndarray, np.ndarray, np.ndarray, boo
 def _bars(ax, values: np.ndarray, colour: str) -> None:
     """Bars on a linear axis from 0; one far above the rest is cut at the axis and labelled; zeros marked."""
     x = np.arange(len(values))
-    ax.bar(x, values, 0.8 if len(values) <= 60 else 1.0, color=colour, lw=0)
+    if len(values) <= BARS:
+        ax.bar(x, values, 0.8, color=colour, lw=0)
+    else:                      # one filled outline, not thousands of rectangles
+        ax.stairs(values, np.arange(len(values) + 1) - 0.5, fill=True, color=colour)
     ordered = np.sort(values[np.isfinite(values)])
     if ordered.size >= 3 and ordered[-2] > 0 and ordered[-1] > 5 * ordered[-2]:
         top = 1.6 * ordered[-2]
