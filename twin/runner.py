@@ -6,20 +6,21 @@ the command line can show what was simulated before the error;
 """
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
 from .cycles import CycleObserver
-from .errors import RecordingError
+from .errors import RecordingError, ScenarioError
 from .master import Master, RunResult
 from .observers import Observer, ProgressObserver
 from .recorder import McapRecorder
 from .scenario import Scenario
 from .system import System, resolve
 
-__all__ = ["RunReport", "TwinRun", "run_scenario", "check_output", "DEFAULT_SCENARIO", "REPO"]
+__all__ = ["RunReport", "TwinRun", "run_scenario", "check_output", "recording_problem", "MCAP_MAGIC", "StepLimit",
+           "MAX_STEPS",
+           "DEFAULT_SCENARIO", "REPO"]
 
 REPO = Path(__file__).resolve().parents[1]
 #: The scenario ``twin run`` uses without an argument.
@@ -38,26 +39,84 @@ class RunReport:
     writer_cpu_s: float | None = None   # CPU time of the MCAP writer process [s] (None: none ran)
 
 
+#: The first bytes of every MCAP file (also of one a killed run left unfinished).
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+
+def recording_problem(path: Path) -> str:
+    """Why the existing file ``path`` is not an MCAP recording ("" if it is one: it starts with the MCAP magic)."""
+    from .files import open_regular
+
+    try:
+        with open_regular(path, 1 << 62) as fh:
+            head = fh.read(len(MCAP_MAGIC))
+    except OSError as exc:
+        return f"cannot read it ({exc.strerror or exc})"
+    except ValueError as exc:
+        return str(exc)
+    return "" if head == MCAP_MAGIC else "it does not start like an MCAP file"
+
+
 def check_output(path: Path, overwrite: bool) -> None:
-    """Refuse an output file that exists (unless ``overwrite``), is a folder, or cannot be created.
+    """Refuse an output file that exists (unless ``overwrite`` and it is an MCAP recording), is a folder,
+    or cannot be created.
 
     Raises
     ------
     RecordingError
         Naming the file and what to do.
     """
+    from .files import writable_folder_problem
+
     path = Path(path)
     if path.is_dir():
         raise RecordingError(f"{path}: is a directory; give an .mcap file name (--out)")
-    if path.exists() and not overwrite:
-        raise RecordingError(f"{path}: exists (an earlier run?); pass --force to overwrite it, or --out NEW.mcap")
-    folder = path.parent
-    while not folder.exists() and folder != folder.parent:    # the nearest existing folder must take new files
-        folder = folder.parent
-    if not folder.is_dir():
-        raise RecordingError(f"{path}: cannot create it: {folder} is not a folder")
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise RecordingError(f"{path}: cannot create it: {folder} is not writable")
+    if path.exists() or path.is_symlink():
+        if not overwrite:
+            raise RecordingError(f"{path}: exists (an earlier run?); pass --force to overwrite it, or --out NEW.mcap")
+        problem = recording_problem(path)
+        if problem:
+            raise RecordingError(f"{path}: exists and is not an MCAP recording ({problem}); --force replaces only "
+                                 "a recording: give another --out, or remove the file yourself")
+    problem = writable_folder_problem(path.parent)
+    if problem:
+        raise RecordingError(f"{path}: cannot create it: {problem}")
+
+
+#: Runs estimated to take more steps than this are refused unless the caller raises the limit
+#: (``twin run --max-steps``): at the default scenario's ~1-2 ms of wall time a step, 20 million
+#: steps are 6-11 hours (2,000 cycles at 1 deg are 720,000 steps).
+MAX_STEPS = 20_000_000
+
+
+class StepLimit:
+    """Observer that refuses, before the first step, a run estimated to take more than ``max_steps`` steps.
+
+    The estimate is the clock's (:attr:`twin.observers.RunInfo.expected_steps`: exact for a duration,
+    at the initial speed for cycles). ``max_steps`` 0: no limit.
+    """
+
+    def __init__(self, max_steps: int = MAX_STEPS):
+        self.max_steps = int(max_steps)
+
+    def wants(self, system: System):
+        return []
+
+    def start(self, info) -> None:
+        n = info.expected_steps
+        if self.max_steps and n is not None and n > self.max_steps:
+            run = info.system.scenario.run
+            key = "run.step_deg" if run.step_angle is not None else "run.step_s"
+            raise ScenarioError(
+                f"{info.system.scenario.file}: key '{key}': the run would take about {n:.3g} "
+                f"steps of {info.step_ns * 1e-9:.3g} s, more than the limit of {self.max_steps:.3g}; choose a "
+                f"larger step or a shorter run, or pass --max-steps {n} to run it anyway")
+
+    def step(self, n: int, t_ns: int, values) -> None:
+        pass
+
+    def finish(self, outcome) -> None:
+        pass
 
 
 class TwinRun:
@@ -73,6 +132,8 @@ class TwinRun:
         Show a tqdm progress bar on stderr.
     observers : sequence of Observer
         More observers, called after the built-in ones.
+    max_steps : int
+        Refuse a run estimated above this many steps (:class:`StepLimit`; 0: no limit).
 
     Raises
     ------
@@ -81,10 +142,10 @@ class TwinRun:
     """
 
     def __init__(self, scenario: Scenario, record: bool = True, progress: bool = False,
-                 observers: Sequence[Observer] = ()):
+                 observers: Sequence[Observer] = (), max_steps: int = MAX_STEPS):
         self.system = resolve(scenario)
         self.cycles = CycleObserver()
-        chain: list[Observer] = [self.cycles]
+        chain: list[Observer] = [StepLimit(max_steps), self.cycles]
         self.recorder = McapRecorder(scenario.record.path, self.cycles) if record else None
         if self.recorder is not None:
             chain.append(self.recorder)
