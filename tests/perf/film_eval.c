@@ -739,11 +739,9 @@ static Load load_pass_face(double a, double b, double h0, double p_lead, double 
     return r;
 }
 
-static double rupture_shift_load(double h0, double b, double dq, double de_span, const double *par, const Table *t)
+/* db/dh0 of the rupture point, as ringpack.film.rupture_shift. */
+static double rupture_shift(double h0, double b, double dq, double de_span, const double *par, const Table *t)
 {
-    double p_r = rupture_pressure(par), p_d = dry_trailing_pressure(par);
-    if (p_r == p_d)
-        return 0.0;
     double l0 = par[L0];
     double ds = 1e-4 * l0;
     double hb = h0 + film_shape(b, par, t);
@@ -753,7 +751,73 @@ static double rupture_shift_load(double h0, double b, double dq, double de_span,
     double denom = k.dc * slope + k.e;
     if (denom == 0.0)
         return 0.0;
-    return (p_r - p_d) * (-(k.dc + de_span - dq) / denom);
+    return -(k.dc + de_span - dq) / denom;
+}
+
+/* Gas on the unwetted face [b, l0], as ringpack.gasface.leak_face_load: (W, dW/dh0, dW/db). */
+typedef struct { double w, dw, dwb; } Gas;
+
+static void leak_node(double r, double dr, double r_tot, double dr_tot, double p_r2, double span2,
+                      double *p, double *dp, double *db)
+{
+    double phi = r / r_tot;
+    *p = sqrt(p_r2 + span2 * phi);
+    double k = 0.5 * span2 / *p;
+    *dp = k * (dr - phi * dr_tot) / r_tot;
+    *db = k * (phi - 1.0) / r_tot;
+}
+
+static Gas leak_face_load(double b, double p_r, double p_dry, const double *par, const double *face)
+{
+    double l0 = par[L0];
+    Gas g = {0.0, 0.0, 0.0};
+    if (b >= l0)
+        return g;
+    if (p_r == p_dry || p_r <= 0.0 || p_dry <= 0.0) {
+        g.w = p_dry * (l0 - b);
+        g.dwb = -p_dry;
+        return g;
+    }
+    long nx = (long)par[NX], ncell = nx - 1;
+    double ds = l0 / (nx - 1);
+    long ib = face_cell_of(b, par);
+    double g_b = FACE(F_G, ib);
+    double d1 = (ib + 1) * ds - b;
+    double r_tot = d1 / g_b;
+    double dr_tot = -d1 * FACE(F_DG, ib) / (g_b * g_b);
+    for (long j = ib + 1; j < nx - 1; j++) {
+        double gj = FACE(F_G, j);
+        r_tot += ds / gj;
+        dr_tot -= ds * FACE(F_DG, j) / (gj * gj);
+    }
+    double p_r2 = p_r * p_r;
+    double span2 = p_dry * p_dry - p_r2;
+    double p0 = p_r, dp0 = 0.0, db0 = 0.0;
+    double r = d1 / g_b;
+    double dr = -d1 * FACE(F_DG, ib) / (g_b * g_b);
+    double p1, dp1, db1;
+    leak_node(r, dr, r_tot, dr_tot, p_r2, span2, &p1, &dp1, &db1);
+    double w = 0.5 * d1 * (p0 + p1);
+    double dw = 0.5 * d1 * (dp0 + dp1);
+    double dwb = 0.5 * d1 * (db0 + db1);
+    double end = -0.5 * (p0 + p1);
+    for (long j = ib + 1; j < nx - 1; j++) {
+        double gj = FACE(F_G, j);
+        r += ds / gj;
+        dr -= ds * FACE(F_DG, j) / (gj * gj);
+        double p2, dp2, db2;
+        leak_node(r, dr, r_tot, dr_tot, p_r2, span2, &p2, &dp2, &db2);
+        w += 0.5 * ds * (p1 + p2);
+        dw += 0.5 * ds * (dp1 + dp2);
+        dwb += 0.5 * ds * (db1 + db2);
+        p1 = p2;
+        dp1 = dp2;
+        db1 = db2;
+    }
+    g.w = w;
+    g.dw = dw;
+    g.dwb = end + dwb / g_b;
+    return g;
 }
 
 /* One evaluation, as ringpack.film.evaluate: face (NFACE x (nx-1), profile rows filled), cum (3 x nx),
@@ -780,6 +844,14 @@ void film_evaluate(double h0, int mode, double q_target, double a_max, const dou
         solve_span(h0, a, par, &t, face, cum, &b, &q_a, &regime);
     }
     int clip = (int)par[BC] == HALF_SOMMERFELD;
+    Gas gas;
+    if (regime == REGIME_RUPTURE || regime == REGIME_EMPTY) {
+        gas = leak_face_load(b, rupture_pressure(par), dry_trailing_pressure(par), par, face);
+    } else {
+        gas.w = par[P_TRAIL] * (l0 - b);
+        gas.dw = 0.0;
+        gas.dwb = 0.0;
+    }
     double w_oil, dw_oil, q_b, p_max, dq, dqa, dwa;
     if (regime == REGIME_EMPTY || b <= a) {
         w_oil = 0.0;
@@ -796,23 +868,23 @@ void film_evaluate(double h0, int mode, double q_target, double a_max, const dou
         q_b = L.q_b;
         dq = L.dq;
         p_max = L.p_max;
-        if (regime == REGIME_RUPTURE)
-            dw_oil += rupture_shift_load(h0, b, dq, L.dE, par, &t);
+        double jump = rupture_pressure(par) + gas.dwb;
+        if (regime == REGIME_RUPTURE && jump != 0.0)
+            dw_oil += jump * rupture_shift(h0, b, dq, L.dE, par, &t);
         Cell k = cell_coefficients(h0 + film_shape(a, par, &t), par[SV0] + par[SV1] * h0, par);
         dqa = (q_a - k.c) / (k.G * L.Bs) - k.e;
         dwa = (q_a - k.c) / k.G * (b - a) - (k.e + dqa) * L.ib;
         if (clip && p_max < par[P_CAV])
             p_max = par[P_CAV];
     }
-    double p_dry = (regime == REGIME_RUPTURE || regime == REGIME_EMPTY) ? dry_trailing_pressure(par) : par[P_TRAIL];
     double ds = l0 / (nx - 1);
     double w_asp = 0.0, dw_asp = 0.0;
     for (long m = 0; m < ncell; m++) {
         w_asp += FACE(F_PASP, m) * ds;
         dw_asp += FACE(F_DPASP, m) * ds;
     }
-    res[R_W] = w_oil + par[P_LEAD] * a + p_dry * (l0 - b) + w_asp;
-    res[R_DW] = dw_oil + dw_asp;
+    res[R_W] = w_oil + par[P_LEAD] * a + gas.w + w_asp;
+    res[R_DW] = dw_oil + gas.dw + dw_asp;
     res[R_A] = a;
     res[R_B] = b;
     res[R_QA] = q_a;

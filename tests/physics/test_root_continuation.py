@@ -1,5 +1,9 @@
 """The flooded force balance keeps the root that continues the last film (forcebalance.continued_equilibrium).
 
+Since the unwetted face became a gas leak (2026-12-23, issue 19) the second root below is gone:
+ring 1 is starved at the innermost inlet here (81 evaluations, the bracketed search); the test
+keeps asserting what matters, that the answer does not depend on the Newton's start. Before:
+
 In heavy contact just after firing TDC the top ring of the 4T50ME-X pack balances its load at
 two films: 0.25 µm, continuing the 0.29 µm of the step before, and 0.82 µm. Which one the
 Newton found depended on its start: from the extrapolated last films the first, from a start of
@@ -55,5 +59,5 @@ def test_the_flooded_root_does_not_depend_on_the_start(after_third_tdc):
     for start in (0.15e-6, 0.5e-6, 0.6e-6, 0.8e-6, 1.2e-6):
         got = _step_from(sim, state, row, start)
         assert got.h_min == pytest.approx(ref.h_min, rel=1e-6), start
-        assert got.starved == ref.starved and got.iterations < 40, (start, got.iterations)
+        assert got.starved == ref.starved and got.iterations <= ref.iterations + 10, (start, got.iterations)
     assert np.isfinite(ref.F_fric)
