@@ -77,6 +77,9 @@ class PackState:
     (with ``a_frac``, ``a_prev``: the Newton's quadratic start), ``eval_lag``
     the time from the last evaluation to the end of the last step and
     ``eval_gap`` the time between the last two evaluations (0: none yet).
+    ``v_short`` what the films' solutions hold beyond the oil booked under
+    the rings, summed over the rings at the last step (a diagnostic, physics.md
+    "The oil under the rings").
     """
 
     step: int

@@ -108,7 +108,10 @@ def ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths
     travel between ``t_top`` and ``t_top + dt_liner``. With ``flooded_supply``
     the ring's inlet stays at its leading edge: the liner oil it sweeps goes to
     the supply and the film draws what it passes from it, so ``books[0]`` (the
-    net volume the supply gave [m³/m]) grows by ``q* dt - V_swept``. Arrays
+    net volume the supply gave [m³/m]) grows by ``q* dt - V_swept``; ``books[1]``
+    (set to 0 by the caller) sums what the films' solutions hold beyond the store
+    under each ring. With ``bounded`` (outside ``thesis_mode``) the store under a
+    ring is kept within [0, its film's content] (:mod:`ringpack.content`). Arrays
     ``liner``, ``v_acc``, ``v_under``, ``v_passed`` (volume left behind the
     trailing edge so far), ``h0``, ``h0_old``, ``h0_older`` (the last three
     films), ``a_frac``, ``a_prev``, ``a_older`` (the last three inlets, for the

@@ -17,10 +17,15 @@ per unit circumference and per step ``dt``:
   shorter wetted length lowers the load capacity and h0 falls.
 
 The film leaves ``max(q_out, 0) dt`` behind the trailing edge (the caller puts
-it on the liner); the film under the ring changes by ``(q_in - q_out) dt``. An
-outlet flux below zero (adverse pressure gradient so strong that the film would
-draw oil from behind the trailing edge, where the liner moves away from the
-ring) is not drawn from the liner: the film under the ring supplies it.
+it on the liner); the film under the ring changes by ``(q_in - q_out) dt``,
+and outside ``thesis_mode`` it never holds more than its film's content, nor
+less than nothing (:mod:`ringpack.content`, :func:`ringpack.packstep.ring_loop`).
+An outlet flux below zero (adverse pressure gradient so strong that the film
+would draw oil from behind the trailing edge, where the liner moves away from
+the ring) is not drawn from the liner: the film under the ring supplies it.
+A starved ring is booked what its inlet took, ``min(q_in dt, V_avail)``, the
+rest staying in front of it; it counts as starved only where its balanced
+innermost inlet takes at least what arrives.
 
 Heavy contact: with a Greenwood–Tripp model the nominal separation h0 may go
 below zero (mean planes interfering) down to -3σ (:func:`film_bounds`), where
