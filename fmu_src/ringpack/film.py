@@ -220,7 +220,8 @@ def evaluate_span(h0, mode, q_target, a_max, w_asp, dw_asp, par, tx, tf, face, c
     clip = int(par[BC]) == HALF_SOMMERFELD
     vented = regime == REGIME_RUPTURE or regime == REGIME_EMPTY
     if vented:   # the unwetted face behind the film: a leak from the trailing gas to the meniscus
-        w_gas, dw_gas, dw_gas_db = leak_face_load(b, rupture_pressure(par), dry_trailing_pressure(par), par, face)
+        w_gas, dw_gas, dw_gas_db = leak_face_load(b, rupture_pressure(par), dry_trailing_pressure(par), par, face,
+                                                      cum)
     else:        # a full film reaches the trailing edge: no unwetted face behind it
         w_gas, dw_gas, dw_gas_db = par[P_TRAIL] * (l0 - b), 0.0, 0.0
     if regime == REGIME_EMPTY or b <= a:

@@ -40,20 +40,11 @@ import math
 
 from ._jit import njit
 from .facegrid import face_cell_of
-from .reynolds import F_DG, F_G, L0, NX
-
-
-@njit(inline="always")
-def _node(r, dr, r_tot, dr_tot, p_r2, span2):
-    """Pressure and its derivatives at one node of the leak: ``(p, ∂p/∂h0, ∂p/∂b / (1/G_b))``."""
-    phi = r / r_tot
-    p = math.sqrt(p_r2 + span2 * phi)
-    k = 0.5 * span2 / p
-    return p, k * (dr - phi * dr_tot) / r_tot, k * (phi - 1.0) / r_tot
+from .reynolds import C_B, F_DG, F_G, L0, NX
 
 
 @njit
-def leak_face_load(b, p_r, p_dry, par, face):
+def leak_face_load(b, p_r, p_dry, par, face, cum):
     """Gas load on the unwetted face ``[b, l0]`` (flow frame) and its derivatives. [N/m, N/m², Pa]
 
     Parameters
@@ -66,17 +57,27 @@ def leak_face_load(b, p_r, p_dry, par, face):
         Gas pressure at the trailing edge. [Pa]
     par : ndarray
         Kernel parameters (:mod:`ringpack.reynolds` layout).
-    face : ndarray
-        The face grid filled by :func:`ringpack.facegrid.face_precompute` at the
-        film being evaluated (rows F_G, F_DG).
+    face, cum : ndarray
+        The face grid and its cumulative sums filled by
+        :func:`ringpack.facegrid.face_precompute` at the film being evaluated
+        (rows F_G, F_DG; the resistance ``Σ Δ/G`` of row C_B).
 
     Returns
     -------
     (W, dW/dh0, dW/db) : (float, float, float)
-        ``∫_b^l0 p ds`` with ``p`` the leak pressure above; its change with
-        ``h0`` at fixed ``b`` (through the resistances); its change with ``b``
-        at fixed ``h0`` (the end cell shrinking, ``-p_r`` in the continuous
-        limit, plus the distribution shifting). Where ``p_r = p_dry``: ``(p_dry (l0 - b), 0, -p_dry)``.
+        ``∫_b^l0 p ds`` with ``p`` the leak pressure above (trapezoidal over the
+        face nodes behind b); its change with ``h0`` at fixed ``b`` (through the
+        resistances); its change with ``b`` at fixed ``h0`` (the end cell
+        shrinking, ``-p_r`` in the continuous limit, plus the distribution
+        shifting). Where ``p_r = p_dry``: ``(p_dry (l0 - b), 0, -p_dry)``.
+
+    Notes
+    -----
+    One pass over the nodes: with ``Φ = R/R(l0)`` and ``k = (p_dry² - p_r²)/(2p)``,
+    ``∂p/∂h0 = k (R' - Φ R'(l0))/R(l0)`` and ``∂p/∂b = k (Φ - 1)/(G(b) R(l0))``,
+    so the integrals of ``k R'``, ``k Φ`` and ``k (Φ - 1)`` are summed and
+    combined at the end; ``R`` at the nodes comes from the face grid's
+    cumulative sums.
     """
     l0 = par[L0]
     if b >= l0:
@@ -88,32 +89,37 @@ def leak_face_load(b, p_r, p_dry, par, face):
     ds = l0 / (nx - 1)
     ib = face_cell_of(b, par)
     g_b = face[F_G, ib]
-    # resistance from b to the trailing edge, and its h0-derivative
     d1 = (ib + 1) * ds - b
-    r_tot = d1 / g_b
-    dr_tot = -d1 * face[F_DG, ib] / (g_b * g_b)
-    for j in range(ib + 1, nx - 1):
-        g = face[F_G, j]
-        r_tot += ds / g
-        dr_tot -= ds * face[F_DG, j] / (g * g)
+    r1 = d1 / g_b                                   # resistance of the partial cell [b, s_ib+1]
+    c1 = cum[C_B, ib + 1]
+    r_tot = r1 + (cum[C_B, nx - 1] - c1)
+    inv_r = 1.0 / r_tot
     p_r2 = p_r * p_r
     span2 = p_dry * p_dry - p_r2
-    # trapezoidal integrals over the nodes b, s_{ib+1}, ..., l0
-    p0, dp0, db0 = p_r, 0.0, 0.0       # the meniscus node: at p_r wherever b is
-    r = d1 / g_b
+    # the meniscus node: p = p_r wherever b is, Φ = 0, R' = 0
+    p_prev, kdr_prev, kphi_prev, kb_prev = p_r, 0.0, 0.0, 0.0
     dr = -d1 * face[F_DG, ib] / (g_b * g_b)
-    p1, dp1, db1 = _node(r, dr, r_tot, dr_tot, p_r2, span2)
-    w = 0.5 * d1 * (p0 + p1)
-    dw = 0.5 * d1 * (dp0 + dp1)
-    dwb = 0.5 * d1 * (db0 + db1)
-    end = -0.5 * (p0 + p1)      # the partial cell's length shrinks as b moves in (its trapezoid)
-    for j in range(ib + 1, nx - 1):
-        g = face[F_G, j]
-        r += ds / g
-        dr -= ds * face[F_DG, j] / (g * g)
-        p2, dp2, db2 = _node(r, dr, r_tot, dr_tot, p_r2, span2)
-        w += 0.5 * ds * (p1 + p2)
-        dw += 0.5 * ds * (dp1 + dp2)
-        dwb += 0.5 * ds * (db1 + db2)
-        p1, dp1, db1 = p2, dp2, db2
-    return w, dw, end + dwb / g_b
+    w = 0.0
+    i_kdr = 0.0
+    i_kphi = 0.0
+    i_kb = 0.0
+    width = d1
+    end = 0.0
+    for j in range(ib + 1, nx):
+        phi = (r1 + (cum[C_B, j] - c1)) * inv_r
+        p = math.sqrt(p_r2 + span2 * phi)
+        k = 0.5 * span2 / p
+        kdr, kphi, kb = k * dr, k * phi, k * (phi - 1.0)
+        if j == ib + 1:
+            end = -0.5 * (p_prev + p)             # the partial cell's trapezoid shrinks as b moves in
+        w += 0.5 * width * (p_prev + p)
+        i_kdr += 0.5 * width * (kdr_prev + kdr)
+        i_kphi += 0.5 * width * (kphi_prev + kphi)
+        i_kb += 0.5 * width * (kb_prev + kb)
+        p_prev, kdr_prev, kphi_prev, kb_prev = p, kdr, kphi, kb
+        if j < nx - 1:
+            g = face[F_G, j]
+            dr -= ds * face[F_DG, j] / (g * g)
+        width = ds
+    # dr now holds R'(l0)
+    return w, (i_kdr - dr * i_kphi) * inv_r, end + i_kb * inv_r / g_b

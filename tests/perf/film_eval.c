@@ -757,17 +757,8 @@ static double rupture_shift(double h0, double b, double dq, double de_span, cons
 /* Gas on the unwetted face [b, l0], as ringpack.gasface.leak_face_load: (W, dW/dh0, dW/db). */
 typedef struct { double w, dw, dwb; } Gas;
 
-static void leak_node(double r, double dr, double r_tot, double dr_tot, double p_r2, double span2,
-                      double *p, double *dp, double *db)
-{
-    double phi = r / r_tot;
-    *p = sqrt(p_r2 + span2 * phi);
-    double k = 0.5 * span2 / *p;
-    *dp = k * (dr - phi * dr_tot) / r_tot;
-    *db = k * (phi - 1.0) / r_tot;
-}
-
-static Gas leak_face_load(double b, double p_r, double p_dry, const double *par, const double *face)
+static Gas leak_face_load(double b, double p_r, double p_dry, const double *par, const double *face,
+                          const double *cum)
 {
     double l0 = par[L0];
     Gas g = {0.0, 0.0, 0.0};
@@ -783,40 +774,39 @@ static Gas leak_face_load(double b, double p_r, double p_dry, const double *par,
     long ib = face_cell_of(b, par);
     double g_b = FACE(F_G, ib);
     double d1 = (ib + 1) * ds - b;
-    double r_tot = d1 / g_b;
-    double dr_tot = -d1 * FACE(F_DG, ib) / (g_b * g_b);
-    for (long j = ib + 1; j < nx - 1; j++) {
-        double gj = FACE(F_G, j);
-        r_tot += ds / gj;
-        dr_tot -= ds * FACE(F_DG, j) / (gj * gj);
-    }
+    double r1 = d1 / g_b;
+    double c1 = CUM(C_B, ib + 1);
+    double r_tot = r1 + (CUM(C_B, nx - 1) - c1);
+    double inv_r = 1.0 / r_tot;
     double p_r2 = p_r * p_r;
     double span2 = p_dry * p_dry - p_r2;
-    double p0 = p_r, dp0 = 0.0, db0 = 0.0;
-    double r = d1 / g_b;
+    double p_prev = p_r, kdr_prev = 0.0, kphi_prev = 0.0, kb_prev = 0.0;
     double dr = -d1 * FACE(F_DG, ib) / (g_b * g_b);
-    double p1, dp1, db1;
-    leak_node(r, dr, r_tot, dr_tot, p_r2, span2, &p1, &dp1, &db1);
-    double w = 0.5 * d1 * (p0 + p1);
-    double dw = 0.5 * d1 * (dp0 + dp1);
-    double dwb = 0.5 * d1 * (db0 + db1);
-    double end = -0.5 * (p0 + p1);
-    for (long j = ib + 1; j < nx - 1; j++) {
-        double gj = FACE(F_G, j);
-        r += ds / gj;
-        dr -= ds * FACE(F_DG, j) / (gj * gj);
-        double p2, dp2, db2;
-        leak_node(r, dr, r_tot, dr_tot, p_r2, span2, &p2, &dp2, &db2);
-        w += 0.5 * ds * (p1 + p2);
-        dw += 0.5 * ds * (dp1 + dp2);
-        dwb += 0.5 * ds * (db1 + db2);
-        p1 = p2;
-        dp1 = dp2;
-        db1 = db2;
+    double w = 0.0, i_kdr = 0.0, i_kphi = 0.0, i_kb = 0.0, width = d1, end = 0.0;
+    for (long j = ib + 1; j < nx; j++) {
+        double phi = (r1 + (CUM(C_B, j) - c1)) * inv_r;
+        double p = sqrt(p_r2 + span2 * phi);
+        double k = 0.5 * span2 / p;
+        double kdr = k * dr, kphi = k * phi, kb = k * (phi - 1.0);
+        if (j == ib + 1)
+            end = -0.5 * (p_prev + p);
+        w += 0.5 * width * (p_prev + p);
+        i_kdr += 0.5 * width * (kdr_prev + kdr);
+        i_kphi += 0.5 * width * (kphi_prev + kphi);
+        i_kb += 0.5 * width * (kb_prev + kb);
+        p_prev = p;
+        kdr_prev = kdr;
+        kphi_prev = kphi;
+        kb_prev = kb;
+        if (j < nx - 1) {
+            double gj = FACE(F_G, j);
+            dr -= ds * FACE(F_DG, j) / (gj * gj);
+        }
+        width = ds;
     }
     g.w = w;
-    g.dw = dw;
-    g.dwb = end + dwb / g_b;
+    g.dw = (i_kdr - dr * i_kphi) * inv_r;
+    g.dwb = end + i_kb * inv_r / g_b;
     return g;
 }
 
@@ -846,7 +836,7 @@ void film_evaluate(double h0, int mode, double q_target, double a_max, const dou
     int clip = (int)par[BC] == HALF_SOMMERFELD;
     Gas gas;
     if (regime == REGIME_RUPTURE || regime == REGIME_EMPTY) {
-        gas = leak_face_load(b, rupture_pressure(par), dry_trailing_pressure(par), par, face);
+        gas = leak_face_load(b, rupture_pressure(par), dry_trailing_pressure(par), par, face, cum);
     } else {
         gas.w = par[P_TRAIL] * (l0 - b);
         gas.dw = 0.0;

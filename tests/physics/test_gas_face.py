@@ -19,7 +19,7 @@ from ringpack.cavitation import REGIME_EMPTY, REGIME_RUPTURE, rupture_pressure
 from ringpack.facegrid import face_precompute
 from ringpack.film import MODE_FLOODED, R_B, R_REGIME, R_W, evaluate
 from ringpack.gasface import leak_face_load
-from ringpack.reynolds import ETA, F_DG, F_G, H_CEIL, H_FLOOR, L0, NX, P_CAV, P_LEAD, P_TRAIL, REV, SIGMA, SV0, \
+from ringpack.reynolds import C_B, ETA, F_DG, F_G, H_CEIL, H_FLOOR, L0, NX, P_CAV, P_LEAD, P_TRAIL, REV, SIGMA, SV0, \
     SV1, USPEED
 from ringpack.ring import RingKernel
 
@@ -39,21 +39,24 @@ def test_parallel_gap_against_the_closed_form():
     par[L0], par[NX] = l0, nx
     face = np.zeros((12, nx - 1))
     face[F_G] = 1e-12
+    cum = np.zeros((3, nx))
+    cum[C_B] = np.arange(nx) * (l0 / (nx - 1)) / 1e-12
     b, p_r, p_d = 0.7e-3, 5.08e6, 10.16e6
-    w, _, dwb = leak_face_load(b, p_r, p_d, par, face)
+    w, _, dwb = leak_face_load(b, p_r, p_d, par, face, cum)
     exact = (l0 - b) * (2.0 / 3.0) * (p_d ** 3 - p_r ** 3) / (p_d ** 2 - p_r ** 2)
     assert w == pytest.approx(exact, rel=1e-6)
     # the load lies between the two gas pressures' and moves continuously with b
     assert p_r * (l0 - b) < w < p_d * (l0 - b)
     d = 1e-9
-    fd = (leak_face_load(b + d, p_r, p_d, par, face)[0] - leak_face_load(b - d, p_r, p_d, par, face)[0]) / (2 * d)
+    fd = (leak_face_load(b + d, p_r, p_d, par, face, cum)[0]
+          - leak_face_load(b - d, p_r, p_d, par, face, cum)[0]) / (2 * d)
     assert dwb == pytest.approx(fd, rel=1e-6)
 
 
 def test_where_the_film_ruptures_at_the_trailing_gas_it_is_the_thesis_face(top_ring):
     _, k = top_ring
     face_precompute(2e-6, k.par, k.tx, k.tf, k.face, k.cum)
-    w, dw, dwb = leak_face_load(1.2e-3, 3e5, 3e5, k.par, k.face)
+    w, dw, dwb = leak_face_load(1.2e-3, 3e5, 3e5, k.par, k.face, k.cum)
     assert (w, dw, dwb) == (3e5 * (k.par[L0] - 1.2e-3), 0.0, -3e5)
 
 
@@ -63,14 +66,15 @@ def test_derivatives_against_finite_differences(top_ring):
     par[REV], par[USPEED], par[ETA], par[SV0], par[SV1] = 0.0, 5.0, 0.01, 0.0, 0.0
     b, p_r, p_d, h0 = 1.75e-3, 3e5, 2e6, 2e-6
     face_precompute(h0, par, k.tx, k.tf, k.face, k.cum)
-    w, dw, dwb = leak_face_load(b, p_r, p_d, par, k.face)
+    w, dw, dwb = leak_face_load(b, p_r, p_d, par, k.face, k.cum)
     d = 1e-9
-    fd_b = (leak_face_load(b + d, p_r, p_d, par, k.face)[0] - leak_face_load(b - d, p_r, p_d, par, k.face)[0]) / (2 * d)
+    fd_b = (leak_face_load(b + d, p_r, p_d, par, k.face, k.cum)[0]
+            - leak_face_load(b - d, p_r, p_d, par, k.face, k.cum)[0]) / (2 * d)
     assert dwb == pytest.approx(fd_b, rel=1e-6)
     face_precompute(h0 * (1 + 1e-6), par, k.tx, k.tf, k.face, k.cum)
-    w_hi = leak_face_load(b, p_r, p_d, par, k.face)[0]
+    w_hi = leak_face_load(b, p_r, p_d, par, k.face, k.cum)[0]
     face_precompute(h0 * (1 - 1e-6), par, k.tx, k.tf, k.face, k.cum)
-    w_lo = leak_face_load(b, p_r, p_d, par, k.face)[0]
+    w_lo = leak_face_load(b, p_r, p_d, par, k.face, k.cum)[0]
     assert dw == pytest.approx((w_hi - w_lo) / (4e-12), rel=1e-5)
 
 
@@ -96,7 +100,7 @@ def _sweep(kern, w_applied, thesis_face):
         if thesis_face and int(kern.res[R_REGIME]) in (REGIME_RUPTURE, REGIME_EMPTY):
             b = kern.res[R_B]
             r[i] += par[P_CAV] * (par[L0] - b) - leak_face_load(b, rupture_pressure(par), par[P_CAV], par,
-                                                                kern.face)[0]
+                                                                kern.face, kern.cum)[0]
     return hs, r
 
 
