@@ -149,6 +149,7 @@ class RingPack(SupportSlave):
                             if i >= first and var.type in ("Integer", "Boolean"))
         self.sim = None
         self._where = None
+        self._save_to = ""   # save_state, set at initialisation
         return variables
 
     def initialize(self, parameters, set_by_host):
@@ -186,7 +187,7 @@ class RingPack(SupportSlave):
 
     def terminate(self):
         """Write the state to ``save_state`` (atomically: a temporary file renamed), then terminate."""
-        path = getattr(self, "_save_to", "")
+        path = self._save_to
         if path and self.sim is not None:
             tmp = f"{path}.tmp{os.getpid()}"
             try:

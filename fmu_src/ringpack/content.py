@@ -32,6 +32,7 @@ that carries its content (Elrod–Adams) is the remedy, not a booking.
 from __future__ import annotations
 
 from ._jit import njit
+from .facegrid import face_cell_of
 from .flowfactors import expected_gap
 from .reynolds import F_FFWD, F_FREV, FLOWF, L0, NX, REV, SIGMA, film_shape
 
@@ -57,8 +58,8 @@ def film_content(a, b, h0, par, tx, tf, face):
     sigma = par[SIGMA]
     rough = par[FLOWF] > 0.5 and sigma > 0.0
     frow = F_FREV if par[REV] > 0.5 else F_FFWD
-    ia = min(max(int(a / ds), 0), nx - 2)
-    ib = min(max(int(b / ds), 0), nx - 2)
+    ia = face_cell_of(a, par)
+    ib = face_cell_of(b, par)
     if ia == ib:
         return (b - a) * _gap(h0 + film_shape(0.5 * (a + b), par, tx, tf), sigma, rough)
     s1 = (ia + 1) * ds

@@ -259,8 +259,7 @@ def _advance_part(buf, n, theta0, omega, dt, row, offsets, widths, xh0s, p_sprin
     bounded = not thesis   # the store under each ring bounded by its film's content (physics.md §6)
     failed = ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths, xh0s, p_spring, p_above,
                        p_below, t_top, row[C_TBOT] - t_top, z1, geo[G_STROKE], visc, geo[G_FLOODED] > 0.5, bounded,
-                       liner,
-                       y0, dy, v_acc, v_under, v_passed, books, h0, h0_old, h0_older, a_frac, a_prev, a_older, h_flood,
+                       liner, y0, dy, v_acc, v_under, v_passed, books, h0, h0_old, h0_older, a_frac, a_prev, a_older, h_flood,
                        deposit, numerics[0], numerics[1], int(numerics[2]), pars, tx2d, tf2d, ntab, faces, cums, ress,
                        outs)
     if failed >= 0:

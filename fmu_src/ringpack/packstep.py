@@ -88,8 +88,8 @@ def squeeze_coefficients(spacing, spacing_prev):
 
 @njit
 def ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths, xh0s, p_spring, p_above,
-              p_below, t_top, dt_liner, z1, stroke, visc, flooded_supply, bounded, liner, y0, dy, v_acc, v_under, v_passed,
-              books, h0, h0_old, h0_older, a_frac, a_prev, a_older, h_flood, deposit, h0_tol, rtol, max_iter, pars,
+              p_below, t_top, dt_liner, z1, stroke, visc, flooded_supply, bounded, liner, y0, dy, v_acc, v_under,
+              v_passed, books, h0, h0_old, h0_older, a_frac, a_prev, a_older, h_flood, deposit, h0_tol, rtol, max_iter, pars,
               tx2d, tf2d, ntab, faces, cums, ress, outs):
     """Step every ring of the pack over [t, t + dt]; returns the index of a ring that failed, or -1.
 
@@ -172,26 +172,23 @@ def ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths
         else:
             v_taken = out[O_QA] * dt
         v_acc[k] = v_avail - v_taken
+        if bounded and v_under[k] + v_taken < 0.0:
+            # a film flowing back out of its inlet gives at most what it holds; the bank gets back only that
+            v_acc[k] += v_under[k] + v_taken
+            v_taken = -v_under[k]
+        # the Reynolds outflow, while the store under the ring lasts
+        v_dep = min(max(out[O_QB], 0.0) * dt, max(v_under[k] + v_taken, 0.0))
+        v_under[k] += v_taken - v_dep
         if bounded:
-            # the store under the ring is oil the film holds: the Reynolds outflow leaves it, and what
-            # the film cannot hold (ringpack.content) leaves with it; books[1]: what the films lack
+            # the store under the ring is oil the film holds: what the film cannot hold (ringpack.content)
+            # leaves it at the trailing edge with the outflow; books[1]: what the films lack
             res = ress[k]
             v_film = film_content(res[R_A], res[R_B], out[O_H0], pars[k], tx2d[k, :ntab[k]], tf2d[k, :ntab[k]],
                                   faces[k]) if out[O_COLLAPSED] < 0.5 else 0.0
-            if v_under[k] + v_taken < 0.0:  # a film flowing back out of its inlet gives at most what it holds
-                v_acc[k] += v_under[k] + v_taken   # the bank gets back only that
-                v_taken = -v_under[k]
-            v_dep = min(max(out[O_QB], 0.0) * dt, v_under[k] + v_taken)
-            store = v_under[k] + v_taken - v_dep
-            if store > v_film:  # more than the film holds: the rest leaves it at the trailing edge
-                v_dep += store - v_film
-                store = v_film
-            v_under[k] = store
-            books[1] += v_film - store
-        else:
-            # the thesis's booking: the Reynolds outflow, while the store under the ring lasts
-            v_dep = min(max(out[O_QB], 0.0) * dt, max(v_under[k] + v_taken, 0.0))
-            v_under[k] += v_taken - v_dep
+            if v_under[k] > v_film:
+                v_dep += v_under[k] - v_film
+                v_under[k] = v_film
+            books[1] += v_film - v_under[k]
         if out[O_COLLAPSED] > 0.5:
             out[O_REGIME] = REGIME_COLLAPSED
         elif out[O_REGIME] != REGIME_ASPERITY:
