@@ -319,7 +319,7 @@ class PackSimulator:
         becomes the run's initial oil (so the budget closes from here), and the
         crank angle is the new start's. A run-in of whole revolutions at a
         constant load reaches a periodic state (physics.md, "The oil under the
-        rings": 42 revolutions at 75 % load, 56 at 50 %), so the new run's
+        rings": 43 revolutions at 75 % load, 47 at 50 %), so the new run's
         per-cycle figures are not a transient of the start-up film; save it after
         a whole number of feed periods (the lubricator's injections every n
         revolutions) so that the feed's phase matches.

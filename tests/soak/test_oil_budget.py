@@ -8,8 +8,8 @@ current films, ``ringpack.ring.film_volume``; before issue 19 the store grew to 
 that); at every step: the budget closes to rounding. Over the
 run: the oil in the model reaches a periodic state (per feed period of two revolutions the
 oil in the model changes by less than 1 % of the feed, and the feed leaves as consumed plus
-drained within 1 %) — measured 2026-12-23: from revolution 42 at 75 % load, from revolution
-56 at 50 % (``--load 0.5``). Not marked soak (about 50 s). The script prints the budget per period:
+drained within 1 %) — measured 2026-12-23: from revolution 43 at 75 % load, from revolution
+47 at 50 % (``--load 0.5``). Not marked soak (about 50 s). The script prints the budget per period:
 
     .venv/bin/python tests/soak/test_oil_budget.py [--cycles 300] [--load 0.5]
 """
@@ -39,15 +39,15 @@ def budget_run(cycles: int = CYCLES, load: float = 0.75, check=None) -> np.ndarr
     sim = PackSimulator(model)
     h = math.radians(COMM_DEG) / abs(eng.outputs().crank_speed)
     rows = []
-    for step in range(int(round(cycles * 360.0 / COMM_DEG))):
+    while len(rows) < cycles:   # revolutions by the crank angle (the engine slows at part load: steps < 1°)
         o = eng.outputs()
         n = substep_count(o.crank_speed, h, model.numerics.max_step_angle, model.numerics.max_step_time)
         sim.advance_substeps(_engine_inputs(o, model, h), h, n)
         eng.step(load, h)
         if check is not None:
             check(sim)
-        if (step + 1) % int(round(360.0 / COMM_DEG)) == 0:
-            out = sim.outputs()
+        out = sim.outputs()
+        if out.crank_angle >= 2.0 * math.pi * (len(rows) + 1) - 1e-9:
             rows.append((out.V_injected, out.V_consumed, out.V_drained, sum(getattr(out, k) for k in STORES)))
     a = np.array(rows)
     return np.column_stack([np.diff(a[:, :3], axis=0, prepend=0.0), a[:, 3]])

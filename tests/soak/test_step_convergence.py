@@ -9,11 +9,11 @@ Compared per engine cycle after the first (which starts from the initial
 film): oil consumed, oil drained, friction energy, smallest film (the expected
 gap h_gap of the thinnest ring). Measured 2026-12-23 (docs/physics.md, "Under
 the engine"), after the unwetted face behind a film became a gas leak (issue 19):
-the friction per cycle at 0.125° and 0.5° within 0.09 % and 0.59 % of 0.0625°
+the friction per cycle at 0.125° and 0.5° within 0.22 % and 0.68 % of 0.0625°
 (up to 1.9 and 2.6 % before), the top ring no longer lifting after firing TDC
-(0.005-0.11 mm³ thrown off per revolution at every step instead of 0.14 or
-4.1), the smallest film within 0.3 % from cycle 5, the drain of cycles 2-6
-2.6 % and 3.6 % off (a strict expected failure). Not marked soak: the tests take about 15 s, and run in ``make test``. The
+(0.065-0.124 mm³ thrown off per revolution at every step instead of 0.14 or
+4.1), the smallest film within 0.13 %, the drain of cycles 2-6 5.5 % and
+9.3 % off (a strict expected failure). Not marked soak: the tests take about 15 s, and run in ``make test``. The
 script prints the whole table, or the figures per cycle against the numerics:
 
     .venv/bin/python tests/soak/test_step_convergence.py --cycles 6 --steps 0.0625 0.125 0.25 0.5 1
@@ -155,9 +155,9 @@ def _summed(runs, deg, name):
 
 
 def test_films_per_cycle_at_an_eighth_of_a_degree(runs):
-    """Smallest film per cycle at 0.125° and 0.5° within 0.5 % of 0.0625° in cycles 5-6 (measured 2026-12-23:
-    0.10-0.29 %), within 5 % in cycles 2-4 (4.8, 3.8, 1.4 %: both steps alike, the reference apart, while the
-    rings settle from the flat start-up film)."""
+    """Smallest film per cycle at 0.125° and 0.5° within 0.5 % of 0.0625° in cycles 5-6, within 5 % in cycles
+    2-4 while the rings settle from the flat start-up film (measured 2026-12-23: within 0.13 % in every cycle;
+    before the store under the rings was kept non-negative, 4.8, 3.8, 1.4 % in cycles 2-4)."""
     for deg in (0.125, 0.5):
         err = _per_cycle_error(runs, deg, "h_gap_min")
         assert np.all(err[3:] <= 0.005) and np.all(err[:3] <= 0.05), (deg, err)
@@ -165,19 +165,19 @@ def test_films_per_cycle_at_an_eighth_of_a_degree(runs):
 
 
 def test_friction_per_cycle_is_converged_to_one_percent_at_the_default_step(runs):
-    """Friction energy per cycle at 0.125° and 0.5° within 1 % of 0.0625° (measured 2026-12-23: 0.09 % and
-    0.59 %; before the unwetted face became a gas leak, issue 19: up to 1.9 % and 2.6 %)."""
+    """Friction energy per cycle at 0.125° and 0.5° within 1 % of 0.0625° (measured 2026-12-23: 0.22 % and
+    0.68 %; before the unwetted face became a gas leak, issue 19: up to 1.9 % and 2.6 %)."""
     for deg in (0.125, 0.5):
         err = _per_cycle_error(runs, deg, "E_fric")
         assert np.all(err <= 0.01), (deg, err)
 
 
 def test_the_top_ring_does_not_lift_after_firing_tdc(runs):
-    """Single-valued consumption: revolutions 3-6 throw off 0.005-0.11 mm³ each at every step (measured
+    """Single-valued consumption: revolutions 3-6 throw off 0.065-0.124 mm³ each at every step (measured
     2026-12-23), never the 3.9-4.1 mm³ of the spurious lift of the top ring after firing TDC (a second root
     of its force balance where a film of zero length held the cylinder-to-land pressure step: 0.14 or 4.13
     mm³ by step before the reversal grading, 4.11 with it); cycles 2-6 together within 1 % of 0.0625°
-    (measured 0.31 %, most of it the start-up film thrown off at the first TDC)."""
+    (measured 0.16 %, most of it the start-up film thrown off at the first TDC)."""
     for deg in (0.0625, 0.125, 0.5):
         assert np.all(runs[deg]["V_consumed"][2:] < 1e-9), (deg, runs[deg]["V_consumed"])
     for deg in (0.125, 0.5):
@@ -198,7 +198,7 @@ def test_a_finer_first_step_after_the_dead_centres_runs_through_and_agrees():
     """At 50 % load a first graded step of 1/4096° (a quarter of the default) used to end the run at the
     eleventh firing TDC (the starved inlet search ran out of trial inlets where the inlet flux jumps,
     ``forcebalance.starved_equilibrium`` now bisects to the jump). Revolutions 2-13 against the default
-    (measured 2026-12-23): friction within 7e-5, drain within 5e-4, smallest film within 1.1 %, the
+    (measured 2026-12-23): friction within 7e-5, drain within 3.7e-3, smallest film within 0.16 %, the
     throw-off below 0.11 mm³ per revolution at both."""
     ref = per_cycle(0.5, cycles=14, load=0.5)
     fine = per_cycle(0.5, cycles=14, load=0.5, reversal_step=1.0 / 4096.0)
@@ -209,7 +209,7 @@ def test_a_finer_first_step_after_the_dead_centres_runs_through_and_agrees():
 
 
 @pytest.mark.xfail(strict=True, reason="known limitation (docs/physics.md, Under the engine): the drain of "
-                                       "cycles 2-6 2.6 % off at 0.125 deg, 3.6 % at 0.5 deg (0.07-0.2 mm3 per "
+                                       "cycles 2-6 5.5 % off at 0.125 deg, 9.3 % at 0.5 deg (0.07-0.2 mm3 per "
                                        "revolution, the middle rings' banks)")
 def test_the_drain_at_an_eighth_of_a_degree_is_converged_to_one_percent(runs):
     assert _summed(runs, 0.125, "V_drained") <= 0.01
