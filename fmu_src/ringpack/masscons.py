@@ -1,0 +1,458 @@
+"""A film that carries its content: JFO cavitation in the Elrod–Adams p–θ form, one ring, one step.
+
+The quasi-steady Reynolds film of :mod:`ringpack.film` knows no more of the oil
+under a ring than a number: after every reversal its new wetted interval wants
+oil that is not there (docs/physics.md, "The oil under the rings"). Here the
+oil under the ring is a field: at every face node j the content ``C_j`` (oil
+per unit circumference in the node's control volume [m³/m]) is the state, and
+one implicit (backward Euler) step of the mass-conserving average Reynolds
+equation (Elrod & Adams 1974; Jakobsson–Floberg–Olsson conditions) moves it:
+
+    (θ_j V_j(h0) - C_j) / Δt + q_{j+½} - q_{j-½} = 0,
+    q_{m} = θ_up c_m - G_m (p_{m+1} - p_m)/Δ,
+
+    p_j ≥ p_c,j,  θ_j ≤ 1,  (p_j - p_c,j)(1 - θ_j) = 0
+
+in the flow frame of :mod:`ringpack.reynolds` (s from the leading edge; the
+face-grid nodes ``s_j = j Δ``; ``G``, ``c`` the Poiseuille coefficient and
+Couette flux of the cell between nodes m and m+1 at its midpoint film, Patir–
+Cheng factors included; ``V_j`` the expected gap h̄T integrated over the node's
+control volume, the two edge half-cells lumped into the first and last
+interior nodes; ``θ_up`` the fill of the cell's upstream node). A full node
+(θ = 1) carries pressure; a cavitated node (p = p_c) carries the fraction θ of
+its gap as striations that the liner drags along (the Couette term). The
+pressure flux of a cell counts only where one of its nodes is full: no liquid
+continuum carries pressure between two cavitated nodes.
+
+Gas in the cavities: one cavitation pressure, the trailing gas ``p_trail``
+(as the Reynolds condition of :mod:`ringpack.film`, where the film ruptures at
+it). The leading edge holds ``p_lead``. What this does not represent: a ring
+whose two faces see different gas pressures has gas at ``p_lead`` in a starved
+inlet's cavity and at ``p_trail`` behind the rupture; with a cavity pressure
+split between the two (tried: ``p_lead`` up to the minimum-film point,
+``p_trail`` behind it) the node balances are discontinuous where a full node
+next to the split opens (the gas step drives no striations but does drive the
+full film), and the semismooth Newton cycles through four active sets at the
+split (4T50ME-X top ring, 10 / 5 MPa, the first step from a 10 µm film). So
+the module is exact where the gas step across the ring is small against the
+film pressures (the rigs, the lower rings, no load) and is not yet the pack's
+film (docs/physics.md, "A film that carries its content").
+
+Edges: node 0 (leading edge) holds ``p_lead`` and feeds the first cell with
+the fill ``θ_0 = min(1, q_s / c_0)``, ``q_s = V_avail/Δt`` the oil in front of
+the ring for the step (accumulated + swept, :mod:`ringpack.packstep`): a
+flooded edge (θ_0 = 1) takes what the film passes and the rest stays in front;
+a starved edge takes all that arrives and the film is partly filled until the
+converging gap closes on it (starvation without an inlet search). The last
+node holds ``p_trail``; the outflow is the flux of the last cell.
+
+Discrete conservation: Σ_j C_j changes by exactly (q_in - q_out) Δt in a step
+(to rounding), at every step, also across the reversals (the content stays
+where it is on the face; only the flow frame turns round). The force balance
+is a safeguarded Newton in h0 on ``R = W(h0) - W_applied`` with
+``W = ∫_0^l0 p ds + W_asp`` (trapezoidal over the nodes) and the stiffness from
+the linear system's derivative at the converged active set (one more
+tridiagonal solve). The complementarity problem at a given h0 is solved by
+active-set iteration (a tridiagonal solve in the mixed unknowns, p at full
+nodes and θ at cavitated ones, then the nodes violating their condition
+switch), started from the nodes the content fills.
+
+References
+----------
+Elrod, H. G., Adams, M. L. (1974). A computer program for cavitation and
+starvation problems. Cavitation and Related Phenomena in Lubrication, 37-41.
+Giacopini, M., Fowell, M. T., Dini, D., Strozzi, A. (2010). A mass-conserving
+complementarity formulation to study lubricant films in the presence of
+cavitation. ASME J. Tribol. 132, 041702.
+Woloszynski, T., Podsiadlo, P., Stachowiak, G. W. (2015). Efficient solution
+of the Elrod–Adams cavitation problem by a Fischer–Burmeister–Newton method.
+Tribol. Lett. 58, 18.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._jit import njit
+from .facegrid import face_precompute
+from .flowfactors import expected_gap
+from .reynolds import (F_C, F_DC, F_DG, F_E, F_G, F_H, FLOWF, H_CEIL, H_FLOOR, L0, NX, P_LEAD, P_TRAIL,
+                       SIGMA, SV0, SV1, film_gap)
+
+#: rows of the work array ``ws`` (nx columns): node volume, its h0-derivative, pressure, fill, and scratch
+W_V, W_DV, W_P, W_TH, W_FULL, W_PC, W_LO, W_DI, W_UP, W_RHS, W_DZ, W_GAP, W_X, W_C = range(14)
+N_WORK = 14
+
+#: status codes of :func:`ea_equilibrium`
+EA_CONVERGED, EA_MAX_ITER, EA_ACTIVE_SET, EA_COLLAPSED = 0, 1, 2, 3
+
+_NEWTON_MAX = 200    # semismooth Newton iterations per film evaluation before it reports failure
+
+
+def work_array(nx: int) -> np.ndarray:
+    """Scratch of :func:`ea_film` for a face of ``nx`` nodes (allocated once per ring)."""
+    return np.zeros((N_WORK, nx))
+
+
+@njit(inline="always")
+def _gap(h, sigma, rough):
+    """Expected gap h̄T of a cell [m]: the content of a full cell per unit length."""
+    if rough:
+        return sigma * expected_gap(h / sigma)
+    return film_gap(h, sigma)[0]
+
+
+@njit
+def node_volumes(h0, par, face, ws):
+    """Fill ``ws[W_V]``, ``ws[W_DV]``: the full-film content of each interior node and d/dh0. [m³/m], [m²/m]
+
+    Requires ``face`` from :func:`ringpack.facegrid.face_precompute` at ``h0``
+    with ``par[SV0] = 1, par[SV1] = 0`` (so that ``face[F_E]`` is dh̄T/dh).
+    """
+    nx = int(par[NX])
+    ds = par[L0] / (nx - 1)
+    sigma = par[SIGMA]
+    rough = par[FLOWF] > 0.5 and sigma > 0.0
+    for m in range(nx - 1):
+        ws[W_GAP, m] = _gap(face[F_H, m], sigma, rough)
+    for j in range(nx):
+        ws[W_V, j] = 0.0
+        ws[W_DV, j] = 0.0
+    for m in range(nx - 1):
+        # cell m is shared by nodes m and m+1; the edge cells go wholly to their interior node
+        v = ds * ws[W_GAP, m]
+        dv = ds * face[F_E, m]
+        if m == 0:
+            ws[W_V, 1] += v
+            ws[W_DV, 1] += dv
+        elif m == nx - 2:
+            ws[W_V, nx - 2] += v
+            ws[W_DV, nx - 2] += dv
+        else:
+            ws[W_V, m] += 0.5 * v
+            ws[W_DV, m] += 0.5 * dv
+            ws[W_V, m + 1] += 0.5 * v
+            ws[W_DV, m + 1] += 0.5 * dv
+    return ds
+
+
+@njit
+def _thomas(n, ws, rhs_row, out_row):
+    """Solve the tridiagonal rows W_LO/W_DI/W_UP (n unknowns) for ``ws[rhs_row]`` into ``ws[out_row]``.
+
+    Thomas algorithm without pivoting; False if a pivot vanishes.
+    """
+    c = np.empty(n)
+    d = np.empty(n)
+    beta = ws[W_DI, 0]
+    if beta == 0.0 or not math.isfinite(beta):
+        return False
+    c[0] = ws[W_UP, 0] / beta
+    d[0] = ws[rhs_row, 0] / beta
+    for k in range(1, n):
+        beta = ws[W_DI, k] - ws[W_LO, k] * c[k - 1]
+        if beta == 0.0 or not math.isfinite(beta):
+            return False
+        c[k] = ws[W_UP, k] / beta
+        d[k] = (ws[rhs_row, k] - ws[W_LO, k] * d[k - 1]) / beta
+    ws[out_row, n - 1] = d[n - 1]
+    for k in range(n - 2, -1, -1):
+        ws[out_row, k] = d[k] - c[k] * ws[out_row, k + 1]
+    return True
+
+
+@njit
+def cavity_pressures(nx, p_lead, p_trail, ws):
+    """``ws[W_PC]``: the pressure a cavitated node holds, ``min(p_lead, p_trail)``; the edges their gas. [Pa]"""
+    p_c = min(p_lead, p_trail)
+    for j in range(nx):
+        ws[W_PC, j] = p_c
+    ws[W_PC, nx - 1] = p_trail
+    ws[W_PC, 0] = p_lead
+    ws[W_PC, nx - 1] = p_trail
+
+
+@njit(inline="always")
+def _node(j, u, nx, theta0, scale, ws):
+    """(full, p, θ, dp/du, dθ/du) of node j at the universal variable ``u`` (edges: fixed)."""
+    if j == 0:
+        return theta0 >= 1.0, ws[W_PC, 0], theta0, 0.0, 0.0
+    if j == nx - 1:
+        return False, ws[W_PC, nx - 1], 0.0, 0.0, 0.0
+    if u > 0.0:
+        return True, ws[W_PC, j] + scale * u, 1.0, scale, 0.0
+    return False, ws[W_PC, j], 1.0 + u, 0.0, 1.0
+
+
+@njit(inline="always")
+def _cell_flux(m, ul, ur, nx, theta0, scale, ds, face, ws):
+    """Flux of cell m (nodes m, m+1) and its derivatives: (q, dq/du_m, dq/du_{m+1}, q_pressure). [m²/s]
+
+    Couette from the upstream node's fill; the pressure flux only where liquid
+    is on the side it comes from: both nodes full, or from a full node into a
+    cavity of lower pressure (a cavity's gas never drives its striations).
+    """
+    lf, pl, tl, dpl, dtl = _node(m, ul, nx, theta0, scale, ws)
+    rf, pr, tr, dpr, dtr = _node(m + 1, ur, nx, theta0, scale, ws)
+    c = face[F_C, m]
+    g = face[F_G, m] / ds
+    q_p = 0.0
+    dq_l = c * dtl
+    dq_r = 0.0
+    if lf and rf:
+        q_p = -g * (pr - pl)
+        dq_l += g * dpl
+        dq_r -= g * dpr
+    elif lf:
+        if pl > pr:
+            q_p = g * (pl - pr)
+            dq_l += g * dpl
+            dq_r -= g * dpr
+    elif rf:
+        if pr > pl:
+            q_p = -g * (pr - pl)
+            dq_l += g * dpl
+            dq_r -= g * dpr
+    return tl * c + q_p, dq_l, dq_r, q_p
+
+
+@njit
+def _residual(u, content, theta0, dt, nx, ds, scale, face, ws, jacobian):
+    """Node balances ``r_j`` into ``ws[W_RHS]`` (row j-1) and, with ``jacobian``, their tridiagonal
+    derivative in u into W_LO/W_DI/W_UP; returns Σ r². [m⁴/s²]"""
+    inv_dt = 1.0 / dt
+    ss = 0.0
+    q_prev, _, dqp_r, _ = _cell_flux(0, 0.0, u[1], nx, theta0, scale, ds, face, ws)
+    for j in range(1, nx - 1):
+        q_next, dqn_l, dqn_r, _ = _cell_flux(j, u[j], u[j + 1] if j + 1 <= nx - 2 else 0.0, nx, theta0, scale,
+                                             ds, face, ws)
+        full, _, th, _, dth = _node(j, u[j], nx, theta0, scale, ws)
+        r = (th * ws[W_V, j] - content[j]) * inv_dt + q_next - q_prev
+        ws[W_RHS, j - 1] = r
+        ss += r * r
+        if jacobian:
+            ws[W_DI, j - 1] = ws[W_V, j] * inv_dt * dth + dqn_l - dqp_r
+            ws[W_UP, j - 1] = dqn_r if j + 1 <= nx - 2 else 0.0
+        # the next node's inflow cell is this one; its derivative in u_j enters the next row's W_LO
+        if jacobian and j + 1 <= nx - 2:
+            ws[W_LO, j] = -dqn_l
+        q_prev, dqp_r = q_next, dqn_r
+    if jacobian:
+        ws[W_LO, 0] = 0.0
+    return ss
+
+
+@njit
+def _fluxes(u, theta0, nx, ds, scale, face, ws):
+    """(q_in, q_out): the flux into the first cell and out of the last one. [m²/s]"""
+    q_in = _cell_flux(0, 0.0, u[1], nx, theta0, scale, ds, face, ws)[0]
+    q_out = _cell_flux(nx - 2, u[nx - 2], 0.0, nx, theta0, scale, ds, face, ws)[0]
+    return q_in, q_out
+
+
+@njit
+def ea_film(h0, content, q_supply, dt, p_lead, p_trail, par, tx, tf, face, cum, ws):
+    """Solve one step of the mass-conserving film at minimum film ``h0``.
+
+    ``content`` (nx, flow frame; entries 0 and nx-1 unused) is the content at
+    the step's start [m³/m]; ``q_supply`` the oil the leading edge can take,
+    V_avail/Δt [m²/s]. The complementarity conditions are solved in the
+    universal variable u (p = p_c + S u, θ = 1 for u > 0; θ = 1 + u, p = p_c
+    for u ≤ 0; S a pressure scale): a semismooth Newton on the node balances
+    with a backtracking line search on Σ r², one tridiagonal solve per
+    iteration; piecewise linear, so once the full set is right the next step
+    is exact. On return ``ws[W_P]`` holds the node pressures, ``ws[W_TH]``
+    the fills, ``ws[W_FULL]`` 1 at the full nodes, ``ws[W_DZ]`` the solution u.
+
+    Returns ``(ok, W, dW/dh0, W_asp, dW_asp/dh0, q_in, q_out, theta0, iterations)``:
+    ``W`` the face pressure integral ∫_0^l0 p ds [N/m] (asperities apart) and
+    its derivative at the solution [N/m²].
+    """
+    nx = int(par[NX])
+    par[SV0] = 1.0
+    par[SV1] = 0.0
+    w_asp, dw_asp = face_precompute(h0, par, tx, tf, face, cum)
+    ds = node_volumes(h0, par, face, ws)
+    cavity_pressures(nx, p_lead, p_trail, ws)
+    c0 = face[F_C, 0]
+    if c0 <= q_supply or c0 <= 0.0:
+        theta0 = 1.0
+    else:
+        theta0 = max(q_supply, 0.0) / c0
+    scale = max(abs(p_lead), abs(p_trail), 1e5)
+    u = ws[W_DZ]
+    # start from the fills the content gives at this h0 (full where it fills its gap)
+    f_scale = 0.0
+    g_scale = 0.0
+    for j in range(1, nx - 1):
+        v = ws[W_V, j]
+        fill = content[j] / v if v > 0.0 else 1.0
+        u[j] = 1e-3 if fill >= 1.0 else fill - 1.0
+        f_scale = max(f_scale, v / dt, abs(face[F_C, j]))
+        g_scale = max(g_scale, face[F_G, j] / ds)
+    u[0] = 0.0
+    u[nx - 1] = 0.0
+    # converged: the balances below 1e-11 of the largest flux, or at the rounding of the pressure fluxes
+    # (a thick film: G/Δ p ≫ the net flux, the differences cancel)
+    tol = max(1e-11 * f_scale, 1e-13 * g_scale * scale, 1e-30)
+    n = nx - 2
+    ss = _residual(u, content, theta0, dt, nx, ds, scale, face, ws, True)
+    ok = False
+    it = 0
+    step = np.empty(nx)
+    while it < _NEWTON_MAX:
+        r_max = 0.0
+        for k in range(n):
+            r_max = max(r_max, abs(ws[W_RHS, k]))
+        if not math.isfinite(ss):
+            break
+        if r_max <= tol:
+            ok = True
+            break
+        it += 1
+        for k in range(n):
+            ws[W_RHS, k] = -ws[W_RHS, k]
+        if not _thomas(n, ws, W_RHS, W_X):
+            break
+        step[0] = 0.0
+        step[nx - 1] = 0.0
+        for j in range(1, nx - 1):
+            step[j] = ws[W_X, j - 1]
+        for j in range(1, nx - 1):
+            u[j] += step[j]
+        ss = _residual(u, content, theta0, dt, nx, ds, scale, face, ws, True)
+    w = 0.5 * ds * (p_lead + p_trail)
+    for j in range(1, nx - 1):
+        full, p, th, _, _ = _node(j, u[j], nx, theta0, scale, ws)
+        ws[W_P, j] = p
+        ws[W_TH, j] = th
+        ws[W_FULL, j] = 1.0 if full else 0.0
+        w += ds * p
+    ws[W_P, 0], ws[W_P, nx - 1] = p_lead, p_trail
+    ws[W_TH, 0], ws[W_TH, nx - 1] = theta0, 0.0
+    if not ok:
+        return False, w, 0.0, w_asp, dw_asp, 0.0, 0.0, theta0, it
+    q_in, q_out = _fluxes(u, theta0, nx, ds, scale, face, ws)
+    # the new content from the fluxes, so that it telescopes: Σ changes by (q_in - q_out) Δt to rounding
+    # whatever the solve's tolerance (it differs from θ_j V_j by the node residual × Δt)
+    ws[W_C, 0] = 0.0
+    ws[W_C, nx - 1] = 0.0
+    q_prev = q_in
+    for j in range(1, nx - 1):
+        q_next = _cell_flux(j, u[j], u[j + 1] if j + 1 <= nx - 2 else 0.0, nx, theta0, scale, ds, face, ws)[0]
+        ws[W_C, j] = content[j] + dt * (q_prev - q_next)
+        q_prev = q_next
+    dw = _stiffness(u, theta0, dt, nx, ds, scale, face, ws)
+    return True, w, dw, w_asp, dw_asp, q_in, q_out, theta0, it
+
+
+@njit
+def _stiffness(u, theta0, dt, nx, ds, scale, face, ws):
+    """dW/dh0 of the face pressures at the solution: ``J du/dh0 = -∂r/∂h0``. [N/m²]
+
+    J is the residual's derivative in u at the solution (same active set);
+    ∂r/∂h0 at fixed u comes from V_j(h0), c(h0), G(h0): the Couette flux of a
+    starved edge, θ0 c0 = q_s, does not change with h0.
+    """
+    _residual(u, content_dummy(nx), theta0, dt, nx, ds, scale, face, ws, True)
+    inv_dt = 1.0 / dt
+    starved_edge = theta0 < 1.0
+    dq_prev = 0.0
+    for m in range(nx - 1):
+        _, _, _, q_p = _cell_flux(m, u[m] if m >= 1 else 0.0, u[m + 1] if m + 1 <= nx - 2 else 0.0, nx, theta0,
+                                  scale, ds, face, ws)
+        if m == 0:
+            th_l = 0.0 if starved_edge else 1.0
+        else:
+            th_l = _node(m, u[m], nx, theta0, scale, ws)[2]
+        g = face[F_G, m]
+        dq = th_l * face[F_DC, m] + (q_p * face[F_DG, m] / g if g > 0.0 else 0.0)
+        if m >= 1:
+            th = _node(m, u[m], nx, theta0, scale, ws)[2]
+            ws[W_RHS, m - 1] = -(th * ws[W_DV, m] * inv_dt + dq - dq_prev)
+        dq_prev = dq
+    n = nx - 2
+    if not _thomas(n, ws, W_RHS, W_X):
+        return 0.0
+    dw = 0.0
+    for j in range(1, nx - 1):
+        if u[j] > 0.0:
+            dw += ds * scale * ws[W_X, j - 1]
+    return dw
+
+
+@njit(inline="always")
+def content_dummy(nx):
+    """Zero content: the Jacobian does not depend on it (only the residual's constant does)."""
+    return np.zeros(nx)
+
+
+@njit
+def new_content(nx, ws, out):
+    """The content at the step's end into ``out`` (flow frame; of the last :func:`ea_film`); returns its sum.
+
+    ``C_j + Δt (q_{j-½} - q_{j+½})`` from the solution's fluxes: θ_j V_j to the solve's
+    tolerance, and conserved to rounding. [m³/m]
+    """
+    total = 0.0
+    for j in range(nx):
+        out[j] = ws[W_C, j]
+        total += out[j]
+    return total
+
+
+@njit
+def ea_equilibrium(h_start, w_applied, w_ref, content, q_supply, dt, rtol, max_iter, par, tx, tf, face, cum,
+                   ws):
+    """Force balance of the mass-conserving film: h0 with ``W(h0) + W_asp(h0) = W_applied``.
+
+    Safeguarded Newton in h0 with the stiffness of :func:`ea_film`: a bracket
+    ``lo < h0 < hi`` with ``R(lo) > 0 > R(hi)`` from every iterate, bisection
+    where the Newton step leaves it or the stiffness is not negative, between
+    the film bounds ``par[H_FLOOR]`` and ``par[H_CEIL]``. Stops at
+    ``|R| < rtol·w_ref``. Returns ``(status, h0, iterations, |R|/w_ref)``;
+    ``EA_COLLAPSED`` when the film still carries more than the load at the
+    groove clearance (the ring lifts off the liner, physics.md §5).
+    On return the work arrays hold the solution at the returned h0.
+    """
+    h_floor = par[H_FLOOR]
+    h_ceil = par[H_CEIL]
+    lo = h_floor
+    hi = h_ceil
+    have_lo = False
+    have_hi = False
+    h = min(max(h_start, h_floor), h_ceil)
+    it = 0
+    rel = math.inf
+    while it < max_iter:
+        it += 1
+        ok, w, dw, w_asp, dw_asp, _, _, _, _ = ea_film(h, content, q_supply, dt, par[P_LEAD], par[P_TRAIL],
+                                                       par, tx, tf, face, cum, ws)
+        if not ok:
+            return EA_ACTIVE_SET, h, it, rel
+        dw += dw_asp
+        r = w + w_asp - w_applied
+        rel = abs(r) / w_ref
+        if rel < rtol:
+            return EA_CONVERGED, h, it, rel
+        if r > 0.0:
+            lo, have_lo = h, True
+            if h >= h_ceil:
+                return EA_COLLAPSED, h, it, rel
+        else:
+            hi, have_hi = h, True
+        h_new = h - r / dw if dw < 0.0 else math.nan
+        inside = math.isfinite(h_new) and h_new > lo and h_new < hi
+        if not inside:
+            if have_lo and have_hi:
+                h_new = 0.5 * (lo + hi)
+            elif have_lo:  # load too high everywhere tried: open the film
+                h_new = min(h_ceil, h + max(abs(h), 1e-7) * 3.0)
+            else:
+                h_new = max(h_floor, h - max(abs(h), 1e-7) * 0.75)
+        if have_lo and have_hi and abs(hi - lo) <= 1e-15 * max(abs(hi), 1e-9):
+            return EA_MAX_ITER, h, it, rel
+        h = h_new
+    return EA_MAX_ITER, h, it, rel
+
