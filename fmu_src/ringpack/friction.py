@@ -30,7 +30,7 @@ from .reynolds import (H_CONT, EBS, ETA, F_C, F_E, F_G, F_H, FLOWF, L0, MU_S, NX
 
 
 @njit(inline="always")
-def _shear(d, h, dpds, par):
+def cell_shear(d, h, dpds, par):
     """Δ τ of one cell: the shear force of a cell of length ``d`` [N/m].
 
     Below ``h_c = 0.5 σ`` (the end of the shear-factor fits; h may be ≤ 0 in
@@ -54,7 +54,7 @@ def film_friction(cells, p, par):
     total = 0.0
     for m in range(cells.shape[1]):
         d = cells[0, m]
-        total += _shear(d, cells[1, m], (p[m + 1] - p[m]) / d, par)
+        total += cell_shear(d, cells[1, m], (p[m + 1] - p[m]) / d, par)
     return total
 
 
@@ -87,24 +87,24 @@ def film_friction_span(a, b, h0, q_a, par, tx, tf, face):
         h = h0 + film_shape(0.5 * (a + b), par, tx, tf)
         G, c, e, _, _, _ = cell_coefficients(h, hdot, par)
         d = b - a
-        return _shear(d, h, (c + 0.5 * e * d - q_a) / G, par)
+        return cell_shear(d, h, (c + 0.5 * e * d - q_a) / G, par)
     total = 0.0
     s_first = (ia + 1) * ds
     d = s_first - a
     h = h0 + film_shape(0.5 * (a + s_first), par, tx, tf)
     G, c, e, _, _, _ = cell_coefficients(h, hdot, par)
-    total += _shear(d, h, (c + 0.5 * e * d - q_a) / G, par)
+    total += cell_shear(d, h, (c + 0.5 * e * d - q_a) / G, par)
     E = e * d
     for j in range(ia + 1, ib):
         e = face[F_E, j]
-        total += _shear(ds, face[F_H, j], (face[F_C, j] + E + 0.5 * e * ds - q_a) / face[F_G, j], par)
+        total += cell_shear(ds, face[F_H, j], (face[F_C, j] + E + 0.5 * e * ds - q_a) / face[F_G, j], par)
         E += e * ds
     s_last = ib * ds
     if b > s_last:
         d = b - s_last
         h = h0 + film_shape(0.5 * (s_last + b), par, tx, tf)
         G, c, e, _, _, _ = cell_coefficients(h, hdot, par)
-        total += _shear(d, h, (c + E + 0.5 * e * d - q_a) / G, par)
+        total += cell_shear(d, h, (c + E + 0.5 * e * d - q_a) / G, par)
     return total
 
 

@@ -77,8 +77,10 @@ import numpy as np
 from ._jit import njit
 from .facegrid import face_precompute
 from .flowfactors import expected_gap
-from .reynolds import (F_C, F_DC, F_DG, F_E, F_G, F_H, FLOWF, H_CEIL, H_FLOOR, L0, NX, P_LEAD, P_TRAIL,
-                       SIGMA, SV0, SV1, film_gap)
+from .friction import asperity_friction, cell_shear
+from .reynolds import (F_C, F_DC, F_DG, F_E, F_G, F_H, FLOWF, H_CEIL, H_FLOOR, L0, NX, P_LEAD, P_TRAIL, REV, SIGMA,
+                       SV0, SV1, film_gap)
+from .ring import O_IT, O_REL, set_flow_frame, write_outputs
 
 #: rows of the work array ``ws`` (nx columns): node volume, its h0-derivative, pressure, fill, and scratch
 W_V, W_DV, W_P, W_TH, W_FULL, W_PC, W_LO, W_DI, W_UP, W_RHS, W_DZ, W_GAP, W_X, W_C = range(14)
@@ -456,3 +458,128 @@ def ea_equilibrium(h_start, w_applied, w_ref, content, q_supply, dt, rtol, max_i
         h = h_new
     return EA_MAX_ITER, h, it, rel
 
+
+
+# ---- one ring of the pack, one step (:func:`ringpack.packstep.ring_loop` with ``[numerics] film``) ----------
+
+@njit
+def _ring_friction(nx, ds, u, theta0, scale, par, face, ws):
+    """Viscous shear of the film on the ring in +s [N/m]: each cell's shear times its mean fill.
+
+    The shear stress of :func:`ringpack.friction.cell_shear`; in a cell with a
+    full node the pressure gradient acts where the pressure flux does
+    (:func:`_cell_flux`); cavitated striations shear in proportion to their fill
+    (the Elrod–Adams reading of the Couette shear).
+    """
+    total = 0.0
+    for m in range(nx - 1):
+        ul = u[m] if m >= 1 else 0.0
+        ur = u[m + 1] if m + 1 <= nx - 2 else 0.0
+        _, pl, tl, _, _ = _node(m, ul, nx, theta0, scale, ws)
+        _, pr, tr, _, _ = _node(m + 1, ur, nx, theta0, scale, ws)
+        q_p = _cell_flux(m, ul, ur, nx, theta0, scale, ds, face, ws)[3]
+        if m + 1 == nx - 1:
+            tr = tl  # the trailing edge holds no fill of its own: the last node's
+        fill = 0.5 * (tl + tr)
+        dpds = (pr - pl) / ds if q_p != 0.0 else 0.0
+        total += fill * cell_shear(ds, face[F_H, m], dpds, par)
+    return total
+
+
+@njit
+def solve_ring_mc(content_body, sliding_speed, direction, eta, p_above, p_below, p_spring, v_avail, dt,
+                  flooded_supply, h_start, l0, xh0, rtol, max_iter, par, tx, tf, face, cum, ws, out):
+    """Force balance of one ring with the mass-conserving film over one step; fills ``out`` (rows ``ring.O_*``).
+
+    ``content_body`` (nx, ring frame: node j at x = j l0/(nx-1) from the top
+    edge) is the ring's content at the step's start and is replaced by the
+    content at its end. The rest as :func:`ringpack.ring.solve_ring_kernel`:
+    ``sliding_speed`` U at the step's midpoint [m/s], ``direction`` +1 when
+    oil enters at the top edge, ``eta`` [Pa s], the gas pressures, spring
+    pressure [Pa], ``v_avail`` the oil in front for the step [m³/m], ``dt`` [s]
+    (> 0), ``flooded_supply`` the leading edge never starved. Collapse
+    (physics.md §5) as there: the ring lifts to the groove clearance when the
+    gas on the bare face outweighs the back pressure and spring, or the film
+    still carries more at the clearance; the content then passes under it
+    with the liner (the film is solved at the clearance).
+
+    Returns the status: ``EA_CONVERGED`` or the failure (``out[O_REL]``,
+    ``out[O_IT]`` the residual and iterations).
+    """
+    nx = int(par[NX])
+    rev, p_lead, p_trail = set_flow_frame(par, direction, sliding_speed, eta, p_above, p_below)
+    flow = np.empty(nx)
+    for j in range(nx):
+        flow[j] = content_body[nx - 1 - j] if rev else content_body[j]
+    w_applied = (p_above + p_spring) * l0
+    w_ref = max(w_applied, p_spring * l0, 1e-12)
+    q_supply = 1e300 if flooded_supply else max(v_avail, 0.0) / dt
+    a_max = (1.0 - xh0) * l0 if rev else xh0 * l0
+    collapsed = p_lead * a_max + min(p_lead, p_trail) * (l0 - a_max) > w_applied
+    it = 0
+    rel = 0.0
+    h0 = par[H_CEIL]
+    if not collapsed:
+        status, h0, it, rel = ea_equilibrium(h_start, w_applied, w_ref, flow, q_supply, dt, rtol, max_iter, par,
+                                             tx, tf, face, cum, ws)
+        if status == EA_COLLAPSED:
+            collapsed = True
+            h0 = par[H_CEIL]
+        elif status != EA_CONVERGED:
+            out[O_IT] = it
+            out[O_REL] = rel
+            return status
+    ok, w, _, w_asp, _, q_in, q_out, theta0, sweeps = ea_film(h0, flow, q_supply, dt, p_lead, p_trail, par, tx, tf,
+                                                              face, cum, ws)
+    it += 1
+    out[O_IT] = it
+    out[O_REL] = 0.0 if collapsed else rel
+    if not ok:
+        return EA_ACTIVE_SET
+    new = np.empty(nx)
+    new_content(nx, ws, new)
+    for j in range(nx):
+        content_body[j] = new[nx - 1 - j] if rev else new[j]
+    u = ws[W_DZ]
+    ds = l0 / (nx - 1)
+    scale = max(abs(p_lead), abs(p_trail), 1e5)
+    first = -1
+    last = -1
+    p_max = max(p_lead, p_trail)
+    w_film = 0.0
+    for j in range(1, nx - 1):
+        if ws[W_FULL, j] > 0.5:
+            if first < 0:
+                first = j
+            last = j
+            w_film += ds * ws[W_P, j]
+            p_max = max(p_max, ws[W_P, j])
+    a = first * ds if first >= 0 else a_max
+    b = last * ds if last >= 0 else a_max
+    f_oil_s = _ring_friction(nx, ds, u, theta0, scale, par, face, ws) if sliding_speed != 0.0 else 0.0
+    f_asp_s = asperity_friction(face, w_asp, par)[0] if sliding_speed != 0.0 else 0.0
+    write_outputs(out, h0, a, b, q_in, q_out, p_max, w_film, w_asp, f_oil_s, f_asp_s, theta0 < 1.0, collapsed,
+                  w_applied, 0.0, 0.0, sliding_speed, rev, l0, par, tx, tf)
+    return EA_CONVERGED
+
+
+def full_content(kern, h0: float) -> np.ndarray:
+    """Content of a full film of minimum ``h0`` under a ring, per face node in the ring frame. [m³/m]
+
+    The start of every ring's content (:meth:`ringpack.pack.PackSimulator.reset`);
+    its sum is the store under the ring.
+    """
+    par = kern.par.copy()
+    par[REV] = 0.0
+    nx = int(par[NX])
+    ws = work_array(nx)
+    face = kern.face.copy()
+    cum = kern.cum.copy()
+    par[SV0] = 1.0
+    par[SV1] = 0.0
+    face_precompute(h0, par, kern.tx, kern.tf, face, cum)
+    node_volumes(h0, par, face, ws)
+    c = ws[W_V].copy()
+    c[0] = 0.0
+    c[-1] = 0.0
+    return c

@@ -20,10 +20,10 @@ from dataclasses import dataclass
 from typing import Union
 
 from ringpack.errors import InputError, ModelFileError
-from ringpack.model_limits import CAVITATION_MODELS, LIMITS, SUPPLY_MODES, Limit, RangeError, check
+from ringpack.model_limits import CAVITATION_MODELS, FILM_MODELS, LIMITS, SUPPLY_MODES, Limit, RangeError, check
 from ringpack.profile import SHAPES, BarrelProfile, TabulatedProfile
 
-__all__ = ["CAVITATION_MODELS", "SUPPLY_MODES", "LIMITS", "Limit", "RangeError", "check", "make_barrel",
+__all__ = ["CAVITATION_MODELS", "FILM_MODELS", "SUPPLY_MODES", "LIMITS", "Limit", "RangeError", "check", "make_barrel",
            "CrankGeometry", "RingSpec", "OilSpec", "SurfaceSpec", "ContactSpec", "LinerSpec",
            "QuillSpec", "GasSpec", "NumericsSpec", "PackModel"]
 
@@ -393,6 +393,11 @@ class NumericsSpec:
         Relative force-residual tolerance. [-]
     max_iterations : int
         Iteration cap of the force balance. [-]
+    film : str
+        One of :data:`FILM_MODELS`: ``"reynolds"`` (the thesis's quasi-steady
+        film, the store under a ring a number) or ``"mass_conserving"`` (the
+        film carries its content node by node, JFO in the Elrod–Adams form,
+        :mod:`ringpack.masscons`; Reynolds cavitation, not with ``thesis_mode``).
     """
 
     nx: int = 100
@@ -409,6 +414,7 @@ class NumericsSpec:
     h0_tol: float = 1e-12
     force_rtol: float = 1e-9
     max_iterations: int = 60
+    film: str = "reynolds"
 
     def __post_init__(self):
         _set(self, "nx", check("numerics.nx", self.nx, integer=True))
@@ -421,6 +427,16 @@ class NumericsSpec:
             raise ModelFileError(f"numerics.cavitation = {self.cavitation!r} is not one of "
                                  f"{CAVITATION_MODELS}")
         _set(self, "thesis_mode", bool(self.thesis_mode))
+        if self.film not in FILM_MODELS:
+            raise ModelFileError(f"numerics.film = {self.film!r} is not one of {FILM_MODELS}")
+        if self.film == "mass_conserving":
+            if self.cavitation != "reynolds":
+                raise ModelFileError(f"numerics.film = 'mass_conserving' takes the Reynolds cavitation condition "
+                                     f"(JFO: the film ruptures at the lower gas pressure), not "
+                                     f"numerics.cavitation = {self.cavitation!r}")
+            if self.thesis_mode:
+                raise ModelFileError("numerics.film = 'mass_conserving' is not the thesis's film: "
+                                     "numerics.thesis_mode must be false")
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,8 @@ File layout (units in the key suffix; SI after loading)::
     [gas]       p_scav_kPa  land_pressure_from_inputs                      (optional)
     [numerics]  nx  cavitation  p_sat_kPa  max_step_angle_deg  max_step_time_s  dead_centre_window_deg
                 dead_centre_step_deg  reversal_window_deg  reversal_step_deg  reversal_step_ratio
-                thesis_mode  h0_tol_m  force_rtol  max_iterations          (optional)
+                thesis_mode  h0_tol_m  force_rtol  max_iterations
+                film ("reynolds" | "mass_conserving", default "reynolds")  (optional)
 
 Spring pressure from a tangential force ``p_sp = 2 F_tan/(D l0)`` (thesis §1.4,
 Table 2.1) or from a total radial load ``p_sp = F/(π D l0)`` (Table 6.1 segment).
@@ -100,7 +101,7 @@ _KEYS = {
 }
 _FLAGS = {"surface": ("flow_factors",), "gas": ("land_pressure_from_inputs",),
           "numerics": ("thesis_mode",)}
-_TEXT = {"numerics": ("cavitation",), "liner": ("supply",)}
+_TEXT = {"numerics": ("cavitation", "film"), "liner": ("supply",)}
 _CLASSES = {"geometry": CrankGeometry, "oil": OilSpec, "surface": SurfaceSpec,
             "contact": ContactSpec, "liner": LinerSpec, "quill": QuillSpec, "gas": GasSpec,
             "numerics": NumericsSpec}

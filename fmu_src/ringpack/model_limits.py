@@ -18,6 +18,8 @@ __all__ = ["CAVITATION_MODELS", "SUPPLY_MODES", "LIMITS", "Limit", "RangeError",
 
 #: Legal trailing-edge conditions (physics.md §4); the FMU parameter ``cavitation`` is the index.
 CAVITATION_MODELS = ("half-sommerfeld", "reynolds", "open-end")
+#: the ring films (``[numerics] film``): the thesis's quasi-steady film, or the one that carries its content
+FILM_MODELS = ("reynolds", "mass_conserving")
 #: Legal oil supplies of the leading edge (physics.md §6); the FMU parameter ``liner.supply`` is the index.
 SUPPLY_MODES = ("film", "flooded")
 

@@ -26,7 +26,7 @@ committed only when every ring has converged.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
@@ -35,6 +35,7 @@ from .errors import ConvergenceError, InputError, check_finite
 from .gas import inter_ring_pressures, pressures_from_inputs
 from .kinematics import piston_position
 from .liner import liner_grid, remove_band
+from .masscons import N_WORK as _MC_WORK, full_content
 from .outputs import PACK_OUTPUTS, PackInputs, PackOutputs, RingOutputs
 from .packloop import advance_rows, output_vector, pack_outputs, split_fraction
 from .reynolds import JUMP_OK
@@ -79,7 +80,10 @@ class PackState:
     ``eval_gap`` the time between the last two evaluations (0: none yet).
     ``v_short`` what the films' solutions hold beyond the oil booked under
     the rings, summed over the rings at the last step (a diagnostic, physics.md
-    "The oil under the rings").
+    "The oil under the rings"). ``content`` (n rings × nx face nodes, ring
+    frame) the oil under each ring node by node with the mass-conserving film
+    (``[numerics] film = "mass_conserving"``, :mod:`ringpack.masscons`; its rows
+    sum to ``v_under``), else empty (n × 0).
     """
 
     step: int
@@ -111,6 +115,7 @@ class PackState:
     retries: int
     last_ring_outputs: tuple
     v_short: float = 0.0
+    content: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
 
     def copy(self) -> "PackState":
         """Deep copy (arrays copied)."""
@@ -159,7 +164,10 @@ class PackSimulator:
             self._R, self._L, self._circ, stroke, self.quill_height, model.quill.width, self.grid.y0, self.grid.dy)
         self._geo[pl.G_THESIS] = 1.0 if model.numerics.thesis_mode else 0.0
         self._geo[pl.G_FLOODED] = 1.0 if self._flooded else 0.0
-        self._bufs = np.zeros((3, pl.buffer_size(n, self.grid.n)))
+        self._mass_conserving = model.numerics.film == "mass_conserving"
+        self._content_nodes = model.numerics.nx if self._mass_conserving else 0
+        self._geo[pl.G_MASSCONS] = 1.0 if self._mass_conserving else 0.0
+        self._bufs = np.zeros((3, pl.buffer_size(n, self.grid.n, self._content_nodes)))
         self._cur = 0
         self._info = np.zeros(pl.N_INFO)
         self._no_record = np.zeros((0, 0))
@@ -185,6 +193,8 @@ class PackSimulator:
         self._cums = np.stack([k.cum for k in ks])
         self._ress = np.stack([k.res for k in ks])
         self._outs = np.stack([k.out for k in ks])
+        # work arrays of the mass-conserving film (ringpack.masscons), one per ring
+        self._wss = np.zeros((len(ks), _MC_WORK, self.model.numerics.nx))
         self._xh0s = np.array([k.xh0 for k in ks])
         num = self.model.numerics
         self._numerics = np.array([num.h0_tol, num.force_rtol, num.max_iterations, num.dead_centre_window,
@@ -209,7 +219,13 @@ class PackSimulator:
         crank_angle = check_finite("crank_angle", crank_angle, "rad")
         h_init = mdl.liner.h_initial
         h0 = np.full(self.n_rings, max(h_init, 3.0 * mdl.surface.sigma, 1e-6))
-        v_under = np.array([film_volume(k, h) for k, h in zip(self._kernels, h0)])
+        if self._mass_conserving:
+            # every ring's content a full film: the store is the sum of its nodes
+            content = np.array([full_content(k, h) for k, h in zip(self._kernels, h0)])
+            v_under = content.sum(axis=1)
+        else:
+            content = np.zeros((self.n_rings, 0))
+            v_under = np.array([film_volume(k, h) for k, h in zip(self._kernels, h0)])
         liner = np.full(self.grid.n, h_init)
         y_top = self._offsets + piston_position(crank_angle, self._R, self._L)
         for top, width in zip(y_top, self._widths):
@@ -219,14 +235,15 @@ class PackSimulator:
         self._load(PackState(0, 0.0, crank_angle, 1.0, False, h0, h0.copy(), 0.0, 0.0, np.zeros(n), v_under,
                              np.zeros(n), np.zeros(n), np.zeros(n), np.zeros((2, n)), np.zeros((2, n)), y_top,
                              np.zeros(n), np.zeros(n),
-                             liner, 0.0, 0.0, 0.0, 0.0, v0, 0.0, 0, ()))
+                             liner, 0.0, 0.0, 0.0, 0.0, v0, 0.0, 0, (), 0.0, content))
 
     def _load(self, state: PackState) -> None:
         """Write ``state`` into the committed buffer (copied)."""
         buf = self._bufs[self._cur]
         n = self.n_rings
-        for i, name in enumerate(pl.SCALARS[:-1]):
+        for i, name in enumerate(pl.SCALARS[:pl.N_STATE_SCALARS]):
             buf[i] = float(getattr(state, name))
+        buf[pl.S_NCONT] = self._content_nodes
         for (name, rows), start in zip(pl.RING_ROWS, self._row_starts()):
             buf[start:start + rows * n] = np.ravel(getattr(state, name))
         ring_out = buf[pl.NS + pl.N_RING_ROWS * n:pl.NS + (pl.N_RING_ROWS + pl.N_RING_OUT) * n]
@@ -236,8 +253,17 @@ class PackSimulator:
         else:
             ring_out[:] = 0.0
             buf[pl.S_HASOUT] = 0.0
-        buf[pl.NS + (pl.N_RING_ROWS + pl.N_RING_OUT) * n:] = state.liner_h
+        liner, content = self._liner_content(buf)
+        liner[:] = state.liner_h
+        content[:] = state.content
         self._cp = None
+
+    def _liner_content(self, buf):
+        """Views of the liner cells and the films' content (n, content_nodes) in a state buffer."""
+        n = self.n_rings
+        start = pl.NS + (pl.N_RING_ROWS + pl.N_RING_OUT) * n
+        end = start + self.grid.n
+        return buf[start:end], buf[end:].reshape((n, self._content_nodes))
 
     def _row_starts(self):
         n = self.n_rings
@@ -250,7 +276,7 @@ class PackSimulator:
         """A deep copy of the current state."""
         buf = self._bufs[self._cur]
         n = self.n_rings
-        values = {name: float(buf[i]) for i, name in enumerate(pl.SCALARS[:-1])}
+        values = {name: float(buf[i]) for i, name in enumerate(pl.SCALARS[:pl.N_STATE_SCALARS])}
         values["step"] = int(values["step"])
         values["retries"] = int(values["retries"])
         values["started"] = bool(values["started"])
@@ -260,7 +286,9 @@ class PackSimulator:
         ring_out = buf[pl.NS + pl.N_RING_ROWS * n:pl.NS + (pl.N_RING_ROWS + pl.N_RING_OUT) * n]
         values["last_ring_outputs"] = (tuple(RingOutputs(*r) for r in ring_out.reshape((n, pl.N_RING_OUT)).tolist())
                                        if buf[pl.S_HASOUT] > 0.5 else ())
-        values["liner_h"] = buf[pl.NS + (pl.N_RING_ROWS + pl.N_RING_OUT) * n:].copy()
+        liner, content = self._liner_content(buf)
+        values["liner_h"] = liner.copy()
+        values["content"] = content.copy()
         return PackState(**values)
 
     @property
@@ -274,8 +302,9 @@ class PackSimulator:
 
     def set_state(self, state: PackState) -> None:
         """Restore a state obtained from :meth:`get_state` (copied)."""
-        if state.h0.shape != (self.n_rings,) or state.liner_h.shape != (self.grid.n,):
-            raise InputError("state does not belong to this model (ring count or liner grid differs)")
+        if (state.h0.shape != (self.n_rings,) or state.liner_h.shape != (self.grid.n,)
+                or state.content.shape != (self.n_rings, self._content_nodes)):
+            raise InputError("state does not belong to this model (ring count, liner grid or film model differs)")
         self._load(state)
 
     def checkpoint(self) -> "Checkpoint":
@@ -535,7 +564,7 @@ class PackSimulator:
     def _call(self, src, rows, parts, numerics, record) -> int:
         return advance_rows(self._bufs, src, rows, parts, self._offsets, self._widths, self._xh0s, self._p_spring,
                             self._geo, self._visc, self._offsets[0], numerics, self._pars, self._tx2d, self._tf2d,
-                            self._ntab, self._faces, self._cums, self._ress, self._outs, self._info, record,
+                            self._ntab, self._faces, self._cums, self._ress, self._wss, self._outs, self._info, record,
                             self.grid.dy, self._circ, self._sample_cells)
 
     def _commit(self, cur: int) -> None:
@@ -588,7 +617,7 @@ class PackSimulator:
         pack_outputs(buf, n, self.grid.dy, self._circ, sum(r.F_fric for r in rings), sum(r.P_fric for r in rings),
                      pack)
         p = pack.tolist()
-        liner = buf[pl.NS + (pl.N_RING_ROWS + pl.N_RING_OUT) * n:]
+        liner = self._liner_content(buf)[0]
         return PackOutputs(float(buf[pl.S_TIME]), float(buf[pl.S_ANGLE]), rings, *p[:10], int(p[10]), p[11],
                            self.liner_sample_heights, liner[self._sample_cells])
 

@@ -36,10 +36,13 @@ from .ring import (O_FASP, O_FOIL, O_HA, O_HB, O_HGAP, O_HOUT, O_H0, O_IT, O_PMA
 
 # ---- layout of a state buffer ----------------------------------------------------------------
 #: scalars, in this order at the start of the buffer
+#: (the last two are not PackState fields: whether the ring outputs are set, and the content nodes per ring)
 SCALARS = ("step", "time", "crank_angle", "direction", "started", "eval_lag", "eval_gap", "v_consumed",
-           "v_drained", "v_injected", "v_supplied", "v_initial", "e_fric", "retries", "v_short", "has_outputs")
+           "v_drained", "v_injected", "v_supplied", "v_initial", "e_fric", "retries", "v_short", "has_outputs",
+           "content_nodes")
 (S_STEP, S_TIME, S_ANGLE, S_DIR, S_STARTED, S_LAG, S_GAP, S_CONS, S_DRAIN, S_INJ, S_SUPP, S_INIT, S_EFRIC,
- S_RETRIES, S_SHORT, S_HASOUT) = range(len(SCALARS))
+ S_RETRIES, S_SHORT, S_HASOUT, S_NCONT) = range(len(SCALARS))
+N_STATE_SCALARS = len(SCALARS) - 2  #: the scalars that are PackState fields
 NS = len(SCALARS)
 #: per-ring rows (n values each) after the scalars; (name, rows): h_flood and deposit have two
 RING_ROWS = (("h0", 1), ("h0_old", 1), ("v_acc", 1), ("v_under", 1), ("v_passed", 1), ("a_frac", 1),
@@ -57,8 +60,8 @@ N_PACK_OUT = 12
 C_THETA, C_OMEGA, C_DT, C_TTOP, C_TBOT, C_QINJ = range(6)
 N_ROW_FIXED = 6
 # geometry vector ``geo``
-G_R, G_L, G_CIRC, G_STROKE, G_QUILL_Y, G_QUILL_W, G_Y0, G_DY, G_THESIS, G_FLOODED = range(10)
-N_GEO = 10
+G_R, G_L, G_CIRC, G_STROKE, G_QUILL_Y, G_QUILL_W, G_Y0, G_DY, G_THESIS, G_FLOODED, G_MASSCONS = range(11)
+N_GEO = 11
 # failure report ``info``: step row, ring (0-based), crank angle, residual, iterations, buffer after the last success
 I_ROW, I_RING, I_ANGLE, I_RESIDUAL, I_ITER, I_BUFFER = range(6)
 N_INFO = 6
@@ -66,9 +69,13 @@ N_INFO = 6
 _SPLIT_MIN = 0.01     # a dead centre closer than this fraction to a step's end is left at that end
 
 
-def buffer_size(n_rings: int, n_cells: int) -> int:
-    """Length of a state buffer for ``n_rings`` rings and ``n_cells`` liner cells. [-]"""
-    return NS + (N_RING_ROWS + N_RING_OUT) * n_rings + n_cells
+def buffer_size(n_rings: int, n_cells: int, content_nodes: int = 0) -> int:
+    """Length of a state buffer for ``n_rings`` rings, ``n_cells`` liner cells and ``content_nodes`` per ring. [-]
+
+    The content of the mass-conserving films (:mod:`ringpack.masscons`; 0 nodes
+    with the Reynolds film) closes the buffer, after the liner.
+    """
+    return NS + (N_RING_ROWS + N_RING_OUT) * n_rings + n_cells + n_rings * content_nodes
 
 
 @njit
@@ -85,7 +92,14 @@ def _ring_out(buf, n):
 
 @njit
 def _liner(buf, n):
-    return buf[NS + (N_RING_ROWS + N_RING_OUT) * n:]
+    return buf[NS + (N_RING_ROWS + N_RING_OUT) * n:buf.shape[0] - n * int(buf[S_NCONT])]
+
+
+@njit
+def _content(buf, n):
+    """The films' content per ring and face node, (n, content_nodes), ring frame [m³/m]."""
+    m = int(buf[S_NCONT])
+    return buf[buf.shape[0] - n * m:].reshape((n, m))
 
 
 # the kinematics' arithmetic, compiled (the same functions the Python path calls)
@@ -185,7 +199,7 @@ def reversal_step(offset, first_step, ratio):
 
 @njit
 def _advance_part(buf, n, theta0, omega, dt, row, offsets, widths, xh0s, p_spring, geo, visc, z1, numerics, pars,
-                  tx2d, tf2d, ntab, faces, cums, ress, outs, info):
+                  tx2d, tf2d, ntab, faces, cums, ress, wss, outs, info):
     """One step (or part of one) within which the sliding direction does not change, in place on ``buf``.
 
     Returns -1, or the index of the ring whose force balance failed (``info`` then holds
@@ -261,7 +275,7 @@ def _advance_part(buf, n, theta0, omega, dt, row, offsets, widths, xh0s, p_sprin
                        p_below, t_top, row[C_TBOT] - t_top, z1, geo[G_STROKE], visc, geo[G_FLOODED] > 0.5, bounded,
                        liner, y0, dy, v_acc, v_under, v_passed, books, h0, h0_old, h0_older, a_frac, a_prev, a_older, h_flood,
                        deposit, numerics[0], numerics[1], int(numerics[2]), pars, tx2d, tf2d, ntab, faces, cums, ress,
-                       outs)
+                       outs, geo[G_MASSCONS] > 0.5, _content(buf, n), wss)
     if failed >= 0:
         info[I_ANGLE] = theta_mid
         info[I_RESIDUAL] = outs[failed, O_REL]
@@ -316,7 +330,7 @@ def _advance_part(buf, n, theta0, omega, dt, row, offsets, widths, xh0s, p_sprin
 
 @njit
 def _advance_after(buf, n, theta0, omega, dt, row, offsets, widths, xh0s, p_spring, geo, visc, z1, numerics, pars,
-                   tx2d, tf2d, ntab, faces, cums, ress, outs, info):
+                   tx2d, tf2d, ntab, faces, cums, ress, wss, outs, info):
     """:func:`_advance_part` over [θ0, θ0 + ω dt], cut at the graded breakpoints after a dead centre; the failed
     ring or -1.
 
@@ -340,19 +354,19 @@ def _advance_after(buf, n, theta0, omega, dt, row, offsets, widths, xh0s, p_spri
             if start + 0.01 * step < g < end - 0.01 * step:
                 failed = _advance_part(buf, n, theta0 + math.copysign(start - pos, omega), omega,
                                        (g - start) / speed, row, offsets, widths, xh0s, p_spring, geo, visc, z1,
-                                       numerics, pars, tx2d, tf2d, ntab, faces, cums, ress, outs, info)
+                                       numerics, pars, tx2d, tf2d, ntab, faces, cums, ress, wss, outs, info)
                 if failed >= 0:
                     return failed
                 start = g
         if start != pos:   # the rest after the last cut (uncut: the part as given, its dt exactly)
             theta0, dt = theta0 + math.copysign(start - pos, omega), (end - start) / speed
     return _advance_part(buf, n, theta0, omega, dt, row, offsets, widths, xh0s, p_spring, geo, visc, z1, numerics,
-                         pars, tx2d, tf2d, ntab, faces, cums, ress, outs, info)
+                         pars, tx2d, tf2d, ntab, faces, cums, ress, wss, outs, info)
 
 
 @njit
 def advance_rows(bufs, src, rows, parts, offsets, widths, xh0s, p_spring, geo, visc, z1, numerics, pars, tx2d, tf2d,
-                 ntab, faces, cums, ress, outs, info, record, dy, circ, sample_cells):
+                 ntab, faces, cums, ress, wss, outs, info, record, dy, circ, sample_cells):
     """Advance over every step row of ``rows`` in turn, from state buffer ``src``; returns the buffer of the result.
 
     Row j is solved as ``parts`` equal sub-steps (1 normally; 2, 4, 8 on a retry),
@@ -386,14 +400,14 @@ def advance_rows(bufs, src, rows, parts, offsets, widths, xh0s, p_spring, geo, v
                 frac = split_fraction(start, omega * hm)
                 if frac < 0.0:
                     failed = _advance_after(buf, n, start, omega, hm, row, offsets, widths, xh0s, p_spring, geo, visc,
-                                           z1, numerics, pars, tx2d, tf2d, ntab, faces, cums, ress, outs, info)
+                                           z1, numerics, pars, tx2d, tf2d, ntab, faces, cums, ress, wss, outs, info)
                 else:
                     failed = _advance_part(buf, n, start, omega, frac * hm, row, offsets, widths, xh0s, p_spring, geo,
-                                           visc, z1, numerics, pars, tx2d, tf2d, ntab, faces, cums, ress, outs, info)
+                                           visc, z1, numerics, pars, tx2d, tf2d, ntab, faces, cums, ress, wss, outs, info)
                     if failed < 0:
                         failed = _advance_after(buf, n, start + frac * omega * hm, omega, (1.0 - frac) * hm, row,
                                                offsets, widths, xh0s, p_spring, geo, visc, z1, numerics, pars, tx2d,
-                                               tf2d, ntab, faces, cums, ress, outs, info)
+                                               tf2d, ntab, faces, cums, ress, wss, outs, info)
                 if failed >= 0:
                     break
             if failed >= 0:

@@ -19,6 +19,7 @@ from .forcebalance import CONVERGED
 from .content import film_content
 from .film import R_A, R_B
 from .liner import put, take
+from .masscons import solve_ring_mc
 from .ring import (O_AFRAC, O_COLLAPSED, O_H0, O_HFLOOD, O_QA, O_QB, O_REGIME, O_STARVED, REGIME_ACCUMULATING,
                    REGIME_ASPERITY, REGIME_COLLAPSED, REGIME_CONSUMING, REGIME_FLOODED, REGIME_STARVED,
                    solve_ring_kernel)
@@ -90,7 +91,7 @@ def squeeze_coefficients(spacing, spacing_prev):
 def ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths, xh0s, p_spring, p_above,
               p_below, t_top, dt_liner, z1, stroke, visc, flooded_supply, bounded, liner, y0, dy, v_acc, v_under,
               v_passed, books, h0, h0_old, h0_older, a_frac, a_prev, a_older, h_flood, deposit, h0_tol, rtol, max_iter, pars,
-              tx2d, tf2d, ntab, faces, cums, ress, outs):
+              tx2d, tf2d, ntab, faces, cums, ress, outs, mass_conserving, content, wss):
     """Step every ring of the pack over [t, t + dt]; returns the index of a ring that failed, or -1.
 
     Every ring is solved once, at the step's midpoint (physics.md §6, time
@@ -119,6 +120,13 @@ def ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths
     ``h_flood``, ``deposit``, ``books`` and ``outs`` are updated in place; row k
     of ``outs`` holds ring k's solution (``ring.O_*``, ``O_REGIME`` the
     regime code of :mod:`ringpack.ring`).
+
+    With ``mass_conserving`` (``[numerics] film = "mass_conserving"``) each
+    ring's film carries its content (:func:`ringpack.masscons.solve_ring_mc`;
+    ``content`` (n, nx) the oil per face node, ring frame, updated in place,
+    ``wss`` its work arrays): the film takes ``q_in dt`` (never more than
+    arrives), leaves ``q_out dt``, and the store under the ring is the sum of
+    its content, exactly.
     """
     c0, c1, c2 = squeeze[0], squeeze[1], squeeze[2]
     n = widths.shape[0]
@@ -153,6 +161,27 @@ def ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths
                 h_starved = extrapolate(h0[k], h0_old[k])
         a_older[k] = a_prev[k]
         a_prev[k] = a_frac[k]
+        if mass_conserving:
+            status = solve_ring_mc(content[k], u, direction, eta, p_above[k], p_below[k], p_spring[k], v_avail,
+                                   dt if dt > 0.0 else 1e-12, flooded_supply, h0[k], widths[k], xh0s[k], rtol,
+                                   max_iter, pars[k], tx2d[k, :ntab[k]], tf2d[k, :ntab[k]], faces[k], cums[k],
+                                   wss[k], out)
+            if status != 0 or not (math.isfinite(out[O_H0]) and math.isfinite(out[O_QA])
+                                   and math.isfinite(out[O_QB])):
+                return k
+            v_taken = out[O_QA] * dt
+            if flooded_supply:
+                books[0] += v_taken - v_avail
+                v_avail = v_taken
+            v_acc[k] = v_avail - v_taken
+            v_dep = max(out[O_QB], 0.0) * dt
+            total = 0.0
+            for j in range(content.shape[1]):
+                total += content[k, j]
+            v_under[k] = total
+            _book_ring(k, out, v_acc, v_acc_before, trail0, trail1, v_dep, liner, y0, dy, v_passed, deposit, h0,
+                       h0_old, h0_older, a_frac, h_flood)
+            continue
         status = solve_ring_kernel(h0[k], c1 * h0[k] + c2 * h0_old[k], c0, u, direction, eta, p_above[k],
                                    p_below[k], p_spring[k], v_avail, dt, flooded_supply, a_start,
                                    extrapolate(h_flood[0, k], h_flood[1, k]), h_starved, widths[k],
@@ -189,33 +218,41 @@ def ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths
                 v_dep += v_under[k] - v_film
                 v_under[k] = v_film
             books[1] += v_film - v_under[k]
-        if out[O_COLLAPSED] > 0.5:
-            out[O_REGIME] = REGIME_COLLAPSED
-        elif out[O_REGIME] != REGIME_ASPERITY:
-            if out[O_STARVED] > 0.5:
-                out[O_REGIME] = REGIME_STARVED
-            elif v_acc[k] > v_acc_before:
-                out[O_REGIME] = REGIME_ACCUMULATING
-            elif v_acc[k] < v_acc_before:
-                out[O_REGIME] = REGIME_CONSUMING
-            else:
-                out[O_REGIME] = REGIME_FLOODED
-        # the film left behind varies linearly along the band, from the last deposit's film
-        length = abs(trail1 - trail0)
-        y_mid = 0.5 * (trail0 + trail1)
-        h_dep = v_dep / length if length > 0.0 else 0.0
-        slope = 0.0
-        if deposit[1, k] != 0.0 and y_mid != deposit[1, k] and length > 0.0:
-            slope = (h_dep - deposit[0, k]) / (y_mid - deposit[1, k])
-        put(liner, y0, dy, trail0, trail1, v_dep, slope)
-        v_passed[k] += v_dep
-        deposit[0, k] = h_dep
-        deposit[1, k] = y_mid if length > 0.0 else 0.0
-        h0_older[k] = h0_old[k]
-        h0_old[k] = h0[k]
-        h0[k] = out[O_H0]
-        a_frac[k] = out[O_AFRAC]
-        if out[O_HFLOOD] > 0.0:  # a flooded solve was made this step: shift the history
-            h_flood[1, k] = h_flood[0, k]
-            h_flood[0, k] = out[O_HFLOOD]
+        _book_ring(k, out, v_acc, v_acc_before, trail0, trail1, v_dep, liner, y0, dy, v_passed, deposit, h0, h0_old,
+                   h0_older, a_frac, h_flood)
     return -1
+
+
+@njit(inline="always")
+def _book_ring(k, out, v_acc, v_acc_before, trail0, trail1, v_dep, liner, y0, dy, v_passed, deposit, h0, h0_old,
+               h0_older, a_frac, h_flood):
+    """Ring k after its solve: its regime, the film it leaves on the band its trailing edge swept, its history."""
+    if out[O_COLLAPSED] > 0.5:
+        out[O_REGIME] = REGIME_COLLAPSED
+    elif out[O_REGIME] != REGIME_ASPERITY:
+        if out[O_STARVED] > 0.5:
+            out[O_REGIME] = REGIME_STARVED
+        elif v_acc[k] > v_acc_before:
+            out[O_REGIME] = REGIME_ACCUMULATING
+        elif v_acc[k] < v_acc_before:
+            out[O_REGIME] = REGIME_CONSUMING
+        else:
+            out[O_REGIME] = REGIME_FLOODED
+    # the film left behind varies linearly along the band, from the last deposit's film
+    length = abs(trail1 - trail0)
+    y_mid = 0.5 * (trail0 + trail1)
+    h_dep = v_dep / length if length > 0.0 else 0.0
+    slope = 0.0
+    if deposit[1, k] != 0.0 and y_mid != deposit[1, k] and length > 0.0:
+        slope = (h_dep - deposit[0, k]) / (y_mid - deposit[1, k])
+    put(liner, y0, dy, trail0, trail1, v_dep, slope)
+    v_passed[k] += v_dep
+    deposit[0, k] = h_dep
+    deposit[1, k] = y_mid if length > 0.0 else 0.0
+    h0_older[k] = h0_old[k]
+    h0_old[k] = h0[k]
+    h0[k] = out[O_H0]
+    a_frac[k] = out[O_AFRAC]
+    if out[O_HFLOOD] > 0.0:  # a flooded solve was made this step: shift the history
+        h_flood[1, k] = h_flood[0, k]
+        h_flood[0, k] = out[O_HFLOOD]

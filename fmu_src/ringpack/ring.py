@@ -116,6 +116,62 @@ def _collapsed(h_ceil, v_avail, dt, a_max, par, tx, tf, face, cum, res):
     evaluate(h_ceil, MODE_EMPTY, q_target, a_max, par, tx, tf, face, cum, res)
 
 
+@njit(inline="always")
+def set_flow_frame(par, direction, sliding_speed, eta, p_above, p_below):
+    """Write the step's flow frame into ``par``; returns ``(rev, p_lead, p_trail)``.
+
+    ``rev`` when oil enters at the bottom edge (``direction`` < 0); the
+    leading and trailing gas pressures follow [Pa], the cavitation pressure
+    is the trailing one (the Reynolds condition), ``|U|`` [m/s] and η [Pa s].
+    """
+    rev = direction < 0.0
+    par[REV] = 1.0 if rev else 0.0
+    par[USPEED] = abs(sliding_speed)
+    par[ETA] = eta
+    if rev:
+        p_lead, p_trail = p_below, p_above
+    else:
+        p_lead, p_trail = p_above, p_below
+    par[P_LEAD] = p_lead
+    par[P_TRAIL] = p_trail
+    par[P_CAV] = p_trail
+    return rev, p_lead, p_trail
+
+
+@njit(inline="always")
+def write_outputs(out, h0, a, b, q_a, q_b, p_max, w_oil, w_asp, f_oil_s, f_asp_s, starved, collapsed, w_applied,
+                  h_flooded, a_frac, sliding_speed, rev, l0, par, tx, tf):
+    """Fill the rows ``O_*`` of one ring's solution (flow-frame ``a``, ``b`` [m], forces in +s [N/m]).
+
+    The ring frame's inlet and film end, the films there, the outlet film
+    ``q_b/u``, the friction turned into the axial sense (forces in +s act
+    toward BDC when oil enters at the top edge: s = x, x downward), the
+    regime (asperity-dominated or flooded; the caller refines it).
+    """
+    sign = 1.0 if rev else -1.0
+    u = abs(sliding_speed)
+    sigma = par[SIGMA]
+    out[O_H0] = h0
+    out[O_HGAP] = sigma * expected_gap(h0 / sigma) if sigma > 0.0 else h0
+    out[O_XIN] = l0 - a if rev else a
+    out[O_XEND] = l0 - b if rev else b
+    out[O_HA] = h0 + film_shape(a, par, tx, tf)
+    out[O_HB] = h0 + film_shape(b, par, tx, tf)
+    out[O_HOUT] = max(q_b, 0.0) / u if u > 0.0 else 0.0
+    out[O_QA] = q_a
+    out[O_QB] = q_b
+    out[O_PMAX] = p_max
+    out[O_WOIL] = w_oil
+    out[O_WASP] = w_asp
+    out[O_FOIL] = sign * f_oil_s
+    out[O_FASP] = sign * f_asp_s
+    out[O_STARVED] = 1.0 if starved else 0.0
+    out[O_COLLAPSED] = 1.0 if collapsed else 0.0
+    out[O_REGIME] = REGIME_ASPERITY if w_asp > 0.5 * w_applied else REGIME_FLOODED
+    out[O_HFLOOD] = h_flooded
+    out[O_AFRAC] = a_frac
+
+
 @njit
 def solve_ring_kernel(h_prev, sv0, sv1, sliding_speed, direction, eta, p_above, p_below, p_spring, v_avail, dt,
                       flooded_supply, a_guess, h_flooded_guess, h_starved_guess, l0, xh0, h0_tol, rtol, max_iter,
@@ -147,17 +203,7 @@ def solve_ring_kernel(h_prev, sv0, sv1, sliding_speed, direction, eta, p_above, 
     raises as :class:`~ringpack.errors.ConvergenceError` (``out[O_REL]``,
     ``out[O_IT]`` hold the residual and iterations).
     """
-    rev = direction < 0.0
-    par[REV] = 1.0 if rev else 0.0
-    par[USPEED] = abs(sliding_speed)
-    par[ETA] = eta
-    if rev:
-        p_lead, p_trail = p_below, p_above
-    else:
-        p_lead, p_trail = p_above, p_below
-    par[P_LEAD] = p_lead
-    par[P_TRAIL] = p_trail
-    par[P_CAV] = p_trail
+    rev, p_lead, p_trail = set_flow_frame(par, direction, sliding_speed, eta, p_above, p_below)
     par[SV0] = sv0
     par[SV1] = sv1
     w_applied = (p_above + p_spring) * l0
@@ -262,29 +308,9 @@ def solve_ring_kernel(h_prev, sv0, sv1, sliding_speed, direction, eta, p_above, 
     regime = int(res[R_REGIME])
     f_oil_s, f_asp_s = ring_friction(h0, a, b if regime != REGIME_EMPTY else a, q_a, p_lead, res[R_WASP],
                                      sliding_speed != 0.0, par, tx, tf, face)
-    # forces in +s act toward BDC when oil enters at the top edge (s = x, x downward)
-    sign = 1.0 if rev else -1.0
-    u = abs(sliding_speed)
-    sigma = par[SIGMA]
-    out[O_H0] = h0
-    out[O_HGAP] = sigma * expected_gap(h0 / sigma) if sigma > 0.0 else h0
-    out[O_XIN] = l0 - a if rev else a
-    out[O_XEND] = l0 - b if rev else b
-    out[O_HA] = h0 + film_shape(a, par, tx, tf)
-    out[O_HB] = h0 + film_shape(b, par, tx, tf)
-    out[O_HOUT] = max(q_b, 0.0) / u if u > 0.0 else 0.0
-    out[O_QA] = q_a
-    out[O_QB] = q_b
-    out[O_PMAX] = res[R_PMAX]
-    out[O_WOIL] = res[R_WOIL]
-    out[O_WASP] = res[R_WASP]
-    out[O_FOIL] = sign * f_oil_s
-    out[O_FASP] = sign * f_asp_s
-    out[O_STARVED] = 1.0 if starved else 0.0
-    out[O_COLLAPSED] = 1.0 if collapsed else 0.0
-    out[O_REGIME] = REGIME_ASPERITY if res[R_WASP] > 0.5 * w_applied else REGIME_FLOODED
-    out[O_HFLOOD] = h_flooded
-    out[O_AFRAC] = a / a_max if (starved and not collapsed and a_max > 0.0) else 0.0
+    write_outputs(out, h0, a, b, q_a, q_b, res[R_PMAX], res[R_WOIL], res[R_WASP], f_oil_s, f_asp_s, starved,
+                  collapsed, w_applied, h_flooded, a / a_max if (starved and not collapsed and a_max > 0.0) else 0.0,
+                  sliding_speed, rev, l0, par, tx, tf)
     return status
 
 
