@@ -12,9 +12,11 @@ drained within 1 %) — measured 2026-12-23: from revolution 43 at 75 % load, fr
 47 at 50 % (``--load 0.5``). Not marked soak (about 50 s). The script prints the budget per period:
 
     .venv/bin/python tests/soak/test_oil_budget.py [--cycles 300] [--load 0.5]
+    .venv/bin/python tests/soak/test_oil_budget.py --cycles 6 --per-revolution --film mass_conserving [--max-step 0.125]
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import sys
 
@@ -32,9 +34,15 @@ CYCLES = 80
 STORES = ("V_liner", "V_acc_total", "V_under_rings")
 
 
-def budget_run(cycles: int = CYCLES, load: float = 0.75, check=None) -> np.ndarray:
-    """Per revolution: (injected, consumed, drained, oil in the model at its end) [m³]; ``check(sim)`` each step."""
+def budget_run(cycles: int = CYCLES, load: float = 0.75, check=None, numerics=None, extra=False) -> np.ndarray:
+    """Per revolution: (injected, consumed, drained, oil in the model at its end) [m³]; ``check(sim)`` each step.
+
+    ``numerics``: changes to the pack's ``[numerics]`` (e.g. ``film="mass_conserving"``); with ``extra``
+    two more columns, the friction energy of the revolution [J] and the oil under the rings at its end [m³].
+    """
     model = load_model(MODELS / "4t50mex_pack4.toml")
+    if numerics:
+        model = dataclasses.replace(model, numerics=dataclasses.replace(model.numerics, **numerics))
     eng = EngineSimulator(load_engine_params(MODELS / "engine_4t50mex.toml"))
     sim = PackSimulator(model)
     h = math.radians(COMM_DEG) / abs(eng.outputs().crank_speed)
@@ -48,9 +56,13 @@ def budget_run(cycles: int = CYCLES, load: float = 0.75, check=None) -> np.ndarr
             check(sim)
         out = sim.outputs()
         if out.crank_angle >= 2.0 * math.pi * (len(rows) + 1) - 1e-9:
-            rows.append((out.V_injected, out.V_consumed, out.V_drained, sum(getattr(out, k) for k in STORES)))
+            rows.append((out.V_injected, out.V_consumed, out.V_drained, sum(getattr(out, k) for k in STORES),
+                         out.E_fric, out.V_under_rings))
     a = np.array(rows)
-    return np.column_stack([np.diff(a[:, :3], axis=0, prepend=0.0), a[:, 3]])
+    table = np.column_stack([np.diff(a[:, :3], axis=0, prepend=0.0), a[:, 3]])
+    if extra:
+        table = np.column_stack([table, np.diff(a[:, 4], prepend=0.0), a[:, 5]])
+    return table
 
 
 @pytest.fixture(scope="module")
@@ -103,8 +115,20 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description="per feed period: injected, consumed, drained, change in the model")
     ap.add_argument("--cycles", type=int, default=CYCLES)
     ap.add_argument("--load", type=float, default=0.75)
+    ap.add_argument("--film", choices=("reynolds", "mass_conserving"), default="reynolds")
+    ap.add_argument("--max-step", type=float, default=None, help="largest internal step [deg] (default: the pack's)")
+    ap.add_argument("--per-revolution", action="store_true",
+                    help="per revolution: consumed, drained, friction energy, oil under the rings")
     args = ap.parse_args(argv)
-    per_rev = budget_run(args.cycles, args.load)
+    numerics = {"film": args.film}
+    if args.max_step is not None:
+        numerics["max_step_angle"] = math.radians(args.max_step)
+    per_rev = budget_run(args.cycles, args.load, numerics=numerics, extra=args.per_revolution)
+    if args.per_revolution:
+        print("revolution  consumed  drained  E_fric  under_rings  (mm3, J)")
+        for i, r in enumerate(per_rev, start=1):
+            print(f"{i:4d} {r[1] * 1e9:9.4f} {r[2] * 1e9:8.3f} {r[4]:8.1f} {r[5] * 1e9:8.2f}")
+        return 0
     last = 0.0
     print("revolutions  injected  consumed  drained  change_in_model  (mm3, per two revolutions)")
     for i in range(1, per_rev.shape[0], 2):
