@@ -83,8 +83,8 @@ from .reynolds import (F_C, F_DC, F_DG, F_E, F_G, F_H, FLOWF, H_CEIL, H_FLOOR, L
 from .ring import O_IT, O_REL, set_flow_frame, write_outputs
 
 #: rows of the work array ``ws`` (nx columns): node volume, its h0-derivative, pressure, fill, and scratch
-W_V, W_DV, W_P, W_TH, W_FULL, W_PC, W_LO, W_DI, W_UP, W_RHS, W_DZ, W_GAP, W_X, W_C = range(14)
-N_WORK = 14
+W_V, W_DV, W_P, W_TH, W_FULL, W_PC, W_LO, W_DI, W_UP, W_RHS, W_DZ, W_GAP, W_X, W_C, W_TC, W_TD, W_ST = range(17)
+N_WORK = 17
 
 #: status codes of :func:`ea_equilibrium`
 EA_CONVERGED, EA_MAX_ITER, EA_ACTIVE_SET, EA_COLLAPSED = 0, 1, 2, 3
@@ -145,8 +145,8 @@ def _thomas(n, ws, rhs_row, out_row):
 
     Thomas algorithm without pivoting; False if a pivot vanishes.
     """
-    c = np.empty(n)
-    d = np.empty(n)
+    c = ws[W_TC]
+    d = ws[W_TD]
     beta = ws[W_DI, 0]
     if beta == 0.0 or not math.isfinite(beta):
         return False
@@ -302,7 +302,7 @@ def ea_film(h0, content, q_supply, dt, p_lead, p_trail, par, tx, tf, face, cum, 
     ss = _residual(u, content, theta0, dt, nx, ds, scale, face, ws, True)
     ok = False
     it = 0
-    step = np.empty(nx)
+    step = ws[W_ST]
     while it < _NEWTON_MAX:
         r_max = 0.0
         for k in range(n):
@@ -357,7 +357,7 @@ def _stiffness(u, theta0, dt, nx, ds, scale, face, ws):
     ∂r/∂h0 at fixed u comes from V_j(h0), c(h0), G(h0): the Couette flux of a
     starved edge, θ0 c0 = q_s, does not change with h0.
     """
-    _residual(u, content_dummy(nx), theta0, dt, nx, ds, scale, face, ws, True)
+    # (the Jacobian of the last _residual call of ea_film is the one at the solution: rows W_LO/W_DI/W_UP)
     inv_dt = 1.0 / dt
     starved_edge = theta0 < 1.0
     dq_prev = 0.0
@@ -384,12 +384,6 @@ def _stiffness(u, theta0, dt, nx, ds, scale, face, ws):
     return dw
 
 
-@njit(inline="always")
-def content_dummy(nx):
-    """Zero content: the Jacobian does not depend on it (only the residual's constant does)."""
-    return np.zeros(nx)
-
-
 @njit
 def new_content(nx, ws, out):
     """The content at the step's end into ``out`` (flow frame; of the last :func:`ea_film`); returns its sum.
@@ -413,10 +407,11 @@ def ea_equilibrium(h_start, w_applied, w_ref, content, q_supply, dt, rtol, max_i
     ``lo < h0 < hi`` with ``R(lo) > 0 > R(hi)`` from every iterate, bisection
     where the Newton step leaves it or the stiffness is not negative, between
     the film bounds ``par[H_FLOOR]`` and ``par[H_CEIL]``. Stops at
-    ``|R| < rtol·w_ref``. Returns ``(status, h0, iterations, |R|/w_ref)``;
+    ``|R| < rtol·w_ref``. Returns ``(status, h0, iterations, |R|/w_ref, film)``;
     ``EA_COLLAPSED`` when the film still carries more than the load at the
     groove clearance (the ring lifts off the liner, physics.md §5).
-    On return the work arrays hold the solution at the returned h0.
+    On return the work arrays hold the solution at the returned h0, and
+    ``film`` is :func:`ea_film`'s result there (when converged).
     """
     h_floor = par[H_FLOOR]
     h_ceil = par[H_CEIL]
@@ -427,21 +422,22 @@ def ea_equilibrium(h_start, w_applied, w_ref, content, q_supply, dt, rtol, max_i
     h = min(max(h_start, h_floor), h_ceil)
     it = 0
     rel = math.inf
+    film = (False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0)
     while it < max_iter:
         it += 1
-        ok, w, dw, w_asp, dw_asp, _, _, _, _ = ea_film(h, content, q_supply, dt, par[P_LEAD], par[P_TRAIL],
-                                                       par, tx, tf, face, cum, ws)
+        film = ea_film(h, content, q_supply, dt, par[P_LEAD], par[P_TRAIL], par, tx, tf, face, cum, ws)
+        ok, w, dw, w_asp, dw_asp = film[0], film[1], film[2], film[3], film[4]
         if not ok:
-            return EA_ACTIVE_SET, h, it, rel
+            return EA_ACTIVE_SET, h, it, rel, film
         dw += dw_asp
         r = w + w_asp - w_applied
         rel = abs(r) / w_ref
         if rel < rtol:
-            return EA_CONVERGED, h, it, rel
+            return EA_CONVERGED, h, it, rel, film
         if r > 0.0:
             lo, have_lo = h, True
             if h >= h_ceil:
-                return EA_COLLAPSED, h, it, rel
+                return EA_COLLAPSED, h, it, rel, film
         else:
             hi, have_hi = h, True
         h_new = h - r / dw if dw < 0.0 else math.nan
@@ -454,9 +450,9 @@ def ea_equilibrium(h_start, w_applied, w_ref, content, q_supply, dt, rtol, max_i
             else:
                 h_new = max(h_floor, h - max(abs(h), 1e-7) * 0.75)
         if have_lo and have_hi and abs(hi - lo) <= 1e-15 * max(abs(hi), 1e-9):
-            return EA_MAX_ITER, h, it, rel
+            return EA_MAX_ITER, h, it, rel, film
         h = h_new
-    return EA_MAX_ITER, h, it, rel
+    return EA_MAX_ITER, h, it, rel, film
 
 
 
@@ -519,9 +515,10 @@ def solve_ring_mc(content_body, sliding_speed, direction, eta, p_above, p_below,
     it = 0
     rel = 0.0
     h0 = par[H_CEIL]
+    film = (False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0)
     if not collapsed:
-        status, h0, it, rel = ea_equilibrium(h_start, w_applied, w_ref, flow, q_supply, dt, rtol, max_iter, par,
-                                             tx, tf, face, cum, ws)
+        status, h0, it, rel, film = ea_equilibrium(h_start, w_applied, w_ref, flow, q_supply, dt, rtol, max_iter,
+                                                   par, tx, tf, face, cum, ws)
         if status == EA_COLLAPSED:
             collapsed = True
             h0 = par[H_CEIL]
@@ -529,17 +526,16 @@ def solve_ring_mc(content_body, sliding_speed, direction, eta, p_above, p_below,
             out[O_IT] = it
             out[O_REL] = rel
             return status
-    ok, w, _, w_asp, _, q_in, q_out, theta0, sweeps = ea_film(h0, flow, q_supply, dt, p_lead, p_trail, par, tx, tf,
-                                                              face, cum, ws)
-    it += 1
+    if collapsed:  # the content passes under the ring at the groove clearance
+        film = ea_film(h0, flow, q_supply, dt, p_lead, p_trail, par, tx, tf, face, cum, ws)
+        it += 1
+    ok, w_asp, q_in, q_out, theta0 = film[0], film[3], film[5], film[6], film[7]
     out[O_IT] = it
     out[O_REL] = 0.0 if collapsed else rel
     if not ok:
         return EA_ACTIVE_SET
-    new = np.empty(nx)
-    new_content(nx, ws, new)
-    for j in range(nx):
-        content_body[j] = new[nx - 1 - j] if rev else new[j]
+    for j in range(nx):   # the new content (new_content's), back into the ring frame
+        content_body[j] = ws[W_C, nx - 1 - j] if rev else ws[W_C, j]
     u = ws[W_DZ]
     ds = l0 / (nx - 1)
     scale = max(abs(p_lead), abs(p_trail), 1e5)

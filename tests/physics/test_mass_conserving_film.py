@@ -50,7 +50,7 @@ def _full_content(kern, h0, ws):
 def _step(kern, h_start, w_applied, content, q_supply, dt, ws):
     """One equilibrium step: (status, h0, film result tuple, new content)."""
     par = kern.par
-    status, h0, _, _ = mc.ea_equilibrium(h_start, w_applied, w_applied, content, q_supply, dt, 1e-10, 80, par,
+    status, h0, _, _, _ = mc.ea_equilibrium(h_start, w_applied, w_applied, content, q_supply, dt, 1e-10, 80, par,
                                          kern.tx, kern.tf, kern.face, kern.cum, ws)
     res = mc.ea_film(h0, content, q_supply, dt, par[P_LEAD], par[P_TRAIL], par, kern.tx, kern.tf, kern.face,
                      kern.cum, ws)
