@@ -164,7 +164,10 @@ def plan(spec, sets: dict | None = None) -> list:
 
 
 def sensitivity_points(spec, points: list[dict], assumption) -> list[dict]:
-    """The grid points an assumption's alternative reruns (its ``at``, else the study's ``sensitivity_at``)."""
+    """The grid points an assumption's alternative reruns (its ``at_grid`` products, its ``at``, else the
+    study's ``sensitivity_at``)."""
+    if assumption.at_grid is not None:
+        return spec.points(assumption.at_grid)
     selectors = assumption.at if assumption.at is not None else spec.sensitivity_at
     return [_grid_point(spec, points, t, "sensitivity_at") for t in selectors]
 

@@ -25,7 +25,14 @@ report compares with. Layout::
     [quick]      run / overrides / grid / trace_at / sensitivity_at replacing the above (--quick;
                  its sensitivity_at also replaces every assumption's ``at``)
     [[assumption]]  id, text, basis, alternative = {...}, alternative_text, at = [{...}] (default sensitivity_at)
-    [[published]]   id, quantity, thesis, unit, tag ("T", "S", "A", "D"), check, note
+                    | at_grid = [1, ...] (every point of those [[grid]] products), fill = true (the study's own
+                    rows stand for the points not rerun when the alternative's values are computed: the
+                    alternative does not touch them)
+    [[published]]   id, quantity, thesis, unit, tag ("T", "S", "A", "D"), check, tol, note,
+                    role (ROLES; default "derived" for [D], "context" for check "info", else "prediction"),
+                    role_note (what a row that is not a prediction is), noise (a relative threshold: a value
+                    decided by smaller differences reads "not resolved"), band = ["assumption id", ...]
+                    (the value also under those alternatives)
 
 Values are SI (the override names' units). A grid key is a run key, a film
 key (film studies), a ringpack override name, or a case parameter (a key of
@@ -61,7 +68,10 @@ TEXT_KEYS = ("profile", "shape", "cavitation", "method", "pressure", "window", "
 KINDS = ("cycle", "film")
 WINDOWS = ("all", "last-cycle", "last-stroke")
 TAGS = ("T", "S", "A", "D")
-CHECKS = ("rel", "abs", "range", "below", "above", "trend", "info")
+CHECKS = ("rel", "abs", "range", "ratio", "below", "above", "trend", "info")
+#: What a published row tests. Only "prediction" rows count in a study's agree/total; the others are listed
+#: apart, each saying what it is.
+ROLES = ("prediction", "calibrated", "construction", "derived", "reinterpreted", "context")
 
 
 @dataclass(frozen=True)
@@ -78,6 +88,8 @@ class Assumption:
     alternative: dict
     alternative_text: str
     at: tuple | None = None
+    at_grid: tuple | None = None
+    fill: bool = False
 
 
 @dataclass(frozen=True)
@@ -86,8 +98,13 @@ class Published:
 
     ``check``: ``rel`` (|sim/thesis - 1| <= tol), ``abs`` (|sim - thesis| <= tol),
     ``range`` (thesis = [lo, hi], sim inside, widened by tol as a fraction of
-    the width), ``below``/``above`` (a bound), ``trend`` (a sentence the study
-    evaluates to true/false), ``info`` (shown, no verdict).
+    the width; a value with a span: all of it inside), ``ratio`` (a trend that
+    states a magnitude: the ratio(s) inside thesis = [lo, hi]), ``below``/``above``
+    (a bound), ``trend`` (a sentence the study evaluates to true/false),
+    ``info`` (shown, no verdict). ``role``: what the row tests (:data:`ROLES`),
+    ``role_note`` what a non-prediction row is; ``noise``: relative threshold
+    below which the differences deciding the value are not resolved; ``band``:
+    assumption ids under whose alternatives the value is also judged.
     """
 
     id: str
@@ -98,6 +115,15 @@ class Published:
     check: str
     tol: float
     note: str
+    role: str = "prediction"
+    role_note: str = ""
+    noise: float = 0.0
+    band: tuple = ()
+
+    @property
+    def counted(self) -> bool:
+        """A row that tests a thesis prediction (counted in the study's agree/total)."""
+        return self.role == "prediction"
 
 
 @dataclass(frozen=True)
@@ -126,10 +152,13 @@ class StudySpec:
     quick: bool = False
     extra: dict = field(default_factory=dict)
 
-    def points(self) -> list[dict]:
-        """Every grid point (products in file order, the last key varying fastest)."""
+    def points(self, products: tuple | None = None) -> list[dict]:
+        """Every grid point (products in file order, the last key varying fastest); ``products``: only
+        those [[grid]] products (1 = the first)."""
         out: list[dict] = []
-        for product in self.grid:
+        for k, product in enumerate(self.grid, start=1):
+            if products is not None and k not in products:
+                continue
             names = list(product)
             for combo in itertools.product(*(product[n] for n in names)):
                 point = dict(zip(names, combo))
@@ -243,10 +272,18 @@ def _selectors(table: Table, key: str) -> tuple | None:
 def _published(t: Table) -> Published:
     check = t.str("check", choices=CHECKS)
     thesis = t.raw("thesis")
-    if check == "range" and not (isinstance(thesis, list) and len(thesis) == 2):
-        raise t.error("thesis", "a range check needs thesis = [low, high]")
-    p = Published(t.str("id"), t.str("quantity"), thesis, t.str("unit", ""), t.str("tag", choices=TAGS), check,
-                  t.float("tol", 0.0, minimum=0.0), t.str("note", ""))
+    if check in ("range", "ratio") and not (isinstance(thesis, list) and len(thesis) == 2):
+        raise t.error("thesis", f"a {check} check needs thesis = [low, high]")
+    tag = t.str("tag", choices=TAGS)
+    default = "derived" if tag == "D" else "context" if check == "info" else "prediction"
+    role = t.str("role", default, choices=ROLES)
+    note = t.str("role_note", "")
+    if role not in ("prediction", "context") and not note:
+        raise t.error("role_note", f"a {role} row must say what it is (role_note)")
+    band = t.str_list("band", ())
+    p = Published(t.str("id"), t.str("quantity"), thesis, t.str("unit", ""), tag, check,
+                  t.float("tol", 0.0, minimum=0.0), t.str("note", ""), role, note,
+                  t.float("noise", 0.0, minimum=0.0), tuple(band))
     t.finish()
     return p
 
@@ -255,9 +292,14 @@ def _assumption(t: Table, kind: str, reset_at: bool = False) -> Assumption:
     """One [[assumption]]; ``reset_at``: [quick] sets sensitivity_at, which then replaces every ``at``."""
     alt = t.table("alternative", None)
     at = _selectors(t, "at")
+    at_grid = t.raw("at_grid", None)
+    if at_grid is not None and (not isinstance(at_grid, list) or not at_grid
+                                or not all(isinstance(k, int) and not isinstance(k, bool) and k >= 1 for k in at_grid)):
+        raise t.error("at_grid", "must be a list of [[grid]] numbers (1 = the first), e.g. [1]")
     a = Assumption(t.str("id"), t.str("text"), t.str("basis", "assumed"),
                    _settings(alt, kind, "an alternative") if alt is not None else {}, t.str("alternative_text", ""),
-                   None if reset_at else at)
+                   None if reset_at else at, None if reset_at or at_grid is None else tuple(at_grid),
+                   t.bool("fill", False))
     if alt is not None and not a.alternative:
         raise t.error("alternative", "is empty")
     t.finish()
@@ -354,6 +396,19 @@ def load_study(name: str, quick: bool = False) -> StudySpec:
             quick_t.raw(key, None)
         quick_t.finish()
     root.finish()
+    for a in spec.assumptions:
+        if "engine" in a.alternative:        # a file, relative to the study file
+            engine = (path.parent / str(a.alternative["engine"])).resolve()
+            if not engine.is_file():
+                raise root.error(f"assumption.{a.id}.alternative.engine", f"engine file not found: {engine}")
+            a.alternative["engine"] = str(engine)
+        if a.at_grid and max(a.at_grid) > len(spec.grid):
+            raise root.error(f"assumption.{a.id}.at_grid", f"the study has {len(spec.grid)} [[grid]] products")
+    known = {a.id for a in spec.assumptions if a.alternative}
+    for p in spec.published:
+        for b in p.band:
+            if b not in known:
+                raise root.error(f"published.{p.id}.band", f"{b!r} is not an assumption with an alternative")
     ids = [a.id for a in spec.assumptions] + [p.id for p in spec.published]
     dup = sorted({i for i in ids if ids.count(i) > 1})
     if dup:
