@@ -282,7 +282,7 @@ def run_studies(names: list[str], quick: bool = False, out: Path = DEFAULT_OUT, 
     failed, worker seconds, the Report.
     """
     from .studies import registry
-    from .studies.report import StudyContext, write_report
+    from .studies.report import StudyContext, attach_bands, write_report
     from .studies.spec import load_study
     from .sweep import dask_client, run_tasks
 
@@ -332,6 +332,7 @@ def run_studies(names: list[str], quick: bool = False, out: Path = DEFAULT_OUT, 
                            {a.id: sensitivity_points(r.spec, points, a) for a in r.spec.assumptions})
         module = registry.module_for(r.spec.name)
         report = module.report(ctx)
+        attach_bands(ctx, module, report)
         path = write_report(ctx, report, list(module.SENSITIVITY_METRICS or r.spec.metrics[:3]))
         summaries.append({"name": r.spec.name, "spec": r.spec, "folder": r.folder, "report_path": path,
                           "report": report, "points": len(rows), "reused": r.reused,

@@ -12,7 +12,11 @@ def value(studies: dict, study: str, key: str):
 
 
 def holds(studies: dict, study: str, key: str) -> bool:
-    """The trend sentence ``key`` of ``study`` holds on the quick grid (the report's own evaluation)."""
+    """The trend sentence ``key`` of ``study`` agrees on the quick grid: it holds, is not decided by
+    differences below its noise threshold, and holds under every reading of its band (the report's verdict)."""
+    from twin.studies.report import judge
+
     v = value(studies, study, key)
     assert isinstance(v.value, bool), f"{study}: {key} is not a trend sentence ({v.value!r})"
-    return v.value
+    published = next(p for p in studies[study]["spec"].published if p.id == key)
+    return judge(published, v)[0] == "agrees"

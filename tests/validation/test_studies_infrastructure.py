@@ -220,3 +220,65 @@ def test_cli_run_writes_the_study_folder(tmp_path, capsys):
     assert main(["study", "run", str(path), "--out", str(tmp_path / "o"), "--workers", "0", "--no-progress"]) == 0
     assert "slider" in capsys.readouterr().out
     assert (tmp_path / "o" / "slider" / "points.csv").is_file()
+
+
+def _pub(check, thesis, tol=0.0, noise=0.0, role="prediction", note=""):
+    return Published("x", "q", thesis, "mm", "S", check, tol, "", role, note, noise)
+
+
+def test_verdicts_that_can_fail():
+    from twin.studies.report import judge
+
+    # a trend that states a magnitude ("slightly above": at most x1.5) fails at x17
+    slightly = _pub("ratio", [1.0, 1.5])
+    assert judge(slightly, Value(17.0, span=(6.0, 17.0)))[0] == "disagrees"
+    assert "×17" in judge(slightly, Value(17.0, span=(6.0, 17.0)))[1]
+    assert judge(slightly, Value(1.2, span=(1.1, 1.2)))[0] == "agrees"
+    assert judge(slightly, Value(0.9))[0] == "disagrees"                  # below: not "above"
+    # a trend decided by differences below the noise threshold is not resolved, whichever way it came out
+    noisy = _pub("trend", True, noise=0.01)
+    assert judge(noisy, Value(True, spread=6e-5))[0] == "not resolved"
+    assert judge(noisy, Value(False, spread=6e-5))[0] == "not resolved"
+    assert judge(noisy, Value(True, spread=0.05))[0] == "agrees"
+    assert judge(_pub("abs", 0.25, 0.05, noise=0.01), Value(0.25, spread=8e-4))[0] == "not resolved"
+    # an optimum at the grid's end is not bracketed: it agrees only with a thesis value at that end
+    assert judge(_pub("abs", 75, 25), Value(50.0, edge=True))[0] == "disagrees"
+    assert judge(_pub("abs", 75, 25), Value(50.0))[0] == "agrees"
+    assert judge(_pub("abs", 400, 25), Value(400.0, edge=True))[0] == "agrees"
+    # a range judged on every value of the set, not on one of them
+    window = _pub("range", [9.0, 14.0])
+    assert judge(window, Value(64.2, span=(40.2, 64.2)))[0] == "disagrees"
+    assert judge(window, Value(13.0, span=(8.0, 13.0)))[0] == "disagrees"
+    assert judge(window, Value(13.0, span=(10.0, 13.0)))[0] == "agrees"
+    # a value under two readings of an unstated input: agrees only if it agrees under both
+    coulomb = _pub("rel", 33.4, 0.15)
+    both = Value(30.0, band=(("σ = 1.1 Ra", Value(31.0)),))
+    one = Value(30.0, band=(("σ = 1.1 Ra", Value(20.0)),))
+    assert judge(coulomb, both)[0] == "agrees" and "σ = 1.1 Ra" in judge(coulomb, both)[1]
+    assert judge(coulomb, one)[0] == "depends" and "disagrees (-40%) at σ = 1.1 Ra" in judge(coulomb, one)[1]
+
+
+def test_only_predictions_are_counted():
+    from types import SimpleNamespace
+
+    from twin.studies.validation_doc import headline, tally
+
+    rows = (Published("a", "calibrated onset", 30, "deg", "S", "abs", 5, "", "calibrated", "chosen to fit"),
+            Published("b", "inlet at the edge", True, "", "S", "trend", 0, "", "construction", "pinned"),
+            Published("c", "a prediction", 10, "%", "S", "abs", 3, ""),
+            Published("d", "a noisy trend", True, "", "S", "trend", 0, "", "prediction", "", 0.01))
+    report = SimpleNamespace(values={"a": Value(30.0), "b": Value(True), "c": Value(2.7), "d": Value(True, spread=1e-4)})
+    t = tally(SimpleNamespace(published=rows), report)
+    assert (t["agrees"], t["disagrees"], t["not resolved"], t["judged"]) == (0, 1, 1, 2)
+    assert t["roles"] == {"calibrated": 1, "construction": 1}
+    assert headline(t) == "0/2 (1 not resolved)"
+
+
+def test_rows_that_are_not_predictions_must_say_what_they_are(tmp_path):
+    text = SLIDER.format(name="slider", nx=100).replace('check = "rel"', 'check = "rel"\nrole = "calibrated"')
+    path = tmp_path / "slider.toml"
+    path.write_text(text)
+    with pytest.raises(ScenarioError, match="role_note"):
+        load_study(str(path))
+    path.write_text(text + 'role_note = "fitted"\n')
+    assert not load_study(str(path)).published[0].counted

@@ -42,6 +42,8 @@ DISAGREE = {
     ("ch5-maps", "trend_qmin"): "Q_lost falls monotonically toward the smallest radius (50 mm)",
     ("ch5-maps", "f56_10"): "the injected oil is met in the upstroke and reaches TDC at every I: half of it "
                             "is lost there, the rest at BDC, whatever I",
+    ("ch5-maps", "f56_15"): "the same split as at I = 0.10 (about half at TDC): by the one rule of both rows "
+                            "(>= 75 % of the extra loss at a dead centre) the oil is lost at neither alone",
     ("ch6-rig", "trend_p"): "the power-loss minimum is at 20-40 RPM, not 60 RPM",
     ("p2-large-bore", "trend_p"): "starved rings peak mid-stroke (1.2-1.5 MPa on the narrow wetted band) above "
                                   "their dead-centre peaks (0.9-1.2 MPa); flooded rings peak at the dead centres",

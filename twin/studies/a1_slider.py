@@ -141,7 +141,8 @@ def report(ctx) -> Report:
         v["reynolds_cav"] = Value(sym_rey["x_cav_rel"] > 0.5, f"X_cav = {sym_rey['x_cav_rel']:.3f}")
     rep.tables.append(("Error vs nx (Fig A1.4)", ["nx", "ε [%]", "thesis bound"],
                        [[f"{n:.0f}", f"{e:.4g}", "< 0.1 % for nx > 75" if n > 75 else ""] for n, e in zip(nx, err)]))
-    _figures(ctx, rep, inc, p_an)
+    if ctx.draw:
+        _figures(ctx, rep, inc, p_an)
     return rep
 
 

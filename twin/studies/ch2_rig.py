@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from .report import Report, Value, bdc_axis, explain, last_cycle, pyplot, thesis_friction, window
+from .report import Report, Value, bdc_axis, last_cycle, pyplot, thesis_friction, window
 
 __all__ = ["METRICS", "SENSITIVITY_METRICS", "report"]
 
@@ -80,8 +80,6 @@ METRICS = {
     "x_cav_mid_rel": _x_cav_mid,
 }
 
-KINEMATICS = ("the thesis evaluates eq. (1) on its BDC-origin angle, which mirrors the speed peaks to 74.5°/285.5°; "
-              "correct crank kinematics (this project) put them at 105.5°/254.5° (studies.md §0)")
 WINDOWS = {300.0: (-60, 40), 600.0: (-30, 20), 900.0: (-15, 15), 1200.0: (-20, 30)}
 
 
@@ -93,17 +91,22 @@ def _bells(h: np.ndarray) -> int:
     return int(np.sum((d[:-1] > 0) & (d[1:] < 0)))
 
 
-WHY = {
-    "bdc_300": "at BDC the squeeze film still carries part of the spring load (h0 ≈ 2.4 µm ≈ 1.5 σ with σ = "
-               "1.1·√2·Ra = 1.56 µm); the σ convention is unstated (σ = 1.1 Ra: sensitivity row)",
-    "window_h": "η is 15.3 mPa s at every speed; Table 2.1's 12.9–15.3 mPa s at 80–86 °C suggests hotter, "
-                "thinner films at the higher speeds (12.9 mPa s: sensitivity row)",
-    "window_p": "1200 RPM exceeds 30 W with η 15.3 mPa s at every speed (no viscous heating, as in the thesis, but "
-                "its faster runs were likely hotter: 12.9 mPa s is the sensitivity row)",
-    "scraped": "the solver's flooded supply keeps the inlet at the leading edge but the ring sweeps the film it left "
-               "itself (5 µm only at the start), so the downstroke scrapes the thicker upstroke film, more at higher "
-               "N; the thesis's fresh 5 µm in every stroke is not reproduced",
-}
+def _speed_peak_deg(model) -> float:
+    """Crank angle after TDC of the largest piston speed in the downstroke (correct crank kinematics). [deg]"""
+    from ringpack.kinematics import piston_velocity
+
+    g = model.geometry
+    theta = np.radians(np.linspace(0.0, 180.0, 3601))
+    return float(np.degrees(theta[np.argmax(np.abs(piston_velocity(theta, 1.0, g.crank_radius, g.rod_length)))]))
+
+
+def _kinematics(model, up: list, down: list) -> str:
+    """Why the film maxima sit where they do: the speed peaks of this project's kinematics and of the thesis's."""
+    peak = _speed_peak_deg(model)
+    return (f"the film maxima follow the speed peaks; this project's crank kinematics put them at "
+            f"{180 - peak:.1f}°/{180 + peak:.1f}° on the BDC axis (maxima at {np.mean(up):.0f}°/{np.mean(down):.0f}°), "
+            f"where the thesis's eq. (1) evaluated on its BDC-origin angle mirrors them to {peak:.1f}°/{360 - peak:.1f}° "
+            "(studies.md §0)")
 
 
 def report(ctx) -> Report:
@@ -115,21 +118,30 @@ def report(ctx) -> Report:
     speeds = [r["rpm"] for r in rows]
     up = [r["theta_hmax_up_deg"] for r in rows]
     down = [r["theta_hmax_down_deg"] for r in rows]
+    model = ctx.model()
+    kinematics = _kinematics(model, up, down)
     v["hmax_up"] = Value(float(np.mean(up)), "/".join(f"{x:.0f}" for x in up) + "° at " + "/".join(
-        f"{n:.0f}" for n in speeds) + " RPM", why=KINEMATICS)
-    v["hmax_down"] = Value(float(np.mean(down)), "/".join(f"{x:.0f}" for x in down) + "°", why=KINEMATICS)
+        f"{n:.0f}" for n in speeds) + " RPM", why=kinematics)
+    v["hmax_down"] = Value(float(np.mean(down)), "/".join(f"{x:.0f}" for x in down) + "°", why=kinematics)
     by = {r["rpm"]: r for r in rows}
     for n, key in ((300.0, "turn_300"), (1200.0, "turn_1200")):
         if n in by:
             v[key] = Value(by[n]["theta_turn_deg"], f"{by[n]['theta_turn_deg']:.0f}°")
+    sigma_um, eta_mpas = 1e6 * model.surface.sigma, 1e3 * model.oil.eta_fixed
     if 300.0 in by:
-        v["bdc_300"] = Value(by[300.0]["F_bdc_N"], f"{by[300.0]['F_bdc_N']:.1f} N")
+        v["bdc_300"] = Value(by[300.0]["F_bdc_N"], f"{by[300.0]['F_bdc_N']:.1f} N",
+                             why=_why_bdc(ctx, by[300.0], model))
         v["share_300"] = Value(by[300.0]["asp_share_pct"], f"{by[300.0]['asp_share_pct']:.0f} %")
     high = [by[n]["asp_share_pct"] for n in (900.0, 1200.0) if n in by]
     if high:
         v["share_900"] = Value(max(high), "/".join(f"{x:.1f}" for x in high) + " %")
-    v["window_h"] = Value(all(2.0 <= r["h_min_um"] and r["h_min_max_um"] <= 10.0 for r in rows),
-                          "; ".join(f"{r['rpm']:.0f}: {r['h_min_um']:.2f}–{r['h_min_max_um']:.2f} µm" for r in rows))
+    out_h = [r for r in rows if not (2.0 <= r["h_min_um"] and r["h_min_max_um"] <= 10.0)]
+    viscosity = (f"η {eta_mpas:.3g} mPa s at every speed (Table 2.1: 12.9–15.3 mPa s at 80–86 °C)" if eta_mpas > 0
+                 else "η from the viscosity model")
+    v["window_h"] = Value(not out_h,
+                          "; ".join(f"{r['rpm']:.0f}: {r['h_min_um']:.2f}–{r['h_min_max_um']:.2f} µm" for r in rows),
+                          why=("h0 leaves 2–10 µm at " + ", ".join(f"{r['rpm']:.0f}" for r in out_h)
+                               + f" RPM with {viscosity}") if out_h else "")
     inside, texts = True, []
     bells = True
     for r in rows:
@@ -150,7 +162,10 @@ def report(ctx) -> Report:
             bells &= _bells(h[sel]) == 1
     v["window_f"] = Value(inside, "; ".join(texts))
     power = [r["P_fric_mean_W"] for r in rows]
-    v["window_p"] = Value(all(0 <= p <= 30 for p in power), ", ".join(f"{p:.1f}" for p in power) + " W")
+    out_p = [(r["rpm"], r["P_fric_mean_W"]) for r in rows if not 0 <= r["P_fric_mean_W"] <= 30]
+    v["window_p"] = Value(not out_p, ", ".join(f"{p:.1f}" for p in power) + " W",
+                          why=(", ".join(f"{n:.0f} RPM: {p:.1f} W" for n, p in out_p) + f" with {viscosity} and no "
+                               "viscous heating") if out_p else "")
     rising_h = all(a["h_min_max_um"] < b["h_min_max_um"] for a, b in zip(rows, rows[1:]))
     v["trend_bell"] = Value(bells and rising_h, f"{'one' if bells else 'not one'} maximum per stroke; peak h0 "
                             + " → ".join(f"{r['h_min_max_um']:.2f}" for r in rows) + " µm")
@@ -172,13 +187,17 @@ def report(ctx) -> Report:
     v["cav_speed"] = Value(max(xc) - min(xc), f"X_cav {min(xc):.2f}–{max(xc):.2f} at θ_B 80–100°")
     scraped = [r["acc_up_mm3"] + r["acc_down_mm3"] for r in rows]
     v["scraped"] = Value(all(a > b for a, b in zip(scraped, scraped[1:])), " → ".join(f"{x:.2f}" for x in scraped)
-                         + " mm³ per revolution (scraped up, up + down)")
+                         + " mm³ per revolution (scraped up, up + down)",
+                         why=f"the scraped volume changes by {scraped[-1] - scraped[0]:+.1f} mm³ from {speeds[0]:.0f} to "
+                             f"{speeds[-1]:.0f} RPM, {100 * sum(r['acc_down_mm3'] for r in rows) / max(sum(scraped), 1e-30):.0f} % "
+                             f"of it on the downstroke; the supply model is {model.liner.supply!r} with a "
+                             f"{1e6 * model.liner.h_initial:.3g} µm film")
     v["p_vs_measured"] = Value(None, "simulated: " + ", ".join(f"{p:.1f}" for p in power) + " W")
     v["ripple"] = Value(None, "measurement (not modelled)")
-    model = ctx.model()
     ring = model.rings[0]
     coulomb = model.contact.mu_s * ring.p_spring * math.pi * model.geometry.bore * ring.width
-    v["coulomb"] = Value(None, f"{ring.p_spring / 1e3:.1f} kPa; {coulomb:.1f} N")
+    v["coulomb"] = Value(None, f"{ring.p_spring / 1e3:.1f} kPa in the model (2F_tan/(D l0) with F_tan 33.2 N); "
+                               f"{coulomb:.1f} N")
     rep.summary = (f"film maxima {np.mean(up):.0f}°/{np.mean(down):.0f}° after BDC (thesis 75/285: its kinematics "
                    f"mirror the speed peaks); power {power[0]:.1f}–{power[-1]:.1f} W (window 0–30)")
     rep.tables.append(("Per speed (thesis: maxima 75/285°, turning point 205/215°, asperity share 45 %/≈0, "
@@ -187,9 +206,25 @@ def report(ctx) -> Report:
                        [[f"{r['rpm']:.0f}", f"{r['theta_hmax_up_deg']:.0f}/{r['theta_hmax_down_deg']:.0f}",
                          f"{r['theta_turn_deg']:.0f}", f"{r['P_fric_mean_W']:.2f}", f"{r['asp_share_pct']:.1f}",
                          f"{r['F_bdc_N']:.1f}"] for r in rows]))
-    explain(v, WHY)
-    _figures(ctx, rep, rows)
+    if ctx.draw:
+        _figures(ctx, rep, rows)
     return rep
+
+
+def _why_bdc(ctx, row, model) -> str:
+    """Why |F| at BDC is below the Coulomb value: the film and the asperities' shares of the friction there."""
+    tr = ctx.traces(row)
+    if tr is None:
+        return ""
+    w = last_cycle(tr)
+    th = np.mod(bdc_axis(tr["theta_deg"][w]), 360.0)
+    k = int(np.argmin(np.minimum(th, 360.0 - th)))
+    h, sigma = 1e6 * tr["h_min"][w, 0][k], 1e6 * model.surface.sigma
+    asp, total = abs(tr["F_fric_asp"][w, 0][k]), abs(tr["F_fric"][w, 0][k])
+    ring = model.rings[0]
+    coulomb = model.contact.mu_s * ring.p_spring * math.pi * model.geometry.bore * ring.width
+    return (f"at BDC h0 = {h:.2g} µm = {h / sigma:.2g} σ (σ = {sigma:.3g} µm): the asperities give {asp:.1f} N of "
+            f"the {total:.1f} N there, short of μs·F_sp = {coulomb:.1f} N: the film still carries part of the load")
 
 
 def _figures(ctx, rep, rows) -> None:

@@ -10,10 +10,11 @@ coordinate (1 = top edge) and the wetted share there and at the dead centres.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
-from .report import Report, Value, bdc_axis, explain, last_cycle, pyplot
+from .report import Report, Value, bdc_axis, last_cycle, pyplot
 
 __all__ = ["METRICS", "SENSITIVITY_METRICS", "report"]
 
@@ -111,16 +112,6 @@ def _trace(ctx, row):
                                                         "V_acc", "starved")}
 
 
-WHY = {
-    "acc_end": "with the 2.74 µm film little oil arrives right after BDC: the ring accumulates for ≈10° only (the "
-               "thesis's 30° needs a thicker arriving film, unstated; it also gives the starvation onset as 30°)",
-    "use_end": "the small store is used within a degree of the accumulation's end",
-    "onset_tdc": "the post-TDC sequence starts 28° after TDC, not 50°: the downstroke meets the film the upstroke "
-                 "left near TDC; the thesis's 20° squeeze delay after TDC is not reproduced",
-    "onset_lag": "see the post-TDC onset: no squeeze delay after TDC in this project",
-    "humps": "a hump after the BDC onset, none after the TDC onset",
-}
-
 def report(ctx) -> Report:
     rep = Report()
     v = rep.values
@@ -136,7 +127,15 @@ def report(ctx) -> Report:
             x = s3.get(name, math.nan)
             v[key] = Value(x, f"{x:.0f}°")
         lag = s3.get("starve_tdc_deg", math.nan) - 180.0 - s3.get("starve_onset_deg", math.nan)
-        v["onset_lag"] = Value(lag, f"{lag:.0f}°")
+        v["onset_lag"] = Value(lag, f"{lag:.0f}°", why=f"the sequence after TDC starts {lag:+.0f}° from the one "
+                                                        "after BDC (thesis +20°, its squeeze delay)")
+        film = 1e6 * float(ctx.settings_of(s3).get("liner.h_initial", model.liner.h_initial))
+        acc, use = s3.get("acc_end_deg", math.nan), s3.get("use_end_deg", math.nan)
+        v["acc_end"] = replace(v["acc_end"], why=f"with the {film:.3g} µm starved film (calibrated on the onset row) "
+                                                 f"the ring accumulates for {acc:.0f}° after BDC only")
+        v["use_end"] = replace(v["use_end"], why=f"the store is used up {use - acc:.0f}° after the accumulation ends")
+        v["onset_tdc"] = replace(v["onset_tdc"], why=f"the post-TDC onset is {s3.get('starve_tdc_deg', math.nan) - 180:.0f}° "
+                                                     "after TDC (thesis 50°)")
         t = _trace(ctx, s3)
         if t is not None:
             th, c = t
@@ -200,8 +199,8 @@ def report(ctx) -> Report:
                          f"{r.get('acc_end_deg', math.nan):.0f}/{r.get('use_end_deg', math.nan):.0f}",
                          f"{r['x_in90_rel']:.2f}, {r['x_cav90_rel']:.2f}", f"{r['wetted90_pct']:.0f}",
                          f"{r['h90_um']:.2f}", f"{r['h_turn_um']:.2f}"] for r in rows_f + rows_s]))
-    explain(v, WHY)
-    _figures(ctx, rep, fl, st, width)
+    if ctx.draw:
+        _figures(ctx, rep, fl, st, width)
     return rep
 
 

@@ -90,7 +90,8 @@ def report(ctx) -> Report:
     rep.notes.append("Table 3.3's \"> 500 mm\" and \"< 50 mm\" are bounds: Fig 3.5 plots r up to 500 mm; the "
                      "optimum of l0 9 mm at 10 µm lies beyond it and that of l0 3 mm at 20 µm below 50 mm. The "
                      "grid here runs 20–1200 mm, so both are found as interior maxima.")
-    _figure(ctx, rep)
+    if ctx.draw:
+        _figure(ctx, rep)
     return rep
 
 

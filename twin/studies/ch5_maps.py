@@ -11,14 +11,15 @@ measured against the same rings run without the lubricator.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
-from .report import Report, Value, bdc_axis, explain, pyplot
+from .report import Report, Value, bdc_axis, judge, pyplot
 
 __all__ = ["METRICS", "SENSITIVITY_METRICS", "report", "maps", "combined"]
 
-SENSITIVITY_METRICS = ("Q_lost_cm3", "Q_consumed_cm3", "Q_drained_cm3", "F_asp_mean_N")
+SENSITIVITY_METRICS = ("Q_lost_cm3", "Q_consumed_cm3", "Q_drained_cm3", "F_asp_mean_N", "F_asp_contact_mean_N")
 
 
 def _oil(run) -> float:
@@ -90,28 +91,76 @@ def _value_at(rows, radius, position, xh0=0.6, metric="Q_lost_cm3", off=False):
     return None
 
 
-WHY = {
-    "qmin_i": "Q_lost varies < 0.1 % along I: it is dominated by the 10 µm liner film (≈ 35 cm³), against 0.7 cm³ "
-              "injected",
-    "f_ratio": "the asperity friction is a few N only (see the colour-bar row): a ratio of small numbers",
-    "comb_r": "follows from the two maps; the friction map spans a few N only",
-    "comb_i": "follows from the two maps; the friction map spans a few N only",
-    "best_xh0": "follows from the maps at each Xh0 (friction of a few N, Q_lost set by the liner film)",
-    "window_q": "the rings lose 40–60 % of the oil in 3 cycles (thesis 9–14 %): from BDC the top ring scrapes the "
-                "10 µm film up to TDC and loses it there, and in thesis mode both rings' accumulations drain at "
-                "every BDC",
-    "window_f": "the film carries the gas load hydrodynamically; the asperities carry load only within ≈ ±5° of "
-                "firing TDC (h0 down to ≈ 0.5 µm = 0.6 σ); 150–300 N needs contact over much of the cycle, i.e. "
-                "thinner films than the unstated viscosity map and liner film give here",
-    "f56_25_tdc": "of the 0.7 cm³ injected over the 3 cycles, 0.35 cm³ more is lost at TDC and ≈ 0.3 cm³ more at "
-                  "BDC than without the lubricator, at every I and r: the fate of the injected oil hardly depends "
-                  "on the quill height here",
-    "f56_10": "as for I = 0.25: the split between TDC and BDC does not depend on I",
-    "trend_f": "F_asp,mean is flat along I to ≈ 1 % (contact only near TDC); it falls with r as stated",
-    "trend_qmin": "Q_lost falls toward the smallest radius of the grid (50 mm): no interior minimum",
-}
+def _rel_range(x: np.ndarray) -> float:
+    """(max − min) / min of the finite values (the relative size of the differences among them)."""
+    x = np.asarray(x, float)
+    x = x[np.isfinite(x)]
+    return float((x.max() - x.min()) / x.min()) if x.size and x.min() > 0 else math.nan
+
+
+def _margin(z: np.ndarray, rs: np.ndarray, radius: float, by: np.ndarray | None = None) -> float:
+    """By how much the minimum along I at one radius wins: (runner-up − best) / best of ``z`` in that column,
+    best and runner-up ranked by ``by`` (default ``z``): the difference that decides the optimal I."""
+    j = int(np.argmin(np.abs(rs - radius)))
+    col, rank = z[:, j], (z if by is None else by)[:, j]
+    ok = np.flatnonzero(np.isfinite(col) & np.isfinite(rank))
+    if ok.size < 2:
+        return math.nan
+    best, second = ok[np.argsort(rank[ok])[:2]]
+    return float(abs(col[second] - col[best]) / abs(col[best])) if col[best] else math.nan
+
+
+def _steps_along_i(z: np.ndarray) -> float:
+    """Median relative difference between neighbouring I values over a map: the differences a trend along I
+    is decided by."""
+    d = np.abs(np.diff(z, axis=0)) / np.abs(z[:-1])
+    d = d[np.isfinite(d)]
+    return float(np.median(d)) if d.size else math.nan
+
+
+#: The rows also judged at the periodic state (the points after a run-in, grid value ``state = "periodic"``).
+PERIODIC_ROWS = ("window_q", "window_f", "i15_r", "i15_to_10", "f56_25_tdc", "f56_25_bdc", "f56_10", "f56_15",
+                 "f56_met_25", "trend_small_r")
+
 
 def report(ctx) -> Report:
+    """The maps of the first sweep (3 cycles from the assumed film); the points at the periodic state (a run-in
+    first, grid value ``state``) judged beside them as a band of the rows that they can evaluate."""
+    from dataclasses import replace as copy
+
+    periodic = [r for r in ctx.rows if r.get("state") == "periodic"]
+    if not periodic:
+        return _report(ctx)
+    rep = _report(copy(ctx, rows=[r for r in ctx.rows if "state" not in r]))
+    at = copy(ctx, rows=[{k: x for k, x in r.items() if k != "state"} for r in periodic], draw=False)
+    per = _report(at)
+    runin = int(ctx.spec.cases.get("state", {}).get("periodic", {}).get("runin_cycles", 0))
+    radii = sorted({r[R_KEY] for r in periodic})
+    label = f"at the periodic state ({runin} cycles run in first; r {'/'.join(f'{x * 1e3:.0f}' for x in radii)} mm)"
+    verdicts = {True: [], False: []}
+    for p in ctx.spec.published:
+        if p.id in PERIODIC_ROWS and p.id in per.values and p.id in rep.values:
+            rep.values[p.id] = replace(rep.values[p.id], band=rep.values[p.id].band + ((label, per.values[p.id]),))
+            verdicts[judge(p, per.values[p.id])[0] == "agrees"].append(p.quantity.split(" (")[0])
+    rows = sorted((r for r in at.ok_rows() if I_KEY in r), key=lambda r: (r[R_KEY], r[I_KEY]))
+    if rows:
+        rep.tables.insert(0, (f"At the periodic state: {runin} cycles run in (lubricator feeding), then the "
+                              f"{ctx.spec.run.get('cycles', 3):.0f} cycles measured",
+                              ["r [mm]", "I", "Q_lost [cm³]", "at TDC / BDC [cm³]", "injected [cm³]",
+                               "oil in the model [cm³]", "F_asp,mean [N]", "over contact steps [N]", "peak [N]"],
+                              [[f"{r[R_KEY] * 1e3:.0f}", f"{r[I_KEY]:.2f}", f"{r['Q_lost_cm3']:.3f}",
+                                f"{r['Q_consumed_cm3']:.3f} / {r['Q_drained_cm3']:.3f}", f"{r['Q_injected_cm3']:.2f}",
+                                f"{r['Q_oil_cm3']:.1f}", f"{r['F_asp_mean_N']:.1f}",
+                                f"{r.get('F_asp_contact_mean_N', math.nan):.1f}",
+                                f"{r.get('F_asp_peak_N', math.nan):.0f}"] for r in rows]))
+        rep.notes.append(f"{label[0].upper()}{label[1:]}, the thesis findings that hold: "
+                         + ("; ".join(verdicts[True]) or "none") + ". Those that do not: "
+                         + ("; ".join(verdicts[False]) or "none") + ". The run-in's length is its sensitivity row "
+                         "(assumption runin).")
+    return rep
+
+
+def _report(ctx) -> Report:
     rep = Report()
     v = rep.values
     rows = ctx.ok_rows()
@@ -119,48 +168,88 @@ def report(ctx) -> Report:
     _, _, f = maps(rows, 0.6, "F_asp_mean_N")
     if q.size == 0 or np.all(np.isnan(q)):
         return rep
+    model = ctx.model()
+    film_um, sigma_um = 1e6 * model.liner.h_initial, 1e6 * model.surface.sigma
+    cycles = float(ctx.spec.run.get("cycles", 3.0))
     r_q, i_q, q_min = _argmin(rs, qs, q)
     r_f, i_f, f_min = _argmin(rs, qs, f)
-    edge = " at the grid's end" if r_q in (rs[0], rs[-1]) else ""
-    v["qmin_r"] = Value(r_q * 1e3, f"{r_q * 1e3:.0f} mm{edge} ({q_min:.3g} cm³)")
-    v["qmin_i"] = Value(i_q, f"{i_q:.2f}")
-    v["fmin_r"] = Value(r_f * 1e3, f"{r_f * 1e3:.0f} mm ({f_min:.3g} N)")
-    v["fmin_i"] = Value(i_f, f"{i_f:.2f}")
+    q_edge, f_edge = r_q in (rs[0], rs[-1]), r_f in (rs[0], rs[-1])
+    v["qmin_r"] = Value(r_q * 1e3, f"{r_q * 1e3:.0f} mm{' at the grid end' if q_edge else ''} ({q_min:.3g} cm³)",
+                        edge=q_edge)
+    if q_edge and rs.size > 1:
+        j0 = int(np.argmin(np.abs(rs - r_q)))
+        j1 = 1 if j0 == 0 else j0 - 1
+        i0 = int(np.argmin(np.abs(qs - i_q)))
+        v["qmin_r"] = replace(v["qmin_r"], why=f"at I = {i_q:.2f} Q_lost is {q[i0, j0]:.3g} cm³ at r {rs[j0] * 1e3:.0f} "
+                                                f"mm against {q[i0, j1]:.3g} at {rs[j1] * 1e3:.0f} mm: it still falls "
+                                                "at the grid's end, the minimum is not inside the grid")
+    spread_qi = _margin(q, rs, r_q)
+    v["qmin_i"] = Value(i_q, f"{i_q:.2f} (the runner-up I {100 * spread_qi:.2g} % higher; Q_lost varies "
+                             f"{100 * _rel_range(q[:, int(np.argmin(np.abs(rs - r_q)))]):.2g} % along I at r "
+                             f"{r_q * 1e3:.0f} mm)", spread=spread_qi, edge=i_q in (qs[0], qs[-1]))
+    v["fmin_r"] = Value(r_f * 1e3, f"{r_f * 1e3:.0f} mm{' at the grid end' if f_edge else ''} ({f_min:.3g} N)",
+                        edge=f_edge)
+    spread_fi = _margin(f, rs, r_f)
+    v["fmin_i"] = Value(i_f, f"{i_f:.2f} (the runner-up I {100 * spread_fi:.2g} % higher at r {r_f * 1e3:.0f} mm)",
+                        spread=spread_fi, edge=i_f in (qs[0], qs[-1]))
     v["q_ratio"] = Value(float(np.nanmax(q) / q_min), f"{np.nanmax(q) / q_min:.3f}")
-    v["f_ratio"] = Value(float(np.nanmax(f) / f_min), f"{np.nanmax(f) / f_min:.3f}")
+    v["f_ratio"] = Value(float(np.nanmax(f) / f_min), f"{np.nanmax(f) / f_min:.3f}",
+                         why=f"F_asp,mean spans {f_min:.3g}–{np.nanmax(f):.3g} N over the map (thesis 150–300 N): "
+                             "a ratio of numbers far below the thesis's")
     c = combined(q, f)
     r_c, i_c, _ = _argmin(rs, qs, c)
-    v["comb_r"] = Value(r_c * 1e3, f"{r_c * 1e3:.0f} mm")
-    v["comb_i"] = Value(i_c, f"{i_c:.2f}")
-    inside_q = 3.0 <= np.nanmin(q) and np.nanmax(q) <= 4.5
-    v["window_q"] = Value(float(np.nanmean(q)) if inside_q else (float(np.nanmax(q)) if np.nanmax(q) > 4.5
-                                                                  else float(np.nanmin(q))),
-                          f"{np.nanmin(q):.3g}–{np.nanmax(q):.3g} cm³")
-    inside_f = 150.0 <= np.nanmin(f) and np.nanmax(f) <= 300.0
-    v["window_f"] = Value(float(np.nanmean(f)) if inside_f else (float(np.nanmax(f)) if np.nanmax(f) > 300
-                                                                  else float(np.nanmin(f))),
-                          f"{np.nanmin(f):.3g}–{np.nanmax(f):.3g} N")
+    c_edge = r_c in (rs[0], rs[-1])
+    spread_ci = max(_margin(q, rs, r_c, by=c), _margin(f, rs, r_c, by=c))
+    v["comb_r"] = Value(r_c * 1e3, f"{r_c * 1e3:.0f} mm", edge=c_edge,
+                        why=f"the combined map (each map min–max normalised) has its optimum at r {r_c * 1e3:.0f} mm, "
+                            f"between Q_lost's minimum at {r_q * 1e3:.0f} mm and F_asp's at {r_f * 1e3:.0f} mm")
+    v["comb_i"] = Value(i_c, f"{i_c:.2f} (Q_lost and F_asp,mean differ from the runner-up I by ≤ "
+                             f"{100 * spread_ci:.2g} % at r {r_c * 1e3:.0f} mm)", spread=spread_ci)
+    rel = maps(rows, 0.6, "Q_lost_rel_pct")[2]
+    v["window_q"] = Value(float(np.nanmean(q)), f"{np.nanmin(q):.3g}–{np.nanmax(q):.3g} cm³",
+                          span=(float(np.nanmin(q)), float(np.nanmax(q))),
+                          why=_why_lost(ctx, rows, rel, film_um, cycles))
+    contact = maps(rows, 0.6, "F_asp_contact_mean_N")[2]
+    peak = maps(rows, 0.6, "F_asp_peak_N")[2]
+    share = maps(rows, 0.6, "contact_pct")[2]
+    h_min = maps(rows, 0.6, "h_min_um")[2]
+    band = ()
+    if np.isfinite(contact).any():
+        band = (("F_asp averaged over the contact steps only", Value(
+            float(np.nanmean(contact)), f"{np.nanmin(contact):.3g}–{np.nanmax(contact):.3g} N",
+            span=(float(np.nanmin(contact)), float(np.nanmax(contact))))),)
+    why_f = (f"the asperities touch in {np.nanmin(share):.2g}–{np.nanmax(share):.2g} % of the steps, with peaks of "
+             f"{np.nanmin(peak):.3g}–{np.nanmax(peak):.3g} N; the smallest film is {np.nanmin(h_min):.2g} µm "
+             f"= {np.nanmin(h_min) / sigma_um:.2g} σ (σ = {sigma_um:.2g} µm): the film carries the load "
+             "hydrodynamically over the rest of the cycle") if np.isfinite(share).any() else ""
+    v["window_f"] = Value(float(np.nanmean(f)), f"{np.nanmin(f):.3g}–{np.nanmax(f):.3g} N",
+                          span=(float(np.nanmin(f)), float(np.nanmax(f))), band=band, why=why_f)
     v["window_c"] = Value(float(np.nanmean(c)), f"{np.nanmin(c):.2f}–{np.nanmax(c):.2f} (mean {np.nanmean(c):.2f})")
     q15_100, q15_300, q10_100 = (_value_at(rows, 0.1, 0.15), _value_at(rows, 0.3, 0.15), _value_at(rows, 0.1, 0.10))
     if q15_100 is not None and q15_300 is not None:
         v["i15_r"] = Value(q15_300 > q15_100, f"{q15_300:.3f} vs {q15_100:.3f} cm³")
     if q15_100 is not None and q10_100 is not None:
-        v["i15_to_10"] = Value(q10_100 > q15_100, f"{q15_100:.3f} → {q10_100:.3f} cm³")
+        v["i15_to_10"] = Value(q10_100 > q15_100, f"{q15_100:.3f} → {q10_100:.3f} cm³",
+                               spread=abs(q10_100 / q15_100 - 1.0))
     _fate(ctx, rows, v)
     # trends
     dfi = np.diff(f, axis=0)    # along I (toward BDC as I grows)
     dfr = np.diff(f, axis=1)    # along r
     share_i = float(np.mean(dfi[~np.isnan(dfi)] > 0)) if dfi.size else math.nan
     share_r = float(np.mean(dfr[~np.isnan(dfr)] < 0)) if dfr.size else math.nan
+    spread_f = _steps_along_i(f)
     v["trend_f"] = Value(share_i > 0.8 and share_r > 0.8,
-                         f"F_asp rises with I in {share_i:.0%} of steps, falls with r in {share_r:.0%}")
+                         f"F_asp rises with I in {share_i:.0%} of steps (median step {100 * spread_f:.2g} %), "
+                         f"falls with r in {share_r:.0%}", spread=spread_f)
     i25 = int(np.argmin(np.abs(qs - 0.25)))
     row25 = q[i25]
     j = int(np.nanargmin(row25))
     interior = 0 < j < rs.size - 1
     v["trend_qmin"] = Value(interior and abs(rs[j] - 0.075) <= 0.05,
                             f"minimum over r at I = {qs[i25]:.2f}: r = {rs[j] * 1e3:.0f} mm"
-                            + ("" if interior else " (at the grid end)"))
+                            + ("" if interior else " (at the grid end)"),
+                            why="" if interior else f"Q_lost at I = {qs[i25]:.2f} falls toward the grid's smallest "
+                                                    f"radius ({rs[0] * 1e3:.0f} mm): no interior minimum")
     h_mid = maps(rows, 0.6, "h_mid_um")[2]
     drained = maps(rows, 0.6, "Q_drained_cm3")[2]
     thick = float(np.mean(np.diff(h_mid, axis=1)[~np.isnan(np.diff(h_mid, axis=1))] < 0))
@@ -172,17 +261,64 @@ def report(ctx) -> Report:
     v["trend_no_both"] = Value(not both, f"Q_lost min at ({r_q * 1e3:.0f} mm, {i_q:.2f}), F_asp min at "
                                          f"({r_f * 1e3:.0f} mm, {i_f:.2f})")
     rep.summary = (f"Q_lost {np.nanmin(q):.3g}–{np.nanmax(q):.3g} cm³ (thesis 3–4.5), F_asp,mean "
-                   f"{np.nanmin(f):.3g}–{np.nanmax(f):.3g} N (150–300): the trends in r hold, the quill height "
-                   "barely matters and the trade-off optimum differs")
+                   f"{np.nanmin(f):.3g}–{np.nanmax(f):.3g} N (150–300) from a {film_um:.3g} µm initial film over "
+                   f"{cycles:.0f} cycles; along I Q_lost varies ≤ {100 * spread_qi:.2g} %")
     sweep = _xh0_sweep(ctx, rows, v, rep)
     _checks(ctx, v)
+    _film_table(ctx, rep)
     rep.tables.append(("Q_lost [cm³] at Xh0 0.6 (rows I, columns r [mm])", ["I"] + [f"{r * 1e3:.0f}" for r in rs],
                        [[f"{qq:.2f}"] + [f"{x:.3f}" for x in q[i]] for i, qq in enumerate(qs)]))
     rep.tables.append(("F_asp,mean [N] at Xh0 0.6", ["I"] + [f"{r * 1e3:.0f}" for r in rs],
                        [[f"{qq:.2f}"] + [f"{x:.1f}" for x in f[i]] for i, qq in enumerate(qs)]))
-    explain(v, WHY)
-    _figures(ctx, rep, rs, qs, q, f, c, (r_q, i_q), (r_f, i_f), (r_c, i_c), sweep)
+    if np.isfinite(contact).any():
+        rep.tables.append(("F_asp over the contact steps only [N] (their share of the steps [%]) and its peak [N], "
+                           "at Xh0 0.6", ["I"] + [f"{r * 1e3:.0f}" for r in rs],
+                           [[f"{qq:.2f}"] + [f"{contact[i, k]:.0f} ({share[i, k]:.0f} %), {peak[i, k]:.0f}"
+                                             for k in range(rs.size)] for i, qq in enumerate(qs)]))
+    if ctx.draw:
+        _figures(ctx, rep, rs, qs, q, f, c, (r_q, i_q), (r_f, i_f), (r_c, i_c), sweep)
     return rep
+
+
+def _why_lost(ctx, rows, rel, film_um, cycles) -> str:
+    """Why Q_lost is what it is, from the points: the share of the oil lost, the initial film's oil, the split."""
+    row = next((r for r in rows if "lubricator" not in r and math.isclose(r.get(R_KEY, 0), 0.1)
+                and math.isclose(r.get(I_KEY, 0), 0.25) and math.isclose(r.get(X_KEY, 0), 0.6)), None)
+    text = (f"the rings lose {np.nanmin(rel):.0f}–{np.nanmax(rel):.0f} % of the oil in {cycles:.0f} cycles (thesis "
+            f"9–14 %)")
+    if row:
+        initial = row["Q_oil_cm3"] - row["Q_injected_cm3"]
+        text += (f"; at r 100 mm, I 0.25 the {film_um:.3g} µm initial film holds {initial:.1f} cm³ against "
+                 f"{row['Q_injected_cm3']:.2f} cm³ injected, and of the {row['Q_lost_cm3']:.1f} cm³ lost "
+                 f"{row['Q_consumed_cm3']:.1f} go at TDC and {row['Q_drained_cm3']:.1f} at BDC")
+    return text
+
+
+def _film_table(ctx, rep) -> None:
+    """Q_lost and the asperity friction against the assumed initial liner film (its sensitivity rows)."""
+    ids = [a.id for a in ctx.spec.assumptions if a.id.startswith("liner-film") and a.alternative]
+    lines = []
+    for point in ctx.sensitivity_points.get("liner-film", []):
+        runs = [("", ctx.find_point(point))] + [(i, ctx.find_point(point, i)) for i in ids]
+        where = f"r {point[R_KEY] * 1e3:.0f} mm, I {point[I_KEY]:.2f}"
+        for variant, r in runs:
+            if r is None:
+                continue
+            film = next((a.alternative["liner.h_initial"] for a in ctx.spec.assumptions if a.id == variant),
+                        ctx.model().liner.h_initial) if variant else ctx.model().liner.h_initial
+            lines.append([where, f"{film * 1e6:.3g}", f"{r['Q_lost_cm3']:.3g}", f"{r['Q_lost_rel_pct']:.3g}",
+                          f"{r['F_asp_mean_N']:.3g}", f"{r.get('F_asp_contact_mean_N', math.nan):.3g}",
+                          f"{r.get('F_asp_peak_N', math.nan):.3g}", f"{r.get('contact_pct', math.nan):.2g}"])
+    if lines:
+        lines.sort(key=lambda x: (x[0], -float(x[1])))
+        rep.tables.insert(0, ("The first sensitivity: the assumed initial liner film (unstated)",
+                              ["point", "initial film [µm]", "Q_lost [cm³]", "Q_lost [% of oil]", "F_asp,mean [N]",
+                               "F_asp over contact steps [N]", "F_asp peak [N]", "steps in contact [%]"], lines))
+
+
+#: "Lost at TDC/BDC" (thesis trend 4, Fig 5.6): at least this share of the injected oil's extra loss is
+#: booked at that dead centre; "no TDC loss from it": at most 1 − this share at TDC. One rule for every row.
+LOST_AT = 0.75
 
 
 def _fate(ctx, rows, v) -> None:
@@ -197,41 +333,63 @@ def _fate(ctx, rows, v) -> None:
             vi = _value_at(rows, radius, pos, metric="Q_injected_cm3")
             if None not in (off_c, off_d, c, d, vi):
                 inj[(radius, pos)] = (c - off_c, d - off_d, vi)
-    if not inj:
-        return
+    if inj:
+        def tdc_share(k):
+            dc, dd, _ = inj[k]
+            return dc / (dc + dd) if dc + dd > 0 else math.nan
 
-    def text(keys):
-        return "; ".join(f"r {r * 1e3:.0f} mm: +{dc:.3f} at TDC, +{dd:.3f} at BDC of {vi:.2f} cm³ injected"
-                         for (r, p), (dc, dd, vi) in sorted(inj.items()) if (r, p) in keys)
+        def text(keys):
+            return "; ".join(f"r {r * 1e3:.0f} mm: +{dc:.3f} at TDC, +{dd:.3f} at BDC of {vi:.2f} cm³ injected "
+                             f"({100 * tdc_share((r, p)):.0f} % at TDC)"
+                             for (r, p), (dc, dd, vi) in sorted(inj.items()) if (r, p) in keys)
 
-    k25 = [k for k in inj if k[1] == 0.25]
-    if k25:
-        v["f56_25_tdc"] = Value(all(inj[k][0] < 0.25 * inj[k][2] for k in k25), text(k25))
-        d100, d300 = _value_at(rows, 0.1, 0.25, metric="Q_drained_cm3"), _value_at(rows, 0.3, 0.25,
-                                                                                     metric="Q_drained_cm3")
-        if d100 is not None and d300 is not None:
-            v["f56_25_bdc"] = Value(d300 > d100, f"BDC loss {d300:.3f} (r 300) vs {d100:.3f} cm³ (r 100)")
-    k10 = [k for k in inj if k[1] == 0.1]
-    if k10:
-        v["f56_10"] = Value(all(inj[k][0] > 0.25 * inj[k][2] and inj[k][1] < 0.25 * inj[k][2] for k in k10),
-                            text(k10))
-    k15 = [k for k in inj if k[1] == 0.15]
-    if k15:
-        v["f56_15"] = Value(all(inj[k][1] > 0.25 * inj[k][2] for k in k15), text(k15))
-    row = next((r for r in rows if r.get("lubricator") == "off" and math.isclose(r.get(R_KEY, 0), 0.1)), None)
-    inj_row = next((r for r in rows if "lubricator" not in r and math.isclose(r.get(R_KEY, 0), 0.1)
-                    and math.isclose(r.get(I_KEY, 0), 0.1) and math.isclose(r.get(X_KEY, 0), 0.6)), None)
-    if row and inj_row:
-        a, b = ctx.traces(inj_row), ctx.traces(row)
-        if a is not None and b is not None:
-            theta = bdc_axis(a["theta_deg"])
-            dv = a["V_acc"][:, 0] - b["V_acc"][:, 0]
-            up = (theta > 0) & (theta < 180)
-            hit = np.flatnonzero(up & (dv > 0.05 * 0.35e-6))
-            if hit.size:
-                v["f56_met"] = Value(float(theta[hit[0]] + 360.0), f"{theta[hit[0]]:.0f}° after BDC in the injection "
-                                                                   f"cycle, i.e. {theta[hit[0]] + 360:.0f}° on the "
-                                                                   f"thesis's 2nd-cycle axis (r 100 mm, I = 0.10)")
+        shares = {p: [tdc_share(k) for k in inj if k[1] == p] for p in (0.1, 0.15, 0.25)}
+        why = ("the share of the injected oil's extra loss booked at TDC is " + ", ".join(
+            f"{100 * min(s):.0f}–{100 * max(s):.0f} % at I = {p:.2f}" for p, s in shares.items() if s)
+            + f" (\"lost at\" a dead centre: ≥ {100 * LOST_AT:.0f} % there): the split hardly depends on the quill "
+              "height")
+        k25 = [k for k in inj if k[1] == 0.25]
+        if k25:
+            v["f56_25_tdc"] = Value(all(tdc_share(k) <= 1.0 - LOST_AT for k in k25), text(k25), why=why)
+            d100, d300 = _value_at(rows, 0.1, 0.25, metric="Q_drained_cm3"), _value_at(rows, 0.3, 0.25,
+                                                                                         metric="Q_drained_cm3")
+            if d100 is not None and d300 is not None:
+                v["f56_25_bdc"] = Value(d300 > d100, f"BDC loss {d300:.3f} (r 300) vs {d100:.3f} cm³ (r 100)")
+        k10 = [k for k in inj if k[1] == 0.1]
+        if k10:
+            v["f56_10"] = Value(all(tdc_share(k) >= LOST_AT for k in k10), text(k10), why=why)
+        k15 = [k for k in inj if k[1] == 0.15]
+        if k15:
+            v["f56_15"] = Value(all(tdc_share(k) <= 1.0 - LOST_AT for k in k15), text(k15), why=why)
+    met = {pos: _met(ctx, rows, pos) for pos in (0.1, 0.25)}
+    if met[0.1] is not None:
+        x = met[0.1]
+        v["f56_met"] = Value(x + 360.0, f"{x:.0f}° after BDC in the injection cycle, i.e. {x + 360:.0f}° on the "
+                                        "thesis's 2nd-cycle axis (r 100 mm, I = 0.10)")
+    if met[0.25] is not None:
+        x = met[0.25]
+        v["f56_met_25"] = Value(x + 360.0, f"{x + 360:.0f}° (r 100 mm, I = 0.25)",
+                                why=f"at I = 0.25 the ring reaches the oil {x + 360 - 510:+.0f}° from the thesis's "
+                                    "510°" + (f"; at I = 0.10 it does at {met[0.1] + 360:.0f}°"
+                                              if met[0.1] is not None else ""))
+
+
+def _met(ctx, rows, position: float) -> float | None:
+    """Crank angle after BDC (in the upstroke) at which ring 1's accumulation first exceeds the same ring's
+    without the lubricator by 5 % of one injection (r 100 mm, Xh0 0.6). [deg]"""
+    off = next((r for r in rows if r.get("lubricator") == "off" and math.isclose(r.get(R_KEY, 0), 0.1)), None)
+    on = next((r for r in rows if "lubricator" not in r and math.isclose(r.get(R_KEY, 0), 0.1)
+               and math.isclose(r.get(I_KEY, 0), position) and math.isclose(r.get(X_KEY, 0), 0.6)), None)
+    if not off or not on:
+        return None
+    a, b = ctx.traces(on), ctx.traces(off)
+    if a is None or b is None:
+        return None
+    theta = bdc_axis(a["theta_deg"])
+    dv = a["V_acc"][:, 0] - b["V_acc"][:, 0]
+    up = (theta > 0) & (theta < 180)
+    hit = np.flatnonzero(up & (dv > 0.05 * ctx.model().quill.volume_per_injection))
+    return float(theta[hit[0]]) if hit.size else None
 
 
 def _xh0_sweep(ctx, rows, v, rep):
@@ -255,11 +413,14 @@ def _xh0_sweep(ctx, rows, v, rep):
     bounds = (np.nanmin(allq), np.nanmax(allq), np.nanmin(allf), np.nanmax(allf))
     table = []
     best = None
-    opt_r, opt_i, rel_q, f_opt, scraps = [], [], [], [], []
+    opt_r, opt_i, rel_q, f_opt, scraps, spread_i, at_725 = [], [], [], [], [], [], None
     for x, (rs, qs, q, f, rel, scrap) in per.items():
         c = combined(q, f, bounds)
         r_c, i_c, c_min = _argmin(rs, qs, c)
         i, j = np.searchsorted(qs, i_c), np.searchsorted(rs, r_c)
+        spread_i.append(max(_margin(q, rs, r_c, by=c), _margin(f, rs, r_c, by=c)))
+        if math.isclose(x, 0.725):
+            at_725 = c_min
         table.append([f"{x:.3f}", f"{r_c * 1e3:.0f}", f"{i_c:.2f}", f"{c_min:.3f}", f"{q[i, j]:.3f}",
                       f"{rel[i, j]:.1f}", f"{f[i, j]:.1f}", f"{scrap[i, j]:.1f}"])
         opt_r.append(r_c * 1e3)
@@ -272,12 +433,20 @@ def _xh0_sweep(ctx, rows, v, rep):
     rep.tables.append(("Combined optimum against Xh0 (Figs 5.7–5.8; r every 50 mm, normalised over all Xh0)",
                        ["Xh0", "r_opt [mm]", "I_opt", "combined", "Q_lost [cm³]", "Q_lost [% of oil]",
                         "F_asp,mean [N]", "Q_scrap [% of oil]"], table))
-    v["best_xh0"] = Value(best[0], f"{best[0]:.3f}")
-    v["opt_r_range"] = Value(max(opt_r), f"{min(opt_r):.0f}–{max(opt_r):.0f} mm")
-    v["opt_i_range"] = Value(max(opt_i), f"{min(opt_i):.2f}–{max(opt_i):.2f}")
-    v["rel_q_range"] = Value(max(rel_q), f"{min(rel_q):.1f}–{max(rel_q):.1f} %")
-    v["f_opt_range"] = Value(max(f_opt), f"{min(f_opt):.0f}–{max(f_opt):.0f} N")
-    v["scrap_range"] = Value(max(scraps), f"{min(scraps):.1f}–{max(scraps):.1f} %")
+    v["best_xh0"] = Value(best[0], f"{best[0]:.3f}",
+                          why=f"the combined measure is lowest at Xh0 {best[0]:.3f} ({best[1]:.3f})"
+                              + (f", {at_725:.3f} at 0.725" if at_725 is not None else ""))
+
+    def span(values, text, why=""):
+        return Value(max(values), text, span=(min(values), max(values)), why=why)
+
+    v["opt_r_range"] = span(opt_r, f"{min(opt_r):.0f}–{max(opt_r):.0f} mm")
+    v["opt_i_range"] = replace(span(opt_i, f"{min(opt_i):.2f}–{max(opt_i):.2f} (the runner-up I within "
+                                           f"{100 * max(spread_i):.2g} % in Q_lost and F_asp,mean at the optima)"),
+                               spread=max(spread_i))
+    v["rel_q_range"] = span(rel_q, f"{min(rel_q):.1f}–{max(rel_q):.1f} %")
+    v["f_opt_range"] = span(f_opt, f"{min(f_opt):.0f}–{max(f_opt):.0f} N")
+    v["scrap_range"] = span(scraps, f"{min(scraps):.1f}–{max(scraps):.1f} %")
     return list(per), opt_r, opt_i, rel_q, f_opt, scraps
 
 

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from .report import Report, Value, explain, last_cycle, pyplot, thesis_friction, window
+from .report import Report, Value, last_cycle, pyplot, thesis_friction, window
 
 __all__ = ["METRICS", "SENSITIVITY_METRICS", "report"]
 
@@ -62,13 +62,6 @@ METRICS = {
     "asp_cover_pct": _cover,
 }
 
-WHY = {
-    "p_min_rpm": "the asperity share falls faster with speed than in the thesis (≈ 33 % at 40 RPM): the minimum "
-                 "moves to 20–40 RPM; E, ν and the σ convention that set the contact are unstated (σ = 1.1 Ra: "
-                 "sensitivity row)",
-    "trend_p": "the minimum is at 20–40 RPM (see the speed row)",
-}
-
 def report(ctx) -> Report:
     """The thesis's loads 30/90/130 N are the grid's three spring pressures, smallest first (so that a
     ``--set`` of the ring's width still maps them; the loads shown are the run's, p_sp·b·l0)."""
@@ -111,13 +104,18 @@ def report(ctx) -> Report:
         rpm = [r["rpm"] for r in at30]
         power = [r["P_fric_mean_W"] * 1e3 for r in at30]
         i = int(np.argmin(power))
-        v["p_min_rpm"] = Value(rpm[i], f"{rpm[i]:.0f} RPM ({power[i]:.1f} mW)")
+        shares = ", ".join(f"{r['asp_share_pct']:.0f} % at {r['rpm']:.0f}" for r in at30 if r["rpm"] <= 60.0)
+        v["p_min_rpm"] = Value(rpm[i], f"{rpm[i]:.0f} RPM ({power[i]:.1f} mW)",
+                               why=f"the asperity share of the power is {shares} RPM (σ = "
+                                   f"{1e6 * model.surface.sigma:.3g} µm; E, ν unstated): the power is lowest at "
+                                   f"{rpm[i]:.0f} RPM")
         v["window_p"] = Value(all(40 <= p <= 140 for p in power), ", ".join(f"{p:.0f}" for p in power) + " mW")
         if 60.0 in rpm:
             j = rpm.index(60.0)
             ok = all(a > b for a, b in zip(power[:j + 1], power[1:j + 1])) and all(
                 a < b for a, b in zip(power[j:], power[j + 1:]))
-            v["trend_p"] = Value(ok, " → ".join(f"{p:.0f}" for p in power) + " mW")
+            v["trend_p"] = Value(ok, " → ".join(f"{p:.0f}" for p in power) + " mW",
+                                 why=f"the power is lowest at {rpm[i]:.0f} RPM (see the speed row)")
         fr = [ctx.traces(r) for r in at30 if r["rpm"] in (10.0, 20.0, 40.0)]
         if fr and all(t is not None for t in fr):
             lo = min(float(thesis_friction(t["F_fric"][last_cycle(t), 0]).min()) for t in fr)
@@ -149,8 +147,8 @@ def report(ctx) -> Report:
                         for f, r in zip(loads, by_load)]))
     v["lif_error"] = Value(None, "measurement uncertainty (≈ 7–25 %), not a model output")
     v["debris"] = Value(None, "measurement effect, not modelled")
-    explain(v, WHY)
-    _figures(ctx, rep, by_load, loads, at30, thesis_loads)
+    if ctx.draw:
+        _figures(ctx, rep, by_load, loads, at30, thesis_loads)
     return rep
 
 

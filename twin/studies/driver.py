@@ -21,7 +21,7 @@ __all__ = ["run_cycles"]
 
 
 def run_cycles(model, cycles: float, rpm: float, start_deg: float = 0.0, pressure=None, pressure_below=None,
-               p_scav: float | None = None, step_deg: float = 0.5, inject: bool = True):
+               p_scav: float | None = None, step_deg: float = 0.5, inject: bool = True, runin_cycles: int = 0):
     """Run ``cycles`` revolutions at ``rpm`` from crank angle ``start_deg`` (0 = TDC).
 
     Parameters
@@ -44,6 +44,11 @@ def run_cycles(model, cycles: float, rpm: float, start_deg: float = 0.0, pressur
         Crank-angle step. [deg]
     inject : bool
         Apply the model's quill injections.
+    runin_cycles : int
+        Whole revolutions run first and not recorded: the recorded run starts from
+        their end state (``PackSimulator.warm_start``: films, liner, banks and
+        stores kept, the counters at zero), at the same crank angle, the injections
+        in the same phase when the run-in is a whole number of feed periods. [-]
 
     Returns
     -------
@@ -71,6 +76,21 @@ def run_cycles(model, cycles: float, rpm: float, start_deg: float = 0.0, pressur
     theta1 = theta_start + (steps + 1) * dtheta
     v_inj = injection_volumes(theta0, theta1, model.quill) if inject else np.zeros(n)
     sim = ringpack.PackSimulator(model)
+    if runin_cycles:
+        if runin_cycles < 0 or runin_cycles != int(runin_cycles):
+            raise InputError(f"runin_cycles = {runin_cycles!r} must be a whole number of revolutions >= 0")
+        n_in = int(round(runin_cycles * 360.0 / step_deg))
+        k = np.arange(n_in)
+        th0, th1 = theta_start + k * dtheta, theta_start + (k + 1) * dtheta
+        v_in = injection_volumes(th0, th1, model.quill) if inject else np.zeros(n_in)
+        for i in range(n_in):
+            below = p_scav if pressure_below is None else float(pressure_below(th0[i]))
+            p_cyl = below if pressure is None else float(pressure(th0[i]))
+            sim.step(ringpack.PackInputs(th0[i], omega, p_cyl, below, model.liner.T_top, model.liner.T_bottom,
+                                         v_in[i] / dt), dt)
+        state = sim.serialize()
+        sim = ringpack.PackSimulator(model)
+        sim.warm_start(state, theta_start)
     ring_names = [name for name, _, _ in ringpack.RING_OUTPUTS]
     pack_names = [name for name, _, _ in ringpack.PACK_OUTPUTS]
     ring_values, pack_values = attrgetter(*ring_names), attrgetter(*pack_names)

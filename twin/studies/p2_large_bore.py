@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from .report import Report, Value, explain, pyplot
+from .report import Report, Value, pyplot
 
 __all__ = ["METRICS", "SENSITIVITY_METRICS", "report"]
 
@@ -61,11 +61,6 @@ METRICS = {
     "dip_deg": _dip,
 }
 
-
-WHY = {
-    "trend_p": "starved rings peak mid-stroke (1.2–1.5 MPa on their narrow wetted band) above their dead-centre "
-               "peaks (0.9–1.2 MPa); flooded rings do peak at the dead centres, and starved pressures fall with r",
-}
 
 def report(ctx) -> Report:
     rep = Report()
@@ -116,7 +111,8 @@ def report(ctx) -> Report:
         v["trend_p"] = Value(pdc and pst[0] > pst[1] > pst[2], "peak pressure near the dead centres / mid-stroke "
                              "[MPa]: " + ", ".join(f"{r['supply'][0]}{r['ring[1].radius'] * 1e3:.0f} "
                                                    f"{r['p_dc_MPa']:.2f}/{r['p_mid_MPa']:.2f}" for r in every)
-                             + "; starved mid-stroke peak " + " > ".join(f"{x:.3f}" for x in pst) + " MPa")
+                             + "; starved mid-stroke peak " + " > ".join(f"{x:.3f}" for x in pst) + " MPa",
+                             why=_why_p(every, pst))
         pf, ps = [r["P_fric_mean_W"] for r in flooded], [r["P_fric_mean_W"] for r in starved]
         v["trend_power"] = Value(pf[0] < pf[1] < pf[2] and ps[0] < ps[1] < ps[2],
                                  "flooded " + " < ".join(f"{x / 1e3:.2f}" for x in pf) + " kW; starved "
@@ -133,9 +129,22 @@ def report(ctx) -> Report:
     rep.notes.append("Friction here is the wetted film's shear only (the solver's stated simplification); P2 "
                      "integrates the Couette shear over the whole width, cavitated part included, so its power "
                      "loss is higher by the cavitated share.")
-    explain(v, WHY)
-    _figures(ctx, rep, fl, st)
+    if ctx.draw:
+        _figures(ctx, rep, fl, st)
     return rep
+
+
+def _why_p(every: list, starved_mid: list) -> str:
+    """Which rings peak where, from the points."""
+    mid = [r for r in every if r["p_mid_MPa"] >= r["p_dc_MPa"]]
+    dc = [r for r in every if r["p_mid_MPa"] < r["p_dc_MPa"]]
+
+    def names(rows):
+        return ", ".join(f"{r['supply']} r {r['ring[1].radius'] * 1e3:.0f}" for r in rows) or "none"
+
+    falls = all(a > b for a, b in zip(starved_mid, starved_mid[1:]))
+    return (f"peak pressure mid-stroke above the dead centres: {names(mid)}; at the dead centres: {names(dc)}; "
+            f"the starved mid-stroke peaks {'fall' if falls else 'do not fall'} as r grows")
 
 
 def _figures(ctx, rep, fl, st) -> None:

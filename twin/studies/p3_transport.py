@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from .metrics import stroke_losses, window_lost
-from .report import Report, Value, explain, pyplot
+from .report import Report, Value, pyplot
 
 __all__ = ["METRICS", "SENSITIVITY_METRICS", "report", "states", "STATES"]
 
@@ -92,23 +92,10 @@ def _timeline(tr: dict, first: float = 0.0, last: float = 360.0) -> str:
     return "; ".join(p for _, p in sorted(parts))
 
 
-WHY = {
-    "c_flat_none_40": "without gas load the ring passes ≈ 97 % of the oil; the loss is what it scrapes up in front "
-                      "at the dead centres; the thesis's Reynolds + open-end condition is not the default here "
-                      "(open-end: sensitivity row, ≈ +40 %)",
-    "c_flat_none_100": "as at 40 RPM: less scraped at the reversals than in the thesis",
-    "c_flat_comb_40": "under the combustion trace (tabulated from the figure's shape; the numbers are unstated) the "
-                      "first downstroke floods and loses its whole accumulation at BDC",
-    "c_flat_comb_100": "the loss falls faster with speed than the thesis's 36 → 16 % (same trace at every speed)",
-    "third_comb": "under combustion the first downstroke floods and scrapes everything ahead to BDC, triangle or "
-                  "not: the 1/3 profile changes nothing",
-    "tl_comb_starve": "starved from 27° after BDC, not 50°: the upstroke meets the thin film the flooded downstroke "
-                      "left",
-    "tl_third_flood_end": "the triangle's oil lasts ≈ 13° longer than the thesis's 80° (its height and split are "
-                          "unstated: base 0.62 m is the sensitivity row)",
-    "trend_stroke1": "stroke 1 dominates as stated, but without gas load revolution 3 loses 6–30 % less than "
-                     "revolution 2 (the film keeps thinning)",
-}
+#: Consumption after 3 revolutions, flat profile, no load, 40/70/100 RPM, of an independent implementation of the
+#: same model (the figures quoted in issue 20): the gap to the thesis's 10 → 5 % is shared with it. [%]
+INDEPENDENT_NO_LOAD = {40.0: 2.67, 70.0: 0.99, 100.0: 0.53}
+
 
 def report(ctx) -> Report:
     rep = Report()
@@ -119,11 +106,29 @@ def report(ctx) -> Report:
         return ctx.find(profile=profile, load=load, rpm=rpm)
 
     cons = {(r["profile"], r["load"], r["rpm"]): r["consumption_pct"] for r in rows}
+    by = {(r["profile"], r["load"], r["rpm"]): r for r in rows}
+    none = [(n, cons[("flat", "none", n)]) for n in sorted({r["rpm"] for r in rows}) if ("flat", "none", n) in cons]
+    shared = ""
+    if not ctx.sets and not ctx.alternative and none:
+        shared = ("; an independent implementation of the same model gives " + " / ".join(
+            f"{INDEPENDENT_NO_LOAD[n]:.2f}" for n, _ in none if n in INDEPENDENT_NO_LOAD) + " % at " + "/".join(
+            f"{n:.0f}" for n, _ in none if n in INDEPENDENT_NO_LOAD) + " RPM (issue 20), this project " + " / ".join(
+            f"{c:.2f}" for n, c in none if n in INDEPENDENT_NO_LOAD) + " %: the gap to the thesis is shared")
+    open_end = ctx.find(variant="cavitation", profile="flat", load="none", rpm=40.0)
     for load, key in (("none", "none"), ("combustion", "comb")):
         for rpm in (40.0, 100.0):
             c = cons.get(("flat", load, rpm))
-            if c is not None:
-                v[f"c_flat_{key}_{rpm:.0f}"] = Value(c, f"{c:.1f} %")
+            if c is None:
+                continue
+            r = by[("flat", load, rpm)]
+            if load == "none":
+                why = f"without gas load the ring passes {100 - c:.1f} % of the oil in 3 revolutions" + shared
+                if open_end is not None and rpm == 40.0:
+                    why += f"; open-end cavitation (sensitivity row): {open_end['consumption_pct']:.1f} %"
+            else:
+                why = (f"{r.get('s1_pct', math.nan):.0f} % of the loss is the first stroke's, lost at the first BDC "
+                       f"({r.get('down_pct', math.nan):.0f} % of it at BDCs)")
+            v[f"c_flat_{key}_{rpm:.0f}"] = Value(c, f"{c:.1f} %", why=why)
     speeds = sorted({r["rpm"] for r in rows})
     cases = [(p, l) for p in ("flat", "third") for l in ("none", "combustion")]
 
@@ -145,7 +150,9 @@ def report(ctx) -> Report:
         comb = [cons.get(("third", "combustion", n), math.nan) - cons.get(("flat", "combustion", n), math.nan)
                 for n in speeds]
         v["third_comb"] = Value(all(d > 0.0 for d in comb),
-                                "1/3 − flat: " + ", ".join(f"{d:+.1f}" for d in comb) + " points")
+                                "1/3 − flat: " + ", ".join(f"{d:+.2f}" for d in comb) + " points",
+                                why=f"the 1/3 profile changes the loss under combustion by {min(comb):+.2f} to "
+                                    f"{max(comb):+.2f} points")
         rel = [abs(cons.get(("third", "combustion", n), math.nan) / cons.get(("flat", "combustion", n), math.nan)
                    - 1.0) for n in speeds]
         v["trend_third"] = Value(all(x < 0.25 for x in rel), "relative change " + ", ".join(f"{x:.0%}" for x in rel))
@@ -158,14 +165,26 @@ def report(ctx) -> Report:
         first = all(s[0] == max(s) for _, s in strokes)
         rev2, rev3 = [s[2] + s[3] for _, s in strokes], [s[4] + s[5] for _, s in strokes]
         steady = all(abs(b / a - 1.0) < 0.25 for a, b in zip(rev2, rev3) if a > 0)
+        ratios = [b / a for a, b in zip(rev2, rev3) if a > 0]
         v["trend_stroke1"] = Value(first and steady, f"stroke 1 largest in {sum(s[0] == max(s) for _, s in strokes)}"
                                    f"/{len(strokes)} runs; revolution 3 / revolution 2 = "
-                                   + ", ".join(f"{b / a:.2f}" for a, b in zip(rev2, rev3) if a > 0))
-        s1 = {(r["profile"], r["load"], r["rpm"]): r.get("s1_pct", 0) * r["consumption_pct"] / 100 for r in rows}
-        comb_above = all(s1.get(("flat", "combustion", n), 0) > s1.get(("flat", "none", n), math.inf) for n in speeds)
-        v["stroke1_comb"] = Value(comb_above, "stroke 1 loss, combustion/no load (flat): " + ", ".join(
-            f"{s1.get(('flat', 'combustion', n), math.nan):.1f}/{s1.get(('flat', 'none', n), math.nan):.1f} %"
-            for n in speeds))
+                                   + ", ".join(f"{x:.2f}" for x in ratios),
+                                   why=(f"revolution 3 loses {min(ratios):.2f}–{max(ratios):.2f} × what revolution 2 "
+                                        "loses (constant within 25 % is the criterion)") if ratios else "")
+        share = {(r["profile"], r["load"], r["rpm"]): r.get("s1_pct", math.nan) for r in rows}
+        s1 = {k: x * cons[k] / 100 for k, x in share.items()}
+        pairs = [n for n in speeds if ("flat", "combustion", n) in share and ("flat", "none", n) in share]
+        if pairs:
+            by_share = [share[("flat", "combustion", n)] / share[("flat", "none", n)] for n in pairs]
+            by_loss = [s1[("flat", "combustion", n)] / s1[("flat", "none", n)] for n in pairs]
+            loss = Value(max(by_loss), "stroke-1 loss in % of the initial oil, combustion/no load: " + ", ".join(
+                f"{s1[('flat', 'combustion', n)]:.1f}/{s1[('flat', 'none', n)]:.1f} % (×{x:.3g})"
+                for n, x in zip(pairs, by_loss)), span=(min(by_loss), max(by_loss)))
+            v["stroke1_comb"] = Value(max(by_share), "stroke 1's share of the loss, combustion/no load (flat): "
+                                      + ", ".join(f"{share[('flat', 'combustion', n)]:.0f}/{share[('flat', 'none', n)]:.0f}"
+                                                  f" % (×{x:.3g})" for n, x in zip(pairs, by_share)),
+                                      span=(min(by_share), max(by_share)),
+                                      band=(("the loss reading (stroke 1's loss in % of the initial oil)", loss),))
         dn = {(r["profile"], r["load"], r["rpm"]): d for r, d in downs}
         major = all(d > 50.0 for d in dn.values())
         even = all(dn.get((p, l, speeds[-1]), 0) < dn.get((p, l, speeds[0]), 0) for p, l in cases)
@@ -177,9 +196,9 @@ def report(ctx) -> Report:
     flat = [cons.get(("flat", load, n)) for load in ("none", "combustion") for n in (speeds[0], speeds[-1])] \
         if speeds else []
     if flat and None not in flat:
-        rep.summary = (f"consumption, flat profile: no load {flat[0]:.1f} → {flat[1]:.1f} % (thesis 10 → 5), "
-                       f"combustion {flat[2]:.0f} → {flat[3]:.0f} % (36 → 16); the first-revolution timeline "
-                       "and most trends hold")
+        rep.summary = (f"consumption, flat profile: no load {flat[0]:.1f} → {flat[1]:.1f} % (thesis 10 → 5"
+                       + (", an independent implementation 2.67 → 0.53" if shared else "")
+                       + f"), combustion {flat[2]:.0f} → {flat[3]:.0f} % (36 → 16)")
     _timelines(ctx, row, v, rep)
     _checks(ctx, v)
     rep.tables.append(("Consumption after 3 revolutions (Fig 4.5)", ["profile", "load", "N [RPM]", "consumption [%]",
@@ -189,8 +208,8 @@ def report(ctx) -> Report:
                          THESIS.get((r["profile"], r["load"], r["rpm"]), "–"),
                          f"{r.get('down_pct', math.nan):.0f}",
                          " / ".join(f"{r.get(f's{k}_pct', math.nan):.0f}" for k in range(1, 7))] for r in rows]))
-    explain(v, WHY)
-    _figures(ctx, rep, row, rows, speeds)
+    if ctx.draw:
+        _figures(ctx, rep, row, rows, speeds)
     return rep
 
 
@@ -225,7 +244,8 @@ def _timelines(ctx, row, v, rep) -> None:
                                        f"starved from {_first(theta, st == 3, before=180):.0f}°")
             s0 = _first(theta, st == 3, after=180.0 if flooded else 0.0)
             if s0 is not None:
-                v["tl_comb_starve"] = Value(s0, f"{s0:.0f}°")
+                v["tl_comb_starve"] = Value(s0, f"{s0:.0f}°", why=f"starved from {s0 - 180:.0f}° after BDC "
+                                                                 "(thesis 50°)")
         if (p, l) == ("third", "none"):
             s0 = _first(theta, st == 3, before=180.0)
             if s0 is not None:
@@ -234,7 +254,10 @@ def _timelines(ctx, row, v, rep) -> None:
                     v["tl_third_flood"] = Value(f0, f"{f0:.0f}°")
                     f1 = _first(theta, st == 3, after=f0, before=180.0)
                     if f1 is not None:
-                        v["tl_third_flood_end"] = Value(f1, f"{f1:.0f}°")
+                        v["tl_third_flood_end"] = Value(
+                            f1, f"{f1:.0f}°", why=f"the triangle's oil lasts {f1 - f0:.0f}° from {f0:.0f}° (thesis "
+                                                  f"54–80°) with a {ctx.model().quill.width:.3g} m base; its height "
+                                                  "and split are unstated (assumption triangle)")
     if lines:
         rep.tables.append(("Ring states in the first revolution at 40 RPM (thesis: see the published rows)",
                            ["case", "this project"], lines))

@@ -146,7 +146,7 @@ def _cycle(task: PointTask, extra_metrics: dict) -> tuple[dict, dict]:
     rpm = float(s["rpm"])
     result = run_cycles(model, float(s.get("cycles", 1.0)), rpm, start_deg=float(s.get("start_deg", 0.0)),
                         pressure=p_cyl, pressure_below=p_below, p_scav=p_scav, step_deg=step,
-                        inject=bool(s.get("inject", True)))
+                        inject=bool(s.get("inject", True)), runin_cycles=int(s.get("runin_cycles", 0)))
     g = model.geometry
     omega = rpm * math.pi / 30.0
     # ring outputs hold at the middle of each step (ringpack.PackSimulator.advance)

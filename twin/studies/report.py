@@ -18,8 +18,16 @@ import numpy as np
 
 from ..files import atomic_output
 
-__all__ = ["Value", "Report", "StudyContext", "verdict", "write_report", "bdc_axis", "thesis_friction", "pyplot",
-           "fmt", "save", "sensitivity_rows", "last_cycle", "explain", "window"]
+__all__ = ["Value", "Report", "StudyContext", "verdict", "judge", "write_report", "bdc_axis", "thesis_friction",
+           "pyplot", "fmt", "save", "sensitivity_rows", "last_cycle", "window", "attach_bands",
+           "STATUSES", "ROLE_NAMES"]
+
+#: What a verdict says, in the order the counts list them. "depends": the verdict changes with an input the
+#: source leaves unstated (the row's band); "not resolved": decided by differences below the noise threshold.
+STATUSES = ("agrees", "disagrees", "depends", "not resolved", "not computed", "shown")
+#: How the pages name the roles of the rows that are not counted.
+ROLE_NAMES = {"calibrated": "calibrated", "construction": "true by construction", "derived": "derived [D]",
+              "reinterpreted": "re-interpreted", "context": "context"}
 
 
 @dataclass(frozen=True)
@@ -34,6 +42,10 @@ class Value:
     value: object
     text: str = ""
     why: str = ""
+    span: tuple | None = None       # (lowest, highest) of the values a range/ratio row judges together
+    spread: float | None = None     # relative size of the differences that decide the value (vs the row's noise)
+    edge: bool = False              # an optimum at the end of the grid: not bracketed
+    band: tuple = ()                # ((label, Value), ...): the value under the alternatives of the row's band
 
 
 @dataclass
@@ -66,6 +78,8 @@ class StudyContext:
     traces_dir: Path
     sets: dict
     sensitivity_points: dict = field(default_factory=dict)   # assumption id -> its rerun points
+    alternative: dict = field(default_factory=dict)          # a band's assumption alternative (its model keys apply)
+    draw: bool = True                                        # draw the figures (not for a band's values)
 
     def ok_rows(self, variant: str = "") -> list[dict]:
         return [r for r in self.rows if r.get("status") == "ok" and r.get("variant", "") == variant]
@@ -94,20 +108,21 @@ class StudyContext:
 
         from .spec import RUN_KEYS
 
-        overrides = {k: v for k, v in {**self.spec.overrides, **self.sets}.items() if k not in RUN_KEYS}
+        overrides = {k: v for k, v in {**self.spec.overrides, **self.sets, **self.alternative}.items()
+                     if k not in RUN_KEYS}
         return ringpack.apply_overrides(ringpack.load_model(self.spec.model), overrides)
+
+    def settings_of(self, row: dict) -> dict:
+        """The resolved settings (run keys and overrides) a row ran with: its point, its variant, the --set values."""
+        from .points import resolve
+
+        point = {k: row[k] for k in self.spec.grid_keys() if k in row}
+        out = resolve(self.spec, point, row.get("variant", ""), self.sets)
+        out.update(self.alternative)
+        return out
 
     def column(self, rows: list[dict], name: str) -> np.ndarray:
         return np.array([float(r.get(name, math.nan)) for r in rows])
-
-
-def explain(values: dict, why: dict) -> None:
-    """Attach the study's explanation of a disagreement (``why[id]``) to the values computed."""
-    from dataclasses import replace
-
-    for key, text in why.items():
-        if key in values and not values[key].why:
-            values[key] = replace(values[key], why=text)
 
 
 def _same(a, b) -> bool:
@@ -139,34 +154,110 @@ def _thesis_text(p) -> str:
     return str(t)
 
 
-def verdict(p, v: Value | None) -> str:
-    """'agrees' / 'disagrees (...)' / 'not computed' / 'shown' for one published entry."""
+def _finite(x) -> bool:
+    return x is not None and not (isinstance(x, float) and not math.isfinite(x))
+
+
+def _single(p, v: Value | None) -> tuple[str, str]:
+    """(status, text) of one value against one published entry, without its band."""
     if p.check == "info" and v is not None and (v.value is not None or v.text):
-        return "shown"
-    if v is None or v.value is None or (isinstance(v.value, float) and not math.isfinite(v.value)):
-        return "not computed"
+        return "shown", "shown"
+    if v is None or not _finite(v.value):
+        return "not computed", "not computed"
+    if p.noise > 0.0 and v.spread is not None and math.isfinite(v.spread) and v.spread < p.noise:
+        return "not resolved", (f"not resolved: decided by differences of {100 * v.spread:.2g} %, below the "
+                                f"{100 * p.noise:.2g} % noise threshold")
     x = v.value
     if p.check == "trend":
-        return "agrees" if bool(x) == bool(p.thesis if isinstance(p.thesis, bool) else True) else "disagrees"
+        ok = bool(x) == bool(p.thesis if isinstance(p.thesis, bool) else True)
+        return ("agrees", "agrees") if ok else ("disagrees", "disagrees")
     t = p.thesis
+    if v.edge and p.check in ("abs", "rel") and not math.isclose(float(x), float(t)):
+        return "disagrees", f"disagrees ({float(x) - float(t):+.3g} {p.unit}: at the grid's end, not bracketed)".replace(
+            " :", ":")
     if p.check == "rel":
         dev = float(x) / float(t) - 1.0
-        return "agrees" if abs(dev) <= p.tol else f"disagrees ({dev:+.0%})"
+        return ("agrees", "agrees") if abs(dev) <= p.tol else ("disagrees", f"disagrees ({dev:+.0%})")
     if p.check == "abs":
         dev = float(x) - float(t)
-        return "agrees" if abs(dev) <= p.tol else f"disagrees ({dev:+.3g} {p.unit})".replace(" )", ")")
-    if p.check == "range":
+        return ("agrees", "agrees") if abs(dev) <= p.tol else (
+            "disagrees", f"disagrees ({dev:+.3g} {p.unit})".replace(" )", ")"))
+    if p.check in ("range", "ratio"):
         lo, hi = float(t[0]), float(t[1])
         pad = p.tol * (hi - lo)
-        if lo - pad <= float(x) <= hi + pad:
-            return "agrees"
-        off = float(x) - (hi if float(x) > hi else lo)
-        return f"disagrees ({off:+.3g} {p.unit} outside)".replace("  ", " ")
+        xs = [float(a) for a in (v.span if v.span is not None else (x, x))]
+        outside = [a - (hi if a > hi else lo) for a in xs if not lo - pad <= a <= hi + pad]
+        if not outside:
+            return "agrees", "agrees"
+        off = max(outside, key=abs)
+        if p.check == "ratio":
+            worst = xs[0] if abs(xs[0] - (lo + hi) / 2) > abs(xs[-1] - (lo + hi) / 2) else xs[-1]
+            return "disagrees", f"disagrees (×{worst:.3g}; the stated magnitude ×{fmt(lo)}–{fmt(hi)})"
+        return "disagrees", f"disagrees ({off:+.3g} {p.unit} outside)".replace(" )", ")").replace("  ", " ")
     if p.check == "below":
-        return "agrees" if float(x) < float(t) * (1 + p.tol) else f"disagrees ({float(x) / float(t) - 1:+.0%})"
+        ok = float(x) < float(t) * (1 + p.tol)
+        return ("agrees", "agrees") if ok else ("disagrees", f"disagrees ({float(x) / float(t) - 1:+.0%})")
     if p.check == "above":
-        return "agrees" if float(x) > float(t) * (1 - p.tol) else f"disagrees ({float(x) / float(t) - 1:+.0%})"
+        ok = float(x) > float(t) * (1 - p.tol)
+        return ("agrees", "agrees") if ok else ("disagrees", f"disagrees ({float(x) / float(t) - 1:+.0%})")
     raise ValueError(f"unknown check {p.check!r}")
+
+
+def judge(p, v: Value | None) -> tuple[str, str]:
+    """(status, text) of a published entry: one of :data:`STATUSES` and the verdict cell's words.
+
+    A value with a band (the same quantity under alternatives of inputs the
+    source leaves unstated, or under another reading of the sentence) agrees
+    only if it agrees under every one; if the verdicts differ it "depends".
+    """
+    status, text = _single(p, v)
+    bands = [(label, _single(p, bv)) for label, bv in (v.band if v is not None else ())]
+    bands = [(label, s) for label, s in bands if s[0] != "not computed"]
+    if not bands or status in ("shown", "not computed"):
+        return status, text
+    if all(s[0] == status for _, s in bands):
+        also = "; ".join(f"{label}: {s[1]}" if s[1] != text else label for label, s in bands)
+        return status, f"{text} (also at {also})"
+    parts = [f"{text} as assumed"] + [f"{s[1]} at {label}" for label, s in bands]
+    return "depends", "depends on an unstated input: " + "; ".join(parts)
+
+
+def verdict(p, v: Value | None) -> str:
+    """'agrees' / 'disagrees (...)' / 'depends …' / 'not resolved …' / 'not computed' / 'shown' (see :func:`judge`)."""
+    return judge(p, v)[1]
+
+
+def attach_bands(ctx: StudyContext, module, report: Report) -> None:
+    """Judge the rows with a ``band`` also under each of those assumptions' alternatives.
+
+    The study module's report runs again on the alternative's rows (relabelled
+    as the study's own; with ``fill``, the study's rows stand for the points not
+    rerun), without figures; its value of each banded row joins the row's band.
+    """
+    from dataclasses import replace
+
+    spec = ctx.spec
+    keys = spec.grid_keys()
+    for a in spec.assumptions:
+        rows_for = [p for p in spec.published if a.id in p.band]
+        alt_rows = [dict(r, variant="") for r in ctx.rows if r.get("variant") == a.id and r.get("status") == "ok"]
+        if not rows_for or not alt_rows:
+            continue
+        if a.fill:
+            covered = {tuple(r.get(k) for k in keys) for r in alt_rows}
+            alt_rows += [r for r in ctx.ok_rows() if tuple(r.get(k) for k in keys) not in covered]
+        alt_ctx = StudyContext(spec, ctx.out, alt_rows, ctx.traces_dir, ctx.sets, {}, dict(a.alternative), False)
+        try:
+            alt = module.report(alt_ctx)
+        except Exception as exc:  # a band the module cannot evaluate on the rerun points: say so, keep the study
+            report.notes.append(f"The values under {a.alternative_text or a.id} were not computed: "
+                                f"{type(exc).__name__}: {exc}")
+            continue
+        label = a.label or a.alternative_text or a.id
+        for p in rows_for:
+            v, av = report.values.get(p.id), alt.values.get(p.id)
+            if v is not None and av is not None:
+                report.values[p.id] = replace(v, band=v.band + ((label, av),))
 
 
 def sensitivity_rows(ctx: StudyContext, metrics: list[str]) -> list[list[str]]:
@@ -203,17 +294,34 @@ def _md_table(header: list[str], rows: list[list[str]]) -> str:
     return "\n".join(lines)
 
 
-def verdict_rows(spec, report: Report) -> list[list[str]]:
-    """``quantity | this project | thesis | tag | verdict`` for every published entry."""
+def _shown(v: Value | None) -> str:
+    if v is None:
+        return "–"
+    text = v.text or fmt(v.value)
+    for label, bv in v.band:
+        text += f"; {label}: {bv.text or fmt(bv.value)}"
+    return text
+
+
+def verdict_rows(spec, report: Report, counted: bool | None = None) -> list[list[str]]:
+    """``quantity | this project | thesis | tag | verdict`` for every published entry (``counted``: only the
+    predictions, True, or only the other rows, False, with their role and what they are in the verdict cell)."""
     rows = []
     for p in spec.published:
+        if counted is not None and p.counted != counted:
+            continue
         v = report.values.get(p.id)
-        shown = (v.text or fmt(v.value)) if v is not None else "–"
-        judged = verdict(p, v)
-        if v is not None and v.why and judged.startswith("disagrees"):
+        status, judged = judge(p, v)
+        if v is not None and v.why and status == "disagrees":
             judged += f": {v.why}"
+        elif v is not None and v.why and status == "depends":
+            judged += f" — as assumed, {v.why}"
+        if not p.counted:
+            judged = f"{ROLE_NAMES[p.role]}, not counted — {judged}" + (f" ({p.role_note})" if p.role_note else "")
         thesis = _thesis_text(p) + (f" ({p.note})" if p.note else "")
-        rows.append([p.quantity, shown, thesis, f"[{p.tag}]", judged])
+        if p.role == "derived":
+            thesis = f"not a thesis result: {thesis}"
+        rows.append([p.quantity, _shown(v), thesis, f"[{p.tag}]", judged])
     return rows
 
 
@@ -224,6 +332,14 @@ def failed_point_lines(spec, failed: list[dict], limit: int = 20) -> list[str]:
     if len(failed) > limit:
         lines.append(f"- ... and {len(failed) - limit} more (points.csv)")
     return lines
+
+
+VERDICT_RULES = ("Verdicts: *agrees* within the tolerance the study file states (on the stated side of a bound, "
+                 "every value of a range inside it, a ratio inside the stated magnitude, or the trend sentence "
+                 "holds); *disagrees (…)* by how much and, where computed, why; *depends on an unstated input*: "
+                 "the verdict changes between the readings of an input the source does not give (both shown); "
+                 "*not resolved*: decided by differences below the stated noise threshold; an optimum at the end "
+                 "of the grid is not bracketed and agrees only with a thesis value at that end.")
 
 
 def write_report(ctx: StudyContext, report: Report, sensitivity_metrics: list[str]) -> Path:
@@ -239,10 +355,16 @@ def write_report(ctx: StudyContext, report: Report, sensitivity_metrics: list[st
               f"run: {run or 'defaults'}; overrides: {over or 'none'}"
               + (f"; --set: {', '.join(f'`{k}` = {v}' for k, v in ctx.sets.items())}" if ctx.sets else "")
               + f". {len(ctx.ok_rows())} points ok, {len(failed)} failed.", ""]
+    header = ["quantity", "this project", "thesis", "tag", "verdict"]
     lines += ["## Published results and this project", "",
-              _md_table(["quantity", "this project", "thesis", "tag", "verdict"], verdict_rows(spec, report)), ""]
+              "Predictions of the thesis (counted in the study's agree/total):", "",
+              _md_table(header, verdict_rows(spec, report, counted=True)), ""]
+    others = verdict_rows(spec, report, counted=False)
+    if others:
+        lines += ["Not counted: rows calibrated to the thesis, true by construction, derived here [D], "
+                  "re-interpreted, or context (each says what it is):", "", _md_table(header, others), ""]
     lines += ["Tags: [T] table value, [S] stated in the text, [A] read from an axis or colour-bar window, "
-              "[D] derived from the stated inputs (a check, not published).", ""]
+              "[D] derived from the stated inputs (a check, not published). " + VERDICT_RULES, ""]
     for para in report.notes:
         lines += [para, ""]
     for title, header, rows in report.tables:

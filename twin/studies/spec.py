@@ -13,7 +13,8 @@ report compares with. Layout::
     metrics = ["Q_lost_cm3", ...]  # columns of points.csv (see twin.studies.metrics)
     traces = ["h_min", "V_acc"]    # ring/pack channels saved per point for the figures (none if absent)
     [run]        cycles, step_deg, rpm, start_deg (0 = TDC, 180 = BDC), pressure, load, engine,
-                 pressure_below, inject, window ("all" | "last-cycle" | "last-stroke")
+                 pressure_below, inject, window ("all" | "last-cycle" | "last-stroke"), runin_cycles
+                 (whole revolutions run first, not recorded: the point starts from their end state)
     [overrides]  "ring[1].xh0" = 0.6, ...          (ringpack override names, SI)
     [[grid]]     "ring[1].radius" = [0.1, 0.2] | {start = .., stop = .., count = .. [, spacing = "log"]}
                  | {start = .., stop = .., step = ..}
@@ -59,7 +60,7 @@ STUDY_DIR = Path(__file__).resolve().parents[2] / "models" / "studies"
 
 #: Keys of [run] (and of cases/alternatives) that are run settings, not model overrides.
 RUN_KEYS = ("cycles", "step_deg", "rpm", "pressure", "load", "engine", "pressure_below", "inject", "window",
-            "start_deg", "p_scav")
+            "start_deg", "p_scav", "runin_cycles")
 #: Keys a film study's points may set (arguments of ringpack.solve_film and its profile).
 FILM_KEYS = ("profile", "width", "radius", "xh0", "shape", "h0", "h_in", "h_out", "sliding_speed",
              "viscosity", "nx", "cavitation", "method", "p_lead", "p_trail")
@@ -90,6 +91,7 @@ class Assumption:
     at: tuple | None = None
     at_grid: tuple | None = None
     fill: bool = False
+    label: str = ""                 # a short name of the alternative, for the rows judged under it (bands)
 
 
 @dataclass(frozen=True)
@@ -299,7 +301,7 @@ def _assumption(t: Table, kind: str, reset_at: bool = False) -> Assumption:
     a = Assumption(t.str("id"), t.str("text"), t.str("basis", "assumed"),
                    _settings(alt, kind, "an alternative") if alt is not None else {}, t.str("alternative_text", ""),
                    None if reset_at else at, None if reset_at or at_grid is None else tuple(at_grid),
-                   t.bool("fill", False))
+                   t.bool("fill", False), t.str("label", ""))
     if alt is not None and not a.alternative:
         raise t.error("alternative", "is empty")
     t.finish()

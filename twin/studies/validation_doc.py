@@ -14,7 +14,7 @@ import subprocess
 from pathlib import Path
 
 from ..files import atomic_output
-from .report import _md_table, failed_point_lines, verdict, verdict_rows
+from .report import ROLE_NAMES, VERDICT_RULES, _md_table, failed_point_lines, judge, verdict_rows
 
 __all__ = ["write_validation", "tally", "record_timing"]
 
@@ -22,12 +22,27 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 def tally(spec, report) -> dict:
-    """Counts of verdicts: agrees, disagrees, not computed, shown."""
-    out = {"agrees": 0, "disagrees": 0, "not computed": 0, "shown": 0}
+    """Counts of the verdicts of the rows that test a thesis prediction (agrees, disagrees, depends, not
+    resolved, not computed, shown), and per role the rows not counted (``"roles"``)."""
+    out = {"agrees": 0, "disagrees": 0, "depends": 0, "not resolved": 0, "not computed": 0, "shown": 0,
+           "roles": {}}
     for p in spec.published:
-        v = verdict(p, report.values.get(p.id))
-        out["disagrees" if v.startswith("disagrees") else v] += 1
+        if p.counted:
+            out[judge(p, report.values.get(p.id))[0]] += 1
+        else:
+            out["roles"][p.role] = out["roles"].get(p.role, 0) + 1
+    out["judged"] = out["agrees"] + out["disagrees"] + out["depends"] + out["not resolved"]
     return out
+
+
+def headline(t: dict) -> str:
+    """``agree/judged`` with what is neither (depends on an unstated input, not resolved, not computed)."""
+    extra = [f"{t[k]} {k}" for k in ("depends", "not resolved", "not computed") if t[k]]
+    return f"{t['agrees']}/{t['judged']}" + (f" ({', '.join(extra)})" if extra else "")
+
+
+def not_counted(t: dict) -> str:
+    return ", ".join(f"{n} {ROLE_NAMES[r]}" for r, n in sorted(t["roles"].items())) or "—"
 
 
 def _commit() -> str:
@@ -72,15 +87,18 @@ def write_validation(summaries: list[dict], out: Path, timing: dict, docs: bool 
     rows = []
     for s in summaries:
         t = tally(s["spec"], s["report"])
-        judged = t["agrees"] + t["disagrees"]
         link = f"[{s['name']}](#{s['name']})"
         rows.append([link, s["spec"].cite, f"{s['points']}" + (f" ({s['failed']} failed)" if s.get("failed") else ""),
-                     f"{t['agrees']}/{judged}" + (f" ({t['not computed']} not computed)" if t["not computed"] else ""),
-                     s["report"].summary or _first_disagreements(s)])
-    lines += [_md_table(["study", "source", "points", "agree", "main disagreement"], rows), ""]
-    lines += ["Verdicts: *agrees* within the tolerance the study file states for that number (or on the stated side of "
-              "a bound, or the trend sentence holds); *disagrees (…)* gives by how much and, where known, why; "
-              "*shown* rows are context without a verdict. No free parameter is fitted per point.", ""]
+                     headline(t), not_counted(t), s["report"].summary or _first_disagreements(s)])
+    total = [tally(s["spec"], s["report"]) for s in summaries]
+    agrees, judged = sum(t["agrees"] for t in total), sum(t["judged"] for t in total)
+    lines += [_md_table(["study", "source", "points", "agree (predictions)", "not counted", "main disagreement"],
+                        rows), ""]
+    lines += [f"In all, {agrees} of {judged} predictions agree. *agree* counts only the rows that test a thesis "
+              "prediction; rows calibrated to a thesis number, true by construction of the model or its inputs, "
+              "derived here [D] (an analytic or independent solve, arithmetic on the inputs), re-interpreted, or "
+              "context are listed apart under each study, each saying what it is. " + VERDICT_RULES
+              + " " + _calibrated(summaries), ""]
     lines += ["How to run: `twin study list`; `twin study run NAME... [--quick] [--out DIR] [--workers N | "
               "--scheduler ADDRESS] [--set KEY=VALUE] [--fresh]` (a scheduler is trusted with the tasks: "
               "[security.md](security.md#dask-sweeps)); `twin study all --docs docs` rewrites this page. "
@@ -107,7 +125,11 @@ def write_validation(summaries: list[dict], out: Path, timing: dict, docs: bool 
             elif not docs:
                 rel = Path(s["folder"].name) / report.key_figure
                 lines += [f"![{spec.name}]({rel.as_posix()})", ""]
-        lines += [_md_table(["quantity", "this project", "thesis", "tag", "verdict"], verdict_rows(spec, report)), ""]
+        header = ["quantity", "this project", "thesis", "tag", "verdict"]
+        lines += [_md_table(header, verdict_rows(spec, report, counted=True)), ""]
+        others = verdict_rows(spec, report, counted=False)
+        if others:
+            lines += ["Not counted:", "", _md_table(header, others), ""]
         failed = [r for r in s["ctx"].rows if r.get("status") != "ok"]
         if failed:
             lines += [f"Points that failed ({len(failed)} of {len(s['ctx'].rows)}; the others were computed, and "
@@ -133,11 +155,21 @@ def _small_copy(source: Path, target: Path) -> None:
                                                                                        optimize=True)
 
 
+def _calibrated(summaries: list[dict]) -> str:
+    """The sentence naming the rows whose input was calibrated to the published number (from the study files)."""
+    rows = [f"{s['name']}: {p.quantity} ({p.role_note})" for s in summaries for p in s["spec"].published
+            if p.role == "calibrated"]
+    if not rows:
+        return "No input is calibrated to a published number."
+    return (f"Inputs calibrated to a published number ({len(rows)} row{'s' if len(rows) > 1 else ''}, not counted): "
+            + "; ".join(rows) + ". No other parameter is fitted.")
+
+
 def _first_disagreements(s) -> str:
     spec, report = s["spec"], s["report"]
     bad = []
     for p in spec.published:
-        v = verdict(p, report.values.get(p.id))
-        if v.startswith("disagrees"):
+        status, v = judge(p, report.values.get(p.id))
+        if p.counted and status == "disagrees":
             bad.append(f"{p.quantity} ({v[len('disagrees '):].strip('()') or 'trend'})")
     return "; ".join(bad[:2]) + (f"; +{len(bad) - 2} more" if len(bad) > 2 else "") if bad else "—"
