@@ -45,6 +45,10 @@ DISAGREE = {
     ("ch5-maps", "f56_15"): "the same split as at I = 0.10 (about half at TDC): by the one rule of both rows "
                             "(>= 75 % of the extra loss at a dead centre) the oil is lost at neither alone",
     ("ch6-rig", "trend_p"): "the power-loss minimum is at 20-40 RPM, not 60 RPM",
+    ("ch6-rig", "trend_10rpm"): "depends on the unstated sigma: holds at sigma = 1.1 sqrt(2) Ra, but at 1.1 Ra the "
+                                "asperities touch over about 57 % of the 10 RPM cycle only",
+    ("ch2-rig", "trend_share"): "depends on the unstated sigma: holds at sigma = 1.1 sqrt(2) Ra (42 % at 300 RPM), "
+                                "at 1.1 Ra the 300 RPM share is about 14 %",
     ("p2-large-bore", "trend_p"): "starved rings peak mid-stroke (1.2-1.5 MPa on the narrow wetted band) above "
                                   "their dead-centre peaks (0.9-1.2 MPa); flooded rings peak at the dead centres",
 }

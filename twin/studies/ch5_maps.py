@@ -15,11 +15,12 @@ from dataclasses import replace
 
 import numpy as np
 
+from .metrics import CONTACT_N
 from .report import Report, Value, bdc_axis, judge, pyplot
 
 __all__ = ["METRICS", "SENSITIVITY_METRICS", "report", "maps", "combined"]
 
-SENSITIVITY_METRICS = ("Q_lost_cm3", "Q_consumed_cm3", "Q_drained_cm3", "F_asp_mean_N", "F_asp_contact_mean_N")
+SENSITIVITY_METRICS = ("Q_lost_cm3", "Q_consumed_cm3", "Q_drained_cm3", "F_asp_mean_N", "F_asp_contact_N")
 
 
 def _oil(run) -> float:
@@ -136,7 +137,7 @@ def report(ctx) -> Report:
     per = _report(at)
     runin = int(ctx.spec.cases.get("state", {}).get("periodic", {}).get("runin_cycles", 0))
     radii = sorted({r[R_KEY] for r in periodic})
-    label = f"at the periodic state ({runin} cycles run in first; r {'/'.join(f'{x * 1e3:.0f}' for x in radii)} mm)"
+    label = f"the periodic state ({runin} cycles run in first; r {'/'.join(f'{x * 1e3:.0f}' for x in radii)} mm)"
     verdicts = {True: [], False: []}
     for p in ctx.spec.published:
         if p.id in PERIODIC_ROWS and p.id in per.values and p.id in rep.values:
@@ -151,9 +152,12 @@ def report(ctx) -> Report:
                               [[f"{r[R_KEY] * 1e3:.0f}", f"{r[I_KEY]:.2f}", f"{r['Q_lost_cm3']:.3f}",
                                 f"{r['Q_consumed_cm3']:.3f} / {r['Q_drained_cm3']:.3f}", f"{r['Q_injected_cm3']:.2f}",
                                 f"{r['Q_oil_cm3']:.1f}", f"{r['F_asp_mean_N']:.1f}",
-                                f"{r.get('F_asp_contact_mean_N', math.nan):.1f}",
+                                f"{r.get('F_asp_contact_N', math.nan):.1f}",
                                 f"{r.get('F_asp_peak_N', math.nan):.0f}"] for r in rows]))
-        rep.notes.append(f"{label[0].upper()}{label[1:]}, the thesis findings that hold: "
+        prs, pqs, pq = maps(at.ok_rows(), 0.6, "Q_lost_cm3")
+        rep.tables.insert(1, _quill_effect(ctx, prs, pqs, pq, maps(at.ok_rows(), 0.6, "F_asp_mean_N")[2],
+                                           "the periodic state"))
+        rep.notes.append(f"At {label}, the thesis findings that hold: "
                          + ("; ".join(verdicts[True]) or "none") + ". Those that do not: "
                          + ("; ".join(verdicts[False]) or "none") + ". The run-in's length is its sensitivity row "
                          "(assumption runin).")
@@ -209,13 +213,13 @@ def _report(ctx) -> Report:
     v["window_q"] = Value(float(np.nanmean(q)), f"{np.nanmin(q):.3g}–{np.nanmax(q):.3g} cm³",
                           span=(float(np.nanmin(q)), float(np.nanmax(q))),
                           why=_why_lost(ctx, rows, rel, film_um, cycles))
-    contact = maps(rows, 0.6, "F_asp_contact_mean_N")[2]
+    contact = maps(rows, 0.6, "F_asp_contact_N")[2]
     peak = maps(rows, 0.6, "F_asp_peak_N")[2]
-    share = maps(rows, 0.6, "contact_pct")[2]
+    share = maps(rows, 0.6, "contact_steps_pct")[2]
     h_min = maps(rows, 0.6, "h_min_um")[2]
     band = ()
     if np.isfinite(contact).any():
-        band = (("F_asp averaged over the contact steps only", Value(
+        band = ((f"F_asp averaged over the contact steps only (> {CONTACT_N:g} N)", Value(
             float(np.nanmean(contact)), f"{np.nanmin(contact):.3g}–{np.nanmax(contact):.3g} N",
             span=(float(np.nanmin(contact)), float(np.nanmax(contact))))),)
     why_f = (f"the asperities touch in {np.nanmin(share):.2g}–{np.nanmax(share):.2g} % of the steps, with peaks of "
@@ -270,14 +274,36 @@ def _report(ctx) -> Report:
                        [[f"{qq:.2f}"] + [f"{x:.3f}" for x in q[i]] for i, qq in enumerate(qs)]))
     rep.tables.append(("F_asp,mean [N] at Xh0 0.6", ["I"] + [f"{r * 1e3:.0f}" for r in rs],
                        [[f"{qq:.2f}"] + [f"{x:.1f}" for x in f[i]] for i, qq in enumerate(qs)]))
+    rep.tables.append(_quill_effect(ctx, rs, qs, q, f, "the first sweep"))
     if np.isfinite(contact).any():
-        rep.tables.append(("F_asp over the contact steps only [N] (their share of the steps [%]) and its peak [N], "
+        rep.tables.append((f"F_asp over the contact steps only (> {CONTACT_N:g} N) [N] (their share of the steps [%]) "
+                           "and its peak [N], "
                            "at Xh0 0.6", ["I"] + [f"{r * 1e3:.0f}" for r in rs],
                            [[f"{qq:.2f}"] + [f"{contact[i, k]:.0f} ({share[i, k]:.0f} %), {peak[i, k]:.0f}"
                                              for k in range(rs.size)] for i, qq in enumerate(qs)]))
     if ctx.draw:
         _figures(ctx, rep, rs, qs, q, f, c, (r_q, i_q), (r_f, i_f), (r_c, i_c), sweep)
     return rep
+
+
+def _noise(ctx) -> float:
+    """The study's noise threshold of the map's differences (the ``noise`` of its rows decided along I)."""
+    return max((p.noise for p in ctx.spec.published if p.noise > 0.0), default=0.0)
+
+
+def _quill_effect(ctx, rs, qs, q, f, what: str) -> tuple:
+    """A table: Q_lost and F_asp,mean at each (I, r) relative to I = 0.25 at the same r [%]; '≈' where below noise."""
+    noise = _noise(ctx)
+    ref = int(np.argmin(np.abs(qs - 0.25)))
+
+    def cell(z, i, j):
+        d = z[i, j] / z[ref, j] - 1.0 if z[ref, j] else math.nan
+        return "≈" if math.isfinite(d) and abs(d) < noise else f"{100 * d:+.0f}"
+
+    return (f"The quill height's effect, {what}: Q_lost / F_asp,mean at each I against I = {qs[ref]:.2f} at the same "
+            f"r [%] (≈: within the {100 * noise:.0f} % noise threshold)", ["I"] + [f"{r * 1e3:.0f}" for r in rs],
+            [[f"{qq:.2f}"] + [f"{cell(q, i, j)} / {cell(f, i, j)}" for j in range(rs.size)]
+             for i, qq in enumerate(qs)])
 
 
 def _why_lost(ctx, rows, rel, film_um, cycles) -> str:
@@ -307,8 +333,8 @@ def _film_table(ctx, rep) -> None:
             film = next((a.alternative["liner.h_initial"] for a in ctx.spec.assumptions if a.id == variant),
                         ctx.model().liner.h_initial) if variant else ctx.model().liner.h_initial
             lines.append([where, f"{film * 1e6:.3g}", f"{r['Q_lost_cm3']:.3g}", f"{r['Q_lost_rel_pct']:.3g}",
-                          f"{r['F_asp_mean_N']:.3g}", f"{r.get('F_asp_contact_mean_N', math.nan):.3g}",
-                          f"{r.get('F_asp_peak_N', math.nan):.3g}", f"{r.get('contact_pct', math.nan):.2g}"])
+                          f"{r['F_asp_mean_N']:.3g}", f"{r.get('F_asp_contact_N', math.nan):.3g}",
+                          f"{r.get('F_asp_peak_N', math.nan):.3g}", f"{r.get('contact_steps_pct', math.nan):.2g}"])
     if lines:
         lines.sort(key=lambda x: (x[0], -float(x[1])))
         rep.tables.insert(0, ("The first sensitivity: the assumed initial liner film (unstated)",

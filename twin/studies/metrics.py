@@ -139,8 +139,9 @@ def stroke_losses(run: CycleRun) -> np.ndarray:
     return np.array([sum(lost_between(run, a, b)) for a, b in zip(ends[:-1], ends[1:])])
 
 
-#: A step with asperity contact: the rings' asperity friction summed above this. [N]
-CONTACT_N = 1e-6
+#: A step with asperity contact: the rings' asperity friction summed above this (the Greenwood–Tripp load
+#: never quite vanishes; 1 N of friction is ≈ 6 N of asperity load at μs 0.16). [N]
+CONTACT_N = 1.0
 
 
 def _contact(run: CycleRun) -> tuple[float, float]:
@@ -164,9 +165,9 @@ CYCLE_METRICS = {
     "Q_drained_cm3": lambda r: 1e6 * window_lost(r)[1],
     "Q_injected_cm3": lambda r: 1e6 * r.change("V_injected"),
     "F_asp_mean_N": lambda r: float(np.abs(r.ring("F_fric_asp")).sum(axis=1).mean()),
-    "F_asp_contact_mean_N": lambda r: _contact(r)[0],
+    "F_asp_contact_N": lambda r: _contact(r)[0],
     "F_asp_peak_N": lambda r: float(np.abs(r.ring("F_fric_asp")).sum(axis=1).max()),
-    "contact_pct": lambda r: _contact(r)[1],
+    "contact_steps_pct": lambda r: _contact(r)[1],
     "F_fric_mean_N": lambda r: float(np.abs(r.pack("F_fric")).mean()),
     "P_fric_mean_W": lambda r: float(r.pack("P_fric").mean()),
     "asp_share_pct": _asp_share,

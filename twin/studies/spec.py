@@ -279,7 +279,8 @@ def _published(t: Table) -> Published:
     tag = t.str("tag", choices=TAGS)
     default = "derived" if tag == "D" else "context" if check == "info" else "prediction"
     role = t.str("role", default, choices=ROLES)
-    note = t.str("role_note", "")
+    note = t.str("role_note", "derived from the stated inputs: a check, not a published result"
+                 if role == "derived" and not t.has("role") else "")
     if role not in ("prediction", "context") and not note:
         raise t.error("role_note", f"a {role} row must say what it is (role_note)")
     band = t.str_list("band", ())
