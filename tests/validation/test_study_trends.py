@@ -37,8 +37,6 @@ TRENDS = [
 DISAGREE = {
     ("p3-transport", "trend_stroke1"): "revolution 3 loses 6-30 % less than revolution 2 without gas load "
                                        "(the liner film thins between the strokes)",
-    ("ch5-maps", "trend_f"): "asperity friction is carried within a few degrees of TDC only; along I it is "
-                             "flat to 1 % (the film carries the gas load hydrodynamically)",
     ("ch5-maps", "trend_qmin"): "Q_lost falls monotonically toward the smallest radius (50 mm)",
     ("ch5-maps", "f56_10"): "the injected oil is met in the upstroke and reaches TDC at every I: half of it "
                             "is lost there, the rest at BDC, whatever I",
@@ -47,8 +45,6 @@ DISAGREE = {
     ("ch6-rig", "trend_p"): "the power-loss minimum is at 20-40 RPM, not 60 RPM",
     ("ch6-rig", "trend_10rpm"): "depends on the unstated sigma: holds at sigma = 1.1 sqrt(2) Ra, but at 1.1 Ra the "
                                 "asperities touch over about 57 % of the 10 RPM cycle only",
-    ("ch2-rig", "trend_share"): "depends on the unstated sigma: holds at sigma = 1.1 sqrt(2) Ra (42 % at 300 RPM), "
-                                "at 1.1 Ra the 300 RPM share is about 14 %",
     ("p2-large-bore", "trend_p"): "starved rings peak mid-stroke (1.2-1.5 MPa on the narrow wetted band) above "
                                   "their dead-centre peaks (0.9-1.2 MPa); flooded rings peak at the dead centres",
 }

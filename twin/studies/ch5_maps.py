@@ -111,17 +111,9 @@ def _margin(z: np.ndarray, rs: np.ndarray, radius: float, by: np.ndarray | None 
     return float(abs(col[second] - col[best]) / abs(col[best])) if col[best] else math.nan
 
 
-def _steps_along_i(z: np.ndarray) -> float:
-    """Median relative difference between neighbouring I values over a map: the differences a trend along I
-    is decided by."""
-    d = np.abs(np.diff(z, axis=0)) / np.abs(z[:-1])
-    d = d[np.isfinite(d)]
-    return float(np.median(d)) if d.size else math.nan
-
-
 #: The rows also judged at the periodic state (the points after a run-in, grid value ``state = "periodic"``).
 PERIODIC_ROWS = ("window_q", "window_f", "i15_r", "i15_to_10", "f56_25_tdc", "f56_25_bdc", "f56_10", "f56_15",
-                 "f56_met_25", "trend_small_r")
+                 "f56_met_25", "trend_small_r", "trend_f")
 
 
 def report(ctx) -> Report:
@@ -237,14 +229,22 @@ def _report(ctx) -> Report:
                                spread=abs(q10_100 / q15_100 - 1.0))
     _fate(ctx, rows, v)
     # trends
-    dfi = np.diff(f, axis=0)    # along I (toward BDC as I grows)
+    noise = _noise(ctx)
+    rel_i = np.diff(f, axis=0) / np.abs(f[:-1])      # along I (toward BDC as I grows), relative
     dfr = np.diff(f, axis=1)    # along r
-    share_i = float(np.mean(dfi[~np.isnan(dfi)] > 0)) if dfi.size else math.nan
+    steps = rel_i[np.isfinite(rel_i)]
+    resolved = steps[np.abs(steps) >= noise]
+    share_i = float(np.mean(resolved > 0)) if resolved.size else math.nan
     share_r = float(np.mean(dfr[~np.isnan(dfr)] < 0)) if dfr.size else math.nan
-    spread_f = _steps_along_i(f)
-    v["trend_f"] = Value(share_i > 0.8 and share_r > 0.8,
-                         f"F_asp rises with I in {share_i:.0%} of steps (median step {100 * spread_f:.2g} %), "
-                         f"falls with r in {share_r:.0%}", spread=spread_f)
+    rising = [f"{qs[i]:.2f} → {qs[i + 1]:.2f}" for i in range(qs.size - 1)
+              if np.any(np.abs(rel_i[i][np.isfinite(rel_i[i])]) >= noise)]
+    v["trend_f"] = Value(bool(resolved.size) and share_i > 0.8 and share_r > 0.8,
+                         f"along I, {resolved.size} of {steps.size} steps above the {100 * noise:.0f} % noise "
+                         f"(I {', '.join(rising) or '–'}), F_asp rising with I in {share_i:.0%} of them, by "
+                         f"{100 * np.min(np.abs(resolved)) if resolved.size else 0:.0f}–"
+                         f"{100 * np.max(np.abs(resolved)) if resolved.size else 0:.0f} %; falls with r in "
+                         f"{share_r:.0%} of steps",
+                         spread=float(np.max(np.abs(steps))) if steps.size else math.nan)
     i25 = int(np.argmin(np.abs(qs - 0.25)))
     row25 = q[i25]
     j = int(np.nanargmin(row25))

@@ -233,6 +233,9 @@ def attach_bands(ctx: StudyContext, module, report: Report) -> None:
     The study module's report runs again on the alternative's rows (relabelled
     as the study's own; with ``fill``, the study's rows stand for the points not
     rerun), without figures; its value of each banded row joins the row's band.
+    Only an alternative rerun over whole grid products (``at_grid``) or with
+    ``fill`` makes a band: a trend evaluated on a few rerun points would hold
+    vacuously.
     """
     from dataclasses import replace
 
@@ -241,8 +244,8 @@ def attach_bands(ctx: StudyContext, module, report: Report) -> None:
     for a in spec.assumptions:
         rows_for = [p for p in spec.published if a.id in p.band]
         alt_rows = [dict(r, variant="") for r in ctx.rows if r.get("variant") == a.id and r.get("status") == "ok"]
-        if not rows_for or not alt_rows:
-            continue
+        if not rows_for or not alt_rows or not (a.fill or a.at_grid):
+            continue            # a band needs the alternative over whole grid products (or the study's rows beside)
         if a.fill:
             covered = {tuple(r.get(k) for k in keys) for r in alt_rows}
             alt_rows += [r for r in ctx.ok_rows() if tuple(r.get(k) for k in keys) not in covered]
