@@ -282,3 +282,37 @@ def test_rows_that_are_not_predictions_must_say_what_they_are(tmp_path):
         load_study(str(path))
     path.write_text(text + 'role_note = "fitted"\n')
     assert not load_study(str(path)).published[0].counted
+
+
+def test_driver_runin_starts_from_the_end_state_with_counters_at_zero():
+    import ringpack
+
+    from twin.studies.driver import run_cycles
+
+    model = ringpack.apply_overrides(ringpack.load_model("models/reciprocating_rig.toml"), {"nx": 60})
+    two = run_cycles(model, 2.0, 60.0, start_deg=180.0, step_deg=4.0)
+    warm = run_cycles(model, 1.0, 60.0, start_deg=180.0, step_deg=4.0, runin_cycles=1)
+    n = warm.time.size
+    np.testing.assert_allclose(warm.ring["h_min"], two.ring["h_min"][n:], rtol=1e-9, atol=1e-15)
+    np.testing.assert_allclose(warm.crank_angle, two.crank_angle[:n])           # the same angles, restarted
+    assert abs(warm.pack["budget_error"]).max() < 1e-9
+    with pytest.raises(ringpack.InputError, match="whole number"):
+        run_cycles(model, 1.0, 60.0, step_deg=4.0, runin_cycles=0.5)
+
+
+def test_assumption_bands_need_whole_grid_products(tmp_path):
+    text = SLIDER.format(name="slider", nx=100).replace('alternative = {cavitation = "half-sommerfeld"}',
+                                                        'alternative = {cavitation = "half-sommerfeld"}\n'
+                                                        'at_grid = [1]\nlabel = "half-Sommerfeld"')
+    text = text.replace('tol = 0.5', 'tol = 0.5\nband = ["bc"]')
+    path = tmp_path / "slider.toml"
+    path.write_text(text)
+    spec = load_study(str(path))
+    assert spec.assumptions[0].at_grid == (1,) and spec.published[0].band == ("bc",)
+    assert len(plan(spec)) == 6                                            # 3 points + all 3 again
+    (summary,) = run_studies([str(path)], out=tmp_path / "out", workers=0, progress=False)
+    band = summary["report"].values["load_kN_m"].band if "load_kN_m" in summary["report"].values else ()
+    assert [label for label, _ in band] == ["half-Sommerfeld"]
+    path.write_text(text.replace('band = ["bc"]', 'band = ["nothing"]'))
+    with pytest.raises(ScenarioError, match="not an assumption with an alternative"):
+        load_study(str(path))

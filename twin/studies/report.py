@@ -3,10 +3,17 @@
 A study module's ``report(ctx)`` computes its values (one per published id of
 the study file), draws its figures and returns a :class:`Report`; this module
 judges each value against the published number (the ``check`` of the study
-file), builds the assumption/sensitivity table from the variant rows and
-writes ``report.md``. Thesis conventions for figures (studies.md §0) live
-here once: crank angle from BDC (:func:`bdc_axis`) and the friction sign
-(:func:`thesis_friction`).
+file, :func:`judge`), builds the assumption/sensitivity table from the variant
+rows and writes ``report.md``. Only the rows whose ``role`` is "prediction"
+are counted; the others (calibrated, true by construction, derived [D],
+re-interpreted, context) are listed apart, each with what it is. A value
+decided by differences below the row's noise threshold is "not resolved"; a
+value whose verdict changes under the alternatives of its ``band`` (inputs
+the source leaves unstated, other readings of the sentence) "depends"
+(:func:`attach_bands`). Every explanation (``Value.why``) is computed by the
+study module from the points it explains and the inputs the run used. Thesis
+conventions for figures (studies.md §0) live here once: crank angle from BDC
+(:func:`bdc_axis`) and the friction sign (:func:`thesis_friction`).
 """
 from __future__ import annotations
 

@@ -162,7 +162,9 @@ def _calibrated(summaries: list[dict]) -> str:
     if not rows:
         return "No input is calibrated to a published number."
     return (f"Inputs calibrated to a published number ({len(rows)} row{'s' if len(rows) > 1 else ''}, not counted): "
-            + "; ".join(rows) + ". No other parameter is fitted.")
+            + "; ".join(rows) + ". The other inputs the sources leave unstated are assumed or derived from stated "
+            "numbers, each listed in its study's report with its basis and, where it has an alternative, its "
+            "sensitivity row.")
 
 
 def _first_disagreements(s) -> str:
