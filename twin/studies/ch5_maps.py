@@ -130,11 +130,11 @@ def report(ctx) -> Report:
     runin = int(ctx.spec.cases.get("state", {}).get("periodic", {}).get("runin_cycles", 0))
     radii = sorted({r[R_KEY] for r in periodic})
     label = f"the periodic state ({runin} cycles run in first; r {'/'.join(f'{x * 1e3:.0f}' for x in radii)} mm)"
-    verdicts = {True: [], False: []}
+    verdicts: dict = {}
     for p in ctx.spec.published:
         if p.id in PERIODIC_ROWS and p.id in per.values and p.id in rep.values:
             rep.values[p.id] = replace(rep.values[p.id], band=rep.values[p.id].band + ((label, per.values[p.id]),))
-            verdicts[judge(p, per.values[p.id])[0] == "agrees"].append(p.quantity.split(" (")[0])
+            verdicts.setdefault(judge(p, per.values[p.id])[0], []).append(p.quantity.split(" (")[0])
     rows = sorted((r for r in at.ok_rows() if I_KEY in r), key=lambda r: (r[R_KEY], r[I_KEY]))
     if rows:
         rep.tables.insert(0, (f"At the periodic state: {runin} cycles run in (lubricator feeding), then the "
@@ -149,11 +149,32 @@ def report(ctx) -> Report:
         prs, pqs, pq = maps(at.ok_rows(), 0.6, "Q_lost_cm3")
         rep.tables.insert(1, _quill_effect(ctx, prs, pqs, pq, maps(at.ok_rows(), 0.6, "F_asp_mean_N")[2],
                                            "the periodic state"))
-        rep.notes.append(f"At {label}, the thesis findings that hold: "
-                         + ("; ".join(verdicts[True]) or "none") + ". Those that do not: "
-                         + ("; ".join(verdicts[False]) or "none") + ". The run-in's length is its sensitivity row "
-                         "(assumption runin).")
+        words = {"agrees": "hold", "disagrees": "do not hold", "not resolved": "are not resolved (below the noise)",
+                 "depends": "depend on an unstated input"}
+        parts = [f"{words.get(k, k)}: " + "; ".join(verdicts[k]) for k in words if verdicts.get(k)]
+        note = f"At {label} the thesis findings that " + ". Those that ".join(parts) + "."
+        for a in ctx.spec.assumptions:
+            if a.alternative.get("runin_cycles") is not None:
+                note += _runin_effect(ctx, a, runin)
+        rep.notes.append(note)
     return rep
+
+
+def _runin_effect(ctx, assumption, runin: int) -> str:
+    """A sentence: how much the measured cycles change with a longer run-in (the assumption's rerun points)."""
+    longer = int(assumption.alternative["runin_cycles"])
+    out = ""
+    for point in ctx.sensitivity_points.get(assumption.id, []):
+        base, alt = ctx.find_point(point), ctx.find_point(point, assumption.id)
+        if not base or not alt:
+            continue
+        dq, df = alt["Q_lost_cm3"] / base["Q_lost_cm3"] - 1.0, alt["F_asp_mean_N"] / base["F_asp_mean_N"] - 1.0
+        out += (f" Run in for {longer} instead of {runin} cycles (r {point[R_KEY] * 1e3:.0f} mm, I {point[I_KEY]:.2f}): "
+                f"Q_lost {base['Q_lost_cm3']:.3f} → {alt['Q_lost_cm3']:.3f} cm³ ({dq:+.1%}), F_asp,mean "
+                f"{base['F_asp_mean_N']:.1f} → {alt['F_asp_mean_N']:.1f} N ({df:+.0%}), the oil in the model "
+                f"{base['Q_oil_cm3']:.1f} → {alt['Q_oil_cm3']:.1f} cm³"
+                + (": the asperity friction is not periodic yet." if abs(df) >= _noise(ctx) else "."))
+    return out
 
 
 def _report(ctx) -> Report:
@@ -266,7 +287,8 @@ def _report(ctx) -> Report:
                                          f"({r_f * 1e3:.0f} mm, {i_f:.2f})")
     rep.summary = (f"Q_lost {np.nanmin(q):.3g}–{np.nanmax(q):.3g} cm³ (thesis 3–4.5), F_asp,mean "
                    f"{np.nanmin(f):.3g}–{np.nanmax(f):.3g} N (150–300) from a {film_um:.3g} µm initial film over "
-                   f"{cycles:.0f} cycles; along I Q_lost varies ≤ {100 * spread_qi:.2g} %")
+                   f"{cycles:.0f} cycles; along I Q_lost varies ≤ "
+                   f"{100 * np.nanmax([_rel_range(q[:, j]) for j in range(rs.size)]):.2g} %")
     sweep = _xh0_sweep(ctx, rows, v, rep)
     _checks(ctx, v)
     _film_table(ctx, rep)

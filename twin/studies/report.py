@@ -226,7 +226,7 @@ def judge(p, v: Value | None) -> tuple[str, str]:
         also = "; ".join(f"{label}: {s[1]}" if s[1] != text else label for label, s in bands)
         return status, f"{text} (also at {also})"
     parts = [f"{text} as assumed"] + [f"{s[1]} at {label}" for label, s in bands]
-    return "depends", "depends on an unstated input: " + "; ".join(parts)
+    return "depends", "depends on an unstated input or reading: " + "; ".join(parts)
 
 
 def verdict(p, v: Value | None) -> str:
@@ -346,10 +346,11 @@ def failed_point_lines(spec, failed: list[dict], limit: int = 20) -> list[str]:
 
 VERDICT_RULES = ("Verdicts: *agrees* within the tolerance the study file states (on the stated side of a bound, "
                  "every value of a range inside it, a ratio inside the stated magnitude, or the trend sentence "
-                 "holds); *disagrees (…)* by how much and, where computed, why; *depends on an unstated input*: "
-                 "the verdict changes between the readings of an input the source does not give (both shown); "
-                 "*not resolved*: decided by differences below the stated noise threshold; an optimum at the end "
-                 "of the grid is not bracketed and agrees only with a thesis value at that end.")
+                 "holds); *disagrees (…)* by how much and, where computed, why; *depends on an unstated input or "
+                 "reading*: the verdict changes between the values of an input the source does not give, or "
+                 "between two readings of its sentence (each shown); *not resolved*: decided by differences below "
+                 "the stated noise threshold; an optimum at the end of the grid is not bracketed and agrees only "
+                 "with a thesis value at that end.")
 
 
 def write_report(ctx: StudyContext, report: Report, sensitivity_metrics: list[str]) -> Path:

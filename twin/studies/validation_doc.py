@@ -127,6 +127,8 @@ def write_validation(summaries: list[dict], out: Path, timing: dict, docs: bool 
                 lines += [f"![{spec.name}]({rel.as_posix()})", ""]
         header = ["quantity", "this project", "thesis", "tag", "verdict"]
         lines += [_md_table(header, verdict_rows(spec, report, counted=True)), ""]
+        for para in report.notes:
+            lines += [para, ""]
         others = verdict_rows(spec, report, counted=False)
         if others:
             lines += ["Not counted:", "", _md_table(header, others), ""]
@@ -173,5 +175,6 @@ def _first_disagreements(s) -> str:
     for p in spec.published:
         status, v = judge(p, report.values.get(p.id))
         if p.counted and status == "disagrees":
-            bad.append(f"{p.quantity} ({v[len('disagrees '):].strip('()') or 'trend'})")
+            main = v.split(" (also at ")[0]
+            bad.append(f"{p.quantity} ({main[len('disagrees '):].strip('()') or 'trend'})")
     return "; ".join(bad[:2]) + (f"; +{len(bad) - 2} more" if len(bad) > 2 else "") if bad else "—"
