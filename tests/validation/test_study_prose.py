@@ -46,3 +46,14 @@ def test_explanations_name_no_number_they_did_not_compute(quick_studies):
         for key, v in s["report"].values.items():
             if v.why:
                 assert any(c.isdigit() for c in v.why), (name, key, v.why)
+
+
+def test_set_runs_mark_the_assumptions_they_replace(quick_studies, tmp_path):
+    from twin.studies.report import StudyContext, sensitivity_rows
+
+    ctx = quick_studies["ch5-maps"]["ctx"]
+    again = StudyContext(ctx.spec, tmp_path, ctx.rows, ctx.traces_dir, {"liner.h_initial": 7e-6},
+                         ctx.sensitivity_points, {}, False)
+    rows = {r[0]: r[1] for r in sensitivity_rows(again, ["Q_lost_cm3"])}
+    assert rows["liner-film"].startswith("replaced in this run by --set liner.h_initial = 7e-06")
+    assert not rows["roughness"].startswith("replaced")

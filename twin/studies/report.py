@@ -292,8 +292,12 @@ def sensitivity_rows(ctx: StudyContext, metrics: list[str]) -> list[list[str]]:
                     rel = f" ({c / b - 1:+.0%})" if b and math.isfinite(b) and math.isfinite(c) else ""
                     parts.append(f"{m} {fmt(b)} → {fmt(c)}{rel}")
                 changes.append(f"{where}: " + "; ".join(parts))
-        effect = "<br>".join(changes) if changes else "(no rerun: stated choice)"
-        out.append([a.id, a.text, a.basis, a.alternative_text or "–", effect])
+        effect = "<br>".join(changes) if changes else ("(not rerun on this grid)" if a.alternative
+                                                       else "(no rerun: stated choice)")
+        replaced = {k: v for k, v in ctx.sets.items() if k in a.alternative}
+        text = a.text if not replaced else ("replaced in this run by --set " + ", ".join(
+            f"{k} = {fmt(v)}" for k, v in replaced.items()) + f" (the study's own: {a.text})")
+        out.append([a.id, text, a.basis, a.alternative_text or "–", effect])
     return out
 
 
