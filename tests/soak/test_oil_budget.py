@@ -2,7 +2,8 @@
 
 The 4T50ME-X engine model at 75 % load drives the 4-ring pack every 1° (sub-stepped as
 RingPack.fmu does), the quill injecting 350 mm³ every second cycle, from the flat 10 µm
-start-up film, for 80 revolutions. Asserted at every 4th communication step: the oil the
+start-up film, for 80 revolutions (and 50 with the film that carries its content,
+``[numerics] film = "mass_conserving"``: periodic from revolution 41, measured 2026-12-23). Asserted at every 4th communication step: the oil the
 pack books under the rings is at most what their films hold (their full-film capacity at the
 current films, ``ringpack.ring.film_volume``; before issue 19 the store grew to 8-31 times
 that); at every step: the budget closes to rounding. Over the
@@ -65,8 +66,11 @@ def budget_run(cycles: int = CYCLES, load: float = 0.75, check=None, numerics=No
     return table
 
 
-@pytest.fixture(scope="module")
-def run():
+@pytest.fixture(scope="module", params=[("reynolds", CYCLES), ("mass_conserving", 50)], ids=lambda p: p[0])
+def run(request):
+    """(per revolution, worst values) of a run with each film: the quasi-steady one over 80 revolutions, the
+    mass-conserving one (``ringpack.masscons``, periodic from revolution 41) over 50."""
+    film, cycles = request.param
     worst = {"over": -np.inf, "budget": 0.0, "step": 0}
     model = load_model(MODELS / "4t50mex_pack4.toml")
     circ = math.pi * model.geometry.bore
@@ -82,7 +86,7 @@ def run():
         worst["over"] = max(worst["over"], (out.V_under_rings - capacity) / capacity)
         worst["under_min"] = min(worst.get("under_min", 0.0), float(state.v_under.min()))
 
-    return budget_run(check=check), worst
+    return budget_run(cycles, check=check, numerics={"film": film}), worst
 
 
 def test_the_oil_under_the_rings_is_at_most_what_their_films_hold(run):
