@@ -32,9 +32,10 @@ from pythonfmu.enums import Fmi2Status  # noqa: E402
 from ringpack._jit import cache_choice  # noqa: E402
 from ringpack.errors import ModelFileError  # noqa: E402
 from ringpack.filelimits import MAX_STATE_BYTES, read_bytes  # noqa: E402
+from ringpack.model import GAS_MODELS, LIMITS  # noqa: E402
 from ringpack.model_io import load_model  # noqa: E402
 from ringpack.model_overrides import apply_overrides, override_names  # noqa: E402
-from ringpack.outputs import FMI_TYPES, PACK_OUTPUTS, RING_OUTPUTS, PackInputs  # noqa: E402
+from ringpack.outputs import FMI_TYPES, GAS_LAND_OUTPUT, GAS_OUTPUTS, PACK_OUTPUTS, RING_OUTPUTS, PackInputs  # noqa: E402
 from ringpack.pack import PackSimulator  # noqa: E402
 
 P_MAX = 5e7          # highest accepted pressure input [Pa]
@@ -117,7 +118,32 @@ def ringpack_interface(model) -> tuple[Variable, ...]:
                               "start-up film"))
     v.append(string_parameter("save_state", "File the ring-pack state is written to at fmi2Terminate (a "
                               "warm start for initial_state); empty = none"))
+    v += gas_interface(model)
     return tuple(v)
+
+
+def gas_interface(model) -> list[Variable]:
+    """The gas network's parameters and outputs (appended last: no earlier value reference moves)."""
+    gas = model.gas
+    v = [parameter("gas.model", "-", "Gas between the rings: 0 pressure drops of the model file (fractions), "
+                   "1 gas network (land volumes, end-gap orifices)", GAS_MODELS.index(gas.model), 0,
+                   len(GAS_MODELS) - 1)]
+    for name, text in (("discharge_coefficient", "Discharge coefficient of the end gaps and the ring-liner "
+                                                 "path (gas network)"),
+                       ("land_clearance", "Radial clearance between the piston lands and the liner: land "
+                                          "volumes and, times the end gap, the gap's flow area (gas network)")):
+        lim = LIMITS[f"gas.{name}"]
+        value = float(getattr(gas, name))
+        unit = "1" if lim.unit == "-" else lim.unit
+        v.append(parameter(f"gas.{name}", unit, text, value, lim.lo, lim.hi, default_display_unit(unit, value)))
+    lim = LIMITS["ring.end_gap"]
+    v += [parameter(f"ring[{k}].end_gap", "m", f"Ring {k}: closed end gap (gas network)", float(r.end_gap),
+                    lim.lo, lim.hi, "mm") for k, r in enumerate(model.rings, start=1)]
+    v += [_output(f"gas.{name}", name, "Real", unit, text) for name, unit, text in GAS_OUTPUTS]
+    unit, text = GAS_LAND_OUTPUT
+    v += [_output(f"gas.p_land[{k}]", "p_land", "Real", unit, text.replace("ring k + 1", f"ring {k + 1}")
+                  .replace("ring k", f"ring {k}")) for k in range(1, model.n_rings)]
+    return v
 
 
 class RingPack(SupportSlave):
@@ -142,6 +168,10 @@ class RingPack(SupportSlave):
         self._overrides = {o.name: vr[o.name] for o in override_names(self.bundled)}
         self._vr_out = vr["ring[1].h_min"]
         self._vr_retries = vr["retries"]
+        self._vr_gas = vr[f"gas.{GAS_OUTPUTS[0][0]}"]
+        self._gas_parameters = {name: vr[name] for name in ("gas.model", "gas.discharge_coefficient",
+                                                            "gas.land_clearance")}
+        self._end_gaps = tuple(vr[f"ring[{k}].end_gap"] for k in range(1, n + 1))
         self._ring_fields = attrgetter(*(name for name, _, _ in RING_OUTPUTS))
         self._pack_fields = attrgetter(*(name for name, _, _ in PACK_OUTPUTS))
         first = self._vr_out
@@ -171,6 +201,7 @@ class RingPack(SupportSlave):
         if "land_pressure_from_inputs" in set_by_host:
             model = replace(model, gas=replace(model.gas, land_pressure_from_inputs=bool(
                 parameters["land_pressure_from_inputs"])))
+        model = self._with_gas_parameters(model, parameters, set_by_host)
         self.model = model
         self.sim = PackSimulator(model)
         self.sim.reset(self.values[self._vr_in[0]])  # rings seated at the crank angle the host starts from
@@ -184,6 +215,34 @@ class RingPack(SupportSlave):
         self.max_step_angle = model.numerics.max_step_angle
         self.max_step_time = model.numerics.max_step_time
         self._write_outputs(self.sim.outputs())  # the initial state, before the first step
+        self._write_gas()
+
+    def _with_gas_parameters(self, model, parameters, set_by_host):
+        """The model with the gas parameters the host set (a start value changes nothing, as for the overrides)."""
+        def given(name, vr):
+            return name in set_by_host and parameters[name] != self.variables[vr].start
+
+        changes = {}
+        for name, vr in self._gas_parameters.items():
+            if given(name, vr):
+                key = name.split(".", 1)[1]
+                changes[key] = GAS_MODELS[int(parameters[name])] if key == "model" else float(parameters[name])
+        gaps = {k: float(parameters[f"ring[{k + 1}].end_gap"]) for k, vr in enumerate(self._end_gaps)
+                if given(f"ring[{k + 1}].end_gap", vr)}
+        try:
+            if changes:
+                model = replace(model, gas=replace(model.gas, **changes))
+            if gaps:
+                model = replace(model, rings=tuple(replace(r, end_gap=gaps.get(k, r.end_gap))
+                                                   for k, r in enumerate(model.rings)))
+        except ModelFileError as exc:
+            raise ModelFileError(f"gas parameters: {exc}") from None
+        return model
+
+    def _write_gas(self):
+        """The gas outputs (gas network, or the land pressures the rings saw) into their variables."""
+        vec = self.sim.gas_output_vector().tolist()
+        self.values[self._vr_gas:self._vr_gas + len(vec)] = vec
 
     def terminate(self):
         """Write the state to ``save_state`` (atomically: a temporary file renamed), then terminate."""
@@ -220,6 +279,7 @@ class RingPack(SupportSlave):
             self._where = (current_time + k * dt, angles[k], k, n)
             raise
         self._write_vector(sim.output_vector())
+        self._write_gas()
         if v[self._vr_retries] != retries:
             self.log(f"doStep at t = {current_time:.9g} s (crank angle {math.degrees(theta):.4f} deg): "
                      f"{v[self._vr_retries] - retries:.0f} sub-step(s) needed the solver's retries (smaller "

@@ -95,6 +95,7 @@ UNITS: dict[str, UnitDef] = {
     "kg/J": UnitDef("specific consumption", m=-2, s=2),
     "g/(kW.h)": UnitDef("specific consumption", m=-2, s=2, factor=1e-3 / 3.6e6),
     "m3/s": UnitDef("volume flow rate", m=3, s=-1),
+    "l/min": UnitDef("volume flow rate", m=3, s=-1, factor=1e-3 / 60.0),
     "m3/J": UnitDef("volume per energy", kg=-1, m=1, s=2),
     "Pa.s": UnitDef("dynamic viscosity", kg=1, m=-1, s=-1),
     "m2/s": UnitDef("kinematic viscosity", m=2, s=-1),

@@ -20,10 +20,10 @@ from dataclasses import dataclass
 from typing import Union
 
 from ringpack.errors import InputError, ModelFileError
-from ringpack.model_limits import CAVITATION_MODELS, LIMITS, SUPPLY_MODES, Limit, RangeError, check
+from ringpack.model_limits import CAVITATION_MODELS, GAS_MODELS, LIMITS, SUPPLY_MODES, Limit, RangeError, check
 from ringpack.profile import SHAPES, BarrelProfile, TabulatedProfile
 
-__all__ = ["CAVITATION_MODELS", "SUPPLY_MODES", "LIMITS", "Limit", "RangeError", "check", "make_barrel",
+__all__ = ["CAVITATION_MODELS", "SUPPLY_MODES", "GAS_MODELS", "LIMITS", "Limit", "RangeError", "check", "make_barrel",
            "CrankGeometry", "RingSpec", "OilSpec", "SurfaceSpec", "ContactSpec", "LinerSpec",
            "QuillSpec", "GasSpec", "NumericsSpec", "PackModel"]
 
@@ -111,7 +111,13 @@ class RingSpec:
         PD_k, relative drop of gas pressure across this ring (ignored for the last ring). [-]
     groove_clearance : float
         How far the ring can move away from the liner before its back meets the
-        groove root: the film of a collapsed ring (physics.md §5). [m]
+        groove root: the film of a collapsed ring (physics.md §5); also the
+        depth of the gas space behind the ring in the gas network. [m]
+    end_gap : float
+        Closed (running) end gap g of the ring; with the land clearance the
+        flow area of the gap in the gas network (``[gas] model = "network"``;
+        ignored by the pressure drops). Default 2 mm: an assumption for a
+        500 mm bore (no source; docs/physics.md, "The gas between the rings"). [m]
 
     Notes
     -----
@@ -124,13 +130,14 @@ class RingSpec:
     offset: float = 0.0
     pressure_drop: float = 0.0
     groove_clearance: float = 0.2e-3
+    end_gap: float = 2.0e-3
 
     def __post_init__(self):
         if not isinstance(self.profile, (BarrelProfile, TabulatedProfile)):
             raise ModelFileError(f"ring.profile must be a BarrelProfile or TabulatedProfile, "
                                  f"got {type(self.profile).__name__}")
         check("ring.width", self.profile.width)
-        for name in ("p_spring", "offset", "pressure_drop", "groove_clearance"):
+        for name in ("p_spring", "offset", "pressure_drop", "groove_clearance", "end_gap"):
             _set(self, name, check(f"ring.{name}", getattr(self, name)))
 
     @property
@@ -330,22 +337,47 @@ class QuillSpec:
 
 @dataclass(frozen=True)
 class GasSpec:
-    """Gas pressures (physics.md §11).
+    """Gas pressures (physics.md §11; the network: docs/physics.md, "The gas between the rings").
 
     Parameters
     ----------
     p_scav : float
         Default scavenge pressure below the pack, absolute. [Pa]
     land_pressure_from_inputs : bool
-        True: inter-ring pressures are inputs; False: pressure-drop model with PD_k.
+        True: inter-ring pressures are inputs; False: the ``model``'s.
+    model : str
+        One of :data:`GAS_MODELS`: ``"fractions"`` (the thesis's pressure drops
+        PD_k, the default) or ``"network"`` (land volumes and end-gap orifices,
+        :mod:`ringpack.gasnetwork`). Not ``"network"`` with inputs.
+    discharge_coefficient : float
+        C_d of the end gaps and the ring–liner path (network). Default 0.65:
+        a sharp-edged short orifice, assumed. [-]
+    land_clearance : float
+        Radial clearance c between the piston lands and the liner: the lands'
+        crevice volume and, times the end gap, the gap's flow area (network).
+        Default 0.5 mm, assumed. [m]
+    gamma : float
+        Ratio of specific heats of the gas (network). Default 1.4 (air at the
+        liner temperature). [-]
     """
 
     p_scav: float = 101325.0
     land_pressure_from_inputs: bool = False
+    model: str = "fractions"
+    discharge_coefficient: float = 0.65
+    land_clearance: float = 0.5e-3
+    gamma: float = 1.4
 
     def __post_init__(self):
         _set(self, "p_scav", check("gas.p_scav", self.p_scav))
         _set(self, "land_pressure_from_inputs", bool(self.land_pressure_from_inputs))
+        for name in ("discharge_coefficient", "land_clearance", "gamma"):
+            _set(self, name, check(f"gas.{name}", getattr(self, name)))
+        if self.model not in GAS_MODELS:
+            raise ModelFileError(f"gas.model = {self.model!r} is not one of {GAS_MODELS}")
+        if self.model == "network" and self.land_pressure_from_inputs:
+            raise ModelFileError('gas.model = "network" computes the land pressures: it excludes '
+                                 "gas.land_pressure_from_inputs = true")
 
 
 @dataclass(frozen=True)

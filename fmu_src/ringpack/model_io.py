@@ -10,6 +10,7 @@ File layout (units in the key suffix; SI after loading)::
                 p_spring_kPa | tangential_force_N | radial_load_N
                 offset_mm  pressure_drop (fraction, required except for the last ring)
                 groove_clearance_mm (collapse limit, optional, default 0.2 mm)
+                end_gap_mm (closed end gap, gas network only, optional, default 2 mm)
     [oil]       nu40_cSt  nu100_cSt  density_kg_m3  eta_fixed_mPas (0 = Walther)
     [surface]   ra_ring_um | sigma_ring_um   ra_liner_um | sigma_liner_um   flow_factors
     [contact]   eta_beta_sigma  sigma_over_beta  E_ring_GPa  nu_ring  E_liner_GPa  nu_liner
@@ -18,7 +19,8 @@ File layout (units in the key suffix; SI after loading)::
                 supply ("film" | "flooded", optional, default "film")
     [quill]     position  width_mm  volume_per_injection_cm3  cycles_per_injection
                 timing_deg  duration_deg                                   (optional)
-    [gas]       p_scav_kPa  land_pressure_from_inputs                      (optional)
+    [gas]       p_scav_kPa  land_pressure_from_inputs  model ("fractions" | "network")
+                discharge_coefficient  land_clearance_mm  gamma            (optional)
     [numerics]  nx  cavitation  p_sat_kPa  max_step_angle_deg  max_step_time_s  dead_centre_window_deg
                 dead_centre_step_deg  reversal_window_deg  reversal_step_deg  reversal_step_ratio
                 thesis_mode  h0_tol_m  force_rtol  max_iterations          (optional)
@@ -86,7 +88,9 @@ _KEYS = {
               "volume_per_injection": [("volume_per_injection_cm3", 1e-6, 0)],
               "cycles_per_injection": [("cycles_per_injection", 1, 0)],
               "timing": [("timing_deg", _DEG, 0)], "duration": [("duration_deg", _DEG, 0)]},
-    "gas": {"p_scav": [("p_scav_kPa", 1e3, 0)]},
+    "gas": {"p_scav": [("p_scav_kPa", 1e3, 0)],
+            "discharge_coefficient": [("discharge_coefficient", 1.0, 0)],
+            "land_clearance": [("land_clearance_mm", 1e-3, 0)], "gamma": [("gamma", 1.0, 0)]},
     "numerics": {"nx": [("nx", 1, 0)], "p_sat": [("p_sat_kPa", 1e3, 0)],
                  "max_step_angle": [("max_step_angle_deg", _DEG, 0)],
                  "max_step_time": [("max_step_time_s", 1.0, 0)],
@@ -100,7 +104,7 @@ _KEYS = {
 }
 _FLAGS = {"surface": ("flow_factors",), "gas": ("land_pressure_from_inputs",),
           "numerics": ("thesis_mode",)}
-_TEXT = {"numerics": ("cavitation",), "liner": ("supply",)}
+_TEXT = {"numerics": ("cavitation",), "liner": ("supply",), "gas": ("model",)}
 _CLASSES = {"geometry": CrankGeometry, "oil": OilSpec, "surface": SurfaceSpec,
             "contact": ContactSpec, "liner": LinerSpec, "quill": QuillSpec, "gas": GasSpec,
             "numerics": NumericsSpec}
@@ -111,7 +115,7 @@ _OPTIONAL_SECTIONS = ("quill", "gas", "numerics")
 _INTEGERS = {"liner.n_samples", "quill.cycles_per_injection", "numerics.nx", "numerics.max_iterations"}
 _RING_KEYS = {"name", "width_mm", "radius_mm", "xh0", "shape", "profile_file", "profile_x_mm",
               "profile_height_um", "p_spring_kPa", "tangential_force_N", "radial_load_N",
-              "offset_mm", "pressure_drop", "groove_clearance_mm"}
+              "offset_mm", "pressure_drop", "groove_clearance_mm", "end_gap_mm"}
 
 
 class _Reader:
@@ -260,8 +264,11 @@ class _Reader:
         drop = self.number(table, prefix, f"ring[{k}].pressure_drop", [("pressure_drop", 1.0, 0)], k < n)
         clearance = self.number(table, prefix, f"ring[{k}].groove_clearance",
                                 [("groove_clearance_mm", 1e-3, 0)], False)
+        gap = self.number(table, prefix, f"ring[{k}].end_gap", [("end_gap_mm", 1e-3, 0)], False)
         name = self.typed(table, prefix, "name", str)
         extra = {} if clearance is _REQUIRED else {"groove_clearance": clearance}
+        if gap is not _REQUIRED:
+            extra["end_gap"] = gap
         try:
             return RingSpec(f"ring{k}" if name is _REQUIRED else name, profile, spring,
                             0.0 if offset is _REQUIRED else offset, 0.0 if drop is _REQUIRED else drop, **extra)

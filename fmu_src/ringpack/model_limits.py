@@ -14,12 +14,14 @@ from typing import NamedTuple
 
 from ringpack.errors import ModelFileError
 
-__all__ = ["CAVITATION_MODELS", "SUPPLY_MODES", "LIMITS", "Limit", "RangeError", "check"]
+__all__ = ["CAVITATION_MODELS", "SUPPLY_MODES", "GAS_MODELS", "LIMITS", "Limit", "RangeError", "check"]
 
 #: Legal trailing-edge conditions (physics.md §4); the FMU parameter ``cavitation`` is the index.
 CAVITATION_MODELS = ("half-sommerfeld", "reynolds", "open-end")
 #: Legal oil supplies of the leading edge (physics.md §6); the FMU parameter ``liner.supply`` is the index.
 SUPPLY_MODES = ("film", "flooded")
+#: Legal models of the gas between the rings (physics.md §11); the FMU parameter ``gas.model`` is the index.
+GAS_MODELS = ("fractions", "network")
 
 
 class Limit(NamedTuple):
@@ -55,6 +57,7 @@ LIMITS: dict[str, Limit] = {
     "ring.offset": Limit(0.0, 1.0, "m"),
     "ring.groove_clearance": Limit(1e-6, 0.01, "m"),
     "ring.pressure_drop": Limit(0.0, 1.0),
+    "ring.end_gap": Limit(0.0, 0.05, "m"),
     "oil.nu40": Limit(0.0, 1e-2, "m2/s", lo_open=True),
     "oil.nu100": Limit(0.0, 1e-2, "m2/s", lo_open=True),
     "oil.density": Limit(500.0, 2000.0, "kg/m3"),
@@ -82,6 +85,9 @@ LIMITS: dict[str, Limit] = {
     "quill.timing": Limit(0.0, 2.0 * math.pi, "rad", hi_open=True),
     "quill.duration": Limit(0.0, 2.0 * math.pi, "rad", lo_open=True),
     "gas.p_scav": Limit(0.0, 10e6, "Pa"),
+    "gas.discharge_coefficient": Limit(0.0, 1.0, lo_open=True),
+    "gas.land_clearance": Limit(1e-6, 0.01, "m"),
+    "gas.gamma": Limit(1.0, 1.67, lo_open=True),
     "numerics.nx": Limit(10, 100000),
     "numerics.p_sat": Limit(0.0, 10e6, "Pa"),
     "numerics.max_step_angle": Limit(0.0, math.radians(10.0), "rad", lo_open=True),

@@ -56,6 +56,28 @@ PACK_OUTPUTS = (
 )
 
 
+#: The gas network's outputs (:func:`ringpack.gasnetwork.output_vector` order), then ``p_land[k]`` for the
+#: N - 1 lands (the FMU's ``gas.<name>``; :meth:`ringpack.pack.PackSimulator.gas_output_vector`). With the
+#: pressure drops or the land-pressure inputs the flows are 0 and ``p_land`` the pressures the rings saw.
+GAS_OUTPUTS = (
+    ("mdot_blowby", "kg/s", "Blow-by: net gas mass flow through the last ring into the scavenge space, at the "
+                            "end of the step [kg/s]"),
+    ("Q_blowby", "l/min", "Blow-by as a volume flow at normal conditions (0 degC, 101.325 kPa), as test beds "
+                          "report it [l/min]"),
+    ("mdot_reverse_top", "kg/s", "Reverse gas flow through the top ring's end gap, from the land below it into "
+                                 "the cylinder, >= 0 [kg/s]"),
+    ("m_blowby", "kg", "Cumulative net blow-by mass since the start [kg]"),
+    ("m_reverse_top", "kg", "Cumulative reverse gas mass through the top ring's end gap [kg]"),
+    ("m_blowby_cycle", "kg", "Blow-by mass of the last complete revolution (one two-stroke cycle, TDC to TDC); "
+                             "0 before the first [kg]"),
+    ("m_lands", "kg", "Gas mass in the land volumes between the rings [kg]"),
+    ("mass_error", "1", "Gas mass budget error (lands + blow-by - inflow - initial) relative to the largest "
+                        "of the initial, the inflow and the blow-by [1]"),
+)
+#: Unit and description of the land pressures ``p_land[k]``, k = 1 .. N - 1, after GAS_OUTPUTS.
+GAS_LAND_OUTPUT = ("Pa", "Gas pressure between ring k and ring k + 1 (network, pressure drops or inputs), "
+                         "absolute [Pa]")
+
 #: FMI type of the ring and pack outputs that are not Real (names of RING_OUTPUTS / PACK_OUTPUTS).
 FMI_TYPES = {"starved": "Boolean", "regime": "Integer", "iterations": "Integer"}
 

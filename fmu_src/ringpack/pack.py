@@ -26,25 +26,28 @@ committed only when every ring has converged.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
+from . import gasnetwork as gn
 from . import packloop as pl
 from .errors import ConvergenceError, InputError, check_finite
 from .gas import inter_ring_pressures, pressures_from_inputs
 from .kinematics import piston_position
 from .liner import liner_grid, remove_band
-from .outputs import PACK_OUTPUTS, PackInputs, PackOutputs, RingOutputs
+from .outputs import GAS_OUTPUTS, PACK_OUTPUTS, PackInputs, PackOutputs, RingOutputs
 from .packloop import advance_rows, output_vector, pack_outputs, split_fraction
 from .reynolds import JUMP_OK
-from .ring import RingKernel, film_volume
+from .ring import REGIME_COLLAPSED, RingKernel, film_volume
 from .flowfactors import expected_gap
 from .viscosity import Lubricant
 
 _BACKWARD_TOL = 1e-3  # rad: tolerated crank-angle mismatch against the direction of rotation
 _RETRY_SUBSTEPS = (2, 4, 8)  # sub-steps of a failed step's retries, in this order
 _RELAXED_RTOL = 1e-6  # the last retry's force tolerance (the stall tolerance of the force balance)
+# a collapsed ring (ringpack.ring) opens its ring-liner gas path, the gap it stands at (RingOutputs columns)
+_REGIME, _H_GAP = RingOutputs._fields.index("regime"), RingOutputs._fields.index("h_gap")
 
 
 def dead_centre_split(theta0: float, dtheta: float) -> float | None:
@@ -111,6 +114,7 @@ class PackState:
     retries: int
     last_ring_outputs: tuple
     v_short: float = 0.0
+    gas: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def copy(self) -> "PackState":
         """Deep copy (arrays copied)."""
@@ -142,6 +146,9 @@ class PackSimulator:
         self._offsets = np.array([r.offset for r in model.rings])
         self._p_spring = np.array([r.p_spring for r in model.rings])
         self._drops = tuple(r.pressure_drop for r in model.rings[:-1])
+        self._network = model.gas.model == "network"
+        self._gas_geo = gn.network_geometry(model)
+        self._gas = gn.fresh_state(len(model.rings), model.gas.p_scav)
         stroke = g.stroke
         y_top = self._offsets[0]
         y_bot = stroke + self._offsets[-1] + self._widths[-1]
@@ -219,7 +226,8 @@ class PackSimulator:
         self._load(PackState(0, 0.0, crank_angle, 1.0, False, h0, h0.copy(), 0.0, 0.0, np.zeros(n), v_under,
                              np.zeros(n), np.zeros(n), np.zeros(n), np.zeros((2, n)), np.zeros((2, n)), y_top,
                              np.zeros(n), np.zeros(n),
-                             liner, 0.0, 0.0, 0.0, 0.0, v0, 0.0, 0, ()))
+                             liner, 0.0, 0.0, 0.0, 0.0, v0, 0.0, 0, (),
+                             gas=gn.fresh_state(n, mdl.gas.p_scav)))
 
     def _load(self, state: PackState) -> None:
         """Write ``state`` into the committed buffer (copied)."""
@@ -237,6 +245,9 @@ class PackSimulator:
             ring_out[:] = 0.0
             buf[pl.S_HASOUT] = 0.0
         buf[pl.NS + (pl.N_RING_ROWS + pl.N_RING_OUT) * n:] = state.liner_h
+        size = gn.state_size(n)
+        self._gas = (np.array(state.gas, dtype=float) if np.size(state.gas) == size   # (a forged state may lack it)
+                     else gn.fresh_state(n, self.model.gas.p_scav))
         self._cp = None
 
     def _row_starts(self):
@@ -261,6 +272,7 @@ class PackSimulator:
         values["last_ring_outputs"] = (tuple(RingOutputs(*r) for r in ring_out.reshape((n, pl.N_RING_OUT)).tolist())
                                        if buf[pl.S_HASOUT] > 0.5 else ())
         values["liner_h"] = buf[pl.NS + (pl.N_RING_ROWS + pl.N_RING_OUT) * n:].copy()
+        values["gas"] = self._gas.copy()
         return PackState(**values)
 
     @property
@@ -274,8 +286,9 @@ class PackSimulator:
 
     def set_state(self, state: PackState) -> None:
         """Restore a state obtained from :meth:`get_state` (copied)."""
-        if state.h0.shape != (self.n_rings,) or state.liner_h.shape != (self.grid.n,):
-            raise InputError("state does not belong to this model (ring count or liner grid differs)")
+        if (state.h0.shape != (self.n_rings,) or state.liner_h.shape != (self.grid.n,)
+                or np.shape(state.gas) != (gn.state_size(self.n_rings),)):
+            raise InputError("state does not belong to this model (ring count, liner grid or gas state differs)")
         self._load(state)
 
     def checkpoint(self) -> "Checkpoint":
@@ -347,7 +360,7 @@ class PackSimulator:
         y_top = self._offsets + piston_position(crank_angle, self._R, self._L)
         self.set_state(replace(s, step=0, time=0.0, crank_angle=crank_angle, y_top=y_top, v_consumed=0.0,
                                v_drained=0.0, v_injected=0.0, v_supplied=0.0, v_initial=oil, e_fric=0.0,
-                               retries=0))
+                               retries=0, gas=gn.restarted(s.gas, crank_angle)))
 
     # ---------------------------------------------------------------- step
     def _check(self, inputs: PackInputs, dt: float, started: bool, previous_angle: float):
@@ -465,14 +478,71 @@ class PackSimulator:
             rows[:, pl.C_THETA], rows[:, pl.C_DT] = grid
         self.run_rows(rows)
 
-    def run_rows(self, rows: np.ndarray, record: np.ndarray | None = None) -> None:
+    def run_rows(self, rows: np.ndarray, record: np.ndarray | None = None,
+                 gas_record: np.ndarray | None = None) -> None:
         """Advance over every step of a step table (:func:`ringpack.packloop.advance_rows`), retrying failed steps.
 
         ``record`` (rows × :attr:`n_outputs`), if given, receives the outputs
-        (:meth:`output_vector`'s order) after each step. All or nothing: a step
-        that still fails after its retries raises and restores the state the
-        call started from.
+        (:meth:`output_vector`'s order) after each step, ``gas_record`` (rows ×
+        :attr:`n_gas_outputs`) the gas outputs (:meth:`gas_output_vector`). All or
+        nothing: a step that still fails after its retries raises and restores
+        the state the call started from.
+
+        With ``[gas] model = "network"`` the table is solved a row at a time: the
+        gas network (:func:`ringpack.gasnetwork.advance`) steps first, from the
+        row's cylinder and scavenge pressures and the rings as the step before left
+        them, and its land pressures replace the row's (the rings' back and face
+        pressures); then the rings step.
         """
+        if self._network:
+            self._run_network(rows, record, gas_record)
+            return
+        self._run_rows(rows, record)
+        if rows.shape[0]:   # the land pressures the rings saw, for the gas outputs
+            lands = rows[:, pl.N_ROW_FIXED + self.n_rings:pl.N_ROW_FIXED + 2 * self.n_rings - 1]
+            self._gas = gn.with_lands(self._gas, lands[-1])
+            if gas_record is not None:
+                gas_record[:, :len(GAS_OUTPUTS)] = 0.0
+                gas_record[:, len(GAS_OUTPUTS):] = lands
+
+    def _run_network(self, rows: np.ndarray, record, gas_record) -> None:
+        """:meth:`run_rows` with the gas network, row by row, all or nothing."""
+        nr = self.n_rings
+        f = pl.N_ROW_FIXED
+        lands, aboves = slice(f + nr, f + 2 * nr - 1), slice(f + 1, f + nr)
+        start_cur, saved, gas0 = self._cur, self._bufs[self._cur].copy(), self._gas
+        gas, geo, j = self._gas, self._gas_geo, 0
+        try:
+            for j in range(rows.shape[0]):
+                row = rows[j:j + 1].copy()
+                r = row[0]
+                if gas[gn.READY] < 0.5:   # the first step: the lands start at the row's (pressure-drop) pressures
+                    gas = gn.started(gas, geo, r[lands], r[pl.C_THETA], r[pl.C_TTOP], r[pl.C_TBOT])
+                gas = gn.advance(gas, geo, r[f], r[f + 2 * nr - 1], r[pl.C_TTOP], r[pl.C_TBOT], r[pl.C_THETA],
+                                 r[pl.C_OMEGA], r[pl.C_DT], self._face_gaps())
+                r[lands] = r[aboves] = gn.land_pressures(gas)
+                self._run_rows(row, None if record is None else record[j:j + 1])
+                self._gas = gas
+                if gas_record is not None:
+                    gn.output_vector(gas, gas_record[j])
+        except BaseException:
+            self._bufs[start_cur] = saved
+            self._cur = start_cur
+            self._gas = gas0
+            self.failed_row = j
+            raise
+
+    def _face_gaps(self) -> list:
+        """Per ring, the ring–liner gap open to the gas after the last step: a collapsed ring's film, else 0. [m]"""
+        buf = self._bufs[self._cur]
+        n = self.n_rings
+        if buf[pl.S_HASOUT] < 0.5:
+            return [0.0] * n
+        out = buf[pl.NS + pl.N_RING_ROWS * n:pl.NS + (pl.N_RING_ROWS + pl.N_RING_OUT) * n].reshape((n, pl.N_RING_OUT))
+        return [float(o[_H_GAP]) if o[_REGIME] == REGIME_COLLAPSED else 0.0 for o in out]
+
+    def _run_rows(self, rows: np.ndarray, record: np.ndarray | None = None) -> None:
+        """:meth:`run_rows` over the table as given (its gas pressures), in one compiled call and its retries."""
         rec = self._no_record if record is None else record
         start_cur = self._cur
         saved = None
@@ -563,6 +633,22 @@ class PackSimulator:
             rings = [x for r in o.rings for x in r]
             self._out_vec[:] = rings + [float(getattr(o, name)) for name, _, _ in PACK_OUTPUTS] + o.liner_h.tolist()
         return self._out_vec
+
+    @property
+    def n_gas_outputs(self) -> int:
+        """Length of :meth:`gas_output_vector`: the GAS_OUTPUTS and N - 1 land pressures. [-]"""
+        return len(GAS_OUTPUTS) + self.n_rings - 1
+
+    def gas_output_vector(self) -> np.ndarray:
+        """The gas outputs of the current state (:data:`ringpack.outputs.GAS_OUTPUTS`, then ``p_land[k]``), SI."""
+        return gn.output_vector(self._gas, np.empty(self.n_gas_outputs))
+
+    def gas_outputs(self) -> dict:
+        """The gas outputs by name (GAS_OUTPUTS) and ``p_land`` (N - 1 land pressures [Pa]) of the current state."""
+        vec = self.gas_output_vector()
+        out = {name: float(v) for (name, _, _), v in zip(GAS_OUTPUTS, vec)}
+        out["p_land"] = vec[len(GAS_OUTPUTS):].copy()
+        return out
 
     def outputs(self) -> PackOutputs:
         """Outputs of the current state without stepping.

@@ -11,12 +11,12 @@ so the injected total is exact.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from .errors import InputError, check_finite
-from .outputs import PACK_OUTPUTS, RING_OUTPUTS, PackInputs
+from .outputs import GAS_OUTPUTS, PACK_OUTPUTS, RING_OUTPUTS, PackInputs
 from .pack import PackSimulator
 
 
@@ -36,6 +36,9 @@ class SimulationResult:
         Liner sample heights. [m]
     liner_h : ndarray (n, M)
         Liner film at the sample heights. [m]
+    gas : dict[str, ndarray]
+        Gas outputs by name (GAS_OUTPUTS, (n,)) and ``p_land`` (n, N - 1): the gas
+        network's, or with the pressure drops the land pressures the rings saw. [SI]
     """
 
     time: np.ndarray
@@ -44,6 +47,7 @@ class SimulationResult:
     pack: dict
     liner_y: np.ndarray
     liner_h: np.ndarray
+    gas: dict = field(default_factory=dict)
 
 
 def injection_volumes(theta0: np.ndarray, theta1: np.ndarray, quill) -> np.ndarray:
@@ -97,7 +101,7 @@ def simulate(model, cycles, rpm, pressure=None, step_deg=0.5, p_scav=None, T_lin
     land_pressures : sequence of callable, optional
         ``N - 1`` callables ``theta -> p`` [Pa]: the pressures between the
         rings, used instead of the model's pressure-drop model (as
-        ``[gas] land_pressure_from_inputs = true``).
+        ``[gas] land_pressure_from_inputs = true``, also instead of a gas network).
 
     Notes
     -----
@@ -126,7 +130,7 @@ def simulate(model, cycles, rpm, pressure=None, step_deg=0.5, p_scav=None, T_lin
         if len(land_pressures) != model.n_rings - 1 or not all(callable(f) for f in land_pressures):
             raise InputError(f"land_pressures must be {model.n_rings - 1} callables theta -> Pa (one per "
                              f"space between the {model.n_rings} rings), got {land_pressures!r}")
-        model = replace(model, gas=replace(model.gas, land_pressure_from_inputs=True))
+        model = replace(model, gas=replace(model.gas, land_pressure_from_inputs=True, model="fractions"))
     for name, f in (("pressure", pressure), ("pressure_below", pressure_below)):
         if f is not None and not callable(f):
             raise InputError(f"{name} must be a callable theta -> Pa, got {f!r}")
@@ -144,10 +148,13 @@ def simulate(model, cycles, rpm, pressure=None, step_deg=0.5, p_scav=None, T_lin
 
     # every step in one table, solved in one compiled call (outputs recorded after each step)
     record = np.empty((n, sim.n_outputs))
-    sim.run_rows(sim.step_table([inputs(i) for i in range(n)], dt), record)
+    gas_record = np.empty((n, sim.n_gas_outputs))
+    sim.run_rows(sim.step_table([inputs(i) for i in range(n)], dt), record, gas_record)
     k = nr * len(ring_names)
     ring_rows = record[:, :k].reshape((n, nr, len(ring_names)))
     ring = {name: ring_rows[:, :, j].copy() for j, name in enumerate(ring_names)}
     pack = {name: record[:, k + j].copy() for j, name in enumerate(pack_names)}
     liner_h = record[:, k + len(pack_names):].copy()
-    return SimulationResult(theta1 / omega, theta1, ring, pack, sim.liner_sample_heights.copy(), liner_h)
+    gas = {name: gas_record[:, j].copy() for j, (name, _, _) in enumerate(GAS_OUTPUTS)}
+    gas["p_land"] = gas_record[:, len(GAS_OUTPUTS):].copy()
+    return SimulationResult(theta1 / omega, theta1, ring, pack, sim.liner_sample_heights.copy(), liner_h, gas)
