@@ -67,8 +67,11 @@ MAX_HALVINGS = 10   #: halvings of a step whose Newton fails, then ConvergenceEr
 RTOL = 1e-12        #: mass residual of a land relative to its mass at the largest pressure [-]
 
 # state vector: scalars, then the land masses [kg] and the land pressures [Pa] (N - 1 each)
-(READY, M_IN, M_OUT, M_REV, M_START, CYC_START, CYC_LAST, REV, FULL, W_IN, W_OUT, W_REV, ITER) = range(13)
-NS = 13
+# (the counters M_IN, M_OUT carry their rounding in M_IN_C, M_OUT_C: Neumaier's compensated sum, so
+# that the budget does not drift over a long run)
+(READY, M_IN, M_OUT, M_REV, M_START, CYC_START, CYC_LAST, REV, FULL, W_IN, W_OUT, W_REV, ITER, M_IN_C,
+ M_OUT_C) = range(15)
+NS = 15
 
 
 @dataclass(frozen=True)
@@ -141,7 +144,7 @@ def restarted(state: np.ndarray, theta: float) -> np.ndarray:
     """The same gas in the lands, the counters from zero and the revolutions from ``theta`` [rad]
     (a warm start's run; a copy)."""
     s = state.copy()
-    s[[M_IN, M_OUT, M_REV, CYC_START, CYC_LAST, W_IN, W_OUT, W_REV, ITER]] = 0.0
+    s[[M_IN, M_OUT, M_REV, CYC_START, CYC_LAST, W_IN, W_OUT, W_REV, ITER, M_IN_C, M_OUT_C]] = 0.0
     s[M_START] = float(s[NS:NS + (s.size - NS) // 2].sum())
     _count_from(s, theta)
     return s
@@ -306,9 +309,9 @@ def advance(state: np.ndarray, geo: NetworkGeometry, p_cyl: float, p_scav: float
     gap_share = geo.gap_areas[0] / areas[0] if areas[0] > 0.0 else 0.0
     s[NS:NS + n] = masses
     s[NS + n:] = [m / c for m, c in zip(masses, caps)]
-    out_before = s[M_OUT]
-    s[M_IN] += m_in
-    s[M_OUT] += m_out
+    out_before = s[M_OUT] + s[M_OUT_C]
+    _add(s, M_IN, M_IN_C, m_in)
+    _add(s, M_OUT, M_OUT_C, m_out)
     s[M_REV] += max(-m_in, 0.0) * gap_share
     s[W_IN], s[W_OUT], s[W_REV] = w[0], w[-1], max(-w[0], 0.0) * gap_share
     s[ITER] = it
@@ -324,18 +327,30 @@ def advance(state: np.ndarray, geo: NetworkGeometry, p_cyl: float, p_scav: float
     return s
 
 
+def _add(s: np.ndarray, total: int, carry: int, value: float) -> None:
+    """``s[total] += value`` with its rounding error collected in ``s[carry]`` (Neumaier 1974)."""
+    t = s[total] + value
+    if abs(s[total]) >= abs(value):
+        s[carry] += (s[total] - t) + value
+    else:
+        s[carry] += (value - t) + s[total]
+    s[total] = t
+
+
 def output_vector(state: np.ndarray, out: np.ndarray) -> np.ndarray:
     """The GAS_OUTPUTS of :mod:`ringpack.outputs` of a state, in that order, into ``out``."""
     n = (state.size - NS) // 2
-    m_lands = float(state[NS:NS + n].sum())
-    entered = max(abs(state[M_IN]), abs(state[M_OUT]), state[M_START], 1e-300)
+    m_lands = math.fsum(state[NS:NS + n])
+    m_in, m_out = state[M_IN] + state[M_IN_C], state[M_OUT] + state[M_OUT_C]
+    entered = max(abs(m_in), abs(m_out), state[M_START], 1e-300)
     out[0] = state[W_OUT]
     out[1] = state[W_OUT] / RHO_NORMAL * 6e4
     out[2] = state[W_REV]
-    out[3] = state[M_OUT]
+    out[3] = m_out
     out[4] = state[M_REV]
     out[5] = state[CYC_LAST]
     out[6] = m_lands
-    out[7] = (m_lands + state[M_OUT] - state[M_IN] - state[M_START]) / entered if state[READY] > 0.5 else 0.0
+    error = math.fsum((m_lands, state[M_OUT], state[M_OUT_C], -state[M_IN], -state[M_IN_C], -state[M_START]))
+    out[7] = error / entered if state[READY] > 0.5 else 0.0
     out[8:8 + n] = state[NS + n:]
     return out
