@@ -6,6 +6,8 @@ run (the synthetic pressure of :func:`firing_pressure`), after a warm-up run
 that also fills the numba cache. Ring-steps count the steps of the run (720
 per cycle at 0.5°); the steps refined near and just after the dead centres
 (``numerics.dead_centre_window``, ``numerics.reversal_window``) are inside them.
+``--gas network`` runs the pack with its gas network (``[gas] model``), which
+steps the table a row at a time (:meth:`ringpack.pack.PackSimulator.run_rows`).
 """
 from __future__ import annotations
 
@@ -62,8 +64,12 @@ def main(argv=None) -> int:
     ap.add_argument("--reversal-window-deg", type=float, default=None,
                     help="numerics.reversal_window [deg] (default: the model's; 0: no refined steps just after the "
                          "dead centres)")
+    ap.add_argument("--gas", choices=("fractions", "network"), default=None,
+                    help="[gas] model (default: the model's)")
     args = ap.parse_args(argv)
     pack = apply_overrides(load_model(args.model), {"nx": args.nx})
+    if args.gas is not None:
+        pack = dataclasses.replace(pack, gas=dataclasses.replace(pack.gas, model=args.gas))
     windows = {name: math.radians(deg) for name, deg in (("dead_centre_window", args.dead_centre_window_deg),
                                                         ("reversal_window", args.reversal_window_deg))
                if deg is not None}
@@ -75,7 +81,7 @@ def main(argv=None) -> int:
           f"{math.degrees(pack.numerics.dead_centre_window):g} deg of a dead centre, to "
           f"{math.degrees(pack.numerics.reversal_step):g} deg within {math.degrees(pack.numerics.reversal_window):g} "
           f"deg after it), "
-          f"{args.rpm} RPM, {args.cycles} cycle(s) per run, median of {args.runs} runs")
+          f"{args.rpm} RPM, {args.cycles} cycle(s) per run, median of {args.runs} runs, gas {pack.gas.model}")
     print(f"{'case':<10}{'ring-steps/s':>14}{'s/cycle':>10}{'median s':>10}{'min s':>8}{'max s':>8}{'iter/step':>11}")
     for name, model in (("1 ring", single), (f"{pack.n_rings} rings", pack)):
         m = measure(model, max(args.runs, 1), args.cycles, args.rpm, args.step_deg)
