@@ -12,7 +12,10 @@ Two ways to get the inter-ring (land) pressures:
   ``p_below_k = (1 - PD_k) p_above_k``, never below the scavenge pressure.
 * :func:`pressures_from_inputs` -- the N-1 land pressures are given.
 
-Both are plain Python: they run once per step on a handful of numbers.
+Both are plain Python: they run once per step on a handful of numbers. The third,
+``[gas] model = "network"``, computes the land pressures from land volumes and
+the rings' end gaps instead (:mod:`ringpack.gasnetwork`; docs/physics.md, "The
+gas between the rings").
 All pressures are absolute [Pa].
 """
 from __future__ import annotations

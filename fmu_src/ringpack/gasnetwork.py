@@ -50,11 +50,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import ConvergenceError
+from .errors import ConvergenceError, InputError
 from .kinematics import piston_position
 from .orifice import R_AIR, orifice_flow
 
-__all__ = ["NetworkGeometry", "network_geometry", "state_size", "fresh_state", "restarted", "started",
+__all__ = ["NetworkGeometry", "network_geometry", "state_size", "fresh_state", "check_state", "restarted", "started",
            "with_lands", "advance", "implicit_step", "land_pressures", "output_vector", "P_NORMAL",
            "T_NORMAL", "RHO_NORMAL", "MAX_NEWTON", "MAX_HALVINGS", "RTOL"]
 
@@ -131,6 +131,18 @@ def fresh_state(n_rings: int, p_land: float = 0.0) -> np.ndarray:
     s = np.zeros(state_size(n_rings))
     s[NS + n_rings - 1:] = p_land
     return s
+
+
+def check_state(state: np.ndarray) -> None:
+    """Raise :class:`~ringpack.errors.InputError` unless ``state`` can be a network state: finite, the
+    land masses and pressures >= 0, the flags 0 or 1 (a restored state is checked before it is used)."""
+    n = (state.size - NS) // 2
+    if not np.all(np.isfinite(state)):
+        raise InputError("gas network state is not finite")
+    if n and (state[NS:].min() < 0.0):
+        raise InputError("gas network state: a land mass or pressure is negative")
+    if state[READY] not in (0.0, 1.0) or state[FULL] not in (0.0, 1.0):
+        raise InputError("gas network state: a flag is neither 0 nor 1")
 
 
 def _count_from(s: np.ndarray, theta: float) -> None:

@@ -289,6 +289,7 @@ class PackSimulator:
         if (state.h0.shape != (self.n_rings,) or state.liner_h.shape != (self.grid.n,)
                 or np.shape(state.gas) != (gn.state_size(self.n_rings),)):
             raise InputError("state does not belong to this model (ring count, liner grid or gas state differs)")
+        gn.check_state(np.asarray(state.gas, dtype=float))
         self._load(state)
 
     def checkpoint(self) -> "Checkpoint":
@@ -319,9 +320,18 @@ class PackSimulator:
         ringpack.state_codec.StateFormatError
             (an :class:`InputError`) naming what does not match; the state is then unchanged.
         """
-        from .state_codec import state_from_bytes
+        self.set_state(self._decoded(data))
 
-        self.set_state(state_from_bytes(data, self.get_state()))
+    def _decoded(self, data: bytes) -> PackState:
+        """A state from :meth:`serialize`'s bytes, its gas network's too checked (StateFormatError)."""
+        from .state_codec import StateFormatError, state_from_bytes
+
+        state = state_from_bytes(data, self.get_state())
+        try:
+            gn.check_state(state.gas)
+        except InputError as exc:
+            raise StateFormatError(f"serialized solver state: {exc}") from None
+        return state
 
     def warm_start(self, data: bytes, crank_angle: float) -> None:
         """Start a new run from a saved state (:meth:`serialize` of a run-in) at ``crank_angle`` [rad].
@@ -344,10 +354,8 @@ class PackSimulator:
         InputError
             The saved state stands at another point of the revolution than ``crank_angle``.
         """
-        from .state_codec import state_from_bytes
-
         crank_angle = check_finite("crank_angle", crank_angle, "rad")
-        s = state_from_bytes(data, self.get_state())
+        s = self._decoded(data)
         offset = math.remainder(s.crank_angle - crank_angle, 2.0 * math.pi)
         if abs(offset) > WARM_START_TOLERANCE:
             raise InputError(f"the saved state stands at {math.degrees(s.crank_angle) % 360.0:.4f} deg of the "

@@ -289,3 +289,16 @@ def test_bad_pressure_inputs_are_refused_and_change_nothing(pack4, field, value)
     with pytest.raises(InputError, match=field):
         sim.step(x, 1e-3)
     assert sim.serialize() == before
+
+
+def test_a_forged_network_state_is_refused(pack4):
+    sim = PackSimulator(_network(pack4))
+    sim.step(PackInputs(0.0, 10.13, 5e6, 2.5e5, 473.0, 393.0), 1e-3)
+    state = sim.get_state()
+    bad = state.gas.copy()
+    bad[gn.NS] = -1e-3                      # a negative land mass
+    with pytest.raises(InputError, match="negative"):
+        sim.set_state(dataclasses.replace(state, gas=bad))
+    with pytest.raises(InputError, match="gas state"):
+        sim.set_state(dataclasses.replace(state, gas=state.gas[:-1]))
+    assert np.array_equal(sim.get_state().gas, state.gas)   # unchanged
