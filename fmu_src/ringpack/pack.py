@@ -118,8 +118,8 @@ class PackState:
     retries: int
     last_ring_outputs: tuple
     v_short: float = 0.0
-    content: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     gas: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    content: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
 
     def copy(self) -> "PackState":
         """Deep copy (arrays copied)."""
@@ -242,8 +242,8 @@ class PackSimulator:
         self._load(PackState(0, 0.0, crank_angle, 1.0, False, h0, h0.copy(), 0.0, 0.0, np.zeros(n), v_under,
                              np.zeros(n), np.zeros(n), np.zeros(n), np.zeros((2, n)), np.zeros((2, n)), y_top,
                              np.zeros(n), np.zeros(n),
-                             liner, 0.0, 0.0, 0.0, 0.0, v0, 0.0, 0, (), 0.0, content,
-                             gas=gn.fresh_state(n, mdl.gas.p_scav)))
+                             liner, 0.0, 0.0, 0.0, 0.0, v0, 0.0, 0, (), 0.0, gn.fresh_state(n, mdl.gas.p_scav),
+                             content))
 
     def _load(self, state: PackState) -> None:
         """Write ``state`` into the committed buffer (copied)."""
