@@ -456,7 +456,7 @@ def ea_equilibrium(h_start, w_applied, w_ref, content, q_supply, dt, rtol, max_i
 
 
 
-# ---- one ring of the pack, one step (:func:`ringpack.packstep.ring_loop` with ``[numerics] film``) ----------
+# ---- one ring of the pack, one step (:func:`ringpack.packstep.ring_loop_mc`, ``[numerics] film``) -----------
 
 @njit
 def _ring_friction(nx, ds, u, theta0, scale, par, face, ws):

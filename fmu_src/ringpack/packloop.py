@@ -30,7 +30,7 @@ from ._jit import njit
 from .kinematics import position_of, root_argument, velocity_of
 from .liner import inject_triangle, lay_bank, put
 from .reynolds import film_shape
-from .packstep import ring_loop, squeeze_coefficients
+from .packstep import ring_loop, ring_loop_mc, squeeze_coefficients
 from .ring import (O_FASP, O_FOIL, O_HA, O_HB, O_HGAP, O_HOUT, O_H0, O_IT, O_PMAX, O_REGIME, O_REL, O_STARVED,
                    O_WASP, O_WOIL, O_XEND, O_XIN)
 
@@ -271,11 +271,18 @@ def _advance_part(buf, n, theta0, omega, dt, row, offsets, widths, xh0s, p_sprin
     p_below = row[N_ROW_FIXED + n:N_ROW_FIXED + 2 * n]
     t_top = row[C_TTOP]
     bounded = not thesis   # the store under each ring bounded by its film's content (physics.md §6)
-    failed = ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths, xh0s, p_spring, p_above,
-                       p_below, t_top, row[C_TBOT] - t_top, z1, geo[G_STROKE], visc, geo[G_FLOODED] > 0.5, bounded,
-                       liner, y0, dy, v_acc, v_under, v_passed, books, h0, h0_old, h0_older, a_frac, a_prev, a_older, h_flood,
-                       deposit, numerics[0], numerics[1], int(numerics[2]), pars, tx2d, tf2d, ntab, faces, cums, ress,
-                       outs, geo[G_MASSCONS] > 0.5, _content(buf, n), wss)
+    if geo[G_MASSCONS] > 0.5:   # the film that carries its content (ringpack.masscons)
+        failed = ring_loop_mc(direction, u, dt, y_top_old, y_top_mid, y_top_new, widths, xh0s, p_spring, p_above,
+                              p_below, t_top, row[C_TBOT] - t_top, z1, geo[G_STROKE], visc, geo[G_FLOODED] > 0.5,
+                              liner, y0, dy, v_acc, v_under, v_passed, books, h0, h0_old, h0_older, a_frac, h_flood,
+                              deposit, numerics[1], int(numerics[2]), pars, tx2d, tf2d, ntab, faces, cums, outs,
+                              _content(buf, n), wss)
+    else:
+        failed = ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths, xh0s, p_spring,
+                           p_above, p_below, t_top, row[C_TBOT] - t_top, z1, geo[G_STROKE], visc,
+                           geo[G_FLOODED] > 0.5, bounded, liner, y0, dy, v_acc, v_under, v_passed, books, h0, h0_old,
+                           h0_older, a_frac, a_prev, a_older, h_flood, deposit, numerics[0], numerics[1],
+                           int(numerics[2]), pars, tx2d, tf2d, ntab, faces, cums, ress, outs)
     if failed >= 0:
         info[I_ANGLE] = theta_mid
         info[I_RESIDUAL] = outs[failed, O_REL]

@@ -87,11 +87,78 @@ def squeeze_coefficients(spacing, spacing_prev):
     return 1.0 / spacing, -1.0 / spacing, 0.0
 
 
+@njit(inline="always")
+def _sweep(k, direction, y_top_old, y_top_new, y_top_mid, widths, liner, y0, dy, v_acc, visc, t_top, dt_liner, z1,
+           stroke):
+    """Ring k's leading edge takes the liner oil it sweeps: ``(trail0, trail1, v_acc before, V_avail, η)``.
+
+    The trailing edge's band [m], the oil in front before the step and all
+    there is for it (accumulated + swept) [m³/m], the viscosity at the ring's
+    midpoint position (fixed, or Walther at the liner temperature) [Pa s].
+    """
+    top0 = y_top_old[k]
+    top1 = y_top_new[k]
+    bot0 = top0 + widths[k]
+    bot1 = top1 + widths[k]
+    if direction > 0:
+        lead0, lead1, trail0, trail1 = top0, top1, bot0, bot1
+    else:
+        lead0, lead1, trail0, trail1 = bot0, bot1, top0, top1
+    v_acc_before = v_acc[k]
+    v_avail = v_acc[k] + take(liner, y0, dy, lead0, lead1)
+    if visc[0] > 0.0:
+        eta = visc[0]
+    else:
+        frac = min(max((y_top_mid[k] - z1) / stroke, 0.0), 1.0)
+        eta = walther_dynamic(t_top + frac * dt_liner, visc[1], visc[2], visc[3])
+    return trail0, trail1, v_acc_before, v_avail, eta
+
+
+@njit
+def ring_loop_mc(direction, u, dt, y_top_old, y_top_mid, y_top_new, widths, xh0s, p_spring, p_above, p_below, t_top,
+                 dt_liner, z1, stroke, visc, flooded_supply, liner, y0, dy, v_acc, v_under, v_passed, books, h0,
+                 h0_old, h0_older, a_frac, h_flood, deposit, rtol, max_iter, pars, tx2d, tf2d, ntab, faces, cums,
+                 outs, content, wss):
+    """:func:`ring_loop` with the film that carries its content (``[numerics] film = "mass_conserving"``).
+
+    Each ring's film is :func:`ringpack.masscons.solve_ring_mc`: ``content``
+    (n, nx) the oil per face node in the ring frame, updated in place, ``wss``
+    its work arrays. The film takes ``q_in dt`` (never more than arrives),
+    leaves ``q_out dt`` on the band its trailing edge swept, and the store
+    under the ring is the sum of its content, exactly. Returns the index of a
+    ring that failed, or -1.
+    """
+    n = widths.shape[0]
+    for i in range(n):
+        k = i if direction > 0 else n - 1 - i
+        trail0, trail1, v_acc_before, v_avail, eta = _sweep(k, direction, y_top_old, y_top_new, y_top_mid, widths,
+                                                            liner, y0, dy, v_acc, visc, t_top, dt_liner, z1, stroke)
+        out = outs[k]
+        status = solve_ring_mc(content[k], u, direction, eta, p_above[k], p_below[k], p_spring[k], v_avail,
+                               dt if dt > 0.0 else 1e-12, flooded_supply, h0[k], widths[k], xh0s[k], rtol, max_iter,
+                               pars[k], tx2d[k, :ntab[k]], tf2d[k, :ntab[k]], faces[k], cums[k], wss[k], out)
+        if status != 0 or not (math.isfinite(out[O_H0]) and math.isfinite(out[O_QA]) and math.isfinite(out[O_QB])):
+            return k
+        v_taken = out[O_QA] * dt
+        if flooded_supply:
+            books[0] += v_taken - v_avail
+            v_avail = v_taken
+        v_acc[k] = v_avail - v_taken
+        v_dep = max(out[O_QB], 0.0) * dt
+        total = 0.0
+        for j in range(content.shape[1]):
+            total += content[k, j]
+        v_under[k] = total
+        _book_ring(k, out, v_acc, v_acc_before, trail0, trail1, v_dep, liner, y0, dy, v_passed, deposit, h0, h0_old,
+                   h0_older, a_frac, h_flood)
+    return -1
+
+
 @njit
 def ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths, xh0s, p_spring, p_above,
               p_below, t_top, dt_liner, z1, stroke, visc, flooded_supply, bounded, liner, y0, dy, v_acc, v_under,
               v_passed, books, h0, h0_old, h0_older, a_frac, a_prev, a_older, h_flood, deposit, h0_tol, rtol, max_iter, pars,
-              tx2d, tf2d, ntab, faces, cums, ress, outs, mass_conserving, content, wss):
+              tx2d, tf2d, ntab, faces, cums, ress, outs):
     """Step every ring of the pack over [t, t + dt]; returns the index of a ring that failed, or -1.
 
     Every ring is solved once, at the step's midpoint (physics.md §6, time
@@ -121,32 +188,14 @@ def ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths
     of ``outs`` holds ring k's solution (``ring.O_*``, ``O_REGIME`` the
     regime code of :mod:`ringpack.ring`).
 
-    With ``mass_conserving`` (``[numerics] film = "mass_conserving"``) each
-    ring's film carries its content (:func:`ringpack.masscons.solve_ring_mc`;
-    ``content`` (n, nx) the oil per face node, ring frame, updated in place,
-    ``wss`` its work arrays): the film takes ``q_in dt`` (never more than
-    arrives), leaves ``q_out dt``, and the store under the ring is the sum of
-    its content, exactly.
+    :func:`ring_loop_mc` is the same loop with the film that carries its content.
     """
     c0, c1, c2 = squeeze[0], squeeze[1], squeeze[2]
     n = widths.shape[0]
     for i in range(n):
         k = i if direction > 0 else n - 1 - i
-        top0 = y_top_old[k]
-        top1 = y_top_new[k]
-        bot0 = top0 + widths[k]
-        bot1 = top1 + widths[k]
-        if direction > 0:
-            lead0, lead1, trail0, trail1 = top0, top1, bot0, bot1
-        else:
-            lead0, lead1, trail0, trail1 = bot0, bot1, top0, top1
-        v_acc_before = v_acc[k]
-        v_avail = v_acc[k] + take(liner, y0, dy, lead0, lead1)
-        if visc[0] > 0.0:
-            eta = visc[0]
-        else:
-            frac = min(max((y_top_mid[k] - z1) / stroke, 0.0), 1.0)
-            eta = walther_dynamic(t_top + frac * dt_liner, visc[1], visc[2], visc[3])
+        trail0, trail1, v_acc_before, v_avail, eta = _sweep(k, direction, y_top_old, y_top_new, y_top_mid, widths,
+                                                            liner, y0, dy, v_acc, visc, t_top, dt_liner, z1, stroke)
         out = outs[k]
         # the starved Newton starts extrapolated from the last steps while they were starved:
         # quadratic from three, linear from two
@@ -161,27 +210,6 @@ def ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths
                 h_starved = extrapolate(h0[k], h0_old[k])
         a_older[k] = a_prev[k]
         a_prev[k] = a_frac[k]
-        if mass_conserving:
-            status = solve_ring_mc(content[k], u, direction, eta, p_above[k], p_below[k], p_spring[k], v_avail,
-                                   dt if dt > 0.0 else 1e-12, flooded_supply, h0[k], widths[k], xh0s[k], rtol,
-                                   max_iter, pars[k], tx2d[k, :ntab[k]], tf2d[k, :ntab[k]], faces[k], cums[k],
-                                   wss[k], out)
-            if status != 0 or not (math.isfinite(out[O_H0]) and math.isfinite(out[O_QA])
-                                   and math.isfinite(out[O_QB])):
-                return k
-            v_taken = out[O_QA] * dt
-            if flooded_supply:
-                books[0] += v_taken - v_avail
-                v_avail = v_taken
-            v_acc[k] = v_avail - v_taken
-            v_dep = max(out[O_QB], 0.0) * dt
-            total = 0.0
-            for j in range(content.shape[1]):
-                total += content[k, j]
-            v_under[k] = total
-            _book_ring(k, out, v_acc, v_acc_before, trail0, trail1, v_dep, liner, y0, dy, v_passed, deposit, h0,
-                       h0_old, h0_older, a_frac, h_flood)
-            continue
         status = solve_ring_kernel(h0[k], c1 * h0[k] + c2 * h0_old[k], c0, u, direction, eta, p_above[k],
                                    p_below[k], p_spring[k], v_avail, dt, flooded_supply, a_start,
                                    extrapolate(h_flood[0, k], h_flood[1, k]), h_starved, widths[k],
