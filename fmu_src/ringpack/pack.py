@@ -39,6 +39,7 @@ from .liner import liner_grid, remove_band
 from .masscons import N_WORK as _MC_WORK, full_content
 from .outputs import GAS_OUTPUTS, PACK_OUTPUTS, PackInputs, PackOutputs, RingOutputs
 from .packloop import advance_rows, output_vector, pack_outputs, split_fraction
+from .packstep import RingSet, Work
 from .reynolds import JUMP_OK
 from .ring import REGIME_COLLAPSED, RingKernel, film_volume
 from .flowfactors import expected_gap
@@ -177,6 +178,10 @@ class PackSimulator:
         self._bufs = np.zeros((3, pl.buffer_size(n, self.grid.n, self._content_nodes)))
         self._cur = 0
         self._info = np.zeros(pl.N_INFO)
+        # the compiled step's named containers (ringpack.packstep): the rings, and the work arrays
+        self._rings = RingSet(self._offsets, self._widths, self._xh0s, self._p_spring, self._pars, self._tx2d,
+                              self._tf2d, self._ntab, self._faces, self._cums)
+        self._work = Work(self._ress, self._wss, self._outs, self._info)
         self._no_record = np.zeros((0, 0))
         self._n_out = n * pl.N_RING_OUT + pl.N_PACK_OUT + m
         self._out_vec = np.zeros(self._n_out)
@@ -186,7 +191,7 @@ class PackSimulator:
         self.reset()
 
     def _stack_kernels(self) -> None:
-        """Per-ring kernel arrays stacked for :func:`ringpack.packstep.ring_loop`."""
+        """Per-ring kernel arrays stacked for :func:`ringpack.packstep.ring_loop` (its ``RingSet``)."""
         ks = self._kernels
         self._pars = np.stack([k.par for k in ks])
         ntab = np.array([k.tx.size for k in ks], dtype=np.int64)
@@ -641,10 +646,8 @@ class PackSimulator:
         return done
 
     def _call(self, src, rows, parts, numerics, record) -> int:
-        return advance_rows(self._bufs, src, rows, parts, self._offsets, self._widths, self._xh0s, self._p_spring,
-                            self._geo, self._visc, self._offsets[0], numerics, self._pars, self._tx2d, self._tf2d,
-                            self._ntab, self._faces, self._cums, self._ress, self._wss, self._outs, self._info, record,
-                            self.grid.dy, self._circ, self._sample_cells)
+        return advance_rows(self._bufs, src, rows, parts, self._rings, self._geo, self._visc, numerics, self._work,
+                            record, self.grid.dy, self._circ, self._sample_cells)
 
     def _commit(self, cur: int) -> None:
         self._cur = cur

@@ -30,7 +30,8 @@ from ._jit import njit
 from .kinematics import position_of, root_argument, velocity_of
 from .liner import inject_triangle, lay_bank, put
 from .reynolds import film_shape
-from .packstep import ring_loop, ring_loop_mc, squeeze_coefficients
+from .packstep import (LinerFilm, Loads, RingState, Solver, Travel, ring_loop, ring_loop_mc,
+                       squeeze_coefficients)
 from .ring import (O_FASP, O_FOIL, O_HA, O_HB, O_HGAP, O_HOUT, O_H0, O_IT, O_PMAX, O_REGIME, O_REL, O_STARVED,
                    O_WASP, O_WOIL, O_XEND, O_XIN)
 
@@ -198,13 +199,16 @@ def reversal_step(offset, first_step, ratio):
 
 
 @njit
-def _advance_part(buf, n, theta0, omega, dt, row, offsets, widths, xh0s, p_spring, geo, visc, z1, numerics, pars,
-                  tx2d, tf2d, ntab, faces, cums, ress, wss, outs, info):
+def _advance_part(buf, n, theta0, omega, dt, row, rings, geo, visc, numerics, work):
     """One step (or part of one) within which the sliding direction does not change, in place on ``buf``.
 
-    Returns -1, or the index of the ring whose force balance failed (``info`` then holds
+    ``rings`` and ``work`` are :class:`ringpack.packstep.RingSet` and :class:`~ringpack.packstep.Work`.
+    Returns -1, or the index of the ring whose force balance failed (``work.info`` then holds
     the crank angle, residual and iterations).
     """
+    offsets, widths, pars = rings.offsets, rings.widths, rings.pars
+    tx2d, tf2d, ntab = rings.tx2d, rings.tf2d, rings.ntab
+    outs, info = work.outs, work.info
     R, L, circ = geo[G_R], geo[G_L], geo[G_CIRC]
     y0, dy = geo[G_Y0], geo[G_DY]
     liner = _liner(buf, n)
@@ -271,18 +275,16 @@ def _advance_part(buf, n, theta0, omega, dt, row, offsets, widths, xh0s, p_sprin
     p_below = row[N_ROW_FIXED + n:N_ROW_FIXED + 2 * n]
     t_top = row[C_TTOP]
     bounded = not thesis   # the store under each ring bounded by its film's content (physics.md §6)
+    travel = Travel(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new)
+    loads = Loads(p_above, p_below, t_top, row[C_TBOT] - t_top, offsets[0], geo[G_STROKE], visc,
+                  geo[G_FLOODED] > 0.5)
+    film = LinerFilm(liner, y0, dy)
+    state = RingState(v_acc, v_under, v_passed, h0, h0_old, h0_older, a_frac, a_prev, a_older, h_flood, deposit)
+    solver = Solver(numerics[0], numerics[1], int(numerics[2]), bounded)
     if geo[G_MASSCONS] > 0.5:   # the film that carries its content (ringpack.masscons)
-        failed = ring_loop_mc(direction, u, dt, y_top_old, y_top_mid, y_top_new, widths, xh0s, p_spring, p_above,
-                              p_below, t_top, row[C_TBOT] - t_top, z1, geo[G_STROKE], visc, geo[G_FLOODED] > 0.5,
-                              liner, y0, dy, v_acc, v_under, v_passed, books, h0, h0_old, h0_older, a_frac, h_flood,
-                              deposit, numerics[1], int(numerics[2]), pars, tx2d, tf2d, ntab, faces, cums, outs,
-                              _content(buf, n), wss)
+        failed = ring_loop_mc(travel, rings, loads, film, state, solver, books, work, _content(buf, n))
     else:
-        failed = ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths, xh0s, p_spring,
-                           p_above, p_below, t_top, row[C_TBOT] - t_top, z1, geo[G_STROKE], visc,
-                           geo[G_FLOODED] > 0.5, bounded, liner, y0, dy, v_acc, v_under, v_passed, books, h0, h0_old,
-                           h0_older, a_frac, a_prev, a_older, h_flood, deposit, numerics[0], numerics[1],
-                           int(numerics[2]), pars, tx2d, tf2d, ntab, faces, cums, ress, outs)
+        failed = ring_loop(travel, rings, loads, film, state, solver, books, work)
     if failed >= 0:
         info[I_ANGLE] = theta_mid
         info[I_RESIDUAL] = outs[failed, O_REL]
@@ -336,8 +338,7 @@ def _advance_part(buf, n, theta0, omega, dt, row, offsets, widths, xh0s, p_sprin
 
 
 @njit
-def _advance_after(buf, n, theta0, omega, dt, row, offsets, widths, xh0s, p_spring, geo, visc, z1, numerics, pars,
-                   tx2d, tf2d, ntab, faces, cums, ress, wss, outs, info):
+def _advance_after(buf, n, theta0, omega, dt, row, rings, geo, visc, numerics, work):
     """:func:`_advance_part` over [θ0, θ0 + ω dt], cut at the graded breakpoints after a dead centre; the failed
     ring or -1.
 
@@ -360,20 +361,17 @@ def _advance_after(buf, n, theta0, omega, dt, row, offsets, widths, xh0s, p_spri
                 break
             if start + 0.01 * step < g < end - 0.01 * step:
                 failed = _advance_part(buf, n, theta0 + math.copysign(start - pos, omega), omega,
-                                       (g - start) / speed, row, offsets, widths, xh0s, p_spring, geo, visc, z1,
-                                       numerics, pars, tx2d, tf2d, ntab, faces, cums, ress, wss, outs, info)
+                                       (g - start) / speed, row, rings, geo, visc, numerics, work)
                 if failed >= 0:
                     return failed
                 start = g
         if start != pos:   # the rest after the last cut (uncut: the part as given, its dt exactly)
             theta0, dt = theta0 + math.copysign(start - pos, omega), (end - start) / speed
-    return _advance_part(buf, n, theta0, omega, dt, row, offsets, widths, xh0s, p_spring, geo, visc, z1, numerics,
-                         pars, tx2d, tf2d, ntab, faces, cums, ress, wss, outs, info)
+    return _advance_part(buf, n, theta0, omega, dt, row, rings, geo, visc, numerics, work)
 
 
 @njit
-def advance_rows(bufs, src, rows, parts, offsets, widths, xh0s, p_spring, geo, visc, z1, numerics, pars, tx2d, tf2d,
-                 ntab, faces, cums, ress, wss, outs, info, record, dy, circ, sample_cells):
+def advance_rows(bufs, src, rows, parts, rings, geo, visc, numerics, work, record, dy, circ, sample_cells):
     """Advance over every step row of ``rows`` in turn, from state buffer ``src``; returns the buffer of the result.
 
     Row j is solved as ``parts`` equal sub-steps (1 normally; 2, 4, 8 on a retry),
@@ -383,10 +381,13 @@ def advance_rows(bufs, src, rows, parts, offsets, widths, xh0s, p_spring, geo, v
     the call: it returns -1 with ``info`` = (row, ring, crank angle, residual,
     iterations, buffer holding the state after the last row that succeeded).
     ``numerics`` = (h0_tol, force rtol, iteration cap, dead-centre window [rad], largest step in it
-    [rad], window after a dead centre [rad], its first step [rad], growth ratio: :func:`reversal_step`). With
+    [rad], window after a dead centre [rad], its first step [rad], growth ratio: :func:`reversal_step`);
+    ``rings`` the pack's rings (:class:`ringpack.packstep.RingSet`), ``work`` its work arrays
+    (:class:`~ringpack.packstep.Work`), ``visc`` the viscosity rule (:class:`~ringpack.packstep.Loads`). With
     ``record`` not empty (one row per step row), the outputs after each row (:func:`output_vector`).
     """
-    n = widths.shape[0]
+    n = rings.widths.shape[0]
+    info = work.info
     cur = src
     for j in range(rows.shape[0]):
         row = rows[j]
@@ -406,15 +407,12 @@ def advance_rows(bufs, src, rows, parts, offsets, widths, xh0s, p_spring, geo, v
                 start = start_p + q * omega * hm
                 frac = split_fraction(start, omega * hm)
                 if frac < 0.0:
-                    failed = _advance_after(buf, n, start, omega, hm, row, offsets, widths, xh0s, p_spring, geo, visc,
-                                           z1, numerics, pars, tx2d, tf2d, ntab, faces, cums, ress, wss, outs, info)
+                    failed = _advance_after(buf, n, start, omega, hm, row, rings, geo, visc, numerics, work)
                 else:
-                    failed = _advance_part(buf, n, start, omega, frac * hm, row, offsets, widths, xh0s, p_spring, geo,
-                                           visc, z1, numerics, pars, tx2d, tf2d, ntab, faces, cums, ress, wss, outs, info)
+                    failed = _advance_part(buf, n, start, omega, frac * hm, row, rings, geo, visc, numerics, work)
                     if failed < 0:
                         failed = _advance_after(buf, n, start + frac * omega * hm, omega, (1.0 - frac) * hm, row,
-                                               offsets, widths, xh0s, p_spring, geo, visc, z1, numerics, pars, tx2d,
-                                               tf2d, ntab, faces, cums, ress, wss, outs, info)
+                                                rings, geo, visc, numerics, work)
                 if failed >= 0:
                     break
             if failed >= 0:

@@ -13,6 +13,7 @@ arrays and commits them only when every ring has converged.
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 from ._jit import njit
 from .forcebalance import CONVERGED
@@ -24,6 +25,47 @@ from .ring import (O_AFRAC, O_COLLAPSED, O_H0, O_HFLOOD, O_QA, O_QB, O_REGIME, O
                    REGIME_ASPERITY, REGIME_COLLAPSED, REGIME_CONSUMING, REGIME_FLOODED, REGIME_STARVED,
                    solve_ring_kernel)
 from .viscosity import walther_dynamic
+
+
+# ---- the named containers of the compiled step ------------------------------------------------------------
+# (numba passes a named tuple of arrays and scalars by value: no copies of the arrays, no cost per field)
+
+#: One step of the pack: ``direction`` the sliding direction (+1: the rings' top edges lead, upstroke toward
+#: TDC) [-], ``u`` the sliding speed at the step's midpoint [m/s], ``dt`` [s], ``squeeze`` the coefficients
+#: (c0, c1, c2) of :func:`squeeze_coefficients` [1/s], ``y_top_old``, ``y_top_mid``, ``y_top_new`` the rings'
+#: top edges at its start, midpoint and end (liner coordinate from TDC, downward) [m].
+Travel = namedtuple("Travel", "direction u dt squeeze y_top_old y_top_mid y_top_new")
+
+#: The pack's rings, one row each: ``offsets`` top edge below the piston's reference [m], ``widths`` [m],
+#: ``xh0s`` where the film is taken as h0 [m], ``p_spring`` the ring's own pressure on the liner [Pa], and the
+#: film kernels' tables (:class:`ringpack.ring.RingKernel`): ``pars``, ``tx2d``/``tf2d`` (``ntab`` points
+#: each: the tabulated face), ``faces`` (the face grid), ``cums``.
+RingSet = namedtuple("RingSet", "offsets widths xh0s p_spring pars tx2d tf2d ntab faces cums")
+
+#: What loads the rings over a step: the gas above and below each ring [Pa], the liner temperature at the
+#: top ring's TDC position ``t_top`` [K] and its rise ``dt_liner`` [K] over the stroke ``stroke`` [m] from
+#: ``z1`` [m], the viscosity rule ``visc`` = (eta_fixed [Pa s], Walther C1, C2, density [kg/m³]), and whether
+#: the supply is flooded (the inlet at the leading edge, the supply books the difference).
+Loads = namedtuple("Loads", "p_above p_below t_top dt_liner z1 stroke visc flooded_supply")
+
+#: The liner oil film (:mod:`ringpack.liner`): ``h`` its thickness per cell [m], the first cell's upper edge
+#: ``y0`` [m], the cell size ``dy`` [m].
+LinerFilm = namedtuple("LinerFilm", "h y0 dy")
+
+#: What persists per ring between steps (n values each; updated in place): the oil in front ``v_acc``, under
+#: the ring ``v_under`` and left behind so far ``v_passed`` [m³/m]; the last three films ``h0``, ``h0_old``,
+#: ``h0_older`` [m] and starved inlets ``a_frac``, ``a_prev``, ``a_older`` [-]; ``h_flood`` (2, n) the last
+#: two flooded films [m]; ``deposit`` (2, n) the last film laid behind and where (its band's midpoint) [m].
+RingState = namedtuple("RingState", "v_acc v_under v_passed h0 h0_old h0_older a_frac a_prev a_older h_flood "
+                                    "deposit")
+
+#: The force balance's numerics: film tolerance ``h0_tol`` [m], relative force tolerance ``rtol`` [-], the
+#: iteration cap ``max_iter``, and ``bounded``: the store under a ring kept within its film's content.
+Solver = namedtuple("Solver", "h0_tol rtol max_iter bounded")
+
+#: Work arrays, one row per ring: the film solutions ``ress``, the ring outputs ``outs`` (``ring.O_*``), the
+#: mass-conserving film's ``wss``, and ``info``, the failure report of :func:`ringpack.packloop.advance_rows`.
+Work = namedtuple("Work", "ress wss outs info")
 
 
 @njit
@@ -88,59 +130,60 @@ def squeeze_coefficients(spacing, spacing_prev):
 
 
 @njit(inline="always")
-def _sweep(k, direction, y_top_old, y_top_new, y_top_mid, widths, liner, y0, dy, v_acc, visc, t_top, dt_liner, z1,
-           stroke):
+def _sweep(k, travel, rings, loads, liner, v_acc):
     """Ring k's leading edge takes the liner oil it sweeps: ``(trail0, trail1, v_acc before, V_avail, η)``.
 
     The trailing edge's band [m], the oil in front before the step and all
     there is for it (accumulated + swept) [m³/m], the viscosity at the ring's
     midpoint position (fixed, or Walther at the liner temperature) [Pa s].
     """
-    top0 = y_top_old[k]
-    top1 = y_top_new[k]
-    bot0 = top0 + widths[k]
-    bot1 = top1 + widths[k]
-    if direction > 0:
+    top0 = travel.y_top_old[k]
+    top1 = travel.y_top_new[k]
+    bot0 = top0 + rings.widths[k]
+    bot1 = top1 + rings.widths[k]
+    if travel.direction > 0:
         lead0, lead1, trail0, trail1 = top0, top1, bot0, bot1
     else:
         lead0, lead1, trail0, trail1 = bot0, bot1, top0, top1
     v_acc_before = v_acc[k]
-    v_avail = v_acc[k] + take(liner, y0, dy, lead0, lead1)
+    v_avail = v_acc[k] + take(liner.h, liner.y0, liner.dy, lead0, lead1)
+    visc = loads.visc
     if visc[0] > 0.0:
         eta = visc[0]
     else:
-        frac = min(max((y_top_mid[k] - z1) / stroke, 0.0), 1.0)
-        eta = walther_dynamic(t_top + frac * dt_liner, visc[1], visc[2], visc[3])
+        frac = min(max((travel.y_top_mid[k] - loads.z1) / loads.stroke, 0.0), 1.0)
+        eta = walther_dynamic(loads.t_top + frac * loads.dt_liner, visc[1], visc[2], visc[3])
     return trail0, trail1, v_acc_before, v_avail, eta
 
 
 @njit
-def ring_loop_mc(direction, u, dt, y_top_old, y_top_mid, y_top_new, widths, xh0s, p_spring, p_above, p_below, t_top,
-                 dt_liner, z1, stroke, visc, flooded_supply, liner, y0, dy, v_acc, v_under, v_passed, books, h0,
-                 h0_old, h0_older, a_frac, h_flood, deposit, rtol, max_iter, pars, tx2d, tf2d, ntab, faces, cums,
-                 outs, content, wss):
+def ring_loop_mc(travel, rings, loads, liner, state, solver, books, work, content):
     """:func:`ring_loop` with the film that carries its content (``[numerics] film = "mass_conserving"``).
 
     Each ring's film is :func:`ringpack.masscons.solve_ring_mc`: ``content``
-    (n, nx) the oil per face node in the ring frame, updated in place, ``wss``
-    its work arrays. The film takes ``q_in dt`` (never more than arrives),
-    leaves ``q_out dt`` on the band its trailing edge swept, and the store
-    under the ring is the sum of its content, exactly. Returns the index of a
-    ring that failed, or -1.
+    (n, nx) the oil per face node in the ring frame, updated in place,
+    ``work.wss`` its work arrays. The film takes ``q_in dt`` (never more than
+    arrives), leaves ``q_out dt`` on the band its trailing edge swept, and the
+    store under the ring is the sum of its content, exactly. Returns the index
+    of a ring that failed, or -1.
     """
-    n = widths.shape[0]
+    n = rings.widths.shape[0]
+    dt = travel.dt
+    v_acc = state.v_acc
     for i in range(n):
-        k = i if direction > 0 else n - 1 - i
-        trail0, trail1, v_acc_before, v_avail, eta = _sweep(k, direction, y_top_old, y_top_new, y_top_mid, widths,
-                                                            liner, y0, dy, v_acc, visc, t_top, dt_liner, z1, stroke)
-        out = outs[k]
-        status = solve_ring_mc(content[k], u, direction, eta, p_above[k], p_below[k], p_spring[k], v_avail,
-                               dt if dt > 0.0 else 1e-12, flooded_supply, h0[k], widths[k], xh0s[k], rtol, max_iter,
-                               pars[k], tx2d[k, :ntab[k]], tf2d[k, :ntab[k]], faces[k], cums[k], wss[k], out)
+        k = i if travel.direction > 0 else n - 1 - i
+        trail0, trail1, v_acc_before, v_avail, eta = _sweep(k, travel, rings, loads, liner, v_acc)
+        out = work.outs[k]
+        m = rings.ntab[k]
+        status = solve_ring_mc(content[k], travel.u, travel.direction, eta, loads.p_above[k], loads.p_below[k],
+                               rings.p_spring[k], v_avail, dt if dt > 0.0 else 1e-12, loads.flooded_supply,
+                               state.h0[k], rings.widths[k], rings.xh0s[k], solver.rtol, solver.max_iter,
+                               rings.pars[k], rings.tx2d[k, :m], rings.tf2d[k, :m], rings.faces[k], rings.cums[k],
+                               work.wss[k], out)
         if status != 0 or not (math.isfinite(out[O_H0]) and math.isfinite(out[O_QA]) and math.isfinite(out[O_QB])):
             return k
         v_taken = out[O_QA] * dt
-        if flooded_supply:
+        if loads.flooded_supply:
             books[0] += v_taken - v_avail
             v_avail = v_taken
         v_acc[k] = v_avail - v_taken
@@ -148,55 +191,50 @@ def ring_loop_mc(direction, u, dt, y_top_old, y_top_mid, y_top_new, widths, xh0s
         total = 0.0
         for j in range(content.shape[1]):
             total += content[k, j]
-        v_under[k] = total
-        _book_ring(k, out, v_acc, v_acc_before, trail0, trail1, v_dep, liner, y0, dy, v_passed, deposit, h0, h0_old,
-                   h0_older, a_frac, h_flood)
+        state.v_under[k] = total
+        _book_ring(k, out, state, liner, v_acc_before, trail0, trail1, v_dep)
     return -1
 
 
 @njit
-def ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths, xh0s, p_spring, p_above,
-              p_below, t_top, dt_liner, z1, stroke, visc, flooded_supply, bounded, liner, y0, dy, v_acc, v_under,
-              v_passed, books, h0, h0_old, h0_older, a_frac, a_prev, a_older, h_flood, deposit, h0_tol, rtol, max_iter, pars,
-              tx2d, tf2d, ntab, faces, cums, ress, outs):
+def ring_loop(travel, rings, loads, liner, state, solver, books, work):
     """Step every ring of the pack over [t, t + dt]; returns the index of a ring that failed, or -1.
 
     Every ring is solved once, at the step's midpoint (physics.md §6, time
-    integration): ``u`` is the sliding speed there, the liner temperature is
-    taken at the ring's midpoint position ``y_top_mid``, the squeeze rate comes
-    from ``squeeze`` = (c0, c1, c2) of :func:`squeeze_coefficients` applied to
-    the films ``h0`` (last evaluation) and ``h0_old`` (the one before), while
-    the bands the edges sweep run from ``y_top_old`` to ``y_top_new`` and the
-    volumes moved are the midpoint fluxes times ``dt``. So the swept band, the
-    film flux and the booking belong to the same interval and the transported
-    volumes are second order in the step.
+    integration): ``travel.u`` is the sliding speed there, the liner
+    temperature is taken at the ring's midpoint position ``travel.y_top_mid``,
+    the squeeze rate comes from ``travel.squeeze`` = (c0, c1, c2) of
+    :func:`squeeze_coefficients` applied to the films ``state.h0`` (last
+    evaluation) and ``state.h0_old`` (the one before), while the bands the
+    edges sweep run from ``travel.y_top_old`` to ``travel.y_top_new`` and the
+    volumes moved are the midpoint fluxes times ``travel.dt``. So the swept
+    band, the film flux and the booking belong to the same interval and the
+    transported volumes are second order in the step.
 
-    ``visc`` = (eta_fixed, C1, C2, density): a fixed viscosity if eta_fixed > 0,
-    else Walther at the liner temperature of the ring, linear in the ring's
-    travel between ``t_top`` and ``t_top + dt_liner``. With ``flooded_supply``
-    the ring's inlet stays at its leading edge: the liner oil it sweeps goes to
-    the supply and the film draws what it passes from it, so ``books[0]`` (the
-    net volume the supply gave [m³/m]) grows by ``q* dt - V_swept``; ``books[1]``
-    (set to 0 by the caller) sums what the films' solutions hold beyond the store
-    under each ring. With ``bounded`` (outside ``thesis_mode``) the store under a
-    ring is kept within [0, its film's content] (:mod:`ringpack.content`). Arrays
-    ``liner``, ``v_acc``, ``v_under``, ``v_passed`` (volume left behind the
-    trailing edge so far), ``h0``, ``h0_old``, ``h0_older`` (the last three
-    films), ``a_frac``, ``a_prev``, ``a_older`` (the last three inlets, for the
-    extrapolated starved Newton start),
-    ``h_flood``, ``deposit``, ``books`` and ``outs`` are updated in place; row k
-    of ``outs`` holds ring k's solution (``ring.O_*``, ``O_REGIME`` the
-    regime code of :mod:`ringpack.ring`).
+    The viscosity follows ``loads.visc`` (:class:`Loads`). With
+    ``loads.flooded_supply`` the ring's inlet stays at its leading edge: the
+    liner oil it sweeps goes to the supply and the film draws what it passes
+    from it, so ``books[0]`` (the net volume the supply gave [m³/m]) grows by
+    ``q* dt - V_swept``; ``books[1]`` (set to 0 by the caller) sums what the
+    films' solutions hold beyond the store under each ring. With
+    ``solver.bounded`` (outside ``thesis_mode``) the store under a ring is kept
+    within [0, its film's content] (:mod:`ringpack.content`). ``liner.h``, every
+    array of ``state`` (:class:`RingState`), ``books`` and ``work.outs`` are
+    updated in place; row k of ``work.outs`` holds ring k's solution
+    (``ring.O_*``, ``O_REGIME`` the regime code of :mod:`ringpack.ring`).
 
     :func:`ring_loop_mc` is the same loop with the film that carries its content.
     """
-    c0, c1, c2 = squeeze[0], squeeze[1], squeeze[2]
-    n = widths.shape[0]
+    c0, c1, c2 = travel.squeeze[0], travel.squeeze[1], travel.squeeze[2]
+    n = rings.widths.shape[0]
+    dt = travel.dt
+    v_acc, v_under = state.v_acc, state.v_under
+    h0, h0_old, a_frac, a_prev, a_older = state.h0, state.h0_old, state.a_frac, state.a_prev, state.a_older
     for i in range(n):
-        k = i if direction > 0 else n - 1 - i
-        trail0, trail1, v_acc_before, v_avail, eta = _sweep(k, direction, y_top_old, y_top_new, y_top_mid, widths,
-                                                            liner, y0, dy, v_acc, visc, t_top, dt_liner, z1, stroke)
-        out = outs[k]
+        k = i if travel.direction > 0 else n - 1 - i
+        trail0, trail1, v_acc_before, v_avail, eta = _sweep(k, travel, rings, loads, liner, v_acc)
+        out = work.outs[k]
+        m = rings.ntab[k]
         # the starved Newton starts extrapolated from the last steps while they were starved:
         # quadratic from three, linear from two
         a_start = a_frac[k]
@@ -204,17 +242,19 @@ def ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths
         if 0.0 < a_start < 1.0 and a_prev[k] > 0.0:  # (a_start = 1: empty film, kept as a flag)
             if 0.0 < a_older[k] < 1.0:
                 a_start = min(max(3.0 * (a_start - a_prev[k]) + a_older[k], 1e-6), 1.0 - 1e-6)
-                h_starved = extrapolate3(h0[k], h0_old[k], h0_older[k])
+                h_starved = extrapolate3(h0[k], h0_old[k], state.h0_older[k])
             else:
                 a_start = min(max(2.0 * a_start - a_prev[k], 1e-6), 1.0 - 1e-6)
                 h_starved = extrapolate(h0[k], h0_old[k])
         a_older[k] = a_prev[k]
         a_prev[k] = a_frac[k]
-        status = solve_ring_kernel(h0[k], c1 * h0[k] + c2 * h0_old[k], c0, u, direction, eta, p_above[k],
-                                   p_below[k], p_spring[k], v_avail, dt, flooded_supply, a_start,
-                                   extrapolate(h_flood[0, k], h_flood[1, k]), h_starved, widths[k],
-                                   xh0s[k], h0_tol, rtol, max_iter, pars[k],
-                                   tx2d[k, :ntab[k]], tf2d[k, :ntab[k]], faces[k], cums[k], ress[k], out)
+        status = solve_ring_kernel(h0[k], c1 * h0[k] + c2 * h0_old[k], c0, travel.u, travel.direction, eta,
+                                   loads.p_above[k], loads.p_below[k], rings.p_spring[k], v_avail, dt,
+                                   loads.flooded_supply, a_start,
+                                   extrapolate(state.h_flood[0, k], state.h_flood[1, k]), h_starved,
+                                   rings.widths[k], rings.xh0s[k], solver.h0_tol, solver.rtol, solver.max_iter,
+                                   rings.pars[k], rings.tx2d[k, :m], rings.tf2d[k, :m], rings.faces[k],
+                                   rings.cums[k], work.ress[k], out)
         if status != CONVERGED or not (math.isfinite(out[O_H0]) and math.isfinite(out[O_QA])
                                        and math.isfinite(out[O_QB])):
             return k
@@ -222,39 +262,38 @@ def ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths
         # what arrives to the search tolerance; what it does not take stays in the bank in front)
         if out[O_STARVED] > 0.5:
             v_taken = min(out[O_QA] * dt, v_avail)
-        elif flooded_supply:
+        elif loads.flooded_supply:
             v_taken = out[O_QA] * dt
             books[0] += v_taken - v_avail  # the supply makes up the difference (either sign)
             v_avail = v_taken
         else:
             v_taken = out[O_QA] * dt
         v_acc[k] = v_avail - v_taken
-        if bounded and v_under[k] + v_taken < 0.0:
+        if solver.bounded and v_under[k] + v_taken < 0.0:
             # a film flowing back out of its inlet gives at most what it holds; the bank gets back only that
             v_acc[k] += v_under[k] + v_taken
             v_taken = -v_under[k]
         # the Reynolds outflow, while the store under the ring lasts
         v_dep = min(max(out[O_QB], 0.0) * dt, max(v_under[k] + v_taken, 0.0))
         v_under[k] += v_taken - v_dep
-        if bounded:
+        if solver.bounded:
             # the store under the ring is oil the film holds: what the film cannot hold (ringpack.content)
             # leaves it at the trailing edge with the outflow; books[1]: what the films lack
-            res = ress[k]
-            v_film = film_content(res[R_A], res[R_B], out[O_H0], pars[k], tx2d[k, :ntab[k]], tf2d[k, :ntab[k]],
-                                  faces[k]) if out[O_COLLAPSED] < 0.5 else 0.0
+            res = work.ress[k]
+            v_film = film_content(res[R_A], res[R_B], out[O_H0], rings.pars[k], rings.tx2d[k, :m],
+                                  rings.tf2d[k, :m], rings.faces[k]) if out[O_COLLAPSED] < 0.5 else 0.0
             if v_under[k] > v_film:
                 v_dep += v_under[k] - v_film
                 v_under[k] = v_film
             books[1] += v_film - v_under[k]
-        _book_ring(k, out, v_acc, v_acc_before, trail0, trail1, v_dep, liner, y0, dy, v_passed, deposit, h0, h0_old,
-                   h0_older, a_frac, h_flood)
+        _book_ring(k, out, state, liner, v_acc_before, trail0, trail1, v_dep)
     return -1
 
 
 @njit(inline="always")
-def _book_ring(k, out, v_acc, v_acc_before, trail0, trail1, v_dep, liner, y0, dy, v_passed, deposit, h0, h0_old,
-               h0_older, a_frac, h_flood):
+def _book_ring(k, out, state, liner, v_acc_before, trail0, trail1, v_dep):
     """Ring k after its solve: its regime, the film it leaves on the band its trailing edge swept, its history."""
+    v_acc, deposit = state.v_acc, state.deposit
     if out[O_COLLAPSED] > 0.5:
         out[O_REGIME] = REGIME_COLLAPSED
     elif out[O_REGIME] != REGIME_ASPERITY:
@@ -273,14 +312,14 @@ def _book_ring(k, out, v_acc, v_acc_before, trail0, trail1, v_dep, liner, y0, dy
     slope = 0.0
     if deposit[1, k] != 0.0 and y_mid != deposit[1, k] and length > 0.0:
         slope = (h_dep - deposit[0, k]) / (y_mid - deposit[1, k])
-    put(liner, y0, dy, trail0, trail1, v_dep, slope)
-    v_passed[k] += v_dep
+    put(liner.h, liner.y0, liner.dy, trail0, trail1, v_dep, slope)
+    state.v_passed[k] += v_dep
     deposit[0, k] = h_dep
     deposit[1, k] = y_mid if length > 0.0 else 0.0
-    h0_older[k] = h0_old[k]
-    h0_old[k] = h0[k]
-    h0[k] = out[O_H0]
-    a_frac[k] = out[O_AFRAC]
+    state.h0_older[k] = state.h0_old[k]
+    state.h0_old[k] = state.h0[k]
+    state.h0[k] = out[O_H0]
+    state.a_frac[k] = out[O_AFRAC]
     if out[O_HFLOOD] > 0.0:  # a flooded solve was made this step: shift the history
-        h_flood[1, k] = h_flood[0, k]
-        h_flood[0, k] = out[O_HFLOOD]
+        state.h_flood[1, k] = state.h_flood[0, k]
+        state.h_flood[0, k] = out[O_HFLOOD]
