@@ -215,6 +215,54 @@ def test_the_drain_at_an_eighth_of_a_degree_is_converged_to_one_percent(runs):
     assert _summed(runs, 0.125, "V_drained") <= 0.01
 
 
+
+def two_wide_rings_without_gas(sub_steps: int, thesis: bool, revolutions: int = 6) -> tuple[float, float]:
+    """The smallest case of the long-run gap (docs/physics.md, "Where the long-run friction gap comes from").
+
+    The 4T50ME-X pack's first two rings made 8 mm wide, no gas load (4 bar either side), no injection,
+    96.7 rpm, 1° steps cut into ``sub_steps``; returns the liner oil's centre of mass along the stroke [m]
+    and the oil drained [m³] after ``revolutions``. At 0.5° a ring moves 9.6 mm a step mid-stroke, more than
+    its width; at 0.25°, 4.8 mm.
+    """
+    from ringpack.profile import BarrelProfile
+
+    model = load_model(MODELS / "4t50mex_pack4.toml")
+    rings = tuple(dataclasses.replace(r, profile=BarrelProfile(0.008, r.profile.radius, r.profile.xh0))
+                  for r in model.rings[:2])
+    model = dataclasses.replace(model, rings=rings,
+                                numerics=dataclasses.replace(model.numerics, thesis_mode=thesis))
+    sim = PackSimulator(model)
+    omega = 96.7 * 2.0 * math.pi / 60.0
+    h = math.radians(1.0) / omega
+    for step in range(360 * revolutions):
+        sim.advance_substeps(PackInputs(math.radians(step), omega, 4e5, 4e5, model.liner.T_top,
+                                        model.liner.T_bottom, 0.0), h, sub_steps)
+    film = sim.get_state().liner_h
+    y = sim.grid.y0 + (np.arange(film.size) + 0.5) * sim.grid.dy
+    return float((film * y).sum() / film.sum()), sim.outputs().V_drained
+
+
+def test_the_unbounded_store_moves_the_same_oil_at_half_and_a_quarter_degree():
+    """The companion of the expected failure below, with the store under the rings unbounded (thesis_mode):
+    the liner oil's centre of mass within 0.1 mm and the drain within 3 % between 0.5° and 0.25° (measured
+    2026-12-23: 0.033 mm, 1.0 %)."""
+    com_a, drain_a = two_wide_rings_without_gas(2, thesis=True)
+    com_b, drain_b = two_wide_rings_without_gas(4, thesis=True)
+    assert abs(com_a - com_b) <= 1e-4, (com_a, com_b)
+    assert abs(drain_a - drain_b) <= 0.03 * drain_b, (drain_a, drain_b)
+
+
+@pytest.mark.xfail(strict=True, reason="known limitation (docs/physics.md, 'Where the long-run friction gap comes "
+                                       "from'): the store under a ring bounded by its film's content is booked "
+                                       "once per step (a min and a max per step), so a step longer than the ring "
+                                       "width skips the content's changes within it: measured 0.64 mm and 35 % "
+                                       "apart (0.27 mm, 2 % between 0.25 and 0.125 deg)")
+def test_the_bounded_store_moves_the_same_oil_at_half_and_a_quarter_degree():
+    com_a, drain_a = two_wide_rings_without_gas(2, thesis=False)
+    com_b, drain_b = two_wide_rings_without_gas(4, thesis=False)
+    assert abs(com_a - com_b) <= 1e-4, (com_a, com_b)
+    assert abs(drain_a - drain_b) <= 0.03 * drain_b, (drain_a, drain_b)
+
 def main(argv=None) -> int:
     import argparse
 
