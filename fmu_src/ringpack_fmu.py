@@ -32,10 +32,11 @@ from pythonfmu.enums import Fmi2Status  # noqa: E402
 from ringpack._jit import cache_choice  # noqa: E402
 from ringpack.errors import ModelFileError  # noqa: E402
 from ringpack.filelimits import MAX_STATE_BYTES, read_bytes  # noqa: E402
-from ringpack.model import GAS_MODELS, LIMITS  # noqa: E402
+from ringpack.model import EVAPORATION_MODELS, GAS_MODELS, LIMITS  # noqa: E402
 from ringpack.model_io import load_model  # noqa: E402
 from ringpack.model_overrides import apply_overrides, override_names  # noqa: E402
-from ringpack.outputs import FMI_TYPES, GAS_LAND_OUTPUT, GAS_OUTPUTS, PACK_OUTPUTS, RING_OUTPUTS, PackInputs  # noqa: E402
+from ringpack.outputs import (FMI_TYPES, GAS_LAND_OUTPUT, GAS_OUTPUTS, OIL_OUTPUTS, PACK_OUTPUTS,  # noqa: E402
+                              RING_OUTPUTS, PackInputs)
 from ringpack.pack import PackSimulator  # noqa: E402
 
 P_MAX = 5e7          # highest accepted pressure input [Pa]
@@ -119,7 +120,33 @@ def ringpack_interface(model) -> tuple[Variable, ...]:
     v.append(string_parameter("save_state", "File the ring-pack state is written to at fmi2Terminate (a "
                               "warm start for initial_state); empty = none"))
     v += gas_interface(model)
+    v += evaporation_interface(model)
     return tuple(v)
+
+
+#: The evaporation model's real parameters (``evaporation.<name>``) and their descriptions.
+EVAPORATION_PARAMETERS = (
+    ("mass_transfer_coefficient", "Gas-side mass-transfer coefficient k_g of the liner film above the top ring "
+                                  "(evaporation)"),
+    ("molar_mass", "Molar mass of the lumped oil (evaporation)"),
+    ("boiling_point", "Normal boiling point of the lumped oil, Clausius-Clapeyron (evaporation)"),
+    ("enthalpy", "Enthalpy of vaporisation of the lumped oil (evaporation)"),
+)
+
+
+def evaporation_interface(model) -> list[Variable]:
+    """The evaporation model's parameters and the oil-sink outputs (appended after the gas network's)."""
+    ev = model.evaporation
+    v = [parameter("evaporation.model", "-", "Oil lost by evaporation from the liner film above the top ring: "
+                   "0 off, 1 lumped pseudo-component (Clausius-Clapeyron)", EVAPORATION_MODELS.index(ev.model), 0,
+                   len(EVAPORATION_MODELS) - 1)]
+    for name, text in EVAPORATION_PARAMETERS:
+        lim = LIMITS[f"evaporation.{name}"]
+        value = float(getattr(ev, name))
+        v.append(parameter(f"evaporation.{name}", lim.unit, text, value, lim.lo, lim.hi,
+                           default_display_unit(lim.unit, value)))
+    v += [_output(name, name, "Real", unit, text) for name, unit, text in OIL_OUTPUTS]
+    return v
 
 
 def gas_interface(model) -> list[Variable]:
@@ -172,6 +199,9 @@ class RingPack(SupportSlave):
         self._gas_parameters = {name: vr[name] for name in ("gas.model", "gas.discharge_coefficient",
                                                             "gas.land_clearance")}
         self._end_gaps = tuple(vr[f"ring[{k}].end_gap"] for k in range(1, n + 1))
+        self._evaporation_parameters = {name: vr[name] for name in
+                                        ["evaporation.model"] + [f"evaporation.{p}" for p, _ in EVAPORATION_PARAMETERS]}
+        self._vr_oil = vr[OIL_OUTPUTS[0][0]]
         self._ring_fields = attrgetter(*(name for name, _, _ in RING_OUTPUTS))
         self._pack_fields = attrgetter(*(name for name, _, _ in PACK_OUTPUTS))
         first = self._vr_out
@@ -202,6 +232,7 @@ class RingPack(SupportSlave):
             model = replace(model, gas=replace(model.gas, land_pressure_from_inputs=bool(
                 parameters["land_pressure_from_inputs"])))
         model = self._with_gas_parameters(model, parameters, set_by_host)
+        model = self._with_evaporation_parameters(model, parameters, set_by_host)
         self.model = model
         self.sim = PackSimulator(model)
         self.sim.reset(self.values[self._vr_in[0]])  # rings seated at the crank angle the host starts from
@@ -216,6 +247,7 @@ class RingPack(SupportSlave):
         self.max_step_time = model.numerics.max_step_time
         self._write_outputs(self.sim.outputs())  # the initial state, before the first step
         self._write_gas()
+        self._write_oil()
 
     def _with_gas_parameters(self, model, parameters, set_by_host):
         """The model with the gas parameters the host set (a start value changes nothing, as for the overrides)."""
@@ -238,6 +270,25 @@ class RingPack(SupportSlave):
         except ModelFileError as exc:
             raise ModelFileError(f"gas parameters: {exc}") from None
         return model
+
+    def _with_evaporation_parameters(self, model, parameters, set_by_host):
+        """The model with the evaporation parameters the host set (a start value changes nothing)."""
+        changes = {}
+        for name, vr in self._evaporation_parameters.items():
+            if name in set_by_host and parameters[name] != self.variables[vr].start:
+                key = name.split(".", 1)[1]
+                changes[key] = EVAPORATION_MODELS[int(parameters[name])] if key == "model" else float(parameters[name])
+        if not changes:
+            return model
+        try:
+            return replace(model, evaporation=replace(model.evaporation, **changes))
+        except ModelFileError as exc:
+            raise ModelFileError(f"evaporation parameters: {exc}") from None
+
+    def _write_oil(self):
+        """The oil-sink outputs (OIL_OUTPUTS: the evaporated oil) into their variables."""
+        vec = self.sim.oil_output_vector().tolist()
+        self.values[self._vr_oil:self._vr_oil + len(vec)] = vec
 
     def _write_gas(self):
         """The gas outputs (gas network, or the land pressures the rings saw) into their variables."""
@@ -280,6 +331,7 @@ class RingPack(SupportSlave):
             raise
         self._write_vector(sim.output_vector())
         self._write_gas()
+        self._write_oil()
         if v[self._vr_retries] != retries:
             self.log(f"doStep at t = {current_time:.9g} s (crank angle {math.degrees(theta):.4f} deg): "
                      f"{v[self._vr_retries] - retries:.0f} sub-step(s) needed the solver's retries (smaller "

@@ -103,6 +103,8 @@ UNITS: dict[str, UnitDef] = {
     "1/K": UnitDef("thermal expansion coefficient", K=-1),
     "W/(m.K)": UnitDef("thermal conductivity", kg=1, m=1, s=-3, K=-1),
     "J/(kg.K)": UnitDef("specific heat capacity", m=2, s=-2, K=-1),
+    "kg/mol": UnitDef("molar mass", kg=1, mol=-1),
+    "J/mol": UnitDef("molar energy", kg=1, m=2, s=-2, mol=-1),
 }
 
 

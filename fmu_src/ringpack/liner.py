@@ -21,6 +21,9 @@ volume between the liner and a named store, so nothing appears or vanishes:
 * :func:`inject_triangle` — a lubricator volume spread as a triangle of base
   ``w`` centred at the quill height (exact cell integrals of the triangle).
 
+:func:`liner_temperature` is the liner's temperature at a height: linear over
+the top ring's travel (the rings' viscosity and the film's evaporation take it).
+
 Volumes outside the grid are clamped onto the end cells (the grid covers the
 whole travel of the pack with a margin, so this does not occur in use).
 """
@@ -31,6 +34,20 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._jit import njit
+
+
+@njit(inline="always")
+def liner_temperature(y, z_top, stroke, t_top, dt_liner):
+    """Liner temperature at height ``y`` [m]: linear in y over the top ring's travel, held beyond it. [K]
+
+    ``t_top + f dt_liner`` with ``f = (y − z_top)/stroke`` clipped to [0, 1]:
+    ``z_top`` [m] is the top ring's upper edge at TDC, ``stroke`` [m], ``t_top``
+    [K] the temperature there and ``dt_liner`` [K] the change to the bottom of
+    its travel (the ``T_liner_top``/``T_liner_bottom`` inputs; a modelling
+    choice: physics.md, "Liner film").
+    """
+    frac = min(max((y - z_top) / stroke, 0.0), 1.0)
+    return t_top + frac * dt_liner
 
 
 @njit

@@ -20,14 +20,14 @@ from dataclasses import dataclass
 from typing import Union
 
 from ringpack.errors import InputError, ModelFileError
-from ringpack.model_limits import (CAVITATION_MODELS, FILM_MODELS, GAS_MODELS, LIMITS, SUPPLY_MODES, Limit,
-                                   RangeError, check)
+from ringpack.model_limits import (CAVITATION_MODELS, EVAPORATION_MODELS, FILM_MODELS, GAS_MODELS, LIMITS,
+                                   SUPPLY_MODES, Limit, RangeError, check)
 from ringpack.profile import SHAPES, BarrelProfile, TabulatedProfile
 
-__all__ = ["CAVITATION_MODELS", "FILM_MODELS", "SUPPLY_MODES", "GAS_MODELS", "LIMITS", "Limit", "RangeError", "check",
+__all__ = ["CAVITATION_MODELS", "FILM_MODELS", "SUPPLY_MODES", "GAS_MODELS", "EVAPORATION_MODELS", "LIMITS", "Limit", "RangeError", "check",
            "make_barrel",
            "CrankGeometry", "RingSpec", "OilSpec", "SurfaceSpec", "ContactSpec", "LinerSpec",
-           "QuillSpec", "GasSpec", "NumericsSpec", "PackModel"]
+           "QuillSpec", "GasSpec", "EvaporationSpec", "NumericsSpec", "PackModel"]
 
 Profile = Union[BarrelProfile, TabulatedProfile]
 
@@ -383,6 +383,54 @@ class GasSpec:
 
 
 @dataclass(frozen=True)
+class EvaporationSpec:
+    """Oil the liner film loses by evaporation to the cylinder gas (:mod:`ringpack.evaporation`).
+
+    The defaults are assumptions, not data of a named oil (docs/physics.md,
+    "Oil lost by evaporation", gives how they were chosen and the sensitivity).
+
+    Parameters
+    ----------
+    model : str
+        One of :data:`EVAPORATION_MODELS`: ``"off"`` (the default, and every
+        thesis study's: no evaporation, the results bit for bit as without
+        this model) or ``"lumped"`` (one pseudo-component, Clausius–Clapeyron).
+    mass_transfer_coefficient : float
+        Gas-side mass-transfer coefficient k_g. Default 0.02 m/s: the
+        Chilton–Colburn analogy from Woschni's heat-transfer coefficient over
+        the 4T50ME-X's cycle (0.017 in the expansion, 0.045 in the scavenging),
+        assumed constant. [m/s]
+    molar_mass : float
+        Molar mass M of the lumped oil. Default 0.55 kg/mol (an SAE 50 cylinder
+        oil's base stocks, heavy neutral and bright stock), assumed. [kg/mol]
+    boiling_point : float
+        Normal boiling point T_b of the lumped oil. Default 793.15 K (520 °C,
+        the middle of such an oil's boiling range), assumed. [K]
+    enthalpy : float
+        Enthalpy of vaporisation ΔH, constant. Default 95 kJ/mol (Kistiakowsky's
+        rule at T_b, 73 kJ/mol, carried to the liner's 480 K by Watson's
+        relation, 123 kJ/mol: about their mean), assumed. [J/mol]
+    """
+
+    model: str = "off"
+    mass_transfer_coefficient: float = 0.02
+    molar_mass: float = 0.55
+    boiling_point: float = 793.15
+    enthalpy: float = 95e3
+
+    def __post_init__(self):
+        if not isinstance(self.model, str) or self.model not in EVAPORATION_MODELS:
+            raise ModelFileError(f"evaporation.model = {self.model!r} is not one of {EVAPORATION_MODELS}")
+        for name in ("mass_transfer_coefficient", "molar_mass", "boiling_point", "enthalpy"):
+            _set(self, name, check(f"evaporation.{name}", getattr(self, name)))
+
+    @property
+    def on(self) -> bool:
+        """True when the film evaporates (``model`` is not ``"off"``)."""
+        return self.model != "off"
+
+
+@dataclass(frozen=True)
 class NumericsSpec:
     """Discretisation and solver settings.
 
@@ -494,9 +542,12 @@ class PackModel:
     quill: QuillSpec
     gas: GasSpec
     numerics: NumericsSpec
+    evaporation: EvaporationSpec = EvaporationSpec()
 
     def __post_init__(self):
         _set(self, "rings", tuple(self.rings))
+        if not isinstance(self.evaporation, EvaporationSpec):
+            raise ModelFileError("a pack's evaporation must be an EvaporationSpec")
         if not self.rings or not all(isinstance(r, RingSpec) for r in self.rings):
             raise ModelFileError("a pack needs at least one ring (RingSpec)")
         for k in range(1, len(self.rings)):

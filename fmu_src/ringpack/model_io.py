@@ -25,6 +25,8 @@ File layout (units in the key suffix; SI after loading)::
                 dead_centre_step_deg  reversal_window_deg  reversal_step_deg  reversal_step_ratio
                 thesis_mode  h0_tol_m  force_rtol  max_iterations
                 film ("reynolds" | "mass_conserving", default "reynolds")  (optional)
+    [evaporation] model ("off" | "lumped", default "off")  mass_transfer_m_s  molar_mass_kg_mol
+                boiling_point_C|boiling_point_K  enthalpy_kJ_mol                       (optional)
 
 Spring pressure from a tangential force ``p_sp = 2 F_tan/(D l0)`` (thesis §1.4,
 Table 2.1) or from a total radial load ``p_sp = F/(π D l0)`` (Table 6.1 segment).
@@ -51,7 +53,7 @@ import numpy as np
 
 from ringpack.errors import InputError, ModelFileError
 from ringpack.filelimits import MAX_MODEL_BYTES, parse_toml, read_text
-from ringpack.model import (ContactSpec, CrankGeometry, GasSpec, LinerSpec, NumericsSpec, OilSpec,
+from ringpack.model import (ContactSpec, CrankGeometry, EvaporationSpec, GasSpec, LinerSpec, NumericsSpec, OilSpec,
                             PackModel, QuillSpec, RangeError, RingSpec, SurfaceSpec, make_barrel)
 from ringpack.profile import BarrelProfile, TabulatedProfile
 
@@ -102,17 +104,21 @@ _KEYS = {
                  "reversal_step_ratio": [("reversal_step_ratio", 1.0, 0)], "h0_tol": [("h0_tol_m", 1.0, 0)],
                  "force_rtol": [("force_rtol", 1.0, 0)],
                  "max_iterations": [("max_iterations", 1, 0)]},
+    "evaporation": {"mass_transfer_coefficient": [("mass_transfer_m_s", 1.0, 0)],
+                    "molar_mass": [("molar_mass_kg_mol", 1.0, 0)],
+                    "boiling_point": [("boiling_point_C", 1.0, _C0), ("boiling_point_K", 1.0, 0)],
+                    "enthalpy": [("enthalpy_kJ_mol", 1e3, 0)]},
 }
 _FLAGS = {"surface": ("flow_factors",), "gas": ("land_pressure_from_inputs",),
           "numerics": ("thesis_mode",)}
-_TEXT = {"numerics": ("cavitation", "film"), "liner": ("supply",), "gas": ("model",)}
+_TEXT = {"numerics": ("cavitation", "film"), "liner": ("supply",), "gas": ("model",), "evaporation": ("model",)}
 _CLASSES = {"geometry": CrankGeometry, "oil": OilSpec, "surface": SurfaceSpec,
             "contact": ContactSpec, "liner": LinerSpec, "quill": QuillSpec, "gas": GasSpec,
-            "numerics": NumericsSpec}
+            "numerics": NumericsSpec, "evaporation": EvaporationSpec}
 _REQUIRED_KEYS = {"geometry": ("bore", "crank_radius", "rod_length"),
                   "oil": ("nu40", "nu100", "density"), "surface": ("sigma_ring", "sigma_liner"),
                   "contact": ("mu_s",), "liner": ("h_initial", "cell_size")}
-_OPTIONAL_SECTIONS = ("quill", "gas", "numerics")
+_OPTIONAL_SECTIONS = ("quill", "gas", "numerics", "evaporation")
 _INTEGERS = {"liner.n_samples", "quill.cycles_per_injection", "numerics.nx", "numerics.max_iterations"}
 _RING_KEYS = {"name", "width_mm", "radius_mm", "xh0", "shape", "profile_file", "profile_x_mm",
               "profile_height_um", "p_spring_kPa", "tangential_force_N", "radial_load_N",

@@ -14,7 +14,7 @@ from typing import NamedTuple
 
 from ringpack.errors import ModelFileError
 
-__all__ = ["CAVITATION_MODELS", "SUPPLY_MODES", "GAS_MODELS", "LIMITS", "Limit", "RangeError", "check"]
+__all__ = ["CAVITATION_MODELS", "SUPPLY_MODES", "GAS_MODELS", "EVAPORATION_MODELS", "LIMITS", "Limit", "RangeError", "check"]
 
 #: Legal trailing-edge conditions (physics.md §4); the FMU parameter ``cavitation`` is the index.
 CAVITATION_MODELS = ("half-sommerfeld", "reynolds", "open-end")
@@ -24,6 +24,9 @@ FILM_MODELS = ("reynolds", "mass_conserving")
 SUPPLY_MODES = ("film", "flooded")
 #: Legal models of the gas between the rings (physics.md §11); the FMU parameter ``gas.model`` is the index.
 GAS_MODELS = ("fractions", "network")
+#: Legal models of the oil the liner film loses by evaporation (docs/physics.md, "Oil lost by evaporation");
+#: the FMU parameter ``evaporation.model`` is the index.
+EVAPORATION_MODELS = ("off", "lumped")
 
 
 class Limit(NamedTuple):
@@ -90,6 +93,10 @@ LIMITS: dict[str, Limit] = {
     "gas.discharge_coefficient": Limit(0.0, 1.0, lo_open=True),
     "gas.land_clearance": Limit(1e-6, 0.01, "m"),
     "gas.gamma": Limit(1.0, 1.67, lo_open=True),
+    "evaporation.mass_transfer_coefficient": Limit(0.0, 10.0, "m/s", lo_open=True),
+    "evaporation.molar_mass": Limit(0.01, 10.0, "kg/mol"),
+    "evaporation.boiling_point": Limit(300.0, 2000.0, "K"),
+    "evaporation.enthalpy": Limit(1e3, 1e6, "J/mol"),
     "numerics.nx": Limit(10, 100000),
     "numerics.p_sat": Limit(0.0, 10e6, "Pa"),
     "numerics.max_step_angle": Limit(0.0, math.radians(10.0), "rad", lo_open=True),

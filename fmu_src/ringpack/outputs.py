@@ -56,6 +56,13 @@ PACK_OUTPUTS = (
 )
 
 
+#: The oil sinks beyond PACK_OUTPUTS (:meth:`ringpack.pack.PackSimulator.oil_output_vector` order; the FMU's
+#: names as they are, appended after the gas outputs so that no earlier value reference moves).
+OIL_OUTPUTS = (
+    ("V_evaporated", "m3", "Cumulative oil evaporated from the liner film above the top ring into the cylinder "
+                           "gas (0 unless the pack file's [evaporation] model is on) [m3]"),
+)
+
 #: The gas network's outputs (:func:`ringpack.gasnetwork.output_vector` order), then ``p_land[k]`` for the
 #: N - 1 lands (the FMU's ``gas.<name>``; :meth:`ringpack.pack.PackSimulator.gas_output_vector`). With the
 #: pressure drops or the land-pressure inputs the flows are 0 and ``p_land`` the pressures the rings saw.
@@ -138,7 +145,7 @@ class RingOutputs(NamedTuple):
 
 
 class PackOutputs(NamedTuple):
-    """Pack results at the end of a step (units in PACK_OUTPUTS); immutable."""
+    """Pack results at the end of a step (units in PACK_OUTPUTS and OIL_OUTPUTS); immutable."""
 
     time: float
     crank_angle: float
@@ -157,6 +164,7 @@ class PackOutputs(NamedTuple):
     budget_error: float
     liner_y: np.ndarray
     liner_h: np.ndarray
+    V_evaporated: float = 0.0
 
     def as_dict(self) -> dict[str, float]:
         """Flat {FMU variable name: value}, rings and liner samples 1-based."""
@@ -164,7 +172,7 @@ class PackOutputs(NamedTuple):
         for k, ring in enumerate(self.rings, start=1):
             for name, _, _ in RING_OUTPUTS:
                 out[f"ring[{k}].{name}"] = float(getattr(ring, name))
-        for name, _, _ in PACK_OUTPUTS:
+        for name, _, _ in PACK_OUTPUTS + OIL_OUTPUTS:
             out[name] = float(getattr(self, name))
         for j, (y, h) in enumerate(zip(self.liner_y, self.liner_h), start=1):
             out[f"liner.y[{j}]"] = float(y)
@@ -174,4 +182,4 @@ class PackOutputs(NamedTuple):
 
 assert RingOutputs._fields == tuple(n for n, _, _ in RING_OUTPUTS)
 assert set(FMI_TYPES) <= {n for n, _, _ in RING_OUTPUTS + PACK_OUTPUTS}
-assert all(n in PackOutputs._fields for n, _, _ in PACK_OUTPUTS)
+assert all(n in PackOutputs._fields for n, _, _ in PACK_OUTPUTS + OIL_OUTPUTS)

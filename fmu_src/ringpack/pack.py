@@ -15,10 +15,12 @@ Each step (physics.md §6, §10, §11):
    oil enters at the top edges, i.e. on the upstroke): the leading edge takes
    up the liner oil it sweeps, the ring solves its force balance with
    flooded/starved mass conservation (:func:`ringpack.packstep.ring_loop`), the
-   trailing edge leaves its outlet film on the band it swept.
+   trailing edge leaves its outlet film on the band it swept;
+6. with ``[evaporation] model = "lumped"``, the liner film above the top ring
+   loses what evaporates into the cylinder gas (:mod:`ringpack.evaporation`).
 
 Every volume moves between named stores, so the budget
-``initial + injected = liner + accumulated + under rings + consumed + drained``
+``initial + injected = liner + accumulated + under rings + consumed + drained + evaporated``
 closes to rounding at every step. A step that fails (bad input,
 :class:`~ringpack.errors.ConvergenceError`) changes nothing: the state is
 committed only when every ring has converged.
@@ -37,7 +39,7 @@ from .gas import inter_ring_pressures, pressures_from_inputs
 from .kinematics import piston_position
 from .liner import liner_grid, remove_band
 from .masscons import N_WORK as _MC_WORK, full_content
-from .outputs import GAS_OUTPUTS, PACK_OUTPUTS, PackInputs, PackOutputs, RingOutputs
+from .outputs import GAS_OUTPUTS, OIL_OUTPUTS, PACK_OUTPUTS, PackInputs, PackOutputs, RingOutputs
 from .packloop import advance_rows, output_vector, pack_outputs, split_fraction
 from .reynolds import JUMP_OK
 from .ring import REGIME_COLLAPSED, RingKernel, film_volume
@@ -86,7 +88,9 @@ class PackState:
     "The oil under the rings"). ``content`` (n rings × nx face nodes, ring
     frame) the oil under each ring node by node with the mass-conserving film
     (``[numerics] film = "mass_conserving"``, :mod:`ringpack.masscons`; its rows
-    sum to ``v_under``), else empty (n × 0).
+    sum to ``v_under``), else empty (n × 0). ``v_evaporated`` the oil the
+    liner film has lost to the cylinder gas (``[evaporation] model``,
+    :mod:`ringpack.evaporation`; 0 when off).
     """
 
     step: int
@@ -118,6 +122,7 @@ class PackState:
     retries: int
     last_ring_outputs: tuple
     v_short: float = 0.0
+    v_evaporated: float = 0.0
     gas: np.ndarray = field(default_factory=lambda: np.zeros(0))
     content: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
 
@@ -174,6 +179,9 @@ class PackSimulator:
         self._mass_conserving = model.numerics.film == "mass_conserving"
         self._content_nodes = model.numerics.nx if self._mass_conserving else 0
         self._geo[pl.G_MASSCONS] = 1.0 if self._mass_conserving else 0.0
+        ev = model.evaporation
+        self._geo[[pl.G_EVAP, pl.G_KG, pl.G_MOLAR, pl.G_TB, pl.G_DH]] = (
+            1.0 if ev.on else 0.0, ev.mass_transfer_coefficient, ev.molar_mass, ev.boiling_point, ev.enthalpy)
         self._bufs = np.zeros((3, pl.buffer_size(n, self.grid.n, self._content_nodes)))
         self._cur = 0
         self._info = np.zeros(pl.N_INFO)
@@ -242,8 +250,8 @@ class PackSimulator:
         self._load(PackState(0, 0.0, crank_angle, 1.0, False, h0, h0.copy(), 0.0, 0.0, np.zeros(n), v_under,
                              np.zeros(n), np.zeros(n), np.zeros(n), np.zeros((2, n)), np.zeros((2, n)), y_top,
                              np.zeros(n), np.zeros(n),
-                             liner, 0.0, 0.0, 0.0, 0.0, v0, 0.0, 0, (), 0.0, gn.fresh_state(n, mdl.gas.p_scav),
-                             content))
+                             liner, 0.0, 0.0, 0.0, 0.0, v0, 0.0, 0, (), v_short=0.0, v_evaporated=0.0,
+                             gas=gn.fresh_state(n, mdl.gas.p_scav), content=content))
 
     def _load(self, state: PackState) -> None:
         """Write ``state`` into the committed buffer (copied)."""
@@ -368,7 +376,7 @@ class PackSimulator:
 
         The films, the liner, the banks and the stores under the rings are the
         saved ones; the run's counters start again (consumed, drained, injected,
-        supplied, friction energy, retries, step, time: 0), the oil in the model
+        supplied, evaporated, friction energy, retries, step, time: 0), the oil in the model
         becomes the run's initial oil (so the budget closes from here), and the
         crank angle is the new start's. A run-in of whole revolutions at a
         constant load reaches a periodic state (physics.md, "The oil under the
@@ -397,7 +405,7 @@ class PackSimulator:
         # 1 deg from TDC moves them 0.15 mm on the 4T50ME-X), the liner film where it was
         y_top = self._offsets + piston_position(crank_angle, self._R, self._L)
         self.set_state(replace(s, step=0, time=0.0, crank_angle=crank_angle, y_top=y_top, v_consumed=0.0,
-                               v_drained=0.0, v_injected=0.0, v_supplied=0.0, v_initial=oil, e_fric=0.0,
+                               v_drained=0.0, v_evaporated=0.0, v_injected=0.0, v_supplied=0.0, v_initial=oil, e_fric=0.0,
                                retries=0, gas=gn.restarted(s.gas, crank_angle)))
 
     # ---------------------------------------------------------------- step
@@ -681,6 +689,15 @@ class PackSimulator:
         """The gas outputs of the current state (:data:`ringpack.outputs.GAS_OUTPUTS`, then ``p_land[k]``), SI."""
         return gn.output_vector(self._gas, np.empty(self.n_gas_outputs))
 
+    @property
+    def n_oil_outputs(self) -> int:
+        """Length of :meth:`oil_output_vector` (:data:`ringpack.outputs.OIL_OUTPUTS`). [-]"""
+        return len(OIL_OUTPUTS)
+
+    def oil_output_vector(self) -> np.ndarray:
+        """The oil sinks beyond the pack's outputs (:data:`ringpack.outputs.OIL_OUTPUTS`: the evaporated oil), SI."""
+        return np.array([self._bufs[self._cur][pl.S_EVAP] * self._circ])
+
     def gas_outputs(self) -> dict:
         """The gas outputs by name (GAS_OUTPUTS) and ``p_land`` (N - 1 land pressures [Pa]) of the current state."""
         vec = self.gas_output_vector()
@@ -714,7 +731,7 @@ class PackSimulator:
         p = pack.tolist()
         liner = self._liner_content(buf)[0]
         return PackOutputs(float(buf[pl.S_TIME]), float(buf[pl.S_ANGLE]), rings, *p[:10], int(p[10]), p[11],
-                           self.liner_sample_heights, liner[self._sample_cells])
+                           self.liner_sample_heights, liner[self._sample_cells], *self.oil_output_vector().tolist())
 
 
 @dataclass(frozen=True)

@@ -5,8 +5,9 @@ come here once: :func:`advance_rows` takes a table of steps (one row each:
 start angle, crank speed, duration, liner temperatures, lubricator flow, the
 gas pressures of every ring), and for each step splits it at a dead centre it
 contains, books the accumulated oil at a reversal, injects, runs the rings
-(:func:`ringpack.packstep.ring_loop`) and assembles the ring outputs, all in
-compiled code. Python touches the call once.
+(:func:`ringpack.packstep.ring_loop`), evaporates the film above the top ring
+when the pack file asks for it (:func:`ringpack.evaporation.evaporate_exposed`)
+and assembles the ring outputs, all in compiled code. Python touches the call once.
 
 State buffers. The state of a simulator is one float64 vector (layout below:
 scalars, per-ring rows, the ring outputs of the last internal step, the liner
@@ -27,6 +28,7 @@ import math
 import numpy as np
 
 from ._jit import njit
+from .evaporation import evaporate_exposed
 from .kinematics import position_of, root_argument, velocity_of
 from .liner import inject_triangle, lay_bank, put
 from .reynolds import film_shape
@@ -38,10 +40,10 @@ from .ring import (O_FASP, O_FOIL, O_HA, O_HB, O_HGAP, O_HOUT, O_H0, O_IT, O_PMA
 #: scalars, in this order at the start of the buffer
 #: (the last two are not PackState fields: whether the ring outputs are set, and the content nodes per ring)
 SCALARS = ("step", "time", "crank_angle", "direction", "started", "eval_lag", "eval_gap", "v_consumed",
-           "v_drained", "v_injected", "v_supplied", "v_initial", "e_fric", "retries", "v_short", "has_outputs",
-           "content_nodes")
+           "v_drained", "v_injected", "v_supplied", "v_initial", "e_fric", "retries", "v_short", "v_evaporated",
+           "has_outputs", "content_nodes")
 (S_STEP, S_TIME, S_ANGLE, S_DIR, S_STARTED, S_LAG, S_GAP, S_CONS, S_DRAIN, S_INJ, S_SUPP, S_INIT, S_EFRIC,
- S_RETRIES, S_SHORT, S_HASOUT, S_NCONT) = range(len(SCALARS))
+ S_RETRIES, S_SHORT, S_EVAP, S_HASOUT, S_NCONT) = range(len(SCALARS))
 N_STATE_SCALARS = len(SCALARS) - 2  #: the scalars that are PackState fields
 NS = len(SCALARS)
 #: per-ring rows (n values each) after the scalars; (name, rows): h_flood and deposit have two
@@ -60,8 +62,11 @@ N_PACK_OUT = 12
 C_THETA, C_OMEGA, C_DT, C_TTOP, C_TBOT, C_QINJ = range(6)
 N_ROW_FIXED = 6
 # geometry vector ``geo``
-G_R, G_L, G_CIRC, G_STROKE, G_QUILL_Y, G_QUILL_W, G_Y0, G_DY, G_THESIS, G_FLOODED, G_MASSCONS = range(11)
-N_GEO = 11
+# (then the evaporation of the exposed liner film, ringpack.evaporation: on (1) or off (0), k_g [m/s],
+# M [kg/mol], T_b [K], enthalpy [J/mol])
+(G_R, G_L, G_CIRC, G_STROKE, G_QUILL_Y, G_QUILL_W, G_Y0, G_DY, G_THESIS, G_FLOODED, G_MASSCONS, G_EVAP, G_KG,
+ G_MOLAR, G_TB, G_DH) = range(16)
+N_GEO = 16
 # failure report ``info``: step row, ring (0-based), crank angle, residual, iterations, buffer after the last success
 I_ROW, I_RING, I_ANGLE, I_RESIDUAL, I_ITER, I_BUFFER = range(6)
 N_INFO = 6
@@ -281,6 +286,10 @@ def _advance_part(buf, n, theta0, omega, dt, row, offsets, widths, xh0s, p_sprin
         info[I_RESIDUAL] = outs[failed, O_REL]
         info[I_ITER] = outs[failed, O_IT]
         return failed
+    if geo[G_EVAP] > 0.5:   # the film above the top ring sees the cylinder gas (opt-in: ringpack.evaporation)
+        buf[S_EVAP] += evaporate_exposed(liner, y0, dy, y_top_new[0], dt, z1, geo[G_STROKE], t_top,
+                                         row[C_TBOT] - t_top, geo[G_KG], geo[G_MOLAR], geo[G_TB], geo[G_DH],
+                                         visc[3])
     # ring outputs at the step's midpoint (RING_OUTPUTS order); the midpoint power gives E_fric
     ring_out = _ring_out(buf, n)
     p_total = 0.0
@@ -532,15 +541,16 @@ def output_vector(buf, n, dy, circ, sample_cells, out):
 def pack_outputs(buf, n, dy, circ, f_total, p_total, out):
     """The 12 pack outputs (PACK_OUTPUTS order) of state ``buf`` into ``out``.
 
-    Volumes × π D [m³], the budget error from the stores relative to the
-    initial plus injected (or supplied) oil; ``f_total``, ``p_total`` the
+    Volumes × π D [m³], the budget error from the stores (evaporated oil
+    included, :mod:`ringpack.evaporation`) relative to the initial plus
+    injected (or supplied) oil; ``f_total``, ``p_total`` the
     pack's friction force [N] and power [W].
     """
     liner = _liner(buf, n)
     v_liner = pairwise_sum(liner, 0, liner.shape[0]) * dy
     v_acc = pairwise_sum(_ring_row(buf, n, R_VACC), 0, n)
     v_under = pairwise_sum(_ring_row(buf, n, R_VUNDER), 0, n)
-    stores = v_liner + v_acc + v_under + buf[S_CONS] + buf[S_DRAIN]
+    stores = v_liner + v_acc + v_under + buf[S_CONS] + buf[S_DRAIN] + buf[S_EVAP]
     source = buf[S_INIT] + buf[S_INJ] + buf[S_SUPP]
     budget = (stores - source) / max(buf[S_INIT] + buf[S_INJ], abs(buf[S_SUPP]), 1e-300)
     out[0] = f_total

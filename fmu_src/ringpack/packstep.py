@@ -18,7 +18,7 @@ from ._jit import njit
 from .forcebalance import CONVERGED
 from .content import film_content
 from .film import R_A, R_B
-from .liner import put, take
+from .liner import liner_temperature, put, take
 from .masscons import solve_ring_mc
 from .ring import (O_AFRAC, O_COLLAPSED, O_H0, O_HFLOOD, O_QA, O_QB, O_REGIME, O_STARVED, REGIME_ACCUMULATING,
                    REGIME_ASPERITY, REGIME_COLLAPSED, REGIME_CONSUMING, REGIME_FLOODED, REGIME_STARVED,
@@ -145,8 +145,8 @@ def ring_loop(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, widths
         if visc[0] > 0.0:
             eta = visc[0]
         else:
-            frac = min(max((y_top_mid[k] - z1) / stroke, 0.0), 1.0)
-            eta = walther_dynamic(t_top + frac * dt_liner, visc[1], visc[2], visc[3])
+            eta = walther_dynamic(liner_temperature(y_top_mid[k], z1, stroke, t_top, dt_liner), visc[1], visc[2],
+                                  visc[3])
         out = outs[k]
         # the starved Newton starts extrapolated from the last steps while they were starved:
         # quadratic from three, linear from two

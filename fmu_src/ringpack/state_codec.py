@@ -56,7 +56,7 @@ MAX_DIMS = 8                      #: most dimensions of an array field
 RECORDS = {"last_ring_outputs": (RingOutputs, "h0")}
 #: Volumes [m³/m], films [m], counters and the time that can never be negative.
 NONNEGATIVE = frozenset({"v_acc", "v_under", "liner_h", "v_consumed", "v_drained", "v_injected",
-                         "v_initial", "e_fric", "step", "time", "v_short", "content"})
+                         "v_initial", "e_fric", "step", "time", "v_short", "v_evaporated", "content"})
 #: How far below 0 a NONNEGATIVE value may lie: the conservative liner updates leave films of
 #: order -1e-19 m by rounding. [SI: m, m³/m]
 ROUNDING = 1e-15
