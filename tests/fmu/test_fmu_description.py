@@ -59,6 +59,26 @@ def test_ringpack_interface_names_units_and_ranges(ringpack_fmu):
     assert cosim.get("canGetAndSetFMUstate") == cosim.get("canSerializeFMUstate") == "true"
 
 
+
+def test_evaporation_variables_are_appended_last(ringpack_fmu):
+    """The evaporation parameters and V_evaporated come after the gas network's variables (no earlier value
+    reference moves), with their units in the XML."""
+    root = _description(ringpack_fmu)
+    svs = list(root.iterfind("ModelVariables/ScalarVariable"))
+    names = [sv.get("name") for sv in svs]
+    tail = ["evaporation.model", "evaporation.mass_transfer_coefficient", "evaporation.molar_mass",
+            "evaporation.boiling_point", "evaporation.enthalpy", "V_evaporated"]
+    assert names[-len(tail):] == tail
+    assert names.index("gas.p_land[3]") == len(names) - len(tail) - 1
+    by_name = dict(zip(names, svs))
+    assert by_name["evaporation.model"].find("Integer").get("start") == "0"      # off by default
+    units = {n: by_name[n].find("Real").get("unit") for n in tail[1:]}
+    assert units == {"evaporation.mass_transfer_coefficient": "m/s", "evaporation.molar_mass": "kg/mol",
+                     "evaporation.boiling_point": "K", "evaporation.enthalpy": "J/mol", "V_evaporated": "m3"}
+    assert by_name["V_evaporated"].get("causality") == "output"
+    assert {u.get("name") for u in root.iterfind("UnitDefinitions/Unit")} >= {"kg/mol", "J/mol"}
+
+
 def _xml_and_manifest(fmu):
     with zipfile.ZipFile(fmu) as zf:
         return zf.read("modelDescription.xml").decode(), json.loads(zf.read("resources/fmu_build.json"))

@@ -96,3 +96,29 @@ def test_fmu_with_the_gas_network_equals_the_direct_solver(ringpack_fmu):
                     if fmu_rows[k][name] != value}
         assert not mismatch, f"step {k}: {mismatch}"
     assert fmu_rows[-1]["gas.m_blowby"] > 0.0 and fmu_rows[-1]["gas.p_land[1]"] > u["p_scav"]
+
+
+def test_fmu_with_evaporation_equals_the_direct_solver(ringpack_fmu):
+    """evaporation.model = 1 and another k_g, set by the host: the FMU evaporates as the solver does, and
+    V_evaporated is appended after the gas outputs."""
+    from dataclasses import replace
+
+    model = load_model(REPO / "models" / "4t50mex_pack4.toml")
+    model = replace(model, evaporation=replace(model.evaporation, model="lumped", mass_transfer_coefficient=0.03))
+    h = model.numerics.max_step_angle / OMEGA
+    n = 120
+    slave = Slave(ringpack_fmu)
+    try:
+        fmu_rows = run_ringpack(slave, n, h, {"evaporation.model": 1, "evaporation.mass_transfer_coefficient": 0.03})
+    finally:
+        slave.free()
+    sim = PackSimulator(model)
+    for k in range(n):
+        u = ring_inputs(k, h)
+        out = sim.step(PackInputs(k * model.numerics.max_step_angle, u["crank_speed"], u["p_cyl"], u["p_scav"],
+                                  u["T_liner_top"], u["T_liner_bottom"], u["q_inj"]), h).as_dict()
+        out.update(_gas(sim))
+        mismatch = {name: (value, fmu_rows[k][name]) for name, value in out.items()
+                    if fmu_rows[k][name] != value}
+        assert not mismatch, f"step {k}: {mismatch}"
+    assert fmu_rows[-1]["V_evaporated"] > 0.0 and abs(fmu_rows[-1]["budget_error"]) < 1e-12
