@@ -1,8 +1,8 @@
 """Per-cycle summary of a run (the ``/cycle`` channel and the summary table).
 
 Bookkeeping only, from the FMUs' own outputs: differences of the ring pack's
-cumulative counters (friction energy, oil consumed/drained/injected) over a
-cycle, the oil still in the model (on the liner, in the banks, in the films
+cumulative counters (friction energy, oil consumed/evaporated/drained/injected)
+over a cycle, the oil still in the model (on the liner, in the banks, in the films
 under the rings) at the cycle's start and end, extremes of the minimum film,
 and sums of step values times the communication step for the shaft energy and
 the asperity share. No physics is recomputed.
@@ -41,12 +41,18 @@ CYCLE_FIELDS = (
     ("V_injected", "m3", "oil injected into the ring pack"),
     ("V_consumed", "m3", "oil consumed (lost to the combustion chamber)"),
     ("V_drained", "m3", "oil drained (scraped to the scavenge space)"),
+    ("V_evaporated", "m3", "oil evaporated from the liner film above the top ring (the ring pack's V_evaporated; "
+                           "0 with its evaporation off, NaN from a ring pack without that output)"),
     ("V_liner", "m3", "oil on the liner at the end of the cycle"),
     ("V_banks", "m3", "oil in the banks in front of the rings at the end of the cycle"),
     ("V_films", "m3", "oil in the films under the rings at the end of the cycle"),
     ("V_model_start", "m3", "oil in the model (liner, banks, films) at the start of the cycle"),
     ("consumption", "g/kWh", "cylinder-oil consumption, rho V_consumed / E_shaft"),
     ("feed_rate", "g/kWh", "oil delivered per shaft energy, rho V_injected / E_shaft"),
+    ("evaporation", "g/kWh", "oil evaporated per shaft energy, rho V_evaporated / E_shaft"),
+    ("drain_rate", "g/kWh", "oil drained per shaft energy, rho V_drained / E_shaft"),
+    ("retained", "g/kWh", "change of the oil in the model (liner, banks, films) over the cycle per shaft energy: "
+                          "feed_rate = consumption + evaporation + drain_rate + retained"),
     ("budget_error_max", "-", "largest |budget_error| the ring pack reported in the cycle"),
 )
 
@@ -55,16 +61,21 @@ _PACK = ("E_fric", "V_consumed", "V_drained", "V_injected", "budget_error", "V_l
 #: The ring pack's volumes of oil still in the model, (row key, FMU output).
 _HELD = (("V_liner", "V_liner"), ("V_banks", "V_acc_total"), ("V_films", "V_under_rings"))
 _RING = ("F_fric_asp", "P_fric")
+#: The ring pack's evaporated oil, read where the ring pack has it (RingPack builds before issue 22b do not).
+_EVAPORATED = ("V_evaporated",)
+_COUNTERS = ("E_fric", "V_consumed", "V_drained", "V_injected")
 
 
 def summary_variables(summary: SummarySpec, run: RunSpec, rings: Iterable[int],
-                      film: str = "h_min") -> list[tuple[str, VarRef]]:
+                      film: str = "h_min", evaporated: bool = False) -> list[tuple[str, VarRef]]:
     """(scenario key, variable) pairs the per-cycle summary reads every step.
 
-    ``film``: the ring output reported as the smallest film (``h_gap`` or ``h_min``).
+    ``film``: the ring output reported as the smallest film (``h_gap`` or ``h_min``); ``evaporated``: the
+    ring pack has ``V_evaporated`` (read too).
     """
     refs = [(f"summary.engine ({name})", VarRef(summary.engine, name)) for name in _ENGINE]
-    refs += [(f"summary.ringpack ({name})", VarRef(summary.ringpack, name)) for name in _PACK]
+    refs += [(f"summary.ringpack ({name})", VarRef(summary.ringpack, name))
+             for name in _PACK + (_EVAPORATED if evaporated else ())]
     refs += [(f"summary.ringpack (ring[{k}].{name})", VarRef(summary.ringpack, f"ring[{k}].{name}"))
              for k in rings for name in (film,) + _RING]
     refs.append(("run.crank_speed", run.crank_speed))
@@ -111,13 +122,17 @@ class CycleObserver:
         self._s = s.summary
         self._rings = system.rings
         self._k = {name: str(VarRef(self._s.engine, name)) for name in _ENGINE}
-        self._k.update({name: str(VarRef(self._s.ringpack, name)) for name in _PACK})
+        self._evaporated = system.evaporated
+        self._counters = _COUNTERS + (_EVAPORATED if system.evaporated else ())
+        self._k.update({name: str(VarRef(self._s.ringpack, name))
+                        for name in _PACK + (_EVAPORATED if system.evaporated else ())})
         self.film = system.film
         self._ring_keys = [(k, *(f"{self._s.ringpack}.ring[{k}].{n}" for n in (system.film,) + _RING))
                            for k in self._rings]
         self._speed = str(s.run.crank_speed)
         self._angle = str(s.run.crank_angle)
-        return ([(ref, 1) for _, ref in summary_variables(self._s, s.run, self._rings, system.film)]
+        return ([(ref, 1) for _, ref in summary_variables(self._s, s.run, self._rings, system.film,
+                                                           system.evaporated)]
                 + [(s.run.crank_angle, 1)])
 
     def start(self, info: RunInfo) -> None:
@@ -129,7 +144,7 @@ class CycleObserver:
         self._acc = None
 
     def _open(self, t_ns: int, values: dict[str, float], complete: bool) -> _Acc:
-        base = {name: values[self._k[name]] for name in ("E_fric", "V_consumed", "V_drained", "V_injected")}
+        base = {name: values[self._k[name]] for name in self._counters}
         theta = values[self._angle]
         held = self._held(values)
         return _Acc(cycle=values[self._k["cycle"]], complete=complete, t_start_ns=t_ns, base=base,
@@ -178,6 +193,11 @@ class CycleObserver:
         duration = (acc.t_end_ns - acc.t_start_ns) * 1e-9
         d = {name: acc.last[name] - acc.base[name] for name in acc.base}
         kwh = acc.e_shaft / 3.6e6
+        evaporated = d.get("V_evaporated", math.nan)
+        held_change = sum(acc.held.values()) - acc.held_start
+
+        def per_kwh(volume):
+            return self.density * volume * 1e3 / kwh if kwh > 0 else math.nan
         row = {
             "cycle": acc.cycle, "complete": acc.complete,
             "t_start": acc.t_start_ns * 1e-9, "t_end": acc.t_end_ns * 1e-9,
@@ -188,9 +208,13 @@ class CycleObserver:
             "asperity_share": acc.e_asp / acc.e_fric_rings if acc.e_fric_rings > 0 else math.nan,
             "E_shaft": acc.e_shaft,
             "V_injected": d["V_injected"], "V_consumed": d["V_consumed"], "V_drained": d["V_drained"],
+            "V_evaporated": evaporated,
             **acc.held, "V_model_start": acc.held_start,
-            "consumption": self.density * d["V_consumed"] * 1e3 / kwh if kwh > 0 else math.nan,
-            "feed_rate": self.density * d["V_injected"] * 1e3 / kwh if kwh > 0 else math.nan,
+            "consumption": per_kwh(d["V_consumed"]),
+            "feed_rate": per_kwh(d["V_injected"]),
+            "evaporation": per_kwh(evaporated),
+            "drain_rate": per_kwh(d["V_drained"]),
+            "retained": per_kwh(held_change),
             "budget_error_max": acc.budget,
         }
         self.rows.append(row)

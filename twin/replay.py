@@ -66,6 +66,11 @@ def _sum(rows: list[dict], key: str) -> float:
     return sum(r.get(key, math.nan) for r in rows)
 
 
+def _evaporated(rows: list[dict]) -> float:
+    """The oil evaporated over ``rows`` [m³]: 0 where a row has none (a ring pack without V_evaporated)."""
+    return sum(v for v in (r.get("V_evaporated", math.nan) for r in rows) if math.isfinite(v))
+
+
 def _totals(rows: list[dict]) -> list[tuple[str, str]]:
     whole = [r for r in rows if r.get("complete")]
     out = []
@@ -77,24 +82,28 @@ def _totals(rows: list[dict]) -> list[tuple[str, str]]:
         fed = sum(r["feed_rate"] * r["E_shaft"] for r in subset if math.isfinite(r.get("feed_rate", math.nan)))
         out.append((label, f"{len(subset)} cycles, friction {_sum(subset, 'E_fric'):.1f} J, "
                            f"injected {_sum(subset, 'V_injected') * 1e9:.2f} mm3, consumed "
-                           f"{_sum(subset, 'V_consumed') * 1e9:.3f} mm3, drained "
+                           f"{_sum(subset, 'V_consumed') * 1e9:.3f} mm3, evaporated "
+                           f"{_evaporated(subset) * 1e9:.3f} mm3, drained "
                            f"{_sum(subset, 'V_drained') * 1e9:.3f} mm3, consumption "
                            f"{mass / e if e > 0 else math.nan:.4f} g/kWh, feed {fed / e if e > 0 else math.nan:.3f} g/kWh"))
     return out
 
 
 def oil_balance_text(rows: list[dict]) -> str:
-    """Where the oil went over the run: at the start + injected = consumed + drained + still in the model."""
+    """Where the oil went over the run: at the start + injected = consumed + evaporated + drained + still in the
+    model."""
     if not rows or "V_liner" not in rows[-1]:
         return ""
     start = rows[0].get("V_model_start", math.nan)
     injected, consumed, drained = (_sum(rows, k) for k in ("V_injected", "V_consumed", "V_drained"))
     last = rows[-1]
     held = last["V_liner"] + last["V_banks"] + last["V_films"]
-    gap = start + injected - consumed - drained - held
+    evaporated = _evaporated(rows)
+    gap = start + injected - consumed - evaporated - drained - held
     mm3 = 1e9
     return (f"oil balance  in the model at the start {start * mm3:.1f} + injected {injected * mm3:.1f} = "
-            f"consumed {consumed * mm3:.1f} + drained {drained * mm3:.1f} + still in the model {held * mm3:.1f} "
+            f"consumed {consumed * mm3:.1f} + evaporated {evaporated * mm3:.1f} + drained {drained * mm3:.1f} + "
+            f"still in the model {held * mm3:.1f} "
             f"(on the liner {last['V_liner'] * mm3:.1f}, in banks {last['V_banks'] * mm3:.2f}, in films "
             f"{last['V_films'] * mm3:.2f}) mm3; unaccounted {gap * mm3:.3g} mm3 (any supply other than the "
             "injection, and rounding)")

@@ -113,6 +113,7 @@ class System:
     channels: tuple[Channel, ...]
     rings: tuple[int, ...]
     film: str = "h_min"          # the ring output the per-cycle summary reports as the film: h_gap if there
+    evaporated: bool = False     # the ring pack has V_evaporated (the per-cycle summary books it where it is)
 
     def variable(self, ref: VarRef) -> Variable:
         return self.fmus[ref.instance].variables[ref.variable]
@@ -403,10 +404,11 @@ def _check_grid(scenario: Scenario, spec: ChannelSpec, fields: dict[str, Field])
                             f"lengths [m], {grid.positions} is [{at.unit}]")
 
 
-def _check_summary(scenario: Scenario, fmus: dict[str, FmuInfo], rings: tuple[int, ...], film: str) -> None:
+def _check_summary(scenario: Scenario, fmus: dict[str, FmuInfo], rings: tuple[int, ...], film: str,
+                   evaporated: bool = False) -> None:
     from .cycles import summary_variables
 
-    for key, ref in summary_variables(scenario.summary, scenario.run, rings, film):
+    for key, ref in summary_variables(scenario.summary, scenario.run, rings, film, evaporated):
         _lookup(scenario, fmus, key, ref, ("output",))
     if scenario.summary.oil_density_from is not None:
         _lookup(scenario, fmus, "summary.oil_density_from", scenario.summary.oil_density_from,
@@ -455,7 +457,8 @@ def resolve(scenario: Scenario, descriptions: dict | None = None) -> System:
     rp = fmus[scenario.summary.ringpack]
     rings = _ring_indices(rp, "ring[{k}].h_min")
     film = "h_gap" if rings and all(f"ring[{k}].h_gap" in rp.variables for k in rings) else "h_min"
-    _check_summary(scenario, fmus, rings, film)
+    evaporated = "V_evaporated" in rp.variables
+    _check_summary(scenario, fmus, rings, film, evaporated)
     return System(scenario=scenario, fmus=fmus, connections=scenario.connections,
-                  channels=tuple(channels), rings=rings, film=film)
+                  channels=tuple(channels), rings=rings, film=film, evaporated=evaporated)
 

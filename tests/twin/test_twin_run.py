@@ -211,3 +211,32 @@ def test_ctrl_c_finishes_the_file(tmp_path, fmu_dir):
     assert proc.returncode == 130 and "interrupted" in err
     run = read_run(out)
     assert run.complete and run.metadata["outcome"]["status"] == "interrupted"
+
+
+def test_the_evaporating_liner_books_its_oil_per_cycle(tmp_path, fmu_dir):
+    """RingPack's evaporation on (the host sets evaporation.model = 1): every cycle books evaporated oil,
+    /ringpack/oil records it, and the feed splits into thrown off + evaporated + drained + retained
+    (g/kWh) to rounding; the replay's oil balance closes with it."""
+    from twin.replay import oil_balance_text
+
+    extra = ('[fmu.RingPack.parameters]\n"evaporation.model" = 1\n\n[[channel]]\ntopic = "/ringpack/oil"\n'
+             'fmu = "RingPack"\nvariables = ["V_consumed", "V_evaporated", "V_drained", "V_liner"]\n')
+    path = write_scenario(tmp_path, fmu_dir, name="evaporating", cycles=2.2, step_deg=4.0, change_at=1.0,
+                          extra=extra)
+    system = resolve(load_scenario(path))
+    assert system.evaporated
+    cycles = CycleObserver()
+    memory = MemoryObserver()
+    Master(system, [cycles, McapRecorder(system.scenario.record.path, cycles), memory]).run()
+    rows = cycles.rows
+    assert len(rows) == 3 and all(r["V_evaporated"] > 0.0 for r in rows)
+    for r in rows:
+        split = r["consumption"] + r["evaporation"] + r["drain_rate"] + r["retained"]
+        assert split == pytest.approx(r["feed_rate"], rel=1e-9, abs=1e-9 * max(abs(r["retained"]), 1e-3))
+    run = read_run(system.scenario.record.path)
+    _, msgs = run.topic("/ringpack/oil")
+    assert msgs[-1]["V_evaporated"] == pytest.approx(sum(r["V_evaporated"] for r in rows), rel=1e-12)
+    text = oil_balance_text(rows)
+    assert "evaporated" in text
+    gap = float(text.split("unaccounted ")[1].split(" mm3")[0])
+    assert abs(gap) < 1e-6   # mm3, of ~2e4 in the model
