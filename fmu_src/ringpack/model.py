@@ -398,8 +398,8 @@ class EvaporationSpec:
     mass_transfer_coefficient : float
         Gas-side mass-transfer coefficient k_g. Default 0.02 m/s: the
         Chilton–Colburn analogy from Woschni's heat-transfer coefficient over
-        the 4T50ME-X's cycle (0.017 in the expansion, 0.045 in the scavenging),
-        assumed constant. [m/s]
+        the 4T50ME-X's cycle at 75 % load (0.017 in the expansion, 0.048 in the
+        scavenging), assumed constant. [m/s]
     molar_mass : float
         Molar mass M of the lumped oil. Default 0.55 kg/mol (an SAE 50 cylinder
         oil's base stocks, heavy neutral and bright stock), assumed. [kg/mol]
@@ -408,8 +408,8 @@ class EvaporationSpec:
         the middle of such an oil's boiling range), assumed. [K]
     enthalpy : float
         Enthalpy of vaporisation ΔH, constant. Default 95 kJ/mol (Kistiakowsky's
-        rule at T_b, 73 kJ/mol, carried to the liner's 480 K by Watson's
-        relation, 123 kJ/mol: about their mean), assumed. [J/mol]
+        rule at T_b, 73 kJ/mol, carried to the liner's 481 K by Watson's
+        relation with T_c = 900 K, 123 kJ/mol: about their mean), assumed. [J/mol]
     """
 
     model: str = "off"

@@ -224,7 +224,8 @@ class PackSimulator:
         """Back to the initial state with the piston at ``crank_angle`` [rad].
 
         The liner carries the flat initial film ``h_initial`` except under the
-        rings: each ring starts with a full film of minimum ``h0`` (at least
+        rings (and, with the evaporation on, above the top ring's upper edge at
+        TDC, which no ring passes): each ring starts with a full film of minimum ``h0`` (at least
         the initial film and 3σ) as its own store, and the liner cells under
         its footprint are emptied over the part the ring covers, so every
         volume is counted once (physics.md §6, initial state). A first step
@@ -242,6 +243,12 @@ class PackSimulator:
             content = np.zeros((self.n_rings, 0))
             v_under = np.array([film_volume(k, h) for k, h in zip(self._kernels, h0)])
         liner = np.full(self.grid.n, h_init)
+        if mdl.evaporation.on:
+            # no ring ever passes the liner above the top ring's upper edge at TDC: there the start-up film
+            # would only evaporate (173 mm3 on the 4T50ME-X, gone over hundreds of revolutions), so it starts dry
+            first = int((self._offsets[0] - self.grid.y0) // self.grid.dy)   # the cell holding that edge
+            liner[:first] = 0.0
+            remove_band(liner, self.grid.y0, self.grid.dy, self.grid.y0 + first * self.grid.dy, float(self._offsets[0]))
         y_top = self._offsets + piston_position(crank_angle, self._R, self._L)
         for top, width in zip(y_top, self._widths):
             remove_band(liner, self.grid.y0, self.grid.dy, top, top + width)

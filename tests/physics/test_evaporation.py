@@ -82,20 +82,28 @@ def test_a_uniform_film_at_constant_temperature_thins_linearly_until_it_is_gone(
 
 
 def test_the_stopped_engine_loses_oil_at_the_closed_form_rate():
-    """Crank at 90°, liner at 480 K top and bottom: V_evaporated = π D (y_edge - y0) m''/ρ t, budget closed."""
+    """Crank at 90°, liner at 480 K top and bottom: V_evaporated = π D L m''/ρ t, budget closed.
+
+    L is the wetted liner above the top ring's upper edge: from the cell holding the ring's TDC edge (above
+    it the liner starts dry with the evaporation on; a cell's film is its cell average) to the edge."""
     model = _model()
     sim = PackSimulator(model)
     theta = math.pi / 2
     sim.reset(theta)
     t_liner = 480.0
     inputs = PackInputs(theta, 0.0, model.gas.p_scav, model.gas.p_scav, t_liner, t_liner, 0.0)
-    edge = sim.get_state().y_top[0]
+    state = sim.get_state()
+    edge, grid = state.y_top[0], sim.grid
+    first = int((model.rings[0].offset - grid.y0) // grid.dy)     # the cell holding the TDC edge
+    assert np.all(state.liner_h[:first] == 0.0) and state.liner_h[first] > 0.0
+    wetted = edge - (grid.y0 + first * grid.dy)
     dt, steps = 0.01, 50
     for _ in range(steps):
         out = sim.step(inputs, dt)
         assert abs(out.budget_error) <= 1e-14
     rate = evaporation_flux(t_liner, *PARAMS) / model.oil.density
-    expect = math.pi * model.geometry.bore * (edge - sim.grid.y0) * rate * dt * steps
+    assert rate * dt * steps < 0.01 * state.liner_h[first]             # no cell runs dry in this test
+    expect = math.pi * model.geometry.bore * wetted * rate * dt * steps
     assert out.V_evaporated == pytest.approx(expect, rel=1e-12)
     assert sim.get_state().v_evaporated * math.pi * model.geometry.bore == out.V_evaporated
 

@@ -14,6 +14,11 @@ drained within 1 %) — measured 2026-12-23: from revolution 43 at 75 % load, fr
 
     .venv/bin/python tests/soak/test_oil_budget.py [--cycles 300] [--load 0.5]
     .venv/bin/python tests/soak/test_oil_budget.py --cycles 6 --per-revolution --film mass_conserving [--max-step 0.125]
+    .venv/bin/python tests/soak/test_oil_budget.py --cycles 100 --load 0.75 --evaporation [--evaporation-set boiling_point=823.15]
+
+``--evaporation`` switches the liner film's evaporation on (``[evaporation] model = "lumped"``, the pack
+file's parameters or ``--evaporation-set`` ones, SI) and adds the evaporated oil to the split of the feed,
+in mm³ and in g/kWh of the engine's shaft work (docs/physics.md, "Oil lost by evaporation").
 """
 from __future__ import annotations
 
@@ -35,34 +40,43 @@ CYCLES = 80
 STORES = ("V_liner", "V_acc_total", "V_under_rings")
 
 
-def budget_run(cycles: int = CYCLES, load: float = 0.75, check=None, numerics=None, extra=False) -> np.ndarray:
+def budget_run(cycles: int = CYCLES, load: float = 0.75, check=None, numerics=None, extra=False,
+               evaporation=None) -> np.ndarray:
     """Per revolution: (injected, consumed, drained, oil in the model at its end) [m³]; ``check(sim)`` each step.
 
     ``numerics``: changes to the pack's ``[numerics]`` (e.g. ``film="mass_conserving"``); with ``extra``
     two more columns, the friction energy of the revolution [J] and the oil under the rings at its end [m³].
+    ``evaporation``: changes to the pack's ``[evaporation]`` (e.g. ``model="lumped"``); given, two more
+    columns last, the oil evaporated in the revolution [m³] and the engine's shaft work in it [J].
     """
     model = load_model(MODELS / "4t50mex_pack4.toml")
     if numerics:
         model = dataclasses.replace(model, numerics=dataclasses.replace(model.numerics, **numerics))
+    if evaporation is not None:
+        model = dataclasses.replace(model, evaporation=dataclasses.replace(model.evaporation, **evaporation))
     eng = EngineSimulator(load_engine_params(MODELS / "engine_4t50mex.toml"))
     sim = PackSimulator(model)
     h = math.radians(COMM_DEG) / abs(eng.outputs().crank_speed)
     rows = []
+    shaft = 0.0
     while len(rows) < cycles:   # revolutions by the crank angle (the engine slows at part load: steps < 1°)
         o = eng.outputs()
         n = substep_count(o.crank_speed, h, model.numerics.max_step_angle, model.numerics.max_step_time)
         sim.advance_substeps(_engine_inputs(o, model, h), h, n)
+        shaft += o.shaft_power * h
         eng.step(load, h)
         if check is not None:
             check(sim)
         out = sim.outputs()
         if out.crank_angle >= 2.0 * math.pi * (len(rows) + 1) - 1e-9:
             rows.append((out.V_injected, out.V_consumed, out.V_drained, sum(getattr(out, k) for k in STORES),
-                         out.E_fric, out.V_under_rings))
+                         out.E_fric, out.V_under_rings, out.V_evaporated, shaft))
     a = np.array(rows)
     table = np.column_stack([np.diff(a[:, :3], axis=0, prepend=0.0), a[:, 3]])
     if extra:
         table = np.column_stack([table, np.diff(a[:, 4], prepend=0.0), a[:, 5]])
+    if evaporation is not None:
+        table = np.column_stack([table, np.diff(a[:, 6:8], axis=0, prepend=0.0)])
     return table
 
 
@@ -123,11 +137,25 @@ def main(argv=None) -> int:
     ap.add_argument("--max-step", type=float, default=None, help="largest internal step [deg] (default: the pack's)")
     ap.add_argument("--per-revolution", action="store_true",
                     help="per revolution: consumed, drained, friction energy, oil under the rings")
+    ap.add_argument("--evaporation", action="store_true",
+                    help='the liner film evaporates ([evaporation] model = "lumped"): the split of the feed with it')
+    ap.add_argument("--evaporation-set", nargs="*", default=[], metavar="NAME=VALUE",
+                    help="[evaporation] parameters, SI (mass_transfer_coefficient, molar_mass, boiling_point, "
+                         "enthalpy)")
     args = ap.parse_args(argv)
     numerics = {"film": args.film}
     if args.max_step is not None:
         numerics["max_step_angle"] = math.radians(args.max_step)
-    per_rev = budget_run(args.cycles, args.load, numerics=numerics, extra=args.per_revolution)
+    evaporation = None
+    if args.evaporation or args.evaporation_set:
+        evaporation = {"model": "lumped"}
+        for item in args.evaporation_set:
+            name, value = item.split("=", 1)
+            evaporation[name] = float(value)
+    per_rev = budget_run(args.cycles, args.load, numerics=numerics, extra=args.per_revolution,
+                         evaporation=evaporation)
+    if evaporation is not None:
+        return _print_split(per_rev, args.per_revolution, evaporation)
     if args.per_revolution:
         print("revolution  consumed  drained  E_fric  under_rings  (mm3, J)")
         for i, r in enumerate(per_rev, start=1):
@@ -140,6 +168,28 @@ def main(argv=None) -> int:
         change = p[-1, 3] - (per_rev[i - 2, 3] if i >= 2 else last)
         print(f"{i:4d}-{i + 1:<4d} {p[:, 0].sum() * 1e9:9.2f} {p[:, 1].sum() * 1e9:9.3f} {p[:, 2].sum() * 1e9:9.2f}"
               f" {change * 1e9:10.2f}")
+    return 0
+
+
+def _print_split(per_rev: np.ndarray, per_revolution: bool, evaporation: dict) -> int:
+    """The feed per two revolutions (a feed period) by destination, mm³ and g/kWh of shaft work."""
+    rho = load_model(MODELS / "4t50mex_pack4.toml").oil.density
+    print("evaporation:", ", ".join(f"{k} = {v}" for k, v in evaporation.items()))
+    if per_revolution:
+        print("revolution  consumed  evaporated  drained  (mm3)")
+        for i, r in enumerate(per_rev, start=1):
+            print(f"{i:4d} {r[1] * 1e9:9.4f} {r[-2] * 1e9:10.4f} {r[2] * 1e9:8.3f}")
+        return 0
+    print("revolutions  injected  thrown_off  evaporated  drained  change_in_model  (mm3, per two revolutions)"
+          "   feed  thrown_off  evaporated  drained  (g/kWh)")
+    for i in range(1, per_rev.shape[0], 2):
+        p = per_rev[i - 1:i + 1]
+        change = p[-1, 3] - (per_rev[i - 2, 3] if i >= 2 else 0.0)
+        kwh = p[:, -1].sum() / 3.6e6
+        fed, off, evap, drain = (p[:, j].sum() for j in (0, 1, -2, 2))
+        g = [rho * v * 1e3 / kwh for v in (fed, off, evap, drain)]
+        print(f"{i:4d}-{i + 1:<4d} {fed * 1e9:9.2f} {off * 1e9:10.3f} {evap * 1e9:10.3f} {drain * 1e9:9.2f}"
+              f" {change * 1e9:10.2f}     {g[0]:7.4f} {g[1]:9.5f} {g[2]:10.5f} {g[3]:8.4f}")
     return 0
 
 
