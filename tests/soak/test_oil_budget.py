@@ -9,8 +9,8 @@ current films, ``ringpack.ring.film_volume``; before issue 19 the store grew to 
 that); at every step: the budget closes to rounding. Over the
 run: the oil in the model reaches a periodic state (per feed period of two revolutions the
 oil in the model changes by less than 1 % of the feed, and the feed leaves as consumed plus
-drained within 1 %) — measured 2026-12-23: from revolution 43 at 75 % load, from revolution
-47 at 50 % (``--load 0.5``). Not marked soak (about 50 s). The script prints the budget per period:
+drained (and evaporated) within 1 %) — measured 2026-12-23: from revolution 43 at 75 % load, from
+revolution 47 at 50 % (``--load 0.5``); with the evaporation on from revolution 45 at 75 % load. Not marked soak (about 50 s). The script prints the budget per period:
 
     .venv/bin/python tests/soak/test_oil_budget.py [--cycles 300] [--load 0.5]
     .venv/bin/python tests/soak/test_oil_budget.py --cycles 6 --per-revolution --film mass_conserving [--max-step 0.125]
@@ -80,11 +80,14 @@ def budget_run(cycles: int = CYCLES, load: float = 0.75, check=None, numerics=No
     return table
 
 
-@pytest.fixture(scope="module", params=[("reynolds", CYCLES), ("mass_conserving", 50)], ids=lambda p: p[0])
+@pytest.fixture(scope="module", params=[("reynolds", CYCLES, None), ("mass_conserving", 50, None),
+                                        ("reynolds", 60, {"model": "lumped"})],
+                ids=lambda p: p[0] + ("+evaporation" if p[2] else ""))
 def run(request):
     """(per revolution, worst values) of a run with each film: the quasi-steady one over 80 revolutions, the
-    mass-conserving one (``ringpack.masscons``, periodic from revolution 41) over 50."""
-    film, cycles = request.param
+    mass-conserving one (``ringpack.masscons``, periodic from revolution 41) over 50, and the quasi-steady one
+    with the liner film evaporating (``[evaporation] model = "lumped"``, periodic from revolution 45) over 60."""
+    film, cycles, evaporation = request.param
     worst = {"over": -np.inf, "budget": 0.0, "step": 0}
     model = load_model(MODELS / "4t50mex_pack4.toml")
     circ = math.pi * model.geometry.bore
@@ -100,7 +103,7 @@ def run(request):
         worst["over"] = max(worst["over"], (out.V_under_rings - capacity) / capacity)
         worst["under_min"] = min(worst.get("under_min", 0.0), float(state.v_under.min()))
 
-    return budget_run(cycles, check=check, numerics={"film": film}), worst
+    return budget_run(cycles, check=check, numerics={"film": film}, evaporation=evaporation), worst
 
 
 def test_the_oil_under_the_rings_is_at_most_what_their_films_hold(run):
@@ -118,13 +121,17 @@ def test_the_budget_closes_at_every_step(run):
 
 def test_a_periodic_state_by_the_end_of_the_run(run):
     per_rev, _ = run
-    period = per_rev[-4:].reshape(2, 2, 4)          # the last two feed periods (two revolutions each)
+    # the last two feed periods (two revolutions each); with the evaporation, its column (4) is a sink too
+    sinks = (1, 2, 4) if per_rev.shape[1] == 6 else (1, 2)
+    period = per_rev[-4:].reshape(2, 2, per_rev.shape[1])
     for p in period:
         feed = p[:, 0].sum()
         change = p[-1, 3] - (per_rev[-5, 3] if p is period[0] else period[0][-1, 3])
         assert feed > 0.0
         assert abs(change) <= 0.01 * feed, (change, feed)
-        assert abs(feed - p[:, 1].sum() - p[:, 2].sum()) <= 0.01 * feed, p
+        assert abs(feed - sum(p[:, j].sum() for j in sinks)) <= 0.01 * feed, p
+    if per_rev.shape[1] == 6:   # the evaporation takes a few per cent of the feed at 75 % load
+        assert 0.01 * feed < p[:, 4].sum() < 0.1 * feed, p
 
 
 def main(argv=None) -> int:
