@@ -25,8 +25,8 @@ Only the liner above the top ring's upper edge sees the cylinder gas
 above the edge (the cell the edge is in for its exposed part) loses
 ``min(m''/ρ · Δt · length, the oil on that length)``; a cell never goes below
 zero, and what it loses is returned, to be booked as evaporated, so the oil
-budget closes to rounding. The liner above the top ring's upper edge at TDC,
-which no ring passes, starts dry when the evaporation is on
+budget closes to rounding. The liner cells wholly above the top ring's upper
+edge at TDC, which no ring passes, start dry when the evaporation is on
 (:meth:`ringpack.pack.PackSimulator.reset`).
 
 What it is not: no distillation (the light ends of a real oil go first and the

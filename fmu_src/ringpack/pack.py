@@ -244,11 +244,11 @@ class PackSimulator:
             v_under = np.array([film_volume(k, h) for k, h in zip(self._kernels, h0)])
         liner = np.full(self.grid.n, h_init)
         if mdl.evaporation.on:
-            # no ring ever passes the liner above the top ring's upper edge at TDC: there the start-up film
-            # would only evaporate (173 mm3 on the 4T50ME-X, gone over hundreds of revolutions), so it starts dry
-            first = int((self._offsets[0] - self.grid.y0) // self.grid.dy)   # the cell holding that edge
-            liner[:first] = 0.0
-            remove_band(liner, self.grid.y0, self.grid.dy, self.grid.y0 + first * self.grid.dy, float(self._offsets[0]))
+            # no ring ever passes the liner cells wholly above the top ring's upper edge at TDC: there the
+            # start-up film would only evaporate (173 mm3 on the 4T50ME-X, over hundreds of revolutions), so
+            # they start dry; the cell holding the edge keeps its film, so that the oil at the start does not
+            # depend on where the rings are seated (that cell's average also gives the footprint's oil)
+            liner[:int((self._offsets[0] - self.grid.y0) // self.grid.dy)] = 0.0
         y_top = self._offsets + piston_position(crank_angle, self._R, self._L)
         for top, width in zip(y_top, self._widths):
             remove_band(liner, self.grid.y0, self.grid.dy, top, top + width)

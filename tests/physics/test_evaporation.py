@@ -239,3 +239,18 @@ def test_bad_pack_files_are_refused_with_the_key_under_a_memory_limit():
         assert verdict.startswith("refused: ") and f"liner.T_top_C = {value} is outside the allowed range" in verdict, \
             verdict
     assert verdicts[-1] == "accepted"
+
+
+def test_the_oil_at_the_start_does_not_depend_on_where_the_rings_are_seated():
+    """With the evaporation on the cells wholly above the top ring's TDC edge start dry; the oil in the model
+    at the start is the same at every seating angle (the FMU reseats at the host's first crank angle)."""
+    model = _model()
+    sim = PackSimulator(model)
+    first = int((model.rings[0].offset - sim.grid.y0) // sim.grid.dy)
+    oil = []
+    for theta in (0.0, 1e-6, 1e-3, 0.01, 0.5, 2.0, math.pi):
+        sim.reset(theta)
+        state = sim.get_state()
+        assert np.all(state.liner_h[:first] == 0.0) and state.liner_h[first] > 0.0
+        oil.append(state.v_initial)
+    assert max(oil) - min(oil) <= 1e-15 * max(oil)
