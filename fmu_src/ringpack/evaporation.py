@@ -13,10 +13,11 @@ coefficient k_g sets the flux (:func:`evaporation_flux`)::
 
 the definition of a mass-transfer coefficient in the dilute limit (R. B. Bird,
 W. E. Stewart, E. N. Lightfoot, *Transport Phenomena*, 2nd ed., ch. 22), with
-the surface concentration c_A0 = p_vap/(R T) and none in the gas, c_A∞ = 0. T is the film's temperature, taken as the liner's at that height:
-linear over the top ring's travel between ``T_liner_top`` and
-``T_liner_bottom`` (:func:`ringpack.liner.liner_temperature`, the rule the
-rings' Walther viscosity uses). The flux does not depend on the film's
+the surface concentration c_A0 = p_vap/(R T) and none in the gas, c_A∞ = 0.
+T is the film's temperature, taken as the liner's at that height: linear over
+the top ring's travel between ``T_liner_top`` and ``T_liner_bottom``
+(:func:`ringpack.liner.liner_temperature`, the rule the rings' Walther
+viscosity uses). The flux does not depend on the film's
 thickness, so a film at constant temperature thins linearly,
 ``h(t) = h0 − m'' t / ρ``, until it is gone.
 

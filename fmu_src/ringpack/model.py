@@ -24,7 +24,8 @@ from ringpack.model_limits import (CAVITATION_MODELS, EVAPORATION_MODELS, FILM_M
                                    SUPPLY_MODES, Limit, RangeError, check)
 from ringpack.profile import SHAPES, BarrelProfile, TabulatedProfile
 
-__all__ = ["CAVITATION_MODELS", "FILM_MODELS", "SUPPLY_MODES", "GAS_MODELS", "EVAPORATION_MODELS", "LIMITS", "Limit", "RangeError", "check",
+__all__ = ["CAVITATION_MODELS", "FILM_MODELS", "SUPPLY_MODES", "GAS_MODELS", "EVAPORATION_MODELS", "LIMITS", "Limit",
+           "RangeError", "check",
            "make_barrel",
            "CrankGeometry", "RingSpec", "OilSpec", "SurfaceSpec", "ContactSpec", "LinerSpec",
            "QuillSpec", "GasSpec", "EvaporationSpec", "NumericsSpec", "PackModel"]
