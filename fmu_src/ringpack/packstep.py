@@ -19,7 +19,7 @@ from ._jit import njit
 from .forcebalance import CONVERGED
 from .content import film_content
 from .film import R_A, R_B
-from .liner import put, take
+from .liner import liner_temperature, put, take
 from .masscons import solve_ring_mc
 from .ring import (O_AFRAC, O_COLLAPSED, O_H0, O_HFLOOD, O_QA, O_QB, O_REGIME, O_STARVED, REGIME_ACCUMULATING,
                    REGIME_ASPERITY, REGIME_COLLAPSED, REGIME_CONSUMING, REGIME_FLOODED, REGIME_STARVED,
@@ -151,8 +151,8 @@ def _sweep(k, travel, rings, loads, liner, v_acc):
     if visc[0] > 0.0:
         eta = visc[0]
     else:
-        frac = min(max((travel.y_top_mid[k] - loads.z1) / loads.stroke, 0.0), 1.0)
-        eta = walther_dynamic(loads.t_top + frac * loads.dt_liner, visc[1], visc[2], visc[3])
+        eta = walther_dynamic(liner_temperature(travel.y_top_mid[k], loads.z1, loads.stroke, loads.t_top,
+                                                loads.dt_liner), visc[1], visc[2], visc[3])
     return trail0, trail1, v_acc_before, v_avail, eta
 
 

@@ -9,11 +9,16 @@ current films, ``ringpack.ring.film_volume``; before issue 19 the store grew to 
 that); at every step: the budget closes to rounding. Over the
 run: the oil in the model reaches a periodic state (per feed period of two revolutions the
 oil in the model changes by less than 1 % of the feed, and the feed leaves as consumed plus
-drained within 1 %) — measured 2026-12-23: from revolution 43 at 75 % load, from revolution
-47 at 50 % (``--load 0.5``). Not marked soak (about 50 s). The script prints the budget per period:
+drained (and evaporated) within 1 %) — measured 2026-12-23: from revolution 43 at 75 % load, from
+revolution 47 at 50 % (``--load 0.5``); with the evaporation on from revolution 45 at 75 % load. Not marked soak (about 50 s). The script prints the budget per period:
 
     .venv/bin/python tests/soak/test_oil_budget.py [--cycles 300] [--load 0.5]
     .venv/bin/python tests/soak/test_oil_budget.py --cycles 6 --per-revolution --film mass_conserving [--max-step 0.125]
+    .venv/bin/python tests/soak/test_oil_budget.py --cycles 100 --load 0.75 --evaporation [--evaporation-set boiling_point=823.15]
+
+``--evaporation`` switches the liner film's evaporation on (``[evaporation] model = "lumped"``, the pack
+file's parameters or ``--evaporation-set`` ones, SI) and adds the evaporated oil to the split of the feed,
+in mm³ and in g/kWh of the engine's shaft work (docs/physics.md, "Oil lost by evaporation").
 """
 from __future__ import annotations
 
@@ -35,42 +40,54 @@ CYCLES = 80
 STORES = ("V_liner", "V_acc_total", "V_under_rings")
 
 
-def budget_run(cycles: int = CYCLES, load: float = 0.75, check=None, numerics=None, extra=False) -> np.ndarray:
+def budget_run(cycles: int = CYCLES, load: float = 0.75, check=None, numerics=None, extra=False,
+               evaporation=None) -> np.ndarray:
     """Per revolution: (injected, consumed, drained, oil in the model at its end) [m³]; ``check(sim)`` each step.
 
     ``numerics``: changes to the pack's ``[numerics]`` (e.g. ``film="mass_conserving"``); with ``extra``
     two more columns, the friction energy of the revolution [J] and the oil under the rings at its end [m³].
+    ``evaporation``: changes to the pack's ``[evaporation]`` (e.g. ``model="lumped"``); given, two more
+    columns last, the oil evaporated in the revolution [m³] and the engine's shaft work in it [J].
     """
     model = load_model(MODELS / "4t50mex_pack4.toml")
     if numerics:
         model = dataclasses.replace(model, numerics=dataclasses.replace(model.numerics, **numerics))
+    if evaporation is not None:
+        model = dataclasses.replace(model, evaporation=dataclasses.replace(model.evaporation, **evaporation))
     eng = EngineSimulator(load_engine_params(MODELS / "engine_4t50mex.toml"))
     sim = PackSimulator(model)
     h = math.radians(COMM_DEG) / abs(eng.outputs().crank_speed)
     rows = []
+    shaft = 0.0
     while len(rows) < cycles:   # revolutions by the crank angle (the engine slows at part load: steps < 1°)
         o = eng.outputs()
         n = substep_count(o.crank_speed, h, model.numerics.max_step_angle, model.numerics.max_step_time)
         sim.advance_substeps(_engine_inputs(o, model, h), h, n)
+        shaft += o.shaft_power * h
         eng.step(load, h)
         if check is not None:
             check(sim)
         out = sim.outputs()
         if out.crank_angle >= 2.0 * math.pi * (len(rows) + 1) - 1e-9:
             rows.append((out.V_injected, out.V_consumed, out.V_drained, sum(getattr(out, k) for k in STORES),
-                         out.E_fric, out.V_under_rings))
+                         out.E_fric, out.V_under_rings, out.V_evaporated, shaft))
     a = np.array(rows)
     table = np.column_stack([np.diff(a[:, :3], axis=0, prepend=0.0), a[:, 3]])
     if extra:
         table = np.column_stack([table, np.diff(a[:, 4], prepend=0.0), a[:, 5]])
+    if evaporation is not None:
+        table = np.column_stack([table, np.diff(a[:, 6:8], axis=0, prepend=0.0)])
     return table
 
 
-@pytest.fixture(scope="module", params=[("reynolds", CYCLES), ("mass_conserving", 50)], ids=lambda p: p[0])
+@pytest.fixture(scope="module", params=[("reynolds", CYCLES, None), ("mass_conserving", 50, None),
+                                        ("reynolds", 60, {"model": "lumped"})],
+                ids=lambda p: p[0] + ("+evaporation" if p[2] else ""))
 def run(request):
     """(per revolution, worst values) of a run with each film: the quasi-steady one over 80 revolutions, the
-    mass-conserving one (``ringpack.masscons``, periodic from revolution 41) over 50."""
-    film, cycles = request.param
+    mass-conserving one (``ringpack.masscons``, periodic from revolution 41) over 50, and the quasi-steady one
+    with the liner film evaporating (``[evaporation] model = "lumped"``, periodic from revolution 45) over 60."""
+    film, cycles, evaporation = request.param
     worst = {"over": -np.inf, "budget": 0.0, "step": 0}
     model = load_model(MODELS / "4t50mex_pack4.toml")
     circ = math.pi * model.geometry.bore
@@ -86,7 +103,7 @@ def run(request):
         worst["over"] = max(worst["over"], (out.V_under_rings - capacity) / capacity)
         worst["under_min"] = min(worst.get("under_min", 0.0), float(state.v_under.min()))
 
-    return budget_run(cycles, check=check, numerics={"film": film}), worst
+    return budget_run(cycles, check=check, numerics={"film": film}, evaporation=evaporation), worst
 
 
 def test_the_oil_under_the_rings_is_at_most_what_their_films_hold(run):
@@ -104,13 +121,17 @@ def test_the_budget_closes_at_every_step(run):
 
 def test_a_periodic_state_by_the_end_of_the_run(run):
     per_rev, _ = run
-    period = per_rev[-4:].reshape(2, 2, 4)          # the last two feed periods (two revolutions each)
+    # the last two feed periods (two revolutions each); with the evaporation, its column (4) is a sink too
+    sinks = (1, 2, 4) if per_rev.shape[1] == 6 else (1, 2)
+    period = per_rev[-4:].reshape(2, 2, per_rev.shape[1])
     for p in period:
         feed = p[:, 0].sum()
         change = p[-1, 3] - (per_rev[-5, 3] if p is period[0] else period[0][-1, 3])
         assert feed > 0.0
         assert abs(change) <= 0.01 * feed, (change, feed)
-        assert abs(feed - p[:, 1].sum() - p[:, 2].sum()) <= 0.01 * feed, p
+        assert abs(feed - sum(p[:, j].sum() for j in sinks)) <= 0.01 * feed, p
+    if per_rev.shape[1] == 6:   # the evaporation takes a few per cent of the feed at 75 % load
+        assert 0.01 * feed < p[:, 4].sum() < 0.1 * feed, p
 
 
 def main(argv=None) -> int:
@@ -123,11 +144,25 @@ def main(argv=None) -> int:
     ap.add_argument("--max-step", type=float, default=None, help="largest internal step [deg] (default: the pack's)")
     ap.add_argument("--per-revolution", action="store_true",
                     help="per revolution: consumed, drained, friction energy, oil under the rings")
+    ap.add_argument("--evaporation", action="store_true",
+                    help='the liner film evaporates ([evaporation] model = "lumped"): the split of the feed with it')
+    ap.add_argument("--evaporation-set", nargs="*", default=[], metavar="NAME=VALUE",
+                    help="[evaporation] parameters, SI (mass_transfer_coefficient, molar_mass, boiling_point, "
+                         "enthalpy)")
     args = ap.parse_args(argv)
     numerics = {"film": args.film}
     if args.max_step is not None:
         numerics["max_step_angle"] = math.radians(args.max_step)
-    per_rev = budget_run(args.cycles, args.load, numerics=numerics, extra=args.per_revolution)
+    evaporation = None
+    if args.evaporation or args.evaporation_set:
+        evaporation = {"model": "lumped"}
+        for item in args.evaporation_set:
+            name, value = item.split("=", 1)
+            evaporation[name] = float(value)
+    per_rev = budget_run(args.cycles, args.load, numerics=numerics, extra=args.per_revolution,
+                         evaporation=evaporation)
+    if evaporation is not None:
+        return _print_split(per_rev, args.per_revolution, evaporation)
     if args.per_revolution:
         print("revolution  consumed  drained  E_fric  under_rings  (mm3, J)")
         for i, r in enumerate(per_rev, start=1):
@@ -140,6 +175,28 @@ def main(argv=None) -> int:
         change = p[-1, 3] - (per_rev[i - 2, 3] if i >= 2 else last)
         print(f"{i:4d}-{i + 1:<4d} {p[:, 0].sum() * 1e9:9.2f} {p[:, 1].sum() * 1e9:9.3f} {p[:, 2].sum() * 1e9:9.2f}"
               f" {change * 1e9:10.2f}")
+    return 0
+
+
+def _print_split(per_rev: np.ndarray, per_revolution: bool, evaporation: dict) -> int:
+    """The feed per two revolutions (a feed period) by destination, mm³ and g/kWh of shaft work."""
+    rho = load_model(MODELS / "4t50mex_pack4.toml").oil.density
+    print("evaporation:", ", ".join(f"{k} = {v}" for k, v in evaporation.items()))
+    if per_revolution:
+        print("revolution  consumed  evaporated  drained  (mm3)")
+        for i, r in enumerate(per_rev, start=1):
+            print(f"{i:4d} {r[1] * 1e9:9.4f} {r[-2] * 1e9:10.4f} {r[2] * 1e9:8.3f}")
+        return 0
+    print("revolutions  injected  thrown_off  evaporated  drained  change_in_model  (mm3, per two revolutions)"
+          "   feed  thrown_off  evaporated  drained  (g/kWh)")
+    for i in range(1, per_rev.shape[0], 2):
+        p = per_rev[i - 1:i + 1]
+        change = p[-1, 3] - (per_rev[i - 2, 3] if i >= 2 else 0.0)
+        kwh = p[:, -1].sum() / 3.6e6
+        fed, off, evap, drain = (p[:, j].sum() for j in (0, 1, -2, 2))
+        g = [rho * v * 1e3 / kwh for v in (fed, off, evap, drain)]
+        print(f"{i:4d}-{i + 1:<4d} {fed * 1e9:9.2f} {off * 1e9:10.3f} {evap * 1e9:10.3f} {drain * 1e9:9.2f}"
+              f" {change * 1e9:10.2f}     {g[0]:7.4f} {g[1]:9.5f} {g[2]:10.5f} {g[3]:8.4f}")
     return 0
 
 
