@@ -29,15 +29,10 @@ def _gas(sim) -> dict:
     return dict(zip(names, vec.tolist()))
 
 
-def test_fmu_equals_direct_solver_over_a_cycle(ringpack_fmu):
-    model = load_model(REPO / "models" / "4t50mex_pack4.toml")
-    h = model.numerics.max_step_angle / OMEGA
-    n = round(2.0 * math.pi / model.numerics.max_step_angle)
-    slave = Slave(ringpack_fmu)
-    try:
-        fmu_rows = run_ringpack(slave, n, h)
-    finally:
-        slave.free()
+def _assert_solver_matches(model, fmu_rows, n: int, h: float) -> dict:
+    """Step the solver ``n`` times as :func:`run_ringpack` stepped the FMU; every output equal, bit for bit.
+
+    Returns the solver's outputs of the last step (with the gas outputs)."""
     sim = PackSimulator(model)
     for k in range(n):
         u = ring_inputs(k, h)
@@ -47,6 +42,18 @@ def test_fmu_equals_direct_solver_over_a_cycle(ringpack_fmu):
         mismatch = {name: (value, fmu_rows[k][name]) for name, value in out.items()
                     if fmu_rows[k][name] != value}
         assert not mismatch, f"step {k}: {mismatch}"
+    return out
+
+def test_fmu_equals_direct_solver_over_a_cycle(ringpack_fmu):
+    model = load_model(REPO / "models" / "4t50mex_pack4.toml")
+    h = model.numerics.max_step_angle / OMEGA
+    n = round(2.0 * math.pi / model.numerics.max_step_angle)
+    slave = Slave(ringpack_fmu)
+    try:
+        fmu_rows = run_ringpack(slave, n, h)
+    finally:
+        slave.free()
+    out = _assert_solver_matches(model, fmu_rows, n, h)
     assert set(out) == set(fmu_rows[-1])  # the FMU exposes exactly the solver's outputs
 
 
@@ -86,16 +93,8 @@ def test_fmu_with_the_gas_network_equals_the_direct_solver(ringpack_fmu):
                                               "gas.discharge_coefficient": 0.7})
     finally:
         slave.free()
-    sim = PackSimulator(model)
-    for k in range(n):
-        u = ring_inputs(k, h)
-        out = sim.step(PackInputs(k * model.numerics.max_step_angle, u["crank_speed"], u["p_cyl"], u["p_scav"],
-                                  u["T_liner_top"], u["T_liner_bottom"], u["q_inj"]), h).as_dict()
-        out.update(_gas(sim))
-        mismatch = {name: (value, fmu_rows[k][name]) for name, value in out.items()
-                    if fmu_rows[k][name] != value}
-        assert not mismatch, f"step {k}: {mismatch}"
-    assert fmu_rows[-1]["gas.m_blowby"] > 0.0 and fmu_rows[-1]["gas.p_land[1]"] > u["p_scav"]
+    _assert_solver_matches(model, fmu_rows, n, h)
+    assert fmu_rows[-1]["gas.m_blowby"] > 0.0 and fmu_rows[-1]["gas.p_land[1]"] > ring_inputs(n - 1, h)["p_scav"]
 
 
 def test_fmu_with_evaporation_equals_the_direct_solver(ringpack_fmu):
@@ -112,13 +111,5 @@ def test_fmu_with_evaporation_equals_the_direct_solver(ringpack_fmu):
         fmu_rows = run_ringpack(slave, n, h, {"evaporation.model": 1, "evaporation.mass_transfer_coefficient": 0.03})
     finally:
         slave.free()
-    sim = PackSimulator(model)
-    for k in range(n):
-        u = ring_inputs(k, h)
-        out = sim.step(PackInputs(k * model.numerics.max_step_angle, u["crank_speed"], u["p_cyl"], u["p_scav"],
-                                  u["T_liner_top"], u["T_liner_bottom"], u["q_inj"]), h).as_dict()
-        out.update(_gas(sim))
-        mismatch = {name: (value, fmu_rows[k][name]) for name, value in out.items()
-                    if fmu_rows[k][name] != value}
-        assert not mismatch, f"step {k}: {mismatch}"
+    _assert_solver_matches(model, fmu_rows, n, h)
     assert fmu_rows[-1]["V_evaporated"] > 0.0 and abs(fmu_rows[-1]["budget_error"]) < 1e-12
