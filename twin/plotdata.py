@@ -18,7 +18,8 @@ from .replay import film_field, ring_topics
 __all__ = ["PlotData", "BALANCE_FIELDS", "gather"]
 
 #: The ring pack's oil volumes the oil balance shows (those the recording has). [m3]
-BALANCE_FIELDS = ("V_injected", "V_supplied", "V_consumed", "V_drained", "V_liner", "V_acc_total", "V_under_rings")
+BALANCE_FIELDS = ("V_injected", "V_supplied", "V_consumed", "V_evaporated", "V_drained", "V_liner", "V_acc_total",
+                  "V_under_rings")
 
 
 class PlotData:

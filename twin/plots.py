@@ -23,7 +23,7 @@ aggregate, never every sample:
   stroke taking the initial film, is cut at the axis and labelled with its
   value; zero bars are marked); consumption per cycle and, as running
   averages over the run, consumption and feed rate [g/kWh].
-- ``oil_balance.png``: where the oil went: consumed, drained, on the liner, in
+- ``oil_balance.png``: where the oil went: consumed, evaporated (when recorded), drained, on the liner, in
   the banks in front of the rings and in the films under them, stacked, against
   the oil in the model at the start plus the oil injected (cumulative).
 """

@@ -119,11 +119,12 @@ def consumption_plot(data: PlotData, rows: list[dict], plt, out: Path) -> Path |
 
 #: (field, label, colour) of the stacked volumes of the oil balance.
 _STACK = (("V_consumed", "consumed (to the combustion chamber)", "C3"),
+          ("V_evaporated", "evaporated (into the cylinder gas)", "C5"),
           ("V_drained", "drained (to the scavenge space)", "C1"),
           ("V_liner", "on the liner", "C0"),
           ("V_acc_total", "in the banks in front of the rings", "C2"),
           ("V_under_rings", "in the films under the rings", "C4"))
-_CUMULATIVE = ("V_injected", "V_supplied", "V_consumed", "V_drained")
+_CUMULATIVE = ("V_injected", "V_supplied", "V_consumed", "V_evaporated", "V_drained")
 
 
 def oil_balance_plot(data: PlotData, plt, out: Path) -> Path | None:
@@ -153,6 +154,7 @@ def oil_balance_plot(data: PlotData, plt, out: Path) -> Path | None:
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8, loc="upper left")
     end = {f: col[f][-1] * 1e9 for f in col}
-    ax.set_title(f"Oil balance: injected {end['V_injected']:.0f} mm3, consumed {end['V_consumed']:.1f}, drained "
-                 f"{end['V_drained']:.1f}, still on the liner {end['V_liner']:.0f} at the end", fontsize=10)
+    evaporated = f", evaporated {end['V_evaporated']:.1f}" if "V_evaporated" in end else ""
+    ax.set_title(f"Oil balance: injected {end['V_injected']:.0f} mm3, consumed {end['V_consumed']:.1f}{evaporated}, "
+                 f"drained {end['V_drained']:.1f}, still on the liner {end['V_liner']:.0f} at the end", fontsize=10)
     return _save(fig, plt, out / "oil_balance.png")

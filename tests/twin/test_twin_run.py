@@ -222,7 +222,9 @@ def test_the_evaporating_liner_books_its_oil_per_cycle(tmp_path, fmu_dir):
     extra = ('[fmu.RingPack.parameters]\n"evaporation.model" = 1\n\n[[channel]]\ntopic = "/ringpack/oil"\n'
              'fmu = "RingPack"\nvariables = ["V_consumed", "V_evaporated", "V_drained", "V_liner"]\n')
     path = write_scenario(tmp_path, fmu_dir, name="evaporating", cycles=2.2, step_deg=4.0, change_at=1.0,
-                          extra=extra)
+                          extra=extra, replace={'"V_drained", "V_injected", "V_supplied", "budget_error"]':
+                                                '"V_evaporated", "V_drained", "V_injected", "V_supplied", '
+                                                '"budget_error"]'})
     system = resolve(load_scenario(path))
     assert system.evaporated
     cycles = CycleObserver()
@@ -240,3 +242,18 @@ def test_the_evaporating_liner_books_its_oil_per_cycle(tmp_path, fmu_dir):
     assert "evaporated" in text
     gap = float(text.split("unaccounted ")[1].split(" mm3")[0])
     assert abs(gap) < 1e-6   # mm3, of ~2e4 in the model
+    # oil_balance.png stacks the evaporated oil (recorded on /ringpack/pack): the stack closes with it
+    from twin.plotdata import gather
+    from twin.replay import replay_file
+
+    result = replay_file(system.scenario.record.path, plot=tmp_path / "plots")
+    assert "oil_balance.png" in {p.name for p in result.plots}
+    _, data, _ = gather(system.scenario.record.path)
+    assert "V_evaporated" in data.balance_fields
+    points = data.balance.array()
+    col = {f: points[:, 1 + i] for i, f in enumerate(data.balance_fields)}
+    held = col["V_liner"] + col["V_acc_total"] + col["V_under_rings"]
+    gone = col["V_consumed"] + col["V_evaporated"] + col["V_drained"]
+    inflow = col["V_injected"] + col["V_supplied"]
+    assert col["V_evaporated"][-1] > col["V_evaporated"][0]
+    np.testing.assert_allclose((held + gone - inflow) - (held + gone - inflow)[0], 0.0, atol=1e-9 * held[0])
