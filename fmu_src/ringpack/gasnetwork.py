@@ -52,6 +52,7 @@ import numpy as np
 
 from .errors import ConvergenceError, InputError
 from .kinematics import piston_position
+from .liner import liner_temperature
 from .orifice import R_AIR, orifice_flow
 
 __all__ = ["NetworkGeometry", "network_geometry", "state_size", "fresh_state", "check_state", "restarted", "started",
@@ -163,10 +164,10 @@ def restarted(state: np.ndarray, theta: float) -> np.ndarray:
 
 
 def _temperatures(geo: NetworkGeometry, theta: float, t_top: float, t_bottom: float, heights) -> list:
-    """Liner temperature at ``heights`` below the crown at crank angle ``theta`` (linear over the
-    top ring's travel, the rings' viscosity rule of :func:`ringpack.packstep.ring_loop`). [K]"""
+    """Liner temperature at ``heights`` below the crown at crank angle ``theta``: the rule the rings'
+    viscosity and the evaporation use (:func:`ringpack.liner.liner_temperature`). [K]"""
     x = piston_position(theta, geo.crank_radius, geo.rod_length)
-    return [t_top + min(max((z - geo.z0 + x) / geo.stroke, 0.0), 1.0) * (t_bottom - t_top) for z in heights]
+    return [liner_temperature(z + x, geo.z0, geo.stroke, t_top, t_bottom - t_top) for z in heights]
 
 
 def land_pressures(state: np.ndarray) -> np.ndarray:
