@@ -274,9 +274,9 @@ class PackSimulator:
         buf[pl.S_NCONT] = self._content_nodes
         for (name, rows), start in zip(pl.RING_ROWS, self._row_starts()):
             buf[start:start + rows * n] = np.ravel(getattr(state, name))
-        ring_out = buf[pl.NS + pl.N_RING_ROWS * n:pl.NS + (pl.N_RING_ROWS + pl.N_RING_OUT) * n]
+        ring_out = self._ring_out(buf)
         if state.last_ring_outputs:
-            ring_out[:] = np.ravel(np.array(state.last_ring_outputs, dtype=float))
+            ring_out[:] = np.array(state.last_ring_outputs, dtype=float).reshape(ring_out.shape)
             buf[pl.S_HASOUT] = 1.0
         else:
             ring_out[:] = 0.0
@@ -288,6 +288,11 @@ class PackSimulator:
         self._gas = (np.array(state.gas, dtype=float) if np.size(state.gas) == size   # (a forged state may lack it)
                      else gn.fresh_state(n, self.model.gas.p_scav))
         self._cp = None
+
+    def _ring_out(self, buf):
+        """View of the ring outputs of the last internal step in a state buffer, (n, N_RING_OUT)."""
+        n = self.n_rings
+        return buf[pl.NS + pl.N_RING_ROWS * n:pl.NS + (pl.N_RING_ROWS + pl.N_RING_OUT) * n].reshape((n, pl.N_RING_OUT))
 
     def _liner_content(self, buf):
         """Views of the liner cells and the films' content (n, content_nodes) in a state buffer."""
@@ -314,8 +319,7 @@ class PackSimulator:
         for (name, rows), start in zip(pl.RING_ROWS, self._row_starts()):
             a = buf[start:start + rows * n].copy()
             values[name] = a.reshape((2, n)) if rows == 2 else a
-        ring_out = buf[pl.NS + pl.N_RING_ROWS * n:pl.NS + (pl.N_RING_ROWS + pl.N_RING_OUT) * n]
-        values["last_ring_outputs"] = (tuple(RingOutputs(*r) for r in ring_out.reshape((n, pl.N_RING_OUT)).tolist())
+        values["last_ring_outputs"] = (tuple(RingOutputs(*r) for r in self._ring_out(buf).tolist())
                                        if buf[pl.S_HASOUT] > 0.5 else ())
         liner, content = self._liner_content(buf)
         values["liner_h"] = liner.copy()
@@ -417,8 +421,8 @@ class PackSimulator:
         # 1 deg from TDC moves them 0.15 mm on the 4T50ME-X), the liner film where it was
         y_top = self._offsets + piston_position(crank_angle, self._R, self._L)
         self.set_state(replace(s, step=0, time=0.0, crank_angle=crank_angle, y_top=y_top, v_consumed=0.0,
-                               v_drained=0.0, v_evaporated=0.0, v_injected=0.0, v_supplied=0.0, v_initial=oil, e_fric=0.0,
-                               retries=0, gas=gn.restarted(s.gas, crank_angle)))
+                               v_drained=0.0, v_evaporated=0.0, v_injected=0.0, v_supplied=0.0, v_initial=oil,
+                               e_fric=0.0, retries=0, gas=gn.restarted(s.gas, crank_angle)))
 
     # ---------------------------------------------------------------- step
     def _check(self, inputs: PackInputs, dt: float, started: bool, previous_angle: float):
@@ -596,8 +600,7 @@ class PackSimulator:
         n = self.n_rings
         if buf[pl.S_HASOUT] < 0.5:
             return [0.0] * n
-        out = buf[pl.NS + pl.N_RING_ROWS * n:pl.NS + (pl.N_RING_ROWS + pl.N_RING_OUT) * n].reshape((n, pl.N_RING_OUT))
-        return [float(o[_H_GAP]) if o[_REGIME] == REGIME_COLLAPSED else 0.0 for o in out]
+        return [float(o[_H_GAP]) if o[_REGIME] == REGIME_COLLAPSED else 0.0 for o in self._ring_out(buf)]
 
     def _run_rows(self, rows: np.ndarray, record: np.ndarray | None = None) -> None:
         """:meth:`run_rows` over the table as given (its gas pressures), in one compiled call and its retries."""
@@ -726,8 +729,7 @@ class PackSimulator:
         buf = self._bufs[self._cur]
         n = self.n_rings
         if buf[pl.S_HASOUT] > 0.5:
-            ring_out = buf[pl.NS + pl.N_RING_ROWS * n:pl.NS + (pl.N_RING_ROWS + pl.N_RING_OUT) * n]
-            rings = tuple(RingOutputs(*r) for r in ring_out.reshape((n, pl.N_RING_OUT)).tolist())
+            rings = tuple(RingOutputs(*r) for r in self._ring_out(buf).tolist())
         else:
             zero = dict.fromkeys(RingOutputs._fields, 0.0)
             sigma = self.model.surface.sigma
