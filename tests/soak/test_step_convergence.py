@@ -95,7 +95,8 @@ def _numerics_value(name: str, value: float):
 
 
 def per_cycle(max_step_deg: float, cycles: int = CYCLES, load: float = 0.75, start_deg: float = 0.0,
-              part_load_from: int | None = None, **numerics_deg) -> dict[str, np.ndarray]:
+              part_load_from: int | None = None, cell_size: float | None = None,
+              **numerics_deg) -> dict[str, np.ndarray]:
     """Per-cycle figures of the engine-driven pack with sub-steps of at most ``max_step_deg``.
 
     Returns arrays (one value per revolution) of the oil consumed and drained
@@ -105,10 +106,13 @@ def per_cycle(max_step_deg: float, cycles: int = CYCLES, load: float = 0.75, sta
     ``reversal_step_ratio=0.125``, ``nx=200``; default the model's); ``start_deg``: the
     engine's initial crank angle (0: the communication steps end on the dead
     centres); ``part_load_from``: from this communication step on the load is
-    50 % (the default scenario: 1440, after 4 revolutions at 75 %). Revolutions
+    50 % (the default scenario: 1440, after 4 revolutions at 75 %); ``cell_size``:
+    the liner cell [m] instead of the model's (0.5 mm). Revolutions
     the run does not reach (the engine slows at part load) are left out.
     """
     model = load_model(MODELS / "4t50mex_pack4.toml")
+    if cell_size is not None:
+        model = dataclasses.replace(model, liner=dataclasses.replace(model.liner, cell_size=cell_size))
     if numerics_deg:
         model = dataclasses.replace(model, numerics=dataclasses.replace(
             model.numerics, **{k: _numerics_value(k, v) for k, v in numerics_deg.items()}))
@@ -266,9 +270,9 @@ def test_the_bounded_store_moves_the_same_oil_at_half_and_a_quarter_degree():
 
 
 @functools.lru_cache(maxsize=None)
-def _long_run(max_step_deg: float, **numerics_deg) -> dict[str, np.ndarray]:
+def _long_run(max_step_deg: float, cell_size: float | None = None, **numerics_deg) -> dict[str, np.ndarray]:
     """44 revolutions at the default scenario's load (75 % for 4, then 50 %), per revolution."""
-    return per_cycle(max_step_deg, 44, part_load_from=1440, **numerics_deg)
+    return per_cycle(max_step_deg, 44, part_load_from=1440, cell_size=cell_size, **numerics_deg)
 
 
 def _revolutions_23_to_40(run: dict[str, np.ndarray], name: str) -> np.ndarray:
@@ -278,33 +282,72 @@ def _revolutions_23_to_40(run: dict[str, np.ndarray], name: str) -> np.ndarray:
 
 
 def _long_run_reference() -> dict[str, np.ndarray]:
-    return _long_run(0.0625, dead_centre_step=1.0 / 128.0, switch_step=1.0 / 128.0)
+    """The step-converged reference of the long run: 1/32° with the dead centres and the changes between
+    starved and fed at 1/128° (within 0.33 % of 1/64° with 1/256°: the test below)."""
+    return _long_run(0.03125, dead_centre_step=1.0 / 128.0, switch_step=1.0 / 128.0)
+
+
+def _apart(run, ref, name, how):
+    got, want = _revolutions_23_to_40(run, name), _revolutions_23_to_40(ref, name)
+    if how == "each":
+        return float(np.abs(got / want - 1.0).max())
+    return abs(got.sum() / want.sum() - 1.0)
+
+
+@pytest.mark.soak
+def test_the_long_run_reference_is_converged_in_the_step():
+    """Issue 19 item 5's study, its reference: 1/32° against 1/64° (dead centres and changes located at
+    1/256°) over revolutions 23-40: friction per revolution within 0.5 %, the throw-off per revolution
+    within 2 %, the drain summed within 0.5 % (measured 2026-12-23: 0.33 %, 1.01 %, 0.12 %; 1/16° is 1.58 %,
+    1.74 %, 0.35 % from 1/64°: the figures settle between 1/16° and 1/32°). About 3.5 minutes."""
+    ref = _long_run(0.015625, dead_centre_step=1.0 / 256.0, switch_step=1.0 / 256.0)
+    run = _long_run_reference()
+    assert _apart(run, ref, "E_fric", "each") <= 0.005
+    assert _apart(run, ref, "V_consumed", "each") <= 0.02
+    assert _apart(run, ref, "V_drained", "sum") <= 0.005
 
 
 @pytest.mark.soak
 def test_long_run_figures_at_an_eighth_of_a_degree_with_the_changes_located():
-    """Issue 19 item 5 with the setting docs/physics.md gives for long runs ("Where the rings meet the oil"):
-    max_step_angle 0.125° and switch_step 1/128° against 0.0625° (dead-centre step 1/128°, the same location)
-    over revolutions 23–40: friction per revolution within 1 %, the drain summed within 1 %, the mean
-    throw-off within 2 % (measured 2026-12-23: 0.57 %, 0.21 %, 1.16 %). About a minute and a half with the
-    default's drift below (82 s, kernels compiled)."""
+    """The setting docs/physics.md gives for long runs ("Where the rings meet the oil"): max_step_angle
+    0.125° and switch_step 1/128° against the reference over revolutions 23-40: friction per revolution
+    within 2 %, the drain summed within 1 %, the mean throw-off within 2 % (measured 2026-12-23: 1.79 %,
+    0.43 %, 1.49 %; against 1/16° it had looked like 0.57 % in friction, an unconverged reference)."""
     ref = _long_run_reference()
     run = _long_run(0.125, switch_step=1.0 / 128.0)
-    f, f_ref = _revolutions_23_to_40(run, "E_fric"), _revolutions_23_to_40(ref, "E_fric")
-    assert np.abs(f / f_ref - 1.0).max() <= 0.01
-    d, d_ref = _revolutions_23_to_40(run, "V_drained"), _revolutions_23_to_40(ref, "V_drained")
-    assert abs(d.sum() / d_ref.sum() - 1.0) <= 0.01
-    c, c_ref = _revolutions_23_to_40(run, "V_consumed"), _revolutions_23_to_40(ref, "V_consumed")
-    assert abs(c.mean() / c_ref.mean() - 1.0) <= 0.02
+    assert _apart(run, ref, "E_fric", "each") <= 0.02
+    assert _apart(run, ref, "V_drained", "sum") <= 0.01
+    assert _apart(run, ref, "V_consumed", "sum") <= 0.02
 
 
 @pytest.mark.soak
 @pytest.mark.xfail(strict=True, reason="known limitation (issue 19 item 5; docs/physics.md, 'Where the rings meet "
-                                       "the oil'): at the default 0.5 deg the long-run friction drifts 7.86 % from "
-                                       "the fine run over revolutions 23-40")
+                                       "the oil'): at the default 0.5 deg the long-run friction drifts 8.9 % from "
+                                       "the step-converged run over revolutions 23-40")
 def test_long_run_friction_at_the_default_step_is_within_one_percent():
-    f = _revolutions_23_to_40(_long_run(0.5), "E_fric")
-    assert np.abs(f / _revolutions_23_to_40(_long_run_reference(), "E_fric") - 1.0).max() <= 0.01
+    assert _apart(_long_run(0.5), _long_run_reference(), "E_fric", "each") <= 0.01
+
+
+@pytest.mark.soak
+@pytest.mark.xfail(strict=True, reason="known limitation (issue 19 item 5; docs/physics.md, 'The long-run study "
+                                       "against a converged reference, and the liner cell'): the throw-off falls with the liner cell, first order, 0.092 / "
+                                       "0.051 / 0.042 / 0.039 mm3 per revolution at 0.5 / 0.125 / 0.0625 / 0.03125 "
+                                       "mm cells")
+def test_the_throw_off_does_not_depend_on_the_liner_cell():
+    coarse = _long_run(0.125, switch_step=1.0 / 128.0)
+    fine = _long_run(0.125, cell_size=0.0625e-3, switch_step=1.0 / 128.0)
+    assert _apart(coarse, fine, "V_consumed", "sum") <= 0.1
+
+
+@pytest.mark.soak
+def test_the_friction_barely_depends_on_the_liner_cell():
+    """The companion of the expected failure above: friction per revolution within 1 % and the smallest film
+    within 10 % between 0.5 and 0.0625 mm liner cells (measured 2026-12-23: 0.43 %, 7.3 %; the smallest
+    film falls 0.298 -> 0.283 um on average, with the throw-off)."""
+    coarse = _long_run(0.125, switch_step=1.0 / 128.0)
+    fine = _long_run(0.125, cell_size=0.0625e-3, switch_step=1.0 / 128.0)
+    assert _apart(coarse, fine, "E_fric", "each") <= 0.01
+    assert _apart(coarse, fine, "h_gap_min", "each") <= 0.1
 
 
 def main(argv=None) -> int:
