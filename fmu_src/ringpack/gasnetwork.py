@@ -9,7 +9,11 @@ opening outside the groove) with discharge coefficient ``C_d``
 (:func:`ringpack.orifice.orifice_flow`: isentropic, choked or subsonic). A
 ring that collapsed in the step before (``regime`` 4, :mod:`ringpack.ring`:
 it stands off the liner at its groove clearance) opens a second path in
-parallel, the ring–liner gap ``π D h`` at the film ``h`` it stood at.
+parallel, the ring–liner gap ``π D h`` at the film ``h`` it stood at; a ring
+whose film had no wetted length (the empty film of a starved ring: nothing
+seals its face) opens its face as a viscous channel
+(:mod:`ringpack.facechannel`: ``K (p_1² − p_2²)/(24 μ R T)``, the gap along
+the face at the film it stood at).
 
 Land j (between rings j and j + 1) holds ideal gas at the liner temperature
 at its height (isothermal crevice gas: a clearance of 0.5 mm against a wall
@@ -38,10 +42,9 @@ pressures at the end of this step (backward Euler's): the ring's back
 pressure is the land above it, its face the lands either side.
 
 Not modelled: axial ring motion and flutter (the ring lifting off its lower
-flank, the flank and groove-back paths), ring twist, the gas leak under a
-non-collapsed ring whose face is not wetted (:mod:`ringpack.gasface` computes
-its pressure, not its mass flow), heat transfer within the step, and the
-piston's land temperature (the liner's is used).
+flank, the flank and groove-back paths), ring twist, gas through a face that
+a film partly wets (a wetted band seals it), heat transfer within the step,
+and the piston's land temperature (the liner's is used).
 """
 from __future__ import annotations
 
@@ -51,6 +54,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import ConvergenceError, InputError
+from .facechannel import channel_flow
 from .kinematics import piston_position
 from .liner import liner_temperature
 from .orifice import R_AIR, orifice_flow
@@ -200,22 +204,26 @@ def started(state: np.ndarray, geo: NetworkGeometry, p_land, theta: float, t_top
     return s
 
 
-def _flows(p, temps, areas, cd, gamma):
+def _flows(p, temps, areas, cd, gamma, conductances):
+    """Flow through each ring, node k to k + 1 (orifice plus open face), and its derivatives in p_k, p_k+1."""
     n = len(areas)
     w, a, b = [0.0] * n, [0.0] * n, [0.0] * n
     for k in range(n):
         w[k], a[k], b[k] = orifice_flow(p[k], p[k + 1], temps[k], temps[k + 1], areas[k], cd, gamma)
+        if conductances[k] > 0.0:
+            wc, ac, bc = channel_flow(p[k], p[k + 1], temps[k], temps[k + 1], conductances[k])
+            w[k], a[k], b[k] = w[k] + wc, a[k] + ac, b[k] + bc
     return w, a, b
 
 
-def _newton(masses, caps, areas, temps, p_top, p_bottom, dt, cd, gamma):
+def _newton(masses, caps, areas, temps, p_top, p_bottom, dt, cd, gamma, conductances):
     """Backward Euler over ``dt``: (flows through the rings at the new state, iterations), or None."""
     n = len(masses)
     x = [m / c for m, c in zip(masses, caps)]
     scale = [c * max(p_top, p_bottom, max(x, default=0.0), 1.0) for c in caps]
 
     def residual(x):
-        w, a, b = _flows([p_top, *x, p_bottom], temps, areas, cd, gamma)
+        w, a, b = _flows([p_top, *x, p_bottom], temps, areas, cd, gamma, conductances)
         f = [caps[j] * x[j] - masses[j] - dt * (w[j] - w[j + 1]) for j in range(n)]
         return w, a, b, f, max((abs(fj) / sj for fj, sj in zip(f, scale)), default=0.0)
 
@@ -249,7 +257,7 @@ def _newton(masses, caps, areas, temps, p_top, p_bottom, dt, cd, gamma):
     return None
 
 
-def implicit_step(masses, caps, areas, temps, p_top, p_bottom, dt, cd, gamma, halvings=0):
+def implicit_step(masses, caps, areas, temps, p_top, p_bottom, dt, cd, gamma, halvings=0, conductances=None):
     """Land masses after ``dt`` [s] and the masses through the rings: (masses, in, out, through top, flows, iterations).
 
     Parameters
@@ -264,6 +272,9 @@ def implicit_step(masses, caps, areas, temps, p_top, p_bottom, dt, cd, gamma, ha
         Node temperatures, N + 1 (the cylinder side, the lands, the scavenge side). [K]
     p_top, p_bottom : float
         Cylinder and scavenge pressures, held over the step. [Pa]
+    conductances : sequence of float, optional
+        Per ring, the open face's K (:func:`ringpack.facechannel.face_conductance`; 0 or None:
+        sealed). [m³]
 
     Returns
     -------
@@ -276,7 +287,9 @@ def implicit_step(masses, caps, areas, temps, p_top, p_bottom, dt, cd, gamma, ha
         Newton failed on a step halved :data:`MAX_HALVINGS` times.
     """
     n = len(masses)
-    result = _newton(masses, caps, areas, temps, p_top, p_bottom, dt, cd, gamma)
+    if conductances is None:
+        conductances = [0.0] * len(areas)
+    result = _newton(masses, caps, areas, temps, p_top, p_bottom, dt, cd, gamma, conductances)
     if result is not None:
         w, it = result
         new = [masses[j] + dt * (w[j] - w[j + 1]) for j in range(n)]
@@ -285,14 +298,14 @@ def implicit_step(masses, caps, areas, temps, p_top, p_bottom, dt, cd, gamma, ha
         raise ConvergenceError(f"gas network: Newton did not converge on a step of {dt:.3e} s "
                                f"(p_cyl {p_top:.6g} Pa, p_scav {p_bottom:.6g} Pa)", iterations=MAX_NEWTON)
     m1, in1, out1, _, it1 = implicit_step(masses, caps, areas, temps, p_top, p_bottom, 0.5 * dt, cd, gamma,
-                                          halvings + 1)
+                                          halvings + 1, conductances)
     m2, in2, out2, w, it2 = implicit_step(m1, caps, areas, temps, p_top, p_bottom, 0.5 * dt, cd, gamma,
-                                          halvings + 1)
+                                          halvings + 1, conductances)
     return m2, in1 + in2, out1 + out2, w, it1 + it2
 
 
 def advance(state: np.ndarray, geo: NetworkGeometry, p_cyl: float, p_scav: float, t_top: float, t_bottom: float,
-            theta0: float, omega: float, dt: float, face_gaps) -> np.ndarray:
+            theta0: float, omega: float, dt: float, face_gaps, face_conductances=None) -> np.ndarray:
     """The network after one step [θ0, θ0 + ω dt] (a new state; ``state`` is not changed).
 
     Parameters
@@ -308,6 +321,9 @@ def advance(state: np.ndarray, geo: NetworkGeometry, p_cyl: float, p_scav: float
     face_gaps : sequence of float
         Per ring, the ring–liner gap open to the gas (0: the film seals; a collapsed ring's
         film at the step before). [m]
+    face_conductances : sequence of float, optional
+        Per ring, the conductance of a face no film seals (:mod:`ringpack.facechannel`; 0 or None:
+        sealed). [m³]
     """
     s = state.copy()
     n = len(geo.volumes)
@@ -317,9 +333,16 @@ def advance(state: np.ndarray, geo: NetworkGeometry, p_cyl: float, p_scav: float
     temps = [t_ring[0], *t_land, t_ring[1]]
     caps = [v / (R_AIR * t) for v, t in zip(geo.volumes, t_land)]
     areas = [a + geo.perimeter * h for a, h in zip(geo.gap_areas, face_gaps)]
+    conductances = [0.0] * len(areas) if face_conductances is None else list(face_conductances)
     masses, m_in, m_out, w, it = implicit_step(s[NS:NS + n].tolist(), caps, areas, temps, p_cyl, p_scav, dt,
-                                               geo.cd, geo.gamma)
+                                               geo.cd, geo.gamma, conductances=conductances)
+    # the share of the flow through ring 1 that goes through its end gap (the rest: the collapsed or open face):
+    # the orifices' by their areas, an open face's by the flows at the step's end
     gap_share = geo.gap_areas[0] / areas[0] if areas[0] > 0.0 else 0.0
+    if conductances[0] > 0.0:
+        p1 = masses[0] / caps[0] if n else p_scav
+        w_gap = gap_share * orifice_flow(p_cyl, p1, temps[0], temps[1], areas[0], geo.cd, geo.gamma)[0]
+        gap_share = min(max(w_gap / w[0], 0.0), 1.0) if w[0] != 0.0 else 0.0
     s[NS:NS + n] = masses
     s[NS + n:] = [m / c for m, c in zip(masses, caps)]
     out_before = s[M_OUT] + s[M_OUT_C]

@@ -33,6 +33,7 @@ from dataclasses import dataclass, field, fields, replace
 import numpy as np
 
 from . import gasnetwork as gn
+from .facechannel import SEALING_LENGTH, face_conductance
 from . import packloop as pl
 from .errors import ConvergenceError, InputError, check_finite
 from .gas import inter_ring_pressures, pressures_from_inputs
@@ -52,6 +53,8 @@ _RETRY_SUBSTEPS = (2, 4, 8)  # sub-steps of a failed step's retries, in this ord
 _RELAXED_RTOL = 1e-6  # the last retry's force tolerance (the stall tolerance of the force balance)
 # a collapsed ring (ringpack.ring) opens its ring-liner gas path, the gap it stands at (RingOutputs columns)
 _REGIME, _H_GAP = RingOutputs._fields.index("regime"), RingOutputs._fields.index("h_gap")
+# a ring whose film has no wetted length opens its face to the gas (ringpack.facechannel)
+_H_MIN, _X_IN, _X_CAV = (RingOutputs._fields.index(k) for k in ("h_min", "x_inlet", "x_cav"))
 
 
 def dead_centre_split(theta0: float, dtheta: float) -> float | None:
@@ -583,7 +586,7 @@ class PackSimulator:
                 if gas[gn.READY] < 0.5:   # the first step: the lands start at the row's (pressure-drop) pressures
                     gas = gn.started(gas, geo, r[lands], r[pl.C_THETA], r[pl.C_TTOP], r[pl.C_TBOT])
                 gas = gn.advance(gas, geo, r[f], r[f + 2 * nr - 1], r[pl.C_TTOP], r[pl.C_TBOT], r[pl.C_THETA],
-                                 r[pl.C_OMEGA], r[pl.C_DT], self._face_gaps())
+                                 r[pl.C_OMEGA], r[pl.C_DT], self._face_gaps(), self._face_conductances())
                 r[lands] = r[aboves] = gn.land_pressures(gas)
                 self._run_rows(row, None if record is None else record[j:j + 1])
                 self._gas = gas
@@ -603,6 +606,17 @@ class PackSimulator:
         if buf[pl.S_HASOUT] < 0.5:
             return [0.0] * n
         return [float(o[_H_GAP]) if o[_REGIME] == REGIME_COLLAPSED else 0.0 for o in self._ring_out(buf)]
+
+    def _face_conductances(self) -> list:
+        """Per ring, the conductance of its face if no film sealed it in the last step (an empty film), else 0. [m³]"""
+        buf = self._bufs[self._cur]
+        n = self.n_rings
+        if buf[pl.S_HASOUT] < 0.5:
+            return [0.0] * n
+        sigma = self.model.surface.sigma
+        return [face_conductance(ring.profile, float(o[_H_MIN]), sigma, self._gas_geo.perimeter)
+                if o[_REGIME] != REGIME_COLLAPSED and abs(o[_X_CAV] - o[_X_IN]) <= SEALING_LENGTH else 0.0
+                for ring, o in zip(self.model.rings, self._ring_out(buf))]
 
     def _run_rows(self, rows: np.ndarray, record: np.ndarray | None = None) -> None:
         """:meth:`run_rows` over the table as given (its gas pressures), in one compiled call and its retries."""
