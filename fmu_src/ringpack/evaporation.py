@@ -41,6 +41,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ._jit import njit
 from .liner import liner_temperature
 
@@ -101,16 +103,16 @@ def evaporation_flux(temperature, mass_transfer, molar_mass, boiling_point, enth
 
 
 @njit
-def evaporate_exposed(liner, y0, dy, y_edge, dt, z_top, stroke, t_top, dt_liner, mass_transfer, molar_mass,
+def evaporate_exposed(liner, edges, y_edge, dt, z_top, stroke, t_top, dt_liner, mass_transfer, molar_mass,
                       boiling_point, enthalpy, density):
     """Evaporate the liner film above ``y_edge`` for ``dt``, in place; the volume removed [m³/m].
 
     Parameters
     ----------
     liner : ndarray
-        Cell-average films h[c] on the cells [y0 + c Δy, y0 + (c + 1) Δy]. [m]
-    y0, dy : float
-        First cell edge and cell size of the liner grid. [m]
+        Cell-average films h[c] on the cells [edges[c], edges[c + 1]]. [m]
+    edges : ndarray
+        The liner grid's cell edges (:class:`ringpack.liner.LinerGrid`). [m]
     y_edge : float
         The top ring's upper edge: the liner above it (y < y_edge) sees the cylinder gas. [m]
     dt : float
@@ -137,16 +139,17 @@ def evaporate_exposed(liner, y0, dy, y_edge, dt, z_top, stroke, t_top, dt_liner,
     n = liner.shape[0]
     if dt <= 0.0 or n == 0:
         return 0.0
-    edge_cell = int((y_edge - y0) // dy)
-    if edge_cell < 0:
+    if y_edge < edges[0]:
         return 0.0
+    edge_cell = np.searchsorted(edges, y_edge, side="right") - 1
     last = min(edge_cell, n - 1)
     total = 0.0
     for c in range(last + 1):
         h = liner[c]
         if h <= 0.0:
             continue
-        cs = y0 + c * dy
+        cs = edges[c]
+        dy = edges[c + 1] - cs
         whole = c < edge_cell
         length = dy if whole else y_edge - cs
         if length <= 0.0:

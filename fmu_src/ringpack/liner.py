@@ -1,10 +1,16 @@
 """Liner oil film along the stroke, with conservative sweeping and injection (physics.md §10).
 
-The film is an array of cell-average thicknesses ``h[c]`` on a uniform grid of
-cells ``[y0 + c Δy, y0 + (c+1) Δy]`` in the liner coordinate ``y`` (m below
-the piston-crown reference at TDC, the coordinate of physics.md §1). The oil
-volume per unit circumference is exactly ``Σ h Δy`` and every operation moves
-volume between the liner and a named store, so nothing appears or vanishes:
+The film is an array of cell-average thicknesses ``h[c]`` on a grid of cells
+``[edges[c], edges[c+1]]`` in the liner coordinate ``y`` (m below the
+piston-crown reference at TDC, the coordinate of physics.md §1): cells of the
+pack file's ``cell_size`` along the stroke, and, by default, graded cells
+around every ring edge's dead-centre positions with a cell edge exactly there
+(:func:`liner_grid`: there a ring stops inside what would be one cell, and the
+oil it lays in the first micrometres after the reversal must not be spread
+over the cell it meets on its way back; physics.md, "The liner cells at the
+dead centres"). The oil volume per unit circumference is exactly
+``Σ h_c Δy_c`` and every operation moves volume between the liner and a named
+store, so nothing appears or vanishes:
 
 * :func:`take` — a ring's leading edge sweeping from ``y_from`` to ``y_to``
   takes up all the oil in the band (each cell loses the fraction of its
@@ -50,15 +56,21 @@ def liner_temperature(y, z_top, stroke, t_top, dt_liner):
     return t_top + frac * dt_liner
 
 
-@njit
-def _cell_range(y_a, y_b, y0, dy, n):
-    c0 = int((y_a - y0) // dy)
-    c1 = int((y_b - y0) // dy)
-    return max(min(c0, n - 1), 0), max(min(c1, n - 1), 0)
+@njit(inline="always")
+def cell_of(y, edges):
+    """Index of the cell ``[edges[c], edges[c+1])`` holding ``y``, clipped to the grid. [-]"""
+    n = edges.shape[0] - 1
+    c = np.searchsorted(edges, y, side="right") - 1
+    return max(min(c, n - 1), 0)
 
 
 @njit
-def take(h, y0, dy, y_from, y_to):
+def _cell_range(y_a, y_b, edges):
+    return cell_of(y_a, edges), cell_of(y_b, edges)
+
+
+@njit
+def take(h, edges, y_from, y_to):
     """Remove the oil a leading edge sweeps moving from ``y_from`` to ``y_to``; return it [m³/m].
 
     Within the cell holding ``y_from`` the oil is taken to lie on the part the
@@ -72,11 +84,11 @@ def take(h, y0, dy, y_from, y_to):
         return 0.0
     forward = y_to > y_from
     lo_b, hi_b = (y_from, y_to) if forward else (y_to, y_from)
-    c0, c1 = _cell_range(lo_b, hi_b, y0, dy, n)
+    c0, c1 = _cell_range(lo_b, hi_b, edges)
     vol = 0.0
     for c in range(c0, c1 + 1):
-        cs = y0 + c * dy
-        ce = cs + dy
+        cs = edges[c]
+        ce = edges[c + 1]
         lo = max(lo_b, cs)
         hi = min(hi_b, ce)
         if hi <= lo:
@@ -86,13 +98,13 @@ def take(h, y0, dy, y_from, y_to):
         else:
             unswept = min(y_from, ce) - cs
         frac = min((hi - lo) / unswept, 1.0) if unswept > 0.0 else 1.0
-        dv = h[c] * dy * frac
+        dv = h[c] * (ce - cs) * frac
         vol += dv
         h[c] -= h[c] * frac
     return vol
 
 
-def remove_band(h, y0, dy, y_a, y_b):
+def remove_band(h, edges, y_a, y_b):
     """Empty the liner over [y_a, y_b]: each cell keeps the part of its film outside the band.
 
     Cell films ``h`` [m] are scaled by the uncovered fraction of the cell
@@ -101,20 +113,20 @@ def remove_band(h, y0, dy, y_a, y_b):
     removed [m³/m].
     """
     n = h.shape[0]
-    c0, c1 = _cell_range(y_a, y_b, y0, dy, n)
+    c0, c1 = _cell_range(y_a, y_b, edges)
     removed = 0.0
     for c in range(c0, c1 + 1):
-        lo = max(y_a, y0 + c * dy)
-        hi = min(y_b, y0 + (c + 1) * dy)
+        lo = max(y_a, edges[c])
+        hi = min(y_b, edges[c + 1])
         if hi > lo:
             dv = h[c] * (hi - lo)
             removed += dv
-            h[c] -= dv / dy
+            h[c] -= dv / (edges[c + 1] - edges[c])
     return removed
 
 
 @njit
-def put(h, y0, dy, y_a, y_b, vol, slope=0.0):
+def put(h, edges, y_a, y_b, vol, slope=0.0):
     """Spread ``vol`` [m³/m] over [y_a, y_b], uniformly or as a film varying linearly along y.
 
     The film is ``vol/L + slope (y - y_mid)`` over the band of length L
@@ -131,29 +143,31 @@ def put(h, y0, dy, y_a, y_b, vol, slope=0.0):
         y_a, y_b = y_b, y_a
     n = h.shape[0]
     length = y_b - y_a
-    if length <= 1e-15 * dy:
-        c, _ = _cell_range(y_a, y_a, y0, dy, n)
-        h[c] += vol / dy
+    if length <= 1e-15 * (edges[-1] - edges[0]) / n:
+        c = cell_of(y_a, edges)
+        h[c] += vol / (edges[c + 1] - edges[c])
         return
     mean = vol / length
     s_max = 2.0 * mean / length
     s = min(max(slope, -s_max), s_max)
     y_mid = 0.5 * (y_a + y_b)
-    c0, c1 = _cell_range(y_a, y_b, y0, dy, n)
+    c0, c1 = _cell_range(y_a, y_b, edges)
     placed = 0.0
+    last = c1
     for c in range(c0, c1 + 1):
-        lo = max(y_a, y0 + c * dy)
-        hi = min(y_b, y0 + (c + 1) * dy)
+        lo = max(y_a, edges[c])
+        hi = min(y_b, edges[c + 1])
         if hi > lo:
             dv = (hi - lo) * (mean + s * (0.5 * (lo + hi) - y_mid))
-            h[c] += dv / dy
+            h[c] += dv / (edges[c + 1] - edges[c])
             placed += dv
-    if placed != vol:  # rounding of the overlap sum, or part of the band outside the grid
-        h[c1] += (vol - placed) / dy
+            last = c
+    if placed != vol:  # rounding of the overlap sum, or part of the band outside the grid: into the last
+        h[last] += (vol - placed) / (edges[last + 1] - edges[last])   # cell that took oil (not one it only touches)
 
 
 @njit
-def lay_bank(h, y0, dy, edge, toward, vol, height, limit):
+def lay_bank(h, edges, edge, toward, vol, height, limit):
     """Lay a bank ``vol`` [m³/m] on the liner from the ring edge ``edge`` [m] away from the ring.
 
     The bank was held in the gap at the ring's leading edge, of height
@@ -170,7 +184,7 @@ def lay_bank(h, y0, dy, edge, toward, vol, height, limit):
     length = vol / height if height > 0.0 else 0.0
     if length > room:
         length = room
-    put(h, y0, dy, edge, edge + toward * length, vol)
+    put(h, edges, edge, edge + toward * length, vol)
 
 
 @njit
@@ -187,7 +201,7 @@ def _triangle_cdf(y, yc, w):
 
 
 @njit
-def inject_triangle(h, y0, dy, y_center, width, vol):
+def inject_triangle(h, edges, y_center, width, vol):
     """Add ``vol`` [m³/m] as a triangle of base ``width`` [m] centred at ``y_center`` [m].
 
     Peak thickness ``2 vol/width`` (physics.md §10 per unit circumference:
@@ -197,41 +211,100 @@ def inject_triangle(h, y0, dy, y_center, width, vol):
     if vol == 0.0:
         return
     n = h.shape[0]
-    c0, c1 = _cell_range(y_center - 0.5 * width, y_center + 0.5 * width, y0, dy, n)
+    c0, c1 = _cell_range(y_center - 0.5 * width, y_center + 0.5 * width, edges)
     placed = 0.0
     for c in range(c0, c1 + 1):
-        f = _triangle_cdf(y0 + (c + 1) * dy, y_center, width) - _triangle_cdf(y0 + c * dy, y_center, width)
+        f = _triangle_cdf(edges[c + 1], y_center, width) - _triangle_cdf(edges[c], y_center, width)
         if f > 0.0:
-            h[c] += vol * f / dy
+            h[c] += vol * f / (edges[c + 1] - edges[c])
             placed += vol * f
-    cc, _ = _cell_range(y_center, y_center, y0, dy, n)
-    h[cc] += (vol - placed) / dy
+    cc = cell_of(y_center, edges)
+    h[cc] += (vol - placed) / (edges[cc + 1] - edges[cc])
 
 
-@dataclass(frozen=True)
+#: Graded cells at a refined height: the finest is ``cell_size / 2**GRADE_LEVELS``, each size doubling
+#: after ``GRADE_CELLS`` cells up to ``cell_size / 2`` (0.5 mm cells: 1.95 µm to 125 µm over 0.74 mm on
+#: either side, 42 cells). [-]
+GRADE_LEVELS, GRADE_CELLS = 8, 3
+
+
+@dataclass(frozen=True, eq=False)
 class LinerGrid:
-    """Uniform liner grid: first cell edge ``y0`` [m], cell size ``dy`` [m], ``n`` cells."""
+    """Liner grid: the cell edges ``edges`` [m], increasing; cell c is ``[edges[c], edges[c+1]]``."""
 
-    y0: float
-    dy: float
-    n: int
+    edges: np.ndarray
+
+    @property
+    def n(self) -> int:
+        """Number of cells. [-]"""
+        return self.edges.size - 1
+
+    @property
+    def y0(self) -> float:
+        """The grid's first edge. [m]"""
+        return float(self.edges[0])
+
+    @property
+    def lengths(self) -> np.ndarray:
+        """Cell lengths Δy_c. [m]"""
+        return np.diff(self.edges)
 
     @property
     def centers(self) -> np.ndarray:
         """Cell centres. [m]"""
-        return self.y0 + (np.arange(self.n) + 0.5) * self.dy
+        return 0.5 * (self.edges[1:] + self.edges[:-1])
 
     def volume(self, h: np.ndarray) -> float:
-        """Oil volume per unit circumference ``Σ h Δy``. [m³/m]"""
-        return float(np.sum(h) * self.dy)
+        """Oil volume per unit circumference ``Σ h_c Δy_c`` (numpy's pairwise sum: the compiled pack's books,
+        :func:`ringpack.packloop.pairwise_sum`, to the last bit). [m³/m]"""
+        return float(np.sum(h * self.lengths))
 
     def cells_of(self, heights: np.ndarray) -> np.ndarray:
         """Indices of the cells holding ``heights`` (clipped to the grid). [-]"""
-        return np.clip(((np.asarray(heights) - self.y0) // self.dy).astype(int), 0, self.n - 1)
+        c = np.searchsorted(self.edges, np.asarray(heights, dtype=float), side="right") - 1
+        return np.clip(c, 0, self.n - 1)
 
 
-def liner_grid(y_top: float, y_bottom: float, cell_size: float, margin: float) -> LinerGrid:
-    """Grid covering [y_top - margin, y_bottom + margin] with cells of at most ``cell_size``. [m]"""
-    length = (y_bottom - y_top) + 2.0 * margin
-    n = int(np.ceil(length / cell_size))
-    return LinerGrid(y_top - margin, length / n, n)
+def _graded(cell_size: float) -> list:
+    """The graded cell sizes away from a refined height, finest first. [m]"""
+    return [cell_size / 2.0 ** k for k in range(GRADE_LEVELS, 1, -1) for _ in range(GRADE_CELLS)]
+
+
+def _segment(a: float, b: float, cell_size: float, fine_a: bool, fine_b: bool) -> list:
+    """Interior edges of [a, b]: graded from an end that is refined, cells of at most ``cell_size`` between."""
+    left = _graded(cell_size) if fine_a else []
+    right = _graded(cell_size) if fine_b else []
+    while sum(left) + sum(right) > b - a:   # two refined heights close together: fewer levels
+        longer = left if sum(left) >= sum(right) else right
+        del longer[-GRADE_CELLS:]
+    middle = (b - a) - sum(left) - sum(right)
+    n_mid = int(np.ceil(middle / cell_size - 1e-9)) if middle > 1e-9 * cell_size else 0
+    if n_mid == 0 and (left or right):   # a sliver left over: into the coarsest graded cell
+        (left if left else right)[-1] += middle
+    edges = list(a + np.cumsum(left))
+    start = edges[-1] if left else a
+    edges += [start + k * (middle / n_mid) for k in range(1, n_mid)]
+    edges += list(b - np.cumsum(right))[::-1]
+    out = []
+    for e in edges:   # the blocks meet where one ends and the next starts: that edge once
+        if a < e < b and (not out or e - out[-1] > 1e-9 * cell_size):
+            out.append(e)
+    return out
+
+
+def liner_grid(y_top: float, y_bottom: float, cell_size: float, margin: float, refine_at=()) -> LinerGrid:
+    """Grid covering [y_top - margin, y_bottom + margin] with cells of at most ``cell_size``. [m]
+
+    Each height of ``refine_at`` [m] inside the grid is a cell edge, with
+    graded cells either side (:data:`GRADE_LEVELS`, :data:`GRADE_CELLS`);
+    without them the cells are uniform.
+    """
+    lo, hi = y_top - margin, y_bottom + margin
+    points = sorted({float(p) for p in refine_at if lo < p < hi})
+    anchors = [lo, *points, hi]
+    fine = [False, *([True] * len(points)), False]
+    edges = [lo]
+    for j in range(len(anchors) - 1):
+        edges += _segment(anchors[j], anchors[j + 1], cell_size, fine[j], fine[j + 1])
+        edges.append(anchors[j + 1])
+    return LinerGrid(np.array(edges))

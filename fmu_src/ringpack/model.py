@@ -283,6 +283,11 @@ class LinerSpec:
         the leading edge whatever arrives, the thesis's Ch.2/Ch.3 cases; a
         flooded supply makes up what the liner lacks and takes what the ring
         does not pass, and the pack books it as ``V_supplied``).
+    dead_centre_cells : bool
+        Every ring edge's positions at the dead centres are cell edges, with
+        graded cells around them down to ``cell_size/256`` (default; without,
+        the cells are uniform and the throw-off depends on ``cell_size`` at first
+        order: physics.md, "The liner cells at the dead centres").
     """
 
     h_initial: float
@@ -291,6 +296,7 @@ class LinerSpec:
     T_top: float = 353.15
     T_bottom: float = 353.15
     supply: str = "film"
+    dead_centre_cells: bool = True
 
     def __post_init__(self):
         for name in ("h_initial", "cell_size", "T_top", "T_bottom"):

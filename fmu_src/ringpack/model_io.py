@@ -17,6 +17,7 @@ File layout (units in the key suffix; SI after loading)::
                 mu_s  tau0_MPa
     [liner]     h_initial_um  cell_size_mm  n_samples  T_top_C|T_top_K  T_bottom_C|T_bottom_K
                 supply ("film" | "flooded", optional, default "film")
+                dead_centre_cells (graded cells at the rings' dead-centre positions, default true)
     [quill]     position  width_mm  volume_per_injection_cm3  cycles_per_injection
                 timing_deg  duration_deg                                   (optional)
     [gas]       p_scav_kPa  land_pressure_from_inputs  model ("fractions" | "network")
@@ -112,7 +113,7 @@ _KEYS = {
                     "enthalpy": [("enthalpy_kJ_mol", 1e3, 0)]},
 }
 _FLAGS = {"surface": ("flow_factors",), "gas": ("land_pressure_from_inputs",),
-          "numerics": ("thesis_mode",)}
+          "numerics": ("thesis_mode",), "liner": ("dead_centre_cells",)}
 _TEXT = {"numerics": ("cavitation", "film"), "liner": ("supply",), "gas": ("model",), "evaporation": ("model",)}
 _CLASSES = {"geometry": CrankGeometry, "oil": OilSpec, "surface": SurfaceSpec,
             "contact": ContactSpec, "liner": LinerSpec, "quill": QuillSpec, "gas": GasSpec,

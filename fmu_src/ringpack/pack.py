@@ -167,7 +167,13 @@ class PackSimulator:
         y_top = self._offsets[0]
         y_bot = stroke + self._offsets[-1] + self._widths[-1]
         margin = max(model.quill.width, 8 * model.liner.cell_size, 0.01 * stroke)
-        self.grid = liner_grid(y_top, y_bot, model.liner.cell_size, margin)
+        # every ring edge's positions at the dead centres are cell edges, with graded cells around them
+        # (ringpack.liner; physics.md, "The liner cells at the dead centres")
+        turns = (piston_position(0.0, self._R, self._L), piston_position(math.pi, self._R, self._L))
+        refine = ([x + e for x in turns for o, w in zip(self._offsets, self._widths) for e in (o, o + w)]
+                  if model.liner.dead_centre_cells else [])
+        self.grid = liner_grid(y_top, y_bot, model.liner.cell_size, margin, refine)
+        self._cell_lengths = np.ascontiguousarray(self.grid.lengths)
         self.quill_height = y_top + model.quill.position * stroke
         m = model.liner.n_samples
         self.liner_sample_heights = y_top + (np.arange(m) + 0.5) * (y_bot - y_top) / m
@@ -175,9 +181,10 @@ class PackSimulator:
         self.n_rings = len(model.rings)
         self.n_liner_samples = m
         n = self.n_rings
-        self._geo = np.zeros(pl.N_GEO)
-        self._geo[[pl.G_R, pl.G_L, pl.G_CIRC, pl.G_STROKE, pl.G_QUILL_Y, pl.G_QUILL_W, pl.G_Y0, pl.G_DY]] = (
-            self._R, self._L, self._circ, stroke, self.quill_height, model.quill.width, self.grid.y0, self.grid.dy)
+        self._geo = np.zeros(pl.N_GEO + self.grid.n + 1)
+        self._geo[[pl.G_R, pl.G_L, pl.G_CIRC, pl.G_STROKE, pl.G_QUILL_Y, pl.G_QUILL_W]] = (
+            self._R, self._L, self._circ, stroke, self.quill_height, model.quill.width)
+        self._geo[pl.G_EDGES:] = self.grid.edges
         self._geo[pl.G_THESIS] = 1.0 if model.numerics.thesis_mode else 0.0
         self._geo[pl.G_FLOODED] = 1.0 if self._flooded else 0.0
         self._mass_conserving = model.numerics.film == "mass_conserving"
@@ -258,10 +265,10 @@ class PackSimulator:
             # start-up film would only evaporate (173 mm3 on the 4T50ME-X, over hundreds of revolutions), so
             # they start dry; the cell holding the edge keeps its film, so that the oil at the start does not
             # depend on where the rings are seated (that cell's average also gives the footprint's oil)
-            liner[:int((self._offsets[0] - self.grid.y0) // self.grid.dy)] = 0.0
+            liner[:int(self.grid.cells_of(self._offsets[0]))] = 0.0
         y_top = self._offsets + piston_position(crank_angle, self._R, self._L)
         for top, width in zip(y_top, self._widths):
-            remove_band(liner, self.grid.y0, self.grid.dy, top, top + width)
+            remove_band(liner, self.grid.edges, top, top + width)
         v0 = self.grid.volume(liner) + float(v_under.sum())
         n = self.n_rings
         self._load(PackState(0, 0.0, crank_angle, 1.0, False, h0, h0.copy(), 0.0, 0.0, np.zeros(n), v_under,
@@ -649,7 +656,8 @@ class PackSimulator:
                                        iterations=failure.iterations)
             self._bufs[done, pl.S_RETRIES] += 1.0
             if rec.shape[0]:
-                output_vector(self._bufs[done], self.n_rings, self.grid.dy, self._circ, self._sample_cells, rec[j])
+                output_vector(self._bufs[done], self.n_rings, self._cell_lengths, self._circ, self._sample_cells,
+                              rec[j])
             cur, j0 = done, j + 1
             if j0 == n_rows:
                 self._commit(done)
@@ -681,7 +689,7 @@ class PackSimulator:
 
     def _call(self, src, rows, parts, numerics, record) -> int:
         return advance_rows(self._bufs, src, rows, parts, self._rings, self._geo, self._visc, numerics, self._work,
-                            record, self.grid.dy, self._circ, self._sample_cells)
+                            record, self._cell_lengths, self._circ, self._sample_cells)
 
     def _commit(self, cur: int) -> None:
         self._cur = cur
@@ -702,7 +710,7 @@ class PackSimulator:
         """
         buf = self._bufs[self._cur]
         if buf[pl.S_HASOUT] > 0.5:
-            output_vector(buf, self.n_rings, self.grid.dy, self._circ, self._sample_cells, self._out_vec)
+            output_vector(buf, self.n_rings, self._cell_lengths, self._circ, self._sample_cells, self._out_vec)
         else:
             o = self.outputs()
             rings = [x for r in o.rings for x in r]
@@ -756,7 +764,7 @@ class PackSimulator:
                                          "h_gap": sigma * expected_gap(h / sigma) if sigma > 0.0 else float(h)})
                           for h, w in zip(h0.tolist(), self._widths))
         pack = np.empty(pl.N_PACK_OUT)
-        pack_outputs(buf, n, self.grid.dy, self._circ, sum(r.F_fric for r in rings), sum(r.P_fric for r in rings),
+        pack_outputs(buf, n, self._cell_lengths, self._circ, sum(r.F_fric for r in rings), sum(r.P_fric for r in rings),
                      pack)
         p = pack.tolist()
         liner = self._liner_content(buf)[0]

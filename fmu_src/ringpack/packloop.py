@@ -30,7 +30,7 @@ import numpy as np
 from ._jit import njit
 from .evaporation import evaporate_exposed
 from .kinematics import position_of, root_argument, velocity_of
-from .liner import inject_triangle, lay_bank, put
+from .liner import inject_triangle, lay_bank
 from .reynolds import film_shape
 from .packstep import (LinerFilm, Loads, RingState, Solver, Travel, ring_loop, ring_loop_mc,
                        squeeze_coefficients)
@@ -64,10 +64,11 @@ C_THETA, C_OMEGA, C_DT, C_TTOP, C_TBOT, C_QINJ = range(6)
 N_ROW_FIXED = 6
 # geometry vector ``geo``
 # (then the evaporation of the exposed liner film, ringpack.evaporation: on (1) or off (0), k_g [m/s],
-# M [kg/mol], T_b [K], enthalpy [J/mol])
-(G_R, G_L, G_CIRC, G_STROKE, G_QUILL_Y, G_QUILL_W, G_Y0, G_DY, G_THESIS, G_FLOODED, G_MASSCONS, G_EVAP, G_KG,
- G_MOLAR, G_TB, G_DH) = range(16)
-N_GEO = 16
+# M [kg/mol], T_b [K], enthalpy [J/mol]; then, from G_EDGES, the liner grid's n + 1 cell edges [m])
+(G_R, G_L, G_CIRC, G_STROKE, G_QUILL_Y, G_QUILL_W, G_THESIS, G_FLOODED, G_MASSCONS, G_EVAP, G_KG,
+ G_MOLAR, G_TB, G_DH) = range(14)
+N_GEO = 14
+G_EDGES = N_GEO
 # failure report ``info``: step row, ring (0-based), crank angle, residual, iterations, buffer after the last success
 I_ROW, I_RING, I_ANGLE, I_RESIDUAL, I_ITER, I_BUFFER = range(6)
 N_INFO = 6
@@ -215,8 +216,8 @@ def _advance_part(buf, n, theta0, omega, dt, row, rings, geo, visc, numerics, wo
     tx2d, tf2d, ntab = rings.tx2d, rings.tf2d, rings.ntab
     outs, info = work.outs, work.info
     R, L, circ = geo[G_R], geo[G_L], geo[G_CIRC]
-    y0, dy = geo[G_Y0], geo[G_DY]
     liner = _liner(buf, n)
+    edges = geo[G_EDGES:G_EDGES + liner.shape[0] + 1]
     h0 = _ring_row(buf, n, R_H0)
     h0_old = _ring_row(buf, n, R_H0OLD)
     v_acc = _ring_row(buf, n, R_VACC)
@@ -255,17 +256,17 @@ def _advance_part(buf, n, theta0, omega, dt, row, rings, geo, visc, numerics, wo
                 if k == 0 or thesis:
                     buf[S_CONS] += vol
                 else:
-                    lay_bank(liner, y0, dy, y_top_old[k], -1.0, vol, height, y_top_old[k - 1] + widths[k - 1])
+                    lay_bank(liner, edges, y_top_old[k], -1.0, vol, height, y_top_old[k - 1] + widths[k - 1])
             else:  # end of downstroke (BDC): oil sits on the bottom side
                 edge = y_top_old[k] + widths[k]
                 if k == n - 1 or thesis:
                     buf[S_DRAIN] += vol
                 else:
-                    lay_bank(liner, y0, dy, edge, 1.0, vol, height, y_top_old[k + 1])
+                    lay_bank(liner, edges, edge, 1.0, vol, height, y_top_old[k + 1])
             v_acc[k] = 0.0
     q_inj = row[C_QINJ]
     v_inj = q_inj * dt / circ
-    inject_triangle(liner, y0, dy, geo[G_QUILL_Y], geo[G_QUILL_W], v_inj)
+    inject_triangle(liner, edges, geo[G_QUILL_Y], geo[G_QUILL_W], v_inj)
     if reversal:
         deposit[:] = 0.0
         # the inlet positions were measured from the former leading edges: start afresh
@@ -283,7 +284,7 @@ def _advance_part(buf, n, theta0, omega, dt, row, rings, geo, visc, numerics, wo
     travel = Travel(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new)
     loads = Loads(p_above, p_below, t_top, row[C_TBOT] - t_top, offsets[0], geo[G_STROKE], visc,
                   geo[G_FLOODED] > 0.5)
-    film = LinerFilm(liner, y0, dy)
+    film = LinerFilm(liner, edges)
     state = RingState(v_acc, v_under, v_passed, h0, h0_old, h0_older, a_frac, a_prev, a_older, h_flood, deposit)
     solver = Solver(numerics[0], numerics[1], int(numerics[2]), bounded)
     if geo[G_MASSCONS] > 0.5:   # the film that carries its content (ringpack.masscons)
@@ -296,7 +297,7 @@ def _advance_part(buf, n, theta0, omega, dt, row, rings, geo, visc, numerics, wo
         info[I_ITER] = outs[failed, O_IT]
         return failed
     if geo[G_EVAP] > 0.5:   # the film above the top ring sees the cylinder gas (opt-in: ringpack.evaporation)
-        buf[S_EVAP] += evaporate_exposed(liner, y0, dy, y_top_new[0], dt, offsets[0], geo[G_STROKE], t_top,
+        buf[S_EVAP] += evaporate_exposed(liner, edges, y_top_new[0], dt, offsets[0], geo[G_STROKE], t_top,
                                          row[C_TBOT] - t_top, geo[G_KG], geo[G_MOLAR], geo[G_TB], geo[G_DH],
                                          visc[3])
     # ring outputs at the step's midpoint (RING_OUTPUTS order); the midpoint power gives E_fric
@@ -465,7 +466,7 @@ def advance_located(buf, n, start, omega, dt, row, rings, geo, visc, numerics, w
 
 
 @njit
-def advance_rows(bufs, src, rows, parts, rings, geo, visc, numerics, work, record, dy, circ, sample_cells):
+def advance_rows(bufs, src, rows, parts, rings, geo, visc, numerics, work, record, lengths, circ, sample_cells):
     """Advance over every step row of ``rows`` in turn, from state buffer ``src``; returns the buffer of the result.
 
     Row j is solved as ``parts`` equal sub-steps (1 normally; 2, 4, 8 on a retry),
@@ -513,7 +514,7 @@ def advance_rows(bufs, src, rows, parts, rings, geo, visc, numerics, work, recor
             info[I_BUFFER] = cur
             return -1
         if record.shape[0] > 0:
-            output_vector(buf, n, dy, circ, sample_cells, record[j])
+            output_vector(buf, n, lengths, circ, sample_cells, record[j])
         cur = dst
     return cur
 
@@ -600,7 +601,7 @@ def pairwise_sum(a, start, n):
 
 
 @njit
-def output_vector(buf, n, dy, circ, sample_cells, out):
+def output_vector(buf, n, lengths, circ, sample_cells, out):
     """The outputs of state ``buf`` in the FMU's order: ring outputs (n x 20), pack outputs (12), liner films.
 
     ``out`` [n*20 + 12 + len(sample_cells)] is filled, and an element more, if
@@ -617,7 +618,7 @@ def output_vector(buf, n, dy, circ, sample_cells, out):
             k += 1
         f_total += ring_out[i, RO_F]
         p_total += ring_out[i, RO_P]
-    pack_outputs(buf, n, dy, circ, f_total, p_total, out[k:k + N_PACK_OUT])
+    pack_outputs(buf, n, lengths, circ, f_total, p_total, out[k:k + N_PACK_OUT])
     k += N_PACK_OUT
     liner = _liner(buf, n)
     for j in range(sample_cells.shape[0]):
@@ -635,16 +636,16 @@ def oil_outputs(buf, circ, out):
 
 
 @njit
-def pack_outputs(buf, n, dy, circ, f_total, p_total, out):
+def pack_outputs(buf, n, lengths, circ, f_total, p_total, out):
     """The 12 pack outputs (PACK_OUTPUTS order) of state ``buf`` into ``out``.
 
     Volumes × π D [m³], the budget error from the stores (evaporated oil
     included, :mod:`ringpack.evaporation`) relative to the initial plus
     injected (or supplied) oil; ``f_total``, ``p_total`` the
-    pack's friction force [N] and power [W].
+    pack's friction force [N] and power [W]; ``lengths`` the liner cells' [m].
     """
     liner = _liner(buf, n)
-    v_liner = pairwise_sum(liner, 0, liner.shape[0]) * dy
+    v_liner = pairwise_sum(liner * lengths, 0, liner.shape[0])
     v_acc = pairwise_sum(_ring_row(buf, n, R_VACC), 0, n)
     v_under = pairwise_sum(_ring_row(buf, n, R_VUNDER), 0, n)
     stores = v_liner + v_acc + v_under + buf[S_CONS] + buf[S_DRAIN] + buf[S_EVAP]

@@ -50,7 +50,7 @@ Loads = namedtuple("Loads", "p_above p_below t_top dt_liner z1 stroke visc flood
 
 #: The liner oil film (:mod:`ringpack.liner`): ``h`` its thickness per cell [m], the first cell's upper edge
 #: ``y0`` [m], the cell size ``dy`` [m].
-LinerFilm = namedtuple("LinerFilm", "h y0 dy")
+LinerFilm = namedtuple("LinerFilm", "h edges")
 
 #: What persists per ring between steps (n values each; updated in place): the oil in front ``v_acc``, under
 #: the ring ``v_under`` and left behind so far ``v_passed`` [m³/m]; the last three films ``h0``, ``h0_old``,
@@ -148,7 +148,7 @@ def _sweep(k, travel, rings, loads, liner, v_acc):
     else:
         lead0, lead1, trail0, trail1 = bot0, bot1, top0, top1
     v_acc_before = v_acc[k]
-    v_avail = v_acc[k] + take(liner.h, liner.y0, liner.dy, lead0, lead1)
+    v_avail = v_acc[k] + take(liner.h, liner.edges, lead0, lead1)
     visc = loads.visc
     if visc[0] > 0.0:
         eta = visc[0]
@@ -314,7 +314,7 @@ def _book_ring(k, out, state, liner, v_acc_before, trail0, trail1, v_dep):
     slope = 0.0
     if deposit[1, k] != 0.0 and y_mid != deposit[1, k] and length > 0.0:
         slope = (h_dep - deposit[0, k]) / (y_mid - deposit[1, k])
-    put(liner.h, liner.y0, liner.dy, trail0, trail1, v_dep, slope)
+    put(liner.h, liner.edges, trail0, trail1, v_dep, slope)
     state.v_passed[k] += v_dep
     deposit[0, k] = h_dep
     deposit[1, k] = y_mid if length > 0.0 else 0.0

@@ -66,7 +66,7 @@ def test_a_uniform_film_at_constant_temperature_thins_linearly_until_it_is_gone(
     liner = np.full(n, h0)
     removed = 0.0
     for step in range(1, 8):
-        removed += evaporate_exposed(liner, 0.0, dy, edge, dt, 0.0, 2.2, t, 0.0, *PARAMS, RHO)
+        removed += evaporate_exposed(liner, np.arange(n + 1) * dy, edge, dt, 0.0, 2.2, t, 0.0, *PARAMS, RHO)
         expect = max(h0 - rate * dt * step, 0.0)
         assert np.allclose(liner[:30], expect, rtol=1e-12, atol=1e-12 * h0), step
         # the edge cell's film is its cell average: its exposed quarter loses m''/ρ Δt of it every step
@@ -92,9 +92,9 @@ def test_the_stopped_engine_loses_oil_at_the_closed_form_rate():
     inputs = PackInputs(theta, 0.0, model.gas.p_scav, model.gas.p_scav, t_liner, t_liner, 0.0)
     state = sim.get_state()
     edge, grid = state.y_top[0], sim.grid
-    first = int((model.rings[0].offset - grid.y0) // grid.dy)     # the cell holding the TDC edge
+    first = int(grid.cells_of(model.rings[0].offset))     # the cell holding the TDC edge
     assert np.all(state.liner_h[:first] == 0.0) and state.liner_h[first] > 0.0
-    wetted = edge - (grid.y0 + first * grid.dy)
+    wetted = edge - grid.edges[first]
     dt, steps = 0.01, 50
     for _ in range(steps):
         out = sim.step(inputs, dt)
@@ -130,7 +130,7 @@ def test_only_the_liner_above_the_top_ring_loses_oil():
     on, _ = _stopped(480.0, 400.0)
     off, out_off = _stopped(480.0, 400.0, EvaporationSpec())
     h_on, h_off = on.get_state().liner_h, off.get_state().liner_h
-    edge_cell = int((on.get_state().y_top[0] - on.grid.y0) // on.grid.dy)
+    edge_cell = int(on.grid.cells_of(on.get_state().y_top[0]))
     assert np.array_equal(h_on[edge_cell + 1:], h_off[edge_cell + 1:])
     assert np.all(h_on[:edge_cell + 1] <= h_off[:edge_cell + 1])
     assert np.any(h_on[:edge_cell] < h_off[:edge_cell])
@@ -233,16 +233,18 @@ def test_bad_pack_files_are_refused_with_the_key_under_a_memory_limit():
 
 
 def test_the_oil_at_the_start_does_not_depend_on_where_the_rings_are_seated():
-    """With the evaporation on the cells wholly above the top ring's TDC edge start dry; the oil in the model
-    at the start is the same at every seating angle (the FMU reseats at the host's first crank angle)."""
+    """With the evaporation on the cells above the top ring's TDC edge (a cell edge of the grid) start dry,
+    the cell below it wet unless the ring sits on it; the oil in the model at the start is the same at every
+    seating angle (the FMU reseats at the host's first crank angle)."""
     model = _model()
     sim = PackSimulator(model)
-    first = int((model.rings[0].offset - sim.grid.y0) // sim.grid.dy)
+    first = int(sim.grid.cells_of(model.rings[0].offset))
+    assert sim.grid.edges[first] == model.rings[0].offset
     oil = []
     for theta in (0.0, 1e-6, 1e-3, 0.01, 0.5, 2.0, math.pi):
         sim.reset(theta)
         state = sim.get_state()
-        assert np.all(state.liner_h[:first] == 0.0) and state.liner_h[first] > 0.0
+        assert np.all(state.liner_h[:first] == 0.0) and (state.liner_h[first] > 0.0 or theta < 0.01)
         oil.append(state.v_initial)
     assert max(oil) - min(oil) <= 1e-15 * max(oil)
 

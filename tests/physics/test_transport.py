@@ -55,11 +55,15 @@ def test_stroke_losses_second_order_in_crank_step(p3, rpm):
         # strokes carrying more than 3 % of the loss: least-squares slope of log error vs log step
         slope = np.polyfit(np.log(STEPS), np.log(err[:, s]), 1)[0]
         assert slope >= 1.8, (rpm, s + 1, err[:, s], slope)
-    # the small strokes (each below 3 % of the loss) sit at the liner grid's noise floor: their
-    # errors stay below 1e-3 of the whole loss at every step up to 1 deg
-    assert np.all(err[:, share <= 0.03] <= 1e-3 * total), err / total
-    # the whole loss: within 3e-3 of itself at 1 deg, 1e-4 at 0.125 deg
-    assert abs(coarse[0].sum() - total) <= 3e-3 * total and abs(coarse[-1].sum() - total) <= 1e-4 * total
+    # the small strokes (each below 3 % of the loss): their errors fall with the step, below 1e-2 of the
+    # whole loss at 1 deg and 1e-4 at 0.125 deg (measured 2026-12-23 with the liner's cell edges at the
+    # dead centres: at most 6.8e-3 and 4.5e-5; on the uniform grid they sat at its noise floor, below 1e-3
+    # at every step, which hid the step's error there)
+    small = share <= 0.03
+    assert np.all(err[0, small] <= 1e-2 * total) and np.all(err[-1, small] <= 1e-4 * total), err / total
+    # the whole loss: within 1e-2 of itself at 1 deg, 1e-4 at 0.125 deg (measured 2026-12-23 with the
+    # liner's cell edges at the dead centres: 40 RPM 8.1e-4 and 1.7e-5, 100 RPM 7.8e-3 and 7.7e-5)
+    assert abs(coarse[0].sum() - total) <= 1e-2 * total and abs(coarse[-1].sum() - total) <= 1e-4 * total
 
 
 def test_start_up_oil_is_counted_once(p3):
@@ -69,13 +73,13 @@ def test_start_up_oil_is_counted_once(p3):
     ring = p3.rings[0]
     h0 = sim.get_state().h0[0]
     # the liner holds the flat film except under the ring's footprint, the ring its own full film
-    liner = p3.liner.h_initial * (grid.n * grid.dy - ring.width)
+    liner = p3.liner.h_initial * (grid.edges[-1] - grid.edges[0] - ring.width)
     assert out.V_liner == pytest.approx(liner * circ, rel=1e-12)
     assert out.V_under_rings == pytest.approx(film_volume(sim._kernels[0], h0) * circ, rel=1e-12)
     # and nothing of the start-up is lost: a run that starts elsewhere seats the ring there
     sim.step(PackInputs(1.0, 4.0, 1e5, 1e5, 340.0, 340.0), 1e-3)
     s = sim.get_state()
-    cells = grid.cells_of(np.array([s.y_top[0] + 0.5 * ring.width - 0.2 * grid.dy]))
+    cells = grid.cells_of(np.array([s.y_top[0] + 0.5 * ring.width - 0.2 * p3.liner.cell_size]))
     assert s.liner_h[cells[0]] < 0.5 * p3.liner.h_initial   # the footprint moved with the ring
 
 
@@ -153,14 +157,15 @@ def test_a_bank_laid_at_a_reversal_is_spread_at_the_edge_gap():
 
     dy, n = 0.5e-3, 400
     h = np.zeros(n)
+    edges = np.arange(n + 1) * dy
     vol, height, edge = 2e-6, 40e-6, 0.1        # 2e-6 m³/m at 40 µm: 50 mm of land
-    lay_bank(h, 0.0, dy, edge, 1.0, vol, height, edge + 0.08)
+    lay_bank(h, edges, edge, 1.0, vol, height, edge + 0.08)
     assert h.sum() * dy == pytest.approx(vol, rel=1e-12)
     assert h.max() <= height * (1 + 1e-12)
     assert np.count_nonzero(h) == pytest.approx(0.05 / dy, abs=1)
     assert np.all(h[:int(edge / dy)] == 0.0)       # laid away from the ring, below its edge
     # a bank too large for the land fills it, thicker, and nothing passes the next ring
     h[:] = 0.0
-    lay_bank(h, 0.0, dy, edge, -1.0, vol, height, edge - 0.02)
+    lay_bank(h, edges, edge, -1.0, vol, height, edge - 0.02)
     assert h.sum() * dy == pytest.approx(vol, rel=1e-12)
     assert np.count_nonzero(h) == pytest.approx(0.02 / dy, abs=1) and h.max() == pytest.approx(vol / 0.02)
