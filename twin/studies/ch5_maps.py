@@ -111,9 +111,11 @@ def _margin(z: np.ndarray, rs: np.ndarray, radius: float, by: np.ndarray | None 
     return float(abs(col[second] - col[best]) / abs(col[best])) if col[best] else math.nan
 
 
-#: The rows also judged at the periodic state (the points after a run-in, grid value ``state = "periodic"``).
+#: The rows also judged at the periodic state (the points after a run-in, grid value ``state = "periodic"``):
+#: among them the optimum of F_asp,mean over r and I, which ranks the rings by friction (at a periodic state
+#: Q_lost is the feed, so the optimum of Q_lost is not judged there).
 PERIODIC_ROWS = ("window_q", "window_f", "i15_r", "i15_to_10", "f56_25_tdc", "f56_25_bdc", "f56_10", "f56_15",
-                 "f56_met_25", "trend_small_r", "trend_f")
+                 "f56_met_25", "trend_small_r", "trend_f", "fmin_r", "fmin_i")
 
 
 def report(ctx) -> Report:
