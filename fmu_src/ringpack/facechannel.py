@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .flowfactors import expected_gap
+from .flowfactors import expected_gaps
 from .orifice import R_AIR
 
 __all__ = ["gas_viscosity", "face_conductance", "channel_flow", "SUTHERLAND_MU0", "SUTHERLAND_T0",
@@ -71,10 +71,7 @@ def face_conductance(profile, h_min: float, sigma: float, perimeter: float) -> f
     """
     x = np.linspace(0.0, profile.width, FACE_POINTS)
     h = h_min + np.asarray(profile.f(x), dtype=float)
-    if sigma > 0.0:
-        gap = sigma * np.array([expected_gap(v / sigma) for v in h])
-    else:
-        gap = h
+    gap = expected_gaps(h, sigma)
     if not np.all(gap > 0.0):
         return 0.0
     inv = 1.0 / gap ** 3

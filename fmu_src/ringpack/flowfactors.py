@@ -24,7 +24,7 @@ import numpy as np
 
 from ringpack._jit import njit
 
-__all__ = ["phi_x", "dphi_x_dH", "phi_s", "dphi_s_dH", "expected_gap", "dexpected_gap_dH",
+__all__ = ["phi_x", "dphi_x_dH", "phi_s", "dphi_s_dH", "expected_gap", "expected_gaps", "dexpected_gap_dH",
            "phi_f", "phi_fs", "phi_fp", "shear_factors", "quintic_table", "H_MIN_X", "H_SWITCH_S", "H_MIN_FS", "H_MAX_FS",
            "H_MIN_FP", "EPS_STAR"]
 
@@ -113,6 +113,15 @@ def expected_gap(H):
     if H > _H_GAP_EXACT:
         return H
     return 0.5 * (H * (1.0 + math.erf(H / _SQRT2)) + _SQRT_2_OVER_PI * math.exp(-0.5 * H * H))
+
+
+@njit
+def expected_gaps(h, sigma):
+    """``σ · expected_gap(h/σ)`` of each film in ``h`` [m] (the nominal films where σ = 0): the expected gaps. [m]"""
+    out = np.empty_like(h)
+    for i in range(h.shape[0]):
+        out[i] = sigma * expected_gap(h[i] / sigma) if sigma > 0.0 else h[i]
+    return out
 
 
 @njit

@@ -79,7 +79,6 @@ def take(h, edges, y_from, y_to):
     no smearing of the film back behind the edge. Every other cell the band
     touches is entered fresh. Each cell loses a fraction of its volume.
     """
-    n = h.shape[0]
     if y_to == y_from:
         return 0.0
     forward = y_to > y_from
@@ -112,7 +111,6 @@ def remove_band(h, edges, y_a, y_b):
     store, :meth:`ringpack.pack.PackSimulator.reset`). Returns the volume
     removed [m³/m].
     """
-    n = h.shape[0]
     c0, c1 = _cell_range(y_a, y_b, edges)
     removed = 0.0
     for c in range(c0, c1 + 1):
@@ -210,7 +208,6 @@ def inject_triangle(h, edges, y_center, width, vol):
     """
     if vol == 0.0:
         return
-    n = h.shape[0]
     c0, c1 = _cell_range(y_center - 0.5 * width, y_center + 0.5 * width, edges)
     placed = 0.0
     for c in range(c0, c1 + 1):

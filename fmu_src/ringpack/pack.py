@@ -593,7 +593,7 @@ class PackSimulator:
                 if gas[gn.READY] < 0.5:   # the first step: the lands start at the row's (pressure-drop) pressures
                     gas = gn.started(gas, geo, r[lands], r[pl.C_THETA], r[pl.C_TTOP], r[pl.C_TBOT])
                 gas = gn.advance(gas, geo, r[f], r[f + 2 * nr - 1], r[pl.C_TTOP], r[pl.C_TBOT], r[pl.C_THETA],
-                                 r[pl.C_OMEGA], r[pl.C_DT], self._face_gaps(), self._face_conductances())
+                                 r[pl.C_OMEGA], r[pl.C_DT], *self._face_paths())
                 r[lands] = r[aboves] = gn.land_pressures(gas)
                 self._run_rows(row, None if record is None else record[j:j + 1])
                 self._gas = gas
@@ -606,24 +606,22 @@ class PackSimulator:
             self.failed_row = j
             raise
 
-    def _face_gaps(self) -> list:
-        """Per ring, the ring–liner gap open to the gas after the last step: a collapsed ring's film, else 0. [m]"""
+    def _face_paths(self) -> tuple[list, list]:
+        """Per ring, the gas paths past its face after the last step: the ring–liner gap a collapsed ring
+        stands at [m] (else 0), and the conductance of a face no film sealed, an empty film's
+        (:mod:`ringpack.facechannel`; else 0) [m³]."""
         buf = self._bufs[self._cur]
         n = self.n_rings
+        gaps, conductances = [0.0] * n, [0.0] * n
         if buf[pl.S_HASOUT] < 0.5:
-            return [0.0] * n
-        return [float(o[_H_GAP]) if o[_REGIME] == REGIME_COLLAPSED else 0.0 for o in self._ring_out(buf)]
-
-    def _face_conductances(self) -> list:
-        """Per ring, the conductance of its face if no film sealed it in the last step (an empty film), else 0. [m³]"""
-        buf = self._bufs[self._cur]
-        n = self.n_rings
-        if buf[pl.S_HASOUT] < 0.5:
-            return [0.0] * n
+            return gaps, conductances
         sigma = self.model.surface.sigma
-        return [face_conductance(ring.profile, float(o[_H_MIN]), sigma, self._gas_geo.perimeter)
-                if o[_REGIME] != REGIME_COLLAPSED and abs(o[_X_CAV] - o[_X_IN]) <= SEALING_LENGTH else 0.0
-                for ring, o in zip(self.model.rings, self._ring_out(buf))]
+        for k, (ring, o) in enumerate(zip(self.model.rings, self._ring_out(buf))):
+            if o[_REGIME] == REGIME_COLLAPSED:
+                gaps[k] = float(o[_H_GAP])
+            elif abs(o[_X_CAV] - o[_X_IN]) <= SEALING_LENGTH:
+                conductances[k] = face_conductance(ring.profile, float(o[_H_MIN]), sigma, self._gas_geo.perimeter)
+        return gaps, conductances
 
     def _run_rows(self, rows: np.ndarray, record: np.ndarray | None = None) -> None:
         """:meth:`run_rows` over the table as given (its gas pressures), in one compiled call and its retries."""

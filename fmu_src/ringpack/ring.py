@@ -50,7 +50,7 @@ from .film import (MODE_EMPTY, MODE_FLOODED, MODE_INLET, R_A, R_B, R_PMAX, R_QA,
                    R_WOIL, make_par, work_arrays)
 from .forcebalance import (COLLAPSED, CONVERGED, MAX_ITER, NO_BRACKET, PINNED_INNER, continued_equilibrium,
                            empty_film_equilibrium, starved_equilibrium, starved_newton)
-from .flowfactors import expected_gap
+from .flowfactors import expected_gap, expected_gaps
 from .friction import ring_friction
 from .reynolds import (ETA, FLOWF, H_CEIL, H_CONT, H_FLOOR, H_LIN, P_CAV, P_LEAD, P_TRAIL, REV, SIGMA, SV0, SV1,
                        USPEED, film_shape)
@@ -321,6 +321,6 @@ def film_volume(kern: RingKernel, h0: float) -> float:
     h = np.array([h0 + film_shape(s, par, kern.tx, kern.tf) for s in x])
     sigma = par[SIGMA]
     if sigma > 0.0 and par[FLOWF] > 0.5:
-        h = sigma * np.array([expected_gap(v / sigma) for v in h])
+        h = expected_gaps(h, sigma)
     return float(np.trapezoid(h, x))
 
