@@ -322,7 +322,7 @@ def test_the_long_run_reference_is_converged_in_the_step():
     """Issue 19 item 5's study, its reference: 1/32° against 1/64° (dead centres and changes located at
     1/256°) over revolutions 23-40: friction per revolution within 0.6 %, the throw-off summed within 1 % and
     per revolution within 5 %, the drain summed within 0.5 % (measured 2026-12-23 on the liner grid with
-    cell edges at the dead centres: 0.45 %, 0.18 %, 4.25 %, 0.15 %; 1/16° is 1.05 % from 1/64° in friction).
+    cell edges at the dead centres: 0.59 %, 0.18 %, 4.2 %, 0.39 %; 1/16° is 1.00 % from 1/64° in friction).
     The throw-off of one revolution (a bank of 0.04 mm³ made in the last degree before TDC) is not
     converged to the 2 % the issue asks even here. About 5 minutes."""
     ref = _long_run(0.015625, dead_centre_step=1.0 / 256.0, switch_step=1.0 / 256.0)
@@ -337,8 +337,8 @@ def test_the_long_run_reference_is_converged_in_the_step():
 def test_long_run_figures_at_an_eighth_of_a_degree_with_the_changes_located():
     """The setting docs/physics.md gives for long runs ("Where the rings meet the oil"): max_step_angle
     0.125° and switch_step 1/128° against the reference over revolutions 23-40: friction per revolution
-    within 1 %, the drain summed within 1 %, the throw-off summed within 3 % (measured 2026-12-23: 0.59 %,
-    0.44 %, 1.97 %; on the uniform liner grid of before, against its own reference: 1.79 %, 0.43 %,
+    within 1 %, the drain summed within 1 %, the throw-off summed within 3 % (measured 2026-12-23: 0.74 %,
+    0.07 %, 1.59 %; on the uniform liner grid of before, against its own reference: 1.79 %, 0.43 %,
     1.49 %)."""
     ref = _long_run_reference()
     run = _long_run(0.125, switch_step=1.0 / 128.0)
@@ -349,7 +349,7 @@ def test_long_run_figures_at_an_eighth_of_a_degree_with_the_changes_located():
 
 @pytest.mark.soak
 @pytest.mark.xfail(strict=True, reason="known limitation (issue 19 item 5; docs/physics.md, 'The liner cells at the "
-                                       "dead centres'): at the default 0.5 deg the long-run friction drifts 8.5 % "
+                                       "dead centres'): at the default 0.5 deg the long-run friction drifts 8.4 % "
                                        "from the step-converged run over revolutions 23-40")
 def test_long_run_friction_at_the_default_step_is_within_one_percent():
     assert _apart(_long_run(0.5), _long_run_reference(), "E_fric", "each") <= 0.01
@@ -359,7 +359,7 @@ def test_long_run_friction_at_the_default_step_is_within_one_percent():
 def test_the_throw_off_does_not_depend_on_the_liner_cell():
     """With cell edges at the rings' dead-centre positions (the default grid) the throw-off summed over
     revolutions 23-40 is within 10 % between 0.5 and 0.125 mm cells, the friction per revolution within 1 %
-    (measured 2026-12-23: 5.1 %, 0.20 %)."""
+    (measured 2026-12-23: 5.6 %, 0.21 %)."""
     coarse = _long_run(0.125, switch_step=1.0 / 128.0)
     fine = _long_run(0.125, cell_size=0.125e-3, switch_step=1.0 / 128.0)
     assert _apart(coarse, fine, "V_consumed", "sum") <= 0.1
