@@ -3,7 +3,8 @@
 Bookkeeping only, from the FMUs' own outputs: differences of the ring pack's
 cumulative counters (friction energy, oil consumed/evaporated/drained/injected)
 over a cycle, the oil still in the model (on the liner, in the banks, in the films
-under the rings) at the cycle's start and end, extremes of the minimum film,
+under the rings) at the cycle's start and end and its change over the cycle (the oil
+retained), extremes of the minimum film,
 and sums of step values times the communication step for the shaft energy and
 the asperity share. No physics is recomputed.
 
@@ -43,6 +44,8 @@ CYCLE_FIELDS = (
     ("V_drained", "m3", "oil drained (scraped to the scavenge space)"),
     ("V_evaporated", "m3", "oil evaporated from the liner film above the top ring (the ring pack's V_evaporated; "
                            "0 with its evaporation off, NaN from a ring pack without that output)"),
+    ("V_retained", "m3", "change of the oil in the model (liner, banks, films) over the cycle, end minus start: "
+                         "V_injected = V_consumed + V_evaporated + V_drained + V_retained"),
     ("V_liner", "m3", "oil on the liner at the end of the cycle"),
     ("V_banks", "m3", "oil in the banks in front of the rings at the end of the cycle"),
     ("V_films", "m3", "oil in the films under the rings at the end of the cycle"),
@@ -208,7 +211,7 @@ class CycleObserver:
             "asperity_share": acc.e_asp / acc.e_fric_rings if acc.e_fric_rings > 0 else math.nan,
             "E_shaft": acc.e_shaft,
             "V_injected": d["V_injected"], "V_consumed": d["V_consumed"], "V_drained": d["V_drained"],
-            "V_evaporated": evaporated,
+            "V_evaporated": evaporated, "V_retained": held_change,
             **acc.held, "V_model_start": acc.held_start,
             "consumption": per_kwh(d["V_consumed"]),
             "feed_rate": per_kwh(d["V_injected"]),

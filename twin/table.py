@@ -27,12 +27,14 @@ CYCLE_COLUMNS = (
     ("consumed [mm3]", "V_consumed", 1e9, "{:.3f}"),
     ("evaporated [mm3]", "V_evaporated", 1e9, "{:.3f}"),
     ("drained [mm3]", "V_drained", 1e9, "{:.3f}"),
+    ("retained [mm3]", "V_retained", 1e9, "{:.3f}"),
     ("on liner [mm3]", "V_liner", 1e9, "{:.1f}"),
     ("in banks [mm3]", "V_banks", 1e9, "{:.2f}"),
     ("in films [mm3]", "V_films", 1e9, "{:.2f}"),
     ("consumption [g/kWh]", "consumption", 1.0, "{:.4f}"),
     ("evaporation [g/kWh]", "evaporation", 1.0, "{:.4f}"),
     ("drain [g/kWh]", "drain_rate", 1.0, "{:.4f}"),
+    ("retained [g/kWh]", "retained", 1.0, "{:.4f}"),
     ("feed [g/kWh]", "feed_rate", 1.0, "{:.3f}"),
 )
 
@@ -41,8 +43,10 @@ OIL_LEGEND = ("oil per cycle: injected by the lubricator; consumed = past the to
               "chamber (what 'consumption' counts, per shaft work: the top ring's throw-off); evaporated = from the liner film "
               "above the top ring into the cylinder gas ('evaporation' per shaft work; 0 unless the ring pack's "
               "evaporation is on, '-' from a ring pack without it); drained = scraped past the bottom ring to the "
-              "scavenge space ('drain' per shaft work). Still in the model at the cycle's end: on the liner, in "
-              "the banks in front of the rings, in the films under them.")
+              "scavenge space ('drain' per shaft work); retained = the change over the cycle of the oil still in "
+              "the model ('retained' per shaft work; negative when the model gives up oil), so that injected = "
+              "consumed + evaporated + drained + retained. Still in the model at the cycle's end: on the liner, "
+              "in the banks in front of the rings, in the films under them.")
 
 
 def format_table(headers: Sequence[str], rows: Iterable[Sequence[str]]) -> str:

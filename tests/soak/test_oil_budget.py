@@ -1,8 +1,8 @@
 """The oil under the rings and the oil budget over a long run under the engine (issue 19, docs/physics.md §6).
 
 The 4T50ME-X engine model at 75 % load drives the 4-ring pack every 1° (sub-stepped as
-RingPack.fmu does), the quill injecting 350 mm³ every second cycle, from the flat 10 µm
-start-up film, for 80 revolutions (and 50 with the film that carries its content,
+RingPack.fmu does), the quill injecting 350 mm³ every second cycle, from the flat 5 µm
+start-up film (the pack file's), for 80 revolutions (and 50 with the film that carries its content,
 ``[numerics] film = "mass_conserving"``: periodic from revolution 41, measured 2026-12-23). Asserted at every 4th communication step: the oil the
 pack books under the rings is at most what their films hold (their full-film capacity at the
 current films, ``ringpack.ring.film_volume``; before issue 19 the store grew to 8-31 times
@@ -10,15 +10,24 @@ that); at every step: the budget closes to rounding. Over the
 run: the oil in the model reaches a periodic state (per feed period of two revolutions the
 oil in the model changes by less than 1 % of the feed, and the feed leaves as consumed plus
 drained (and evaporated) within 1 %) — measured 2026-12-23: from revolution 43 at 75 % load, from
-revolution 47 at 50 % (``--load 0.5``); with the evaporation on from revolution 45 at 75 % load. Not marked soak (about 50 s). The script prints the budget per period:
+revolution 47 at 50 % (``--load 0.5``); with the evaporation on from revolution 45 at 75 % load; with the gas
+network (``--gas network``) from revolution 7, with it and the evaporation from 43 (re-measured on the graded
+liner grid at 7fdcfd5). Not marked soak (about 70 s for the three runs). The script prints the budget per period:
 
     .venv/bin/python tests/soak/test_oil_budget.py [--cycles 300] [--load 0.5]
     .venv/bin/python tests/soak/test_oil_budget.py --cycles 6 --per-revolution --film mass_conserving [--max-step 0.125]
     .venv/bin/python tests/soak/test_oil_budget.py --cycles 100 --load 0.75 --evaporation [--evaporation-set boiling_point=823.15]
+    .venv/bin/python tests/soak/test_oil_budget.py --cycles 100 --load 0.75 --gas network [--evaporation]
 
 ``--evaporation`` switches the liner film's evaporation on (``[evaporation] model = "lumped"``, the pack
 file's parameters or ``--evaporation-set`` ones, SI) and adds the evaporated oil to the split of the feed,
 in mm³ and in g/kWh of the engine's shaft work (docs/physics.md, "Oil lost by evaporation").
+``--gas network`` computes the land pressures with the pack's gas network (``[gas] model = "network"``,
+the pack file's end gaps, C_d and land clearance, as ``models/scenario_network.toml`` runs it; the
+engine's cylinder and scavenge pressures drive it) instead of the pressure drops, and prints the
+network's blow-by of the last revolution and its gas budget at the end. Every run ends with the
+revolution from which the oil in the model changes by less than 1 % of the feed per feed period to
+the end of the run, and the split of the feed over the last five feed periods (smallest–largest).
 """
 from __future__ import annotations
 
@@ -41,19 +50,22 @@ STORES = ("V_liner", "V_acc_total", "V_under_rings")
 
 
 def budget_run(cycles: int = CYCLES, load: float = 0.75, check=None, numerics=None, extra=False,
-               evaporation=None) -> np.ndarray:
+               evaporation=None, gas=None, split=False) -> np.ndarray:
     """Per revolution: (injected, consumed, drained, oil in the model at its end) [m³]; ``check(sim)`` each step.
 
     ``numerics``: changes to the pack's ``[numerics]`` (e.g. ``film="mass_conserving"``); with ``extra``
     two more columns, the friction energy of the revolution [J] and the oil under the rings at its end [m³].
-    ``evaporation``: changes to the pack's ``[evaporation]`` (e.g. ``model="lumped"``); given, two more
-    columns last, the oil evaporated in the revolution [m³] and the engine's shaft work in it [J].
+    ``evaporation``: changes to the pack's ``[evaporation]`` (e.g. ``model="lumped"``); given, or with
+    ``split``, two more columns last, the oil evaporated in the revolution [m³] and the engine's shaft work
+    in it [J]. ``gas``: changes to the pack's ``[gas]`` (e.g. ``model="network"``).
     """
     model = load_model(MODELS / "4t50mex_pack4.toml")
     if numerics:
         model = dataclasses.replace(model, numerics=dataclasses.replace(model.numerics, **numerics))
     if evaporation is not None:
         model = dataclasses.replace(model, evaporation=dataclasses.replace(model.evaporation, **evaporation))
+    if gas is not None:
+        model = dataclasses.replace(model, gas=dataclasses.replace(model.gas, **gas))
     eng = EngineSimulator(load_engine_params(MODELS / "engine_4t50mex.toml"))
     sim = PackSimulator(model)
     h = math.radians(COMM_DEG) / abs(eng.outputs().crank_speed)
@@ -75,9 +87,29 @@ def budget_run(cycles: int = CYCLES, load: float = 0.75, check=None, numerics=No
     table = np.column_stack([np.diff(a[:, :3], axis=0, prepend=0.0), a[:, 3]])
     if extra:
         table = np.column_stack([table, np.diff(a[:, 4], prepend=0.0), a[:, 5]])
-    if evaporation is not None:
+    if evaporation is not None or split:
         table = np.column_stack([table, np.diff(a[:, 6:8], axis=0, prepend=0.0)])
     return table
+
+
+def period_changes(per_rev: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per feed period (two revolutions: 1-2, 3-4, ...): the oil fed and the change of the oil in the model
+    over it (end of the period minus end of the one before; the first from an empty model) [m³]."""
+    n = per_rev.shape[0] // 2
+    fed = per_rev[:2 * n, 0].reshape(n, 2).sum(axis=1)
+    held = per_rev[1:2 * n:2, 3]
+    return fed, np.diff(held, prepend=0.0)
+
+
+def periodic_from(per_rev: np.ndarray, tolerance: float = 0.01) -> int | None:
+    """First revolution of the first feed period from which on every period changes the oil in the model by
+    less than ``tolerance`` of the oil fed in it [-]; None if the last period does not."""
+    fed, change = period_changes(per_rev)
+    settled = np.abs(change) < tolerance * fed
+    if settled.size == 0 or not settled[-1]:
+        return None
+    first = settled.size - int(np.argmin(settled[::-1])) if not settled.all() else 0
+    return 2 * first + 1
 
 
 @pytest.fixture(scope="module", params=[("reynolds", CYCLES, None), ("mass_conserving", 50, None),
@@ -134,6 +166,22 @@ def test_a_periodic_state_by_the_end_of_the_run(run):
         assert 0.01 * feed < p[:, 4].sum() < 0.1 * feed, p
 
 
+def test_the_periodic_state_starts_at_the_first_period_that_stays_settled():
+    """periodic_from (what the script reports) on made-up revolutions: 175 mm³ fed per revolution, the oil in
+    the model at the end of the four feed periods 100, 150, 152, 153 mm³ (changes 100, 50, 2, 1: below 1 % of
+    the 350 mm³ fed from the third period, revolution 5); a last period that moves again: not reached."""
+    held = np.repeat([100.0, 150.0, 152.0, 153.0], 2) * 1e-9
+    per_rev = np.column_stack([np.full(8, 175e-9), np.zeros(8), np.zeros(8), held])
+    assert periodic_from(per_rev) == 5
+    assert periodic_from(per_rev[:6]) == 5
+    moved = per_rev.copy()
+    moved[6:, 3] = 160e-9
+    assert periodic_from(moved) is None
+    fed, change = period_changes(per_rev)
+    np.testing.assert_allclose(change * 1e9, [100.0, 50.0, 2.0, 1.0])
+    np.testing.assert_allclose(fed * 1e9, 350.0)
+
+
 def main(argv=None) -> int:
     import argparse
 
@@ -149,6 +197,9 @@ def main(argv=None) -> int:
     ap.add_argument("--evaporation-set", nargs="*", default=[], metavar="NAME=VALUE",
                     help="[evaporation] parameters, SI (mass_transfer_coefficient, molar_mass, boiling_point, "
                          "enthalpy)")
+    ap.add_argument("--gas", choices=("fractions", "network"), default="fractions",
+                    help='the land pressures: the pack file\'s pressure drops (default) or its gas network '
+                         '([gas] model = "network")')
     args = ap.parse_args(argv)
     numerics = {"film": args.film}
     if args.max_step is not None:
@@ -159,29 +210,62 @@ def main(argv=None) -> int:
         for item in args.evaporation_set:
             name, value = item.split("=", 1)
             evaporation[name] = float(value)
-    per_rev = budget_run(args.cycles, args.load, numerics=numerics, extra=args.per_revolution,
-                         evaporation=evaporation)
-    if evaporation is not None:
-        return _print_split(per_rev, args.per_revolution, evaporation)
-    if args.per_revolution:
+    gas = {"model": args.gas} if args.gas != "fractions" else None
+    last_sim = {}
+    per_rev = budget_run(args.cycles, args.load, check=lambda sim: last_sim.update(sim=sim), numerics=numerics,
+                         extra=args.per_revolution, evaporation=evaporation, gas=gas, split=True)
+    if evaporation is not None or gas is not None:
+        _print_split(per_rev, args.per_revolution, evaporation, args.gas)
+    elif args.per_revolution:
         print("revolution  consumed  drained  E_fric  under_rings  (mm3, J)")
         for i, r in enumerate(per_rev, start=1):
             print(f"{i:4d} {r[1] * 1e9:9.4f} {r[2] * 1e9:8.3f} {r[4]:8.1f} {r[5] * 1e9:8.2f}")
-        return 0
-    last = 0.0
-    print("revolutions  injected  consumed  drained  change_in_model  (mm3, per two revolutions)")
-    for i in range(1, per_rev.shape[0], 2):
-        p = per_rev[i - 1:i + 1]
-        change = p[-1, 3] - (per_rev[i - 2, 3] if i >= 2 else last)
-        print(f"{i:4d}-{i + 1:<4d} {p[:, 0].sum() * 1e9:9.2f} {p[:, 1].sum() * 1e9:9.3f} {p[:, 2].sum() * 1e9:9.2f}"
-              f" {change * 1e9:10.2f}")
+    else:
+        last = 0.0
+        print("revolutions  injected  consumed  drained  change_in_model  (mm3, per two revolutions)")
+        for i in range(1, per_rev.shape[0], 2):
+            p = per_rev[i - 1:i + 1]
+            change = p[-1, 3] - (per_rev[i - 2, 3] if i >= 2 else last)
+            print(f"{i:4d}-{i + 1:<4d} {p[:, 0].sum() * 1e9:9.2f} {p[:, 1].sum() * 1e9:9.3f}"
+                  f" {p[:, 2].sum() * 1e9:9.2f} {change * 1e9:10.2f}")
+    if gas is not None:
+        g = last_sim["sim"].gas_outputs()
+        print(f"gas network at the end: blow-by of the last revolution {g['m_blowby_cycle'] * 1e3:.4f} g, "
+              f"cumulative {g['m_blowby'] * 1e3:.3f} g, reverse through the top gap {g['m_reverse_top'] * 1e3:.3f} g,"
+              f" mass_error {g['mass_error']:.2e}")
+    if not args.per_revolution:
+        _print_periodic(per_rev)
     return 0
 
 
-def _print_split(per_rev: np.ndarray, per_revolution: bool, evaporation: dict) -> int:
+def _print_periodic(per_rev: np.ndarray, periods: int = 5) -> None:
+    """Where the periodic state starts, and the split of the feed over the last ``periods`` feed periods
+    (smallest-largest per period: mm³, share of the feed, g/kWh of the engine's shaft work)."""
+    rho = load_model(MODELS / "4t50mex_pack4.toml").oil.density
+    start = periodic_from(per_rev)
+    print("periodic (|change in the model| < 1 % of the feed per feed period, to the end):",
+          f"from revolution {start}" if start is not None else "not reached")
+    n = per_rev.shape[0] // 2
+    if n < periods:
+        return
+    p = per_rev[:2 * n].reshape(n, 2, per_rev.shape[1])[-periods:]
+    fed, change = (a[-periods:] for a in period_changes(per_rev))
+    kwh = p[:, :, -1].sum(axis=1) / 3.6e6
+    first = 2 * (n - periods) + 1
+    print(f"split of the feed, revolutions {first}-{2 * n}, per two revolutions (smallest-largest):")
+    columns = (("fed", fed), ("thrown off (V_consumed)", p[:, :, 1].sum(axis=1)),
+               ("evaporated (V_evaporated)", p[:, :, -2].sum(axis=1)), ("drained (V_drained)", p[:, :, 2].sum(axis=1)),
+               ("change in the model", change))
+    for name, v in columns:
+        share, g = v / fed * 100.0, rho * v * 1e3 / kwh
+        print(f"  {name:26s} {v.min() * 1e9:10.4f} - {v.max() * 1e9:10.4f} mm3  "
+              f"{share.min():8.4f} - {share.max():8.4f} %  {g.min():8.5f} - {g.max():8.5f} g/kWh")
+
+
+def _print_split(per_rev: np.ndarray, per_revolution: bool, evaporation: dict | None, gas: str) -> int:
     """The feed per two revolutions (a feed period) by destination, mm³ and g/kWh of shaft work."""
     rho = load_model(MODELS / "4t50mex_pack4.toml").oil.density
-    print("evaporation:", ", ".join(f"{k} = {v}" for k, v in evaporation.items()))
+    print(f"gas: {gas}; evaporation:", ", ".join(f"{k} = {v}" for k, v in (evaporation or {"model": "off"}).items()))
     if per_revolution:
         print("revolution  consumed  evaporated  drained  (mm3)")
         for i, r in enumerate(per_rev, start=1):

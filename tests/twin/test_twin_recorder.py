@@ -430,11 +430,13 @@ def test_many_cycles_get_a_colour_bar_few_a_legend():
 
 
 def test_the_table_names_partial_cycles_and_shows_the_oil_still_in_the_model():
-    """Whole cycles are rows; a partial last cycle is a line under the table; the oil held is in columns."""
-    from twin.table import cycle_table
+    """Whole cycles are rows; a partial last cycle is a line under the table; the oil held is in columns, and
+    the oil the cycle left in the model (retained) beside thrown off, evaporated and drained."""
+    from twin.table import CYCLE_COLUMNS, cycle_table
 
     row = {"cycle": 0, "complete": True, "t_start": 0.0, "t_end": 0.5, "E_fric": 700.0, "V_liner": 1.8e-5,
-           "V_banks": 4.3e-9, "V_films": 5.5e-8, "V_consumed": 4.1e-9}
+           "V_banks": 4.3e-9, "V_films": 5.5e-8, "V_consumed": 4.1e-9, "V_evaporated": 6.7e-9,
+           "V_drained": 1.75e-7, "V_retained": -2.25e-9, "retained": -0.0123}
     text = cycle_table([row, dict(row, cycle=1), dict(row, cycle=2, complete=False, t_end=0.0015, E_fric=0.9)])
     lines = text.splitlines()
     assert "on liner [mm3]" in lines[0] and "in banks [mm3]" in lines[0] and "in films [mm3]" in lines[0]
@@ -442,6 +444,13 @@ def test_the_table_names_partial_cycles_and_shows_the_oil_still_in_the_model():
     assert "partial cycles, not in the table" in text and "cycle 2 (0.0015 s, 0.9 J)" in text
     assert "18000.0" in lines[2] and "4.30" in lines[2] and "55.00" in lines[2]             # mm3
     assert "what 'consumption'" in text
+    headers = [c[0] for c in CYCLE_COLUMNS]
+    cells = dict(zip(headers, lines[2].split()))
+    shown = [cells[f"{name} [mm3]"] for name in ("consumed", "evaporated", "drained", "retained")]
+    assert shown == ["4.100", "6.700", "175.000", "-2.250"]                                  # mm3, signed
+    assert cells["retained [g/kWh]"] == "-0.0123"
+    assert headers.index("retained [mm3]") == headers.index("drained [mm3]") + 1
+    assert "retained = the change over the cycle" in " ".join(text.split())
     only = cycle_table([dict(row, complete=False)])                                         # nothing whole
     assert "0 (partial)" in only
 

@@ -7,6 +7,7 @@ SIGKILL, SIGINT) in subprocesses where the point is how the process ends.
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 import subprocess
@@ -136,6 +137,11 @@ def test_cycle_summary_has_the_consumption(short_run):
     whole = [r for r in rows if r["complete"]]
     assert whole and all(r["consumption"] >= 0 and r["E_shaft"] > 0 and r["film_min"] > 0 for r in whole)
     assert rows[0]["load_mean"] == pytest.approx(0.75) and rows[-1]["load_mean"] == pytest.approx(0.5)
+    for r in rows:   # what came in left as thrown off, evaporated (0 here) and drained, or stayed (retained)
+        evaporated = r["V_evaporated"] if math.isfinite(r["V_evaporated"]) else 0.0
+        gone = r["V_consumed"] + evaporated + r["V_drained"] + r["V_retained"]
+        assert abs(gone - r["V_injected"]) < 1e-9 * r["V_model_start"], r
+    assert any(abs(r["V_retained"]) > 1e-9 for r in rows)       # > 1 mm3: the oil in the model does change
 
 
 def test_failing_fmu_stops_the_run_with_its_message_and_a_finished_file(tmp_path, fmu_dir):
@@ -235,6 +241,9 @@ def test_the_evaporating_liner_books_its_oil_per_cycle(tmp_path, fmu_dir):
     for r in rows:
         split = r["consumption"] + r["evaporation"] + r["drain_rate"] + r["retained"]
         assert split == pytest.approx(r["feed_rate"], rel=1e-9, abs=1e-9 * max(abs(r["retained"]), 1e-3))
+        # the same split in mm3: the ring pack's counters against the change of the oil it holds
+        gone = r["V_consumed"] + r["V_evaporated"] + r["V_drained"] + r["V_retained"]
+        assert abs(gone - r["V_injected"]) < 1e-9 * r["V_model_start"], r
     run = read_run(system.scenario.record.path)
     _, msgs = run.topic("/ringpack/oil")
     assert msgs[-1]["V_evaporated"] == pytest.approx(sum(r["V_evaporated"] for r in rows), rel=1e-12)

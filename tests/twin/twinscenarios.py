@@ -1,20 +1,23 @@
 """Scenario files for the twin tests: short variants of the default scenario."""
 from __future__ import annotations
 
+import re
 import tomllib
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
 DEFAULT = REPO / "models" / "scenario_default.toml"
+NETWORK = REPO / "models" / "scenario_network.toml"
 NAMES = ("Engine", "Lubricator", "RingPack")
 
 
 def write_scenario(directory: Path, fmu_dir: Path, name: str = "short", cycles: float = 1.5,
                    step_deg: float = 3.0, change_at: float = 0.75, algorithm: str = "gauss-seidel",
-                   extra: str = "", replace: dict[str, str] | None = None) -> Path:
-    """A short variant of the default scenario (FMUs from ``fmu_dir``), written into ``directory``."""
-    text = DEFAULT.read_text()
-    text = text.replace('name = "default"', f'name = "{name}"')
+                   extra: str = "", replace: dict[str, str] | None = None, source: Path = DEFAULT) -> Path:
+    """A short variant of the default scenario, or of ``source`` (a scenario laid out like it, e.g.
+    :data:`NETWORK`), with the FMUs from ``fmu_dir``, written into ``directory``."""
+    text = source.read_text()
+    text = re.sub(r'^name = "[^"]*"', f'name = "{name}"', text, count=1, flags=re.M)   # [scenario] name
     text = text.replace("cycles = 8.0 ", f"cycles = {cycles} ")
     text = text.replace("step_deg = 1.0 ", f"step_deg = {step_deg} ")
     text = text.replace('algorithm = "gauss-seidel"', f'algorithm = "{algorithm}"')
