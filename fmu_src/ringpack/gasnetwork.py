@@ -7,9 +7,20 @@ its end gap, an orifice of area ``A_k = g_k c`` (closed end gap ``g_k`` times
 the radial clearance ``c`` between the piston lands and the liner, the gap's
 opening outside the groove) with discharge coefficient ``C_d``
 (:func:`ringpack.orifice.orifice_flow`: isentropic, choked or subsonic). A
-ring that collapsed in the step before (``regime`` 4, :mod:`ringpack.ring`:
-it stands off the liner at its groove clearance) opens a second path in
-parallel, the ring–liner gap ``π D h`` at the film ``h`` it stood at; a ring
+ring the gas pushes off the liner opens a second path in parallel, the
+ring–liner gap, as a relief valve solved with the land pressures
+(:func:`collapse_excess`, :func:`valve_opening`): the gas on its bare face
+outweighs the land above it and its spring by ``E`` [Pa] (the ring's collapse
+criterion, :func:`ringpack.ring.solve_ring_kernel`), and the gap opens as
+``π D s_g s(E/δ)`` (``s_g`` its groove clearance, ``s`` a smooth step from 0 at
+E = 0 to 1 at E = δ = :data:`COLLAPSE_BAND` × its spring pressure). Open, the gap
+is some 300 times the end gap and empties the land below within microseconds,
+so the ring floats at the pressures that just collapse it: the sliding-mode
+limit of a ring that collapses, vents and re-seats, which an explicit switch
+(the gap opened in the step after the ring collapsed) resolves only as a
+chatter whose duration falls with the step. A ring collapsed for another
+reason (the film lifts it to its groove clearance with the valve shut) opens
+its ring–liner gap ``π D h`` at the film ``h`` it stood at in the step after; a ring
 whose film had no wetted length (the empty film of a starved ring: nothing
 seals its face) opens its face as a viscous channel
 (:mod:`ringpack.facechannel`: ``K (p_1² − p_2²)/(24 μ R T)``, the gap along
@@ -36,8 +47,9 @@ flows through the rings, each booked once for both its nodes, so the gas
 budget ``m_lands + m_blowby - m_in = m_initial`` closes to rounding whatever
 Newton's tolerance.
 
-Coupling: explicit. Within a step the network sees the rings as they were at
-the end of the step before (collapsed or not), and the rings see the land
+Coupling: explicit but for the gas's own collapse (the valve above, implicit).
+Within a step the network sees the rings' films as they were at the end of the
+step before (an empty film's open face, a ring the film lifted), and the rings see the land
 pressures at the end of this step (backward Euler's): the ring's back
 pressure is the land above it, its face the lands either side.
 
@@ -55,13 +67,14 @@ import numpy as np
 
 from .errors import ConvergenceError, InputError
 from .facechannel import channel_flow
-from .kinematics import piston_position
+from .kinematics import piston_position, piston_velocity
 from .liner import liner_temperature
 from .orifice import R_AIR, orifice_flow
 
 __all__ = ["NetworkGeometry", "network_geometry", "state_size", "fresh_state", "check_state", "restarted", "started",
            "with_lands", "advance", "implicit_step", "land_pressures", "output_vector", "P_NORMAL",
-           "T_NORMAL", "RHO_NORMAL", "MAX_NEWTON", "MAX_HALVINGS", "RTOL"]
+           "T_NORMAL", "RHO_NORMAL", "MAX_NEWTON", "MAX_HALVINGS", "RTOL", "COLLAPSE_BAND", "collapse_excess",
+           "valve_opening"]
 
 #: Normal conditions of a blow-by meter's reading (DIN 1343): 101.325 kPa, 0 °C. [Pa], [K]
 P_NORMAL, T_NORMAL = 101325.0, 273.15
@@ -70,6 +83,10 @@ RHO_NORMAL = P_NORMAL / (R_AIR * T_NORMAL)
 MAX_NEWTON = 40     #: Newton iterations of one implicit step before it is halved [-]
 MAX_HALVINGS = 10   #: halvings of a step whose Newton fails, then ConvergenceError [-]
 RTOL = 1e-12        #: mass residual of a land relative to its mass at the largest pressure [-]
+#: Width of the collapse valve's opening, from shut at the collapse pressure to the full groove clearance,
+#: relative to the ring's spring pressure [-] (the answers do not depend on it from 1e-3 to 3e-2: physics.md,
+#: "The gas between the rings")
+COLLAPSE_BAND = 1e-2
 
 # state vector: scalars, then the land masses [kg] and the land pressures [Pa] (N - 1 each)
 # (the counters M_IN, M_OUT carry their rounding in M_IN_C, M_OUT_C: Neumaier's compensated sum, so
@@ -97,6 +114,16 @@ class NetworkGeometry:
         Mid-heights of the lands and the rings below the piston-crown reference. [m]
     z0, stroke, crank_radius, rod_length : float
         Top ring offset, stroke, crank geometry (for the liner temperature at a height). [m]
+    p_springs, xh0s : tuple of float
+        Per ring, the spring pressure [Pa] and the position of the smallest film from the top edge
+        relative to the width [-] (the collapse criterion, :func:`collapse_excess`).
+    valve_areas : tuple of float
+        Per ring, the ring–liner gap fully collapsed, π D times the groove clearance. [m²]
+    open_end : bool
+        The films' cavitation condition is open-end (a bare face at ``p_sat``), else the bare
+        face behind the rupture point is at the trailing gas pressure.
+    p_sat : float
+        The open-end condition's saturation pressure. [Pa]
     """
 
     volumes: tuple
@@ -110,6 +137,11 @@ class NetworkGeometry:
     stroke: float
     crank_radius: float
     rod_length: float
+    p_springs: tuple = ()
+    xh0s: tuple = ()
+    valve_areas: tuple = ()
+    open_end: bool = False
+    p_sat: float = 0.0
 
 
 def network_geometry(model) -> NetworkGeometry:
@@ -122,7 +154,48 @@ def network_geometry(model) -> NetworkGeometry:
                            gas.discharge_coefficient, gas.gamma,
                            tuple(0.5 * (a.offset + a.width + b.offset) for a, b in zip(rings[:-1], rings[1:])),
                            tuple(r.offset + 0.5 * r.width for r in rings), rings[0].offset, g.stroke,
-                           g.crank_radius, g.rod_length)
+                           g.crank_radius, g.rod_length, tuple(r.p_spring for r in rings),
+                           tuple(r.profile.xh0 for r in rings), tuple(per * r.groove_clearance for r in rings),
+                           model.numerics.cavitation == "open-end", model.numerics.p_sat)
+
+
+def collapse_excess(geo: NetworkGeometry, k: int, downstroke: bool) -> tuple[float, float, float]:
+    """Ring k's collapse criterion as ``E = c_a p_above + c_b p_below + c_0`` [Pa]: ``(c_a, c_b, c_0)``.
+
+    ``E`` is the gas force on the ring's bare face per unit face length less its back
+    pressure (the land above, in the groove behind it) and its spring: the leading side's gas
+    up to the smallest film (``1 - xh0`` of the width on a downstroke, ``xh0`` on an upstroke),
+    the bare face behind it at the trailing gas pressure (Reynolds; ``p_sat`` open-end); the
+    ring collapses where ``E > 0``, the test of :func:`ringpack.ring.solve_ring_kernel`. With the
+    Reynolds condition both strokes give ``E = (1 - xh0)(p_below - p_above) - p_spring``.
+    """
+    f = 1.0 - geo.xh0s[k] if downstroke else geo.xh0s[k]
+    c_a, c_b, c_0 = -1.0, 0.0, -geo.p_springs[k]
+    if downstroke:
+        c_b += f
+    else:
+        c_a += f
+    if geo.open_end:
+        c_0 += geo.p_sat * (1.0 - f)
+    elif downstroke:
+        c_a += 1.0 - f
+    else:
+        c_b += 1.0 - f
+    return c_a, c_b, c_0
+
+
+def valve_opening(excess: float, band: float) -> tuple[float, float]:
+    """The collapse valve's open fraction ``s`` [-] at the excess ``E`` [Pa] and ``ds/dE`` [1/Pa].
+
+    ``s = 3u² - 2u³`` with ``u = E/band`` clipped to [0, 1]: shut at and below the collapse
+    pressure, fully open ``band`` above it, continuous with its slope (Newton needs both).
+    """
+    if excess <= 0.0:
+        return 0.0, 0.0
+    if excess >= band:
+        return 1.0, 0.0
+    u = excess / band
+    return u * u * (3.0 - 2.0 * u), 6.0 * u * (1.0 - u) / band
 
 
 def state_size(n_rings: int) -> int:
@@ -204,8 +277,9 @@ def started(state: np.ndarray, geo: NetworkGeometry, p_land, theta: float, t_top
     return s
 
 
-def _flows(p, temps, areas, cd, gamma, conductances):
-    """Flow through each ring, node k to k + 1 (orifice plus open face), and its derivatives in p_k, p_k+1."""
+def _flows(p, temps, areas, cd, gamma, conductances, valves=None):
+    """Flow through each ring, node k to k + 1 (orifice, open face, collapse valve), and its derivatives in
+    p_k, p_k+1. ``valves``: per ring ``(area, c_a, c_b, c_0, band)`` (:func:`collapse_excess`) or None."""
     n = len(areas)
     w, a, b = [0.0] * n, [0.0] * n, [0.0] * n
     for k in range(n):
@@ -213,17 +287,25 @@ def _flows(p, temps, areas, cd, gamma, conductances):
         if conductances[k] > 0.0:
             wc, ac, bc = channel_flow(p[k], p[k + 1], temps[k], temps[k + 1], conductances[k])
             w[k], a[k], b[k] = w[k] + wc, a[k] + ac, b[k] + bc
+        if valves is not None and valves[k] is not None:
+            area, c_a, c_b, c_0, band = valves[k]
+            s, ds = valve_opening(c_a * p[k] + c_b * p[k + 1] + c_0, band)
+            if s > 0.0:
+                wv, av, bv = orifice_flow(p[k], p[k + 1], temps[k], temps[k + 1], area, cd, gamma)
+                w[k] += s * wv
+                a[k] += s * av + wv * ds * c_a
+                b[k] += s * bv + wv * ds * c_b
     return w, a, b
 
 
-def _newton(masses, caps, areas, temps, p_top, p_bottom, dt, cd, gamma, conductances):
+def _newton(masses, caps, areas, temps, p_top, p_bottom, dt, cd, gamma, conductances, valves=None):
     """Backward Euler over ``dt``: (flows through the rings at the new state, iterations), or None."""
     n = len(masses)
     x = [m / c for m, c in zip(masses, caps)]
     scale = [c * max(p_top, p_bottom, max(x, default=0.0), 1.0) for c in caps]
 
     def residual(x):
-        w, a, b = _flows([p_top, *x, p_bottom], temps, areas, cd, gamma, conductances)
+        w, a, b = _flows([p_top, *x, p_bottom], temps, areas, cd, gamma, conductances, valves)
         f = [caps[j] * x[j] - masses[j] - dt * (w[j] - w[j + 1]) for j in range(n)]
         return w, a, b, f, max((abs(fj) / sj for fj, sj in zip(f, scale)), default=0.0)
 
@@ -257,8 +339,10 @@ def _newton(masses, caps, areas, temps, p_top, p_bottom, dt, cd, gamma, conducta
     return None
 
 
-def implicit_step(masses, caps, areas, temps, p_top, p_bottom, dt, cd, gamma, halvings=0, conductances=None):
-    """Land masses after ``dt`` [s] and the masses through the rings: (masses, in, out, through top, flows, iterations).
+def implicit_step(masses, caps, areas, temps, p_top, p_bottom, dt, cd, gamma, halvings=0, conductances=None,
+                  valves=None, gap_area=0.0):
+    """Land masses after ``dt`` [s] and the masses through the rings: (masses, in, out, flows, iterations, back
+    through the top gap).
 
     Parameters
     ----------
@@ -275,11 +359,18 @@ def implicit_step(masses, caps, areas, temps, p_top, p_bottom, dt, cd, gamma, ha
     conductances : sequence of float, optional
         Per ring, the open face's K (:func:`ringpack.facechannel.face_conductance`; 0 or None:
         sealed). [m³]
+    valves : sequence, optional
+        Per ring, its collapse valve ``(area [m²], c_a, c_b, c_0 [Pa], band [Pa])``
+        (:func:`collapse_excess`) or None; None: no valves.
+    gap_area : float
+        Ring 1's end-gap area [m²]: the mass that flows back through it alone is counted.
 
     Returns
     -------
     masses [kg], mass in through ring 1 [kg], mass out through ring N [kg], the flows through the
-    rings at the end [kg/s] and the Newton iterations (summed over halves).
+    rings at the end [kg/s], the Newton iterations (summed over halves) and the mass that flowed from
+    land 1 back to the cylinder through ring 1's end gap [kg] (its flow at the end of each (half) step,
+    as backward Euler books every flow).
 
     Raises
     ------
@@ -289,19 +380,21 @@ def implicit_step(masses, caps, areas, temps, p_top, p_bottom, dt, cd, gamma, ha
     n = len(masses)
     if conductances is None:
         conductances = [0.0] * len(areas)
-    result = _newton(masses, caps, areas, temps, p_top, p_bottom, dt, cd, gamma, conductances)
+    result = _newton(masses, caps, areas, temps, p_top, p_bottom, dt, cd, gamma, conductances, valves)
     if result is not None:
         w, it = result
         new = [masses[j] + dt * (w[j] - w[j + 1]) for j in range(n)]
-        return new, dt * w[0], dt * w[-1], w, it
+        p1 = new[0] / caps[0] if n else p_bottom
+        w_gap = orifice_flow(p_top, p1, temps[0], temps[1], gap_area, cd, gamma)[0]
+        return new, dt * w[0], dt * w[-1], w, it, dt * max(-w_gap, 0.0)
     if halvings >= MAX_HALVINGS:
         raise ConvergenceError(f"gas network: Newton did not converge on a step of {dt:.3e} s "
                                f"(p_cyl {p_top:.6g} Pa, p_scav {p_bottom:.6g} Pa)", iterations=MAX_NEWTON)
-    m1, in1, out1, _, it1 = implicit_step(masses, caps, areas, temps, p_top, p_bottom, 0.5 * dt, cd, gamma,
-                                          halvings + 1, conductances)
-    m2, in2, out2, w, it2 = implicit_step(m1, caps, areas, temps, p_top, p_bottom, 0.5 * dt, cd, gamma,
-                                          halvings + 1, conductances)
-    return m2, in1 + in2, out1 + out2, w, it1 + it2
+    m1, in1, out1, _, it1, rev1 = implicit_step(masses, caps, areas, temps, p_top, p_bottom, 0.5 * dt, cd, gamma,
+                                                halvings + 1, conductances, valves, gap_area)
+    m2, in2, out2, w, it2, rev2 = implicit_step(m1, caps, areas, temps, p_top, p_bottom, 0.5 * dt, cd, gamma,
+                                                halvings + 1, conductances, valves, gap_area)
+    return m2, in1 + in2, out1 + out2, w, it1 + it2, rev1 + rev2
 
 
 def advance(state: np.ndarray, geo: NetworkGeometry, p_cyl: float, p_scav: float, t_top: float, t_bottom: float,
@@ -320,7 +413,8 @@ def advance(state: np.ndarray, geo: NetworkGeometry, p_cyl: float, p_scav: float
         Start angle [rad], crank speed [rad/s], duration [s]; temperatures at the midpoint.
     face_gaps : sequence of float
         Per ring, the ring–liner gap open to the gas (0: the film seals; a collapsed ring's
-        film at the step before). [m]
+        film at the step before: used only while the ring's collapse valve is shut at the
+        step's start, so that a ring the gas collapses is the valve's alone). [m]
     face_conductances : sequence of float, optional
         Per ring, the conductance of a face no film seals (:mod:`ringpack.facechannel`; 0 or None:
         sealed). [m³]
@@ -332,24 +426,25 @@ def advance(state: np.ndarray, geo: NetworkGeometry, p_cyl: float, p_scav: float
     t_ring = _temperatures(geo, theta_mid, t_top, t_bottom, (geo.ring_heights[0], geo.ring_heights[-1]))
     temps = [t_ring[0], *t_land, t_ring[1]]
     caps = [v / (R_AIR * t) for v, t in zip(geo.volumes, t_land)]
-    areas = [a + geo.perimeter * h for a, h in zip(geo.gap_areas, face_gaps)]
+    valves = _valves(geo, theta_mid, omega)
+    p_start = [p_cyl, *s[NS + n:NS + 2 * n].tolist(), p_scav]
+    areas = []
+    for k, (a, h) in enumerate(zip(geo.gap_areas, face_gaps)):
+        shut = valves is None or valve_opening(_excess(valves[k], p_start[k], p_start[k + 1]), valves[k][4])[0] <= 0.0
+        areas.append(a + geo.perimeter * h if shut else a)
     conductances = [0.0] * len(areas) if face_conductances is None else list(face_conductances)
-    masses, m_in, m_out, w, it = implicit_step(s[NS:NS + n].tolist(), caps, areas, temps, p_cyl, p_scav, dt,
-                                               geo.cd, geo.gamma, conductances=conductances)
-    # the share of the flow through ring 1 that goes through its end gap (the rest: the collapsed or open face):
-    # the orifices' by their areas, an open face's by the flows at the step's end
-    gap_share = geo.gap_areas[0] / areas[0] if areas[0] > 0.0 else 0.0
-    if conductances[0] > 0.0:
-        p1 = masses[0] / caps[0] if n else p_scav
-        w_gap = gap_share * orifice_flow(p_cyl, p1, temps[0], temps[1], areas[0], geo.cd, geo.gamma)[0]
-        gap_share = min(max(w_gap / w[0], 0.0), 1.0) if w[0] != 0.0 else 0.0
+    masses, m_in, m_out, w, it, m_rev = implicit_step(s[NS:NS + n].tolist(), caps, areas, temps, p_cyl, p_scav,
+                                                      dt, geo.cd, geo.gamma, conductances=conductances,
+                                                      valves=valves, gap_area=geo.gap_areas[0])
+    p1 = masses[0] / caps[0] if n else p_scav
+    w_gap = orifice_flow(p_cyl, p1, temps[0], temps[1], geo.gap_areas[0], geo.cd, geo.gamma)[0]
     s[NS:NS + n] = masses
     s[NS + n:] = [m / c for m, c in zip(masses, caps)]
     out_before = s[M_OUT] + s[M_OUT_C]
     _add(s, M_IN, M_IN_C, m_in)
     _add(s, M_OUT, M_OUT_C, m_out)
-    s[M_REV] += max(-m_in, 0.0) * gap_share
-    s[W_IN], s[W_OUT], s[W_REV] = w[0], w[-1], max(-w[0], 0.0) * gap_share
+    s[M_REV] += m_rev
+    s[W_IN], s[W_OUT], s[W_REV] = w[0], w[-1], max(-w_gap, 0.0)
     s[ITER] = it
     theta1 = theta0 + omega * dt
     rev = math.floor(theta1 / (2.0 * math.pi) + 1e-9)
@@ -361,6 +456,21 @@ def advance(state: np.ndarray, geo: NetworkGeometry, p_cyl: float, p_scav: float
             s[CYC_LAST] = at - s[CYC_START]
         s[CYC_START], s[FULL], s[REV] = at, 1.0, rev
     return s
+
+
+def _valves(geo: NetworkGeometry, theta: float, omega: float):
+    """Per ring ``(area, c_a, c_b, c_0, band)`` of its collapse valve at crank angle ``theta`` [rad] (the
+    stroke's direction there), or None when the geometry has no valves."""
+    if not geo.valve_areas:
+        return None
+    down = piston_velocity(theta, omega, geo.crank_radius, geo.rod_length) > 0.0
+    return [(area, *collapse_excess(geo, k, down), COLLAPSE_BAND * max(geo.p_springs[k], 1e3))
+            for k, area in enumerate(geo.valve_areas)]
+
+
+def _excess(valve, p_above: float, p_below: float) -> float:
+    """The collapse excess E [Pa] of a valve tuple of :func:`_valves` at the two pressures."""
+    return valve[1] * p_above + valve[2] * p_below + valve[3]
 
 
 def _add(s: np.ndarray, total: int, carry: int, value: float) -> None:

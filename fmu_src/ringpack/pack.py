@@ -607,8 +607,10 @@ class PackSimulator:
             raise
 
     def _face_paths(self) -> tuple[list, list]:
-        """Per ring, the gas paths past its face after the last step: the ring–liner gap a collapsed ring
-        stands at [m] (else 0), and the conductance of a face no film sealed, an empty film's
+        """Per ring, the gas paths past its face after the last step besides its end gap and collapse valve
+        (:mod:`ringpack.gasnetwork`: a ring the gas collapses opens its valve within the network's step):
+        no other ring–liner opening [m] (a ring its film lifts to the groove clearance stands on that film,
+        which seals it), and the conductance of a face no film sealed, an empty film's
         (:mod:`ringpack.facechannel`; else 0) [m³]."""
         buf = self._bufs[self._cur]
         n = self.n_rings
@@ -617,9 +619,7 @@ class PackSimulator:
             return gaps, conductances
         sigma = self.model.surface.sigma
         for k, (ring, o) in enumerate(zip(self.model.rings, self._ring_out(buf))):
-            if o[_REGIME] == REGIME_COLLAPSED:
-                gaps[k] = float(o[_H_GAP])
-            elif abs(o[_X_CAV] - o[_X_IN]) <= SEALING_LENGTH:
+            if o[_REGIME] != REGIME_COLLAPSED and abs(o[_X_CAV] - o[_X_IN]) <= SEALING_LENGTH:
                 conductances[k] = face_conductance(ring.profile, float(o[_H_MIN]), sigma, self._gas_geo.perimeter)
         return gaps, conductances
 

@@ -19,6 +19,7 @@ from ._jit import njit
 from .forcebalance import CONVERGED
 from .content import film_content
 from .film import R_A, R_B
+from .reynolds import H_CEIL
 from .liner import liner_temperature, put, take
 from .masscons import solve_ring_mc
 from .ring import (O_AFRAC, O_COLLAPSED, O_H0, O_HFLOOD, O_QA, O_QB, O_REGIME, O_STARVED, REGIME_ACCUMULATING,
@@ -250,7 +251,12 @@ def ring_loop(travel, rings, loads, liner, state, solver, books, work):
                 h_starved = extrapolate(h0[k], h0_old[k])
         a_older[k] = a_prev[k]
         a_prev[k] = a_frac[k]
-        status = solve_ring_kernel(h0[k], c1 * h0[k] + c2 * h0_old[k], c0, travel.u, travel.direction, eta,
+        # a ring that stood collapsed at its groove clearance has no film to squeeze: it is solved without
+        # the squeeze history (quasi-static), so it returns to the liner as soon as its gas no longer holds
+        # it off, and its history restarts from the film it returns to (below)
+        returning = h0[k] >= rings.pars[k][H_CEIL]
+        sv0, sv1 = (0.0, 0.0) if returning else (c1 * h0[k] + c2 * h0_old[k], c0)
+        status = solve_ring_kernel(h0[k], sv0, sv1, travel.u, travel.direction, eta,
                                    loads.p_above[k], loads.p_below[k], rings.p_spring[k], v_avail, dt,
                                    loads.flooded_supply, a_start,
                                    extrapolate(state.h_flood[0, k], state.h_flood[1, k]), h_starved,
@@ -289,6 +295,8 @@ def ring_loop(travel, rings, loads, liner, state, solver, books, work):
                 v_under[k] = v_film
             books[1] += v_film - v_under[k]
         _book_ring(k, out, state, liner, v_acc_before, trail0, trail1, v_dep)
+        if returning and out[O_COLLAPSED] < 0.5:
+            state.h0_old[k] = state.h0_older[k] = state.h0[k]
     return -1
 
 

@@ -6,8 +6,8 @@ engine model at a constant load (``models/engine_4t50mex.toml``, steady from
 its ``initial_load``), 1° steps, for ``--revolutions`` revolutions, and prints
 per row: the blow-by of the last revolution [g], its mean [l/min at 0 °C,
 101.325 kPa], the reverse flow through the top ring's gap in that revolution
-[g], the land pressures' peaks [bar] and the steps in which each ring was
-collapsed (in ``--steps`` mode: the steps, whichever their size). One parameter is varied at a time from the pack file's values
+[g], the land pressures' peaks [bar] and the crank angle over which each ring
+was collapsed in it [deg]. One parameter is varied at a time from the pack file's values
 (end gap of every ring, discharge coefficient, land clearance), then the load.
 docs/physics.md ("The gas between the rings") quotes its output.
 """
@@ -52,7 +52,7 @@ def run(model, load: float, revolutions: int, step_deg: float = 1.0) -> dict:
             collapsed += [r.regime == 4 for r in out.rings]
     cycle = g["m_blowby_cycle"]
     return {"blowby_g": cycle * 1e3, "Q_lmin": cycle * omega / (2 * math.pi) / RHO_NORMAL * 6e4,
-            "reverse_g": (g["m_reverse_top"] - rev0) * 1e3, "peaks_bar": peaks / 1e5, "collapsed": collapsed,
+            "reverse_g": (g["m_reverse_top"] - rev0) * 1e3, "peaks_bar": peaks / 1e5, "collapsed": collapsed * step_deg,
             "rpm": omega * 30 / math.pi, "mass_error": g["mass_error"]}
 
 
@@ -82,13 +82,13 @@ def main(argv=None) -> int:
     else:
         cases = [(name, model, load, 1.0) for name, model, load in cases]
     print(f"| case | load | rpm | blow-by [g/cycle] | blow-by [l/min normal] | reverse, top gap [g/cycle] | "
-          f"land peaks [bar] | collapsed steps per ring | gas budget |")
+          f"land peaks [bar] | collapsed [deg] per ring | gas budget |")
     print("|---|---|---|---|---|---|---|---|---|")
     for name, model, load, step in cases:
         r = run(model, load, args.revolutions, step)
         print(f"| {name} | {load:.0%} | {r['rpm']:.1f} | {r['blowby_g']:.3f} | {r['Q_lmin']:.1f} | "
               f"{r['reverse_g']:.3f} | {' / '.join(f'{p:.1f}' for p in r['peaks_bar'])} | "
-              f"{' / '.join(str(c) for c in r['collapsed'])} | {r['mass_error']:.1e} |", flush=True)
+              f"{' / '.join(f'{c:g}' for c in r['collapsed'])} | {r['mass_error']:.1e} |", flush=True)
     return 0
 
 

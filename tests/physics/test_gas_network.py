@@ -3,8 +3,9 @@
 Analytic checks of the orifice and of the implicit integration (one land between two fixed
 pressures: its steady pressure, choked and subsonic; a land discharging through a choked gap:
 backward Euler's exact geometric decay, and the exponential it converges to), the gas budget over
-a long run, the trends (blow-by with the end gap and with the engine load), the coupling to the
-rings (a collapsed ring's path) and bad input.
+a long run, the collapse valve (its opening, its criterion against the ring's force balance, a steady
+land behind a collapsed ring, its convergence with the step), the trends (blow-by with the end gap and
+with the engine load), the coupling to the rings and bad input.
 
 The isentropic flow function below is written out from the textbook (Heywood 1988, App. C,
 eqs. C.8-C.9) for these tests, not imported from the code under test.
@@ -135,6 +136,90 @@ def test_land_discharging_through_a_choked_gap_decays_geometrically():
         assert abs(p / (p0 / math.e) - 1.0) < 0.6 / n   # first order: the error ~ t dt/(2 tau^2)
 
 
+# ------------------------------------------------------------------ the collapse valve
+def test_the_collapse_valve_opens_smoothly_over_its_band():
+    band = 45.0
+    assert gn.valve_opening(-1.0, band) == (0.0, 0.0) and gn.valve_opening(0.0, band) == (0.0, 0.0)
+    assert gn.valve_opening(band, band) == (1.0, 0.0) and gn.valve_opening(1e6, band) == (1.0, 0.0)
+    e = np.linspace(1e-3, band - 1e-3, 101)
+    s = np.array([gn.valve_opening(x, band)[0] for x in e])
+    assert np.all(np.diff(s) > 0.0)
+    for x in (0.1, 10.0, 22.5, 40.0):   # the slope Newton uses, against central differences
+        d = 1e-6 * band
+        fd = (gn.valve_opening(x + d, band)[0] - gn.valve_opening(x - d, band)[0]) / (2.0 * d)
+        assert gn.valve_opening(x, band)[1] == pytest.approx(fd, rel=1e-6)
+
+
+@pytest.mark.parametrize("cavitation", ["reynolds", "open-end"])
+def test_the_collapse_excess_is_the_ring_force_balance_criterion(pack4, cavitation):
+    """E = c_a p_above + c_b p_below + c_0 equals, per unit face length, the ring kernel's collapse test
+    (ringpack.ring.solve_ring_kernel): the leading gas up to the smallest film, the bare face behind it at
+    the trailing gas (Reynolds) or p_sat (open-end), against the back pressure (the land above) and the
+    spring; written out here from the force balance, for both strokes and an asymmetric ring."""
+    ring = dataclasses.replace(pack4.rings[0], profile=dataclasses.replace(pack4.rings[0].profile, xh0=0.3))
+    model = dataclasses.replace(pack4, rings=(ring, *pack4.rings[1:]),
+                                numerics=dataclasses.replace(pack4.numerics, cavitation=cavitation, p_sat=2e4))
+    geo = gn.network_geometry(model)
+    rng = np.random.default_rng(5)
+    l0, xh0, p_spring = ring.width, 0.3, ring.p_spring
+    for down in (True, False):
+        c_a, c_b, c_0 = gn.collapse_excess(geo, 0, down)
+        for p_above, p_below in rng.uniform(1e5, 1e7, size=(50, 2)):
+            p_lead, p_trail = (p_below, p_above) if down else (p_above, p_below)
+            a_max = (1.0 - xh0) * l0 if down else xh0 * l0
+            p_dry = 2e4 if cavitation == "open-end" else p_trail
+            kernel = (p_lead * a_max + p_dry * (l0 - a_max) - (p_above + p_spring) * l0) / l0
+            assert c_a * p_above + c_b * p_below + c_0 == pytest.approx(kernel, rel=1e-12, abs=1e-6)
+
+
+def test_a_steady_land_behind_a_collapsed_ring_sits_at_its_collapse_pressure():
+    """One land between a ring with a small gap and its collapse valve (above) and a ring with a gap ten
+    times larger (below), the pressures fixed: without the valve the land would settle 148 kPa above the
+    cylinder; with it the top ring collapses and vents the land down to its collapse pressure
+    p_spring/(1 - xh0) above the cylinder (within the valve's band), where the flow in through the lower
+    gap equals the upper gap's plus the part-open valve's (the orifice law written out here)."""
+    p_spring, xh0, t = 44.92e3, 0.5, 450.0
+    a1, a2, a_valve = 1e-6, 1e-5, 3.1e-4
+    geo = dataclasses.replace(_geometry(1e-4, (a1, a2), t), p_springs=(p_spring, p_spring), xh0s=(xh0, xh0),
+                              valve_areas=(a_valve, a_valve))
+    p_cyl, p_scav = 1e5, 2.5e5
+    s = _steady(geo, p_cyl, p_scav, 2e5, t, dt=1e-4, steps=3000)
+    p1 = gn.land_pressures(s)[0]
+    p_collapse = p_spring / (1.0 - xh0)
+    band = gn.COLLAPSE_BAND * p_spring / (1.0 - xh0)
+    assert p_collapse < p1 - p_cyl < p_collapse + band
+    unvalved = _steady(_geometry(1e-4, (a1, a2), t), p_cyl, p_scav, 2e5, t, dt=1e-4, steps=3000)
+    assert gn.land_pressures(unvalved)[0] - p_cyl > 1.4e5   # the land the valve vents
+
+    def flow(p_u, p_d, area):
+        return CD * area * p_u * _psi(p_d / p_u) / math.sqrt(R_AIR * t)
+    opening = gn.valve_opening((1.0 - xh0) * (p1 - p_cyl) - p_spring, gn.COLLAPSE_BAND * p_spring)[0]
+    assert 0.0 < opening < 1.0
+    # the subsonic flows, within the linearised 0.1 % nowhere near: the balance to Newton's tolerance
+    inflow = flow(p_scav, p1, a2)
+    assert inflow == pytest.approx(flow(p1, p_cyl, a1) + opening * flow(p1, p_cyl, a_valve), rel=1e-6)
+
+
+def test_the_collapse_converges_with_the_step(pack4):
+    """Three revolutions under the synthetic firing trace, revolution 3: how long the top ring stays
+    collapsed (in one spell), the gas back through its gap and the blow-by agree between 0.5° and 0.25°
+    steps (measured 2026-12-23: 43.0 / 42.75°, 0.09546 / 0.09509 g, 0.1312 / 0.1307 g; at 2° and 1°: 44
+    and 43°). Before the valve, with the path opened in the step after the ring collapsed, the collapse
+    chattered step by step and lasted 42, 30, 20 and 12° at 2, 1, 0.5 and 0.25° under the engine."""
+    got = {}
+    for deg in (0.5, 0.25):
+        r = simulate(_network(pack4), 3, 96.7, pressure=_firing, step_deg=deg)
+        per = round(360 / deg)
+        g = r.gas
+        collapsed = r.ring["regime"][-per:, 0] == 4
+        assert np.count_nonzero(np.diff(collapsed.astype(int)) == 1) == 1, deg   # one spell, no chatter
+        got[deg] = (np.count_nonzero(collapsed) * deg,
+                    g["m_reverse_top"][-1] - g["m_reverse_top"][-per - 1], g["m_blowby_cycle"][-1])
+    (c1, rev1, bb1), (c2, rev2, bb2) = got[0.5], got[0.25]
+    assert c1 > 30.0 and abs(c1 / c2 - 1.0) < 0.03, got
+    assert abs(rev1 / rev2 - 1.0) < 0.01 and abs(bb1 / bb2 - 1.0) < 0.01, got
+
+
 # ------------------------------------------------------------------ budget over a long run
 def _firing(theta):
     t = math.remainder(theta - 0.1, 2.0 * math.pi)
@@ -159,7 +244,9 @@ def test_gas_budget_closes_to_rounding_over_300_revolutions_and_blowby_is_period
             cycles.append(out[5])
     errors, cycles = np.abs(errors), np.array(cycles)
     assert errors.max() < 1e-14                      # rounding, no drift (measured 3.5e-16)
-    assert s[gn.M_IN] > 50 * s[gn.M_START]           # ... with a throughput of 50 times the gas in the lands
+    # ... with a throughput of 20 times the gas in the lands (measured 25.7; 50 before the rings' collapse
+    # valves vented land 1 back into the cylinder as the trace falls)
+    assert s[gn.M_OUT] > 20 * s[gn.M_START]
     assert cycles[-1] > 0 and abs(cycles[-1] / cycles[-2] - 1.0) < 1e-9   # a periodic blow-by per cycle
     # from the pressure drops' start: 5 % off in revolution 2, 1e-3 in 3, 3e-7 in 5 (measured)
     assert abs(cycles[2] / cycles[-1] - 1.0) < 2e-3 and abs(cycles[4] / cycles[-1] - 1.0) < 1e-6
@@ -194,16 +281,23 @@ def test_pack_with_network_keeps_both_budgets_and_reports_blowby(networked):
     assert g["mdot_reverse_top"].max() > 0.0 and g["m_reverse_top"][-1] > 0.0
 
 
-def test_a_collapsed_ring_opens_its_path_in_the_next_step(networked):
+def test_a_ring_the_gas_collapses_holds_the_land_below_at_its_collapse_pressure(networked, pack4):
+    """Ring 1 collapses late in the expansion, when land 1 exceeds the cylinder by p_spring/(1 - xh0);
+    its collapse valve then vents land 1 so that it stays there (the relief valve's sliding mode): in
+    95 % of the rows the ring is collapsed, land 1 is that far above the cylinder pressure of the row
+    within the valve's band (0.5 % of it), never 1 % below it."""
     reg = networked.ring["regime"]
-    rows = np.nonzero(reg[:-1, 0] == 4)[0]
-    assert rows.size, "the top ring collapses under the reverse pressure difference after firing"
-    # ring 1 collapsed at row i: at row i+1 the land-to-cylinder path is open and the land
-    # follows the cylinder pressure within the step
-    p1 = networked.gas["p_land"][:, 0]
-    pc = np.array([_firing(t) for t in networked.crank_angle])   # p_cyl at the start of the next row
-    gap = np.abs(p1[rows + 1] - pc[rows]) / pc[rows]
-    assert np.median(gap) < 0.05
+    rows = np.nonzero(reg[:, 0] == 4)[0]
+    assert rows.size > 20, "the top ring collapses under the reverse pressure difference after firing"
+    ring = pack4.rings[0]
+    p_collapse = ring.p_spring / (1.0 - ring.profile.xh0)
+    p_cyl = np.array([_firing(t - math.radians(1.0)) for t in networked.crank_angle[rows]])  # held over the row
+    excess = (networked.gas["p_land"][rows, 0] - p_cyl) / p_collapse - 1.0
+    band = gn.COLLAPSE_BAND * (1.0 - ring.profile.xh0)            # the valve's band, relative to p_collapse
+    assert np.mean((excess > -1e-3) & (excess < band)) > 0.95     # held there, within the valve's band
+    # and only while the valve is open: a ring back on the liner when its gas no longer holds it off
+    # (before, its squeeze history at the groove clearance kept it collapsed 20-30° longer)
+    assert np.all(excess > -0.01)
 
 
 def test_fractions_stay_the_default_and_their_land_pressures_are_reported(pack4):
