@@ -95,7 +95,8 @@ def _numerics_value(name: str, value: float):
 
 def per_cycle(max_step_deg: float, cycles: int = CYCLES, load: float = 0.75, start_deg: float = 0.0,
               part_load_from: int | None = None, cell_size: float | None = None,
-              dead_centre_cells: bool = True, **numerics_deg) -> dict[str, np.ndarray]:
+              dead_centre_cells: bool = True, h_initial_scale: float = 1.0,
+              **numerics_deg) -> dict[str, np.ndarray]:
     """Per-cycle figures of the engine-driven pack with sub-steps of at most ``max_step_deg``.
 
     Returns arrays (one value per revolution) of the oil consumed and drained
@@ -107,13 +108,15 @@ def per_cycle(max_step_deg: float, cycles: int = CYCLES, load: float = 0.75, sta
     centres); ``part_load_from``: from this communication step on the load is
     50 % (the default scenario: 1440, after 4 revolutions at 75 %); ``cell_size``:
     the liner cell [m] instead of the model's (0.5 mm); ``dead_centre_cells`` false:
-    the uniform liner grid (docs/physics.md, "The liner cells at the dead centres"). Revolutions
+    the uniform liner grid (docs/physics.md, "The liner cells at the dead centres"); ``h_initial_scale``:
+    the start-up liner film times this (a perturbation of the input). Revolutions
     the run does not reach (the engine slows at part load) are left out.
     """
     model = load_model(MODELS / "4t50mex_pack4.toml")
-    if cell_size is not None or not dead_centre_cells:
+    if cell_size is not None or not dead_centre_cells or h_initial_scale != 1.0:
         model = dataclasses.replace(model, liner=dataclasses.replace(
-            model.liner, cell_size=cell_size or model.liner.cell_size, dead_centre_cells=bool(dead_centre_cells)))
+            model.liner, cell_size=cell_size or model.liner.cell_size, dead_centre_cells=bool(dead_centre_cells),
+            h_initial=model.liner.h_initial * h_initial_scale))
     if numerics_deg:
         model = dataclasses.replace(model, numerics=dataclasses.replace(
             model.numerics, **{k: _numerics_value(k, v) for k, v in numerics_deg.items()}))
@@ -298,6 +301,21 @@ def _long_run(max_step_deg: float, cell_size: float | None = None, dead_centre_c
                      **numerics_deg)
 
 
+def test_a_tiny_change_of_the_input_makes_a_tiny_change_of_the_long_run_at_the_default():
+    """Well-posed at the default numerics: 12 revolutions at the scenario's load (part load from
+    revolution 5) with the start-up liner film scaled by 1 + 1e-6 against the unscaled run: friction,
+    throw-off and smallest film per revolution within 1e-5 relative, the drain per revolution within
+    1e-4 of the oil fed per revolution (measured 2026-12-23: the throw-off within 5e-7, over 44
+    revolutions the friction within 1e-5). A result that jumped under such a change (a step path chosen by a
+    discrete test, a knife-edge regime change) would make every sweep noisy; the located runs show such
+    a floor (0.42 % per revolution at 1/32°: docs/physics.md, "A located run's own noise")."""
+    base = per_cycle(0.5, cycles=12, part_load_from=1440)
+    tilted = per_cycle(0.5, cycles=12, part_load_from=1440, h_initial_scale=1.0 + 1e-6)
+    for name in ("E_fric", "V_consumed", "h_gap_min"):   # from revolution 2 (the first throws off nothing)
+        assert np.all(np.abs(tilted[name][1:] / base[name][1:] - 1.0) <= 1e-5), name
+    assert np.all(np.abs(tilted["V_drained"] - base["V_drained"]) <= 1e-4 * 175e-9)
+
+
 def _revolutions_23_to_40(run: dict[str, np.ndarray], name: str) -> np.ndarray:
     values = run[name][22:40]   # per_cycle's index 0 is revolution 1
     assert values.size == 18, f"the run reached revolution {run[name].size}, not 40"
@@ -320,14 +338,19 @@ def _apart(run, ref, name, how):
 @pytest.mark.soak
 def test_the_long_run_reference_is_converged_in_the_step():
     """Issue 19 item 5's study, its reference: 1/32° against 1/64° (dead centres and changes located at
-    1/256°) over revolutions 23-40: friction per revolution within 0.6 %, the throw-off summed within 1 % and
-    per revolution within 5 %, the drain summed within 0.5 % (measured 2026-12-23 on the liner grid with
-    cell edges at the dead centres: 0.59 %, 0.18 %, 4.2 %, 0.39 %; 1/16° is 1.00 % from 1/64° in friction).
-    The throw-off of one revolution (a bank of 0.04 mm³ made in the last degree before TDC) is not
-    converged to the 2 % the issue asks even here. About 5 minutes."""
+    1/256°) over revolutions 23-40: friction per revolution within 1 % and summed within 0.5 %, the
+    throw-off summed within 1 % and per revolution within 5 %, the drain summed within 0.5 % (measured
+    2026-12-23 on the liner grid with cell edges at the dead centres: 0.59 %, 0.32 %, 0.18 %, 4.2 %,
+    0.39 %; 1/16° is 1.00 % from 1/64° in friction). Per revolution a located run resolves no better than
+    its own path: the start-up film scaled by 1 + 1e-6 or 1 - 1e-7 moves the 1/32° run's friction per
+    revolution by up to 0.42 % (its sum by 0.16-0.18 %), the 1/64° run's by 0.016 %, the default's (no
+    location) by 0.001 % (docs/physics.md, "A located run's own noise"). The throw-off of one revolution
+    (a bank of 0.04 mm³ made in the last degree before TDC) is not converged to the 2 % the issue asks
+    even here. About 5 minutes."""
     ref = _long_run(0.015625, dead_centre_step=1.0 / 256.0, switch_step=1.0 / 256.0)
     run = _long_run_reference()
-    assert _apart(run, ref, "E_fric", "each") <= 0.006
+    assert _apart(run, ref, "E_fric", "each") <= 0.01
+    assert _apart(run, ref, "E_fric", "sum") <= 0.005
     assert _apart(run, ref, "V_consumed", "sum") <= 0.01
     assert _apart(run, ref, "V_consumed", "each") <= 0.05
     assert _apart(run, ref, "V_drained", "sum") <= 0.005
