@@ -19,8 +19,8 @@ so the ring floats at the pressures that just collapse it: the sliding-mode
 limit of a ring that collapses, vents and re-seats, which an explicit switch
 (the gap opened in the step after the ring collapsed) resolves only as a
 chatter whose duration falls with the step. A ring collapsed for another
-reason (the film lifts it to its groove clearance with the valve shut) opens
-its ring–liner gap ``π D h`` at the film ``h`` it stood at in the step after; a ring
+reason (the film lifts it to its groove clearance with the valve shut) stands
+on that film, which seals it; a ring
 whose film had no wetted length (the empty film of a starved ring: nothing
 seals its face) opens its face as a viscous channel
 (:mod:`ringpack.facechannel`: ``K (p_1² − p_2²)/(24 μ R T)``, the gap along
@@ -49,7 +49,7 @@ Newton's tolerance.
 
 Coupling: explicit but for the gas's own collapse (the valve above, implicit).
 Within a step the network sees the rings' films as they were at the end of the
-step before (an empty film's open face, a ring the film lifted), and the rings see the land
+step before (an empty film's open face), and the rings see the land
 pressures at the end of this step (backward Euler's): the ring's back
 pressure is the land above it, its face the lands either side.
 
@@ -289,7 +289,7 @@ def _flows(p, temps, areas, cd, gamma, conductances, valves=None):
             w[k], a[k], b[k] = w[k] + wc, a[k] + ac, b[k] + bc
         if valves is not None and valves[k] is not None:
             area, c_a, c_b, c_0, band = valves[k]
-            s, ds = valve_opening(c_a * p[k] + c_b * p[k + 1] + c_0, band)
+            s, ds = valve_opening(_excess(valves[k], p[k], p[k + 1]), band)
             if s > 0.0:
                 wv, av, bv = orifice_flow(p[k], p[k + 1], temps[k], temps[k + 1], area, cd, gamma)
                 w[k] += s * wv
@@ -412,9 +412,9 @@ def advance(state: np.ndarray, geo: NetworkGeometry, p_cyl: float, p_scav: float
     theta0, omega, dt : float
         Start angle [rad], crank speed [rad/s], duration [s]; temperatures at the midpoint.
     face_gaps : sequence of float
-        Per ring, the ring–liner gap open to the gas (0: the film seals; a collapsed ring's
-        film at the step before: used only while the ring's collapse valve is shut at the
-        step's start, so that a ring the gas collapses is the valve's alone). [m]
+        Per ring, a ring–liner gap open to the gas besides the end gap and the collapse valve,
+        held over the step (0: the film seals; the pack passes 0 for every ring: a ring the gas
+        collapses is its valve's, one its film lifts stands on that film). [m]
     face_conductances : sequence of float, optional
         Per ring, the conductance of a face no film seals (:mod:`ringpack.facechannel`; 0 or None:
         sealed). [m³]
@@ -427,11 +427,7 @@ def advance(state: np.ndarray, geo: NetworkGeometry, p_cyl: float, p_scav: float
     temps = [t_ring[0], *t_land, t_ring[1]]
     caps = [v / (R_AIR * t) for v, t in zip(geo.volumes, t_land)]
     valves = _valves(geo, theta_mid, omega)
-    p_start = [p_cyl, *s[NS + n:NS + 2 * n].tolist(), p_scav]
-    areas = []
-    for k, (a, h) in enumerate(zip(geo.gap_areas, face_gaps)):
-        shut = valves is None or valve_opening(_excess(valves[k], p_start[k], p_start[k + 1]), valves[k][4])[0] <= 0.0
-        areas.append(a + geo.perimeter * h if shut else a)
+    areas = [a + geo.perimeter * h for a, h in zip(geo.gap_areas, face_gaps)]
     conductances = [0.0] * len(areas) if face_conductances is None else list(face_conductances)
     masses, m_in, m_out, w, it, m_rev = implicit_step(s[NS:NS + n].tolist(), caps, areas, temps, p_cyl, p_scav,
                                                       dt, geo.cd, geo.gamma, conductances=conductances,

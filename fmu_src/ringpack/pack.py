@@ -51,8 +51,8 @@ from .viscosity import Lubricant
 _BACKWARD_TOL = 1e-3  # rad: tolerated crank-angle mismatch against the direction of rotation
 _RETRY_SUBSTEPS = (2, 4, 8)  # sub-steps of a failed step's retries, in this order
 _RELAXED_RTOL = 1e-6  # the last retry's force tolerance (the stall tolerance of the force balance)
-# a collapsed ring (ringpack.ring) opens its ring-liner gas path, the gap it stands at (RingOutputs columns)
-_REGIME, _H_GAP = RingOutputs._fields.index("regime"), RingOutputs._fields.index("h_gap")
+# a collapsed ring (ringpack.ring) is its collapse valve's in the gas network, not an open face (RingOutputs column)
+_REGIME = RingOutputs._fields.index("regime")
 # a ring whose film has no wetted length opens its face to the gas (ringpack.facechannel)
 _H_MIN, _X_IN, _X_CAV = (RingOutputs._fields.index(k) for k in ("h_min", "x_inlet", "x_cav"))
 
@@ -593,7 +593,7 @@ class PackSimulator:
                 if gas[gn.READY] < 0.5:   # the first step: the lands start at the row's (pressure-drop) pressures
                     gas = gn.started(gas, geo, r[lands], r[pl.C_THETA], r[pl.C_TTOP], r[pl.C_TBOT])
                 gas = gn.advance(gas, geo, r[f], r[f + 2 * nr - 1], r[pl.C_TTOP], r[pl.C_TBOT], r[pl.C_THETA],
-                                 r[pl.C_OMEGA], r[pl.C_DT], *self._face_paths())
+                                 r[pl.C_OMEGA], r[pl.C_DT], (0.0,) * nr, self._face_conductances())
                 r[lands] = r[aboves] = gn.land_pressures(gas)
                 self._run_rows(row, None if record is None else record[j:j + 1])
                 self._gas = gas
@@ -606,22 +606,20 @@ class PackSimulator:
             self.failed_row = j
             raise
 
-    def _face_paths(self) -> tuple[list, list]:
-        """Per ring, the gas paths past its face after the last step besides its end gap and collapse valve
-        (:mod:`ringpack.gasnetwork`: a ring the gas collapses opens its valve within the network's step):
-        no other ring–liner opening [m] (a ring its film lifts to the groove clearance stands on that film,
-        which seals it), and the conductance of a face no film sealed, an empty film's
-        (:mod:`ringpack.facechannel`; else 0) [m³]."""
+    def _face_conductances(self) -> list:
+        """Per ring, the conductance of a face no film sealed in the last step, an empty film's
+        (:mod:`ringpack.facechannel`; else 0) [m³]: the gas path past a face besides its end gap and
+        its collapse valve (:mod:`ringpack.gasnetwork`; a ring its film lifts to the groove clearance
+        stands on that film, which seals it)."""
         buf = self._bufs[self._cur]
-        n = self.n_rings
-        gaps, conductances = [0.0] * n, [0.0] * n
+        conductances = [0.0] * self.n_rings
         if buf[pl.S_HASOUT] < 0.5:
-            return gaps, conductances
+            return conductances
         sigma = self.model.surface.sigma
         for k, (ring, o) in enumerate(zip(self.model.rings, self._ring_out(buf))):
             if o[_REGIME] != REGIME_COLLAPSED and abs(o[_X_CAV] - o[_X_IN]) <= SEALING_LENGTH:
                 conductances[k] = face_conductance(ring.profile, float(o[_H_MIN]), sigma, self._gas_geo.perimeter)
-        return gaps, conductances
+        return conductances
 
     def _run_rows(self, rows: np.ndarray, record: np.ndarray | None = None) -> None:
         """:meth:`run_rows` over the table as given (its gas pressures), in one compiled call and its retries."""

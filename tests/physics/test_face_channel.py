@@ -131,7 +131,7 @@ def test_under_the_engine_an_empty_film_opens_its_face_and_only_then():
         o = eng.outputs()
         sim.step(PackInputs(o.crank_angle, o.crank_speed, o.p_cyl, o.p_scav, o.T_liner_top, o.T_liner_bottom), dt)
         eng.step(0.75, dt)
-        k_face = sim._face_paths()[1]
+        k_face = sim._face_conductances()
         for k, r in enumerate(sim.outputs().rings):
             empty = abs(r[i_cav] - r[i_in]) <= 1e-9 and r.regime != 4
             assert (k_face[k] > 0.0) == empty, (k, r, k_face[k])

@@ -11,8 +11,8 @@ run: the oil in the model reaches a periodic state (per feed period of two revol
 oil in the model changes by less than 1 % of the feed, and the feed leaves as consumed plus
 drained (and evaporated) within 1 %) — measured 2026-12-23: from revolution 43 at 75 % load, from
 revolution 47 at 50 % (``--load 0.5``); with the evaporation on from revolution 45 at 75 % load; with the gas
-network (``--gas network``) from revolution 7, with it and the evaporation from 43 (re-measured on the graded
-liner grid at 7fdcfd5). Not marked soak (about 70 s for the three runs). The script prints the budget per period:
+network (``--gas network``) from revolution 7, with it and the evaporation from 23 (re-measured on the graded
+liner grid with the rings' collapse valves; 43, still drifting, before them). Not marked soak (about 70 s for the three runs). The script prints the budget per period:
 
     .venv/bin/python tests/soak/test_oil_budget.py [--cycles 300] [--load 0.5]
     .venv/bin/python tests/soak/test_oil_budget.py --cycles 6 --per-revolution --film mass_conserving [--max-step 0.125]
