@@ -12,7 +12,11 @@ oil in the model changes by less than 1 % of the feed, and the feed leaves as co
 drained (and evaporated) within 1 %) — measured 2026-12-23: from revolution 43 at 75 % load, from
 revolution 47 at 50 % (``--load 0.5``); with the evaporation on from revolution 45 at 75 % load; with the gas
 network (``--gas network``) from revolution 7, with it and the evaporation from 23 (re-measured on the graded
-liner grid with the rings' collapse valves; 43, still drifting, before them). Not marked soak (about 70 s for the three runs). The script prints the budget per period:
+liner grid with the rings' collapse valves; 43, still drifting, before them). The fixture's fourth run is the
+gas network's (24 revolutions), so the store's bound is checked under the network's land pressures too. Not
+marked soak (about 90 s for the four runs). The script prints the budget per period, and at the end the
+worst of the same checks over its run (the store against the films' capacity at every 4th step, the budget
+at every step):
 
     .venv/bin/python tests/soak/test_oil_budget.py [--cycles 300] [--load 0.5]
     .venv/bin/python tests/soak/test_oil_budget.py --cycles 6 --per-revolution --film mass_conserving [--max-step 0.125]
@@ -112,30 +116,45 @@ def periodic_from(per_rev: np.ndarray, tolerance: float = 0.01) -> int | None:
     return 2 * first + 1
 
 
-@pytest.fixture(scope="module", params=[("reynolds", CYCLES, None), ("mass_conserving", 50, None),
-                                        ("reynolds", 60, {"model": "lumped"})],
-                ids=lambda p: p[0] + ("+evaporation" if p[2] else ""))
-def run(request):
-    """(per revolution, worst values) of a run with each film: the quasi-steady one over 80 revolutions, the
-    mass-conserving one (``ringpack.masscons``, periodic from revolution 41) over 50, and the quasi-steady one
-    with the liner film evaporating (``[evaporation] model = "lumped"``, periodic from revolution 45) over 60."""
-    film, cycles, evaporation = request.param
-    worst = {"over": -np.inf, "budget": 0.0, "step": 0}
-    model = load_model(MODELS / "4t50mex_pack4.toml")
-    circ = math.pi * model.geometry.bore
+class StoreCheck:
+    """Called after every communication step (``budget_run``'s ``check``): the worst budget error over the run,
+    and at every ``every``-th step the store under the rings against their films' full-film capacity at the
+    current films (``over``: the largest (store − capacity)/capacity) and the smallest store of any ring
+    (``under_min``) [m³/m]. ``sim`` the last simulator seen."""
 
-    def check(sim):
+    def __init__(self, every: int = 4):
+        self.every = every
+        self.worst = {"over": -np.inf, "budget": 0.0, "step": 0, "under_min": 0.0}
+        self.sim = None
+
+    def __call__(self, sim) -> None:
+        self.sim = sim
+        worst = self.worst
         out = sim.outputs()
         worst["budget"] = max(worst["budget"], abs(out.budget_error))
         worst["step"] += 1
-        if worst["step"] % 4:
+        if worst["step"] % self.every:
             return
         state = sim.get_state()
+        circ = math.pi * sim.model.geometry.bore
         capacity = sum(film_volume(k, h) for k, h in zip(sim._kernels, state.h0)) * circ
         worst["over"] = max(worst["over"], (out.V_under_rings - capacity) / capacity)
-        worst["under_min"] = min(worst.get("under_min", 0.0), float(state.v_under.min()))
+        worst["under_min"] = min(worst["under_min"], float(state.v_under.min()))
 
-    return budget_run(cycles, check=check, numerics={"film": film}, evaporation=evaporation), worst
+
+@pytest.fixture(scope="module", params=[("reynolds", CYCLES, None, None), ("mass_conserving", 50, None, None),
+                                        ("reynolds", 60, {"model": "lumped"}, None),
+                                        ("reynolds", 24, None, {"model": "network"})],
+                ids=lambda p: p[0] + ("+evaporation" if p[2] else "") + ("+gas-network" if p[3] else ""))
+def run(request):
+    """(per revolution, worst values) of a run with each film: the quasi-steady one over 80 revolutions, the
+    mass-conserving one (``ringpack.masscons``, periodic from revolution 41) over 50, the quasi-steady one
+    with the liner film evaporating (``[evaporation] model = "lumped"``, periodic from revolution 45) over 60,
+    and the quasi-steady one with the gas network's land pressures (``[gas] model = "network"``, periodic
+    from revolution 7) over 24."""
+    film, cycles, evaporation, gas = request.param
+    check = StoreCheck()
+    return budget_run(cycles, check=check, numerics={"film": film}, evaporation=evaporation, gas=gas), check.worst
 
 
 def test_the_oil_under_the_rings_is_at_most_what_their_films_hold(run):
@@ -211,8 +230,8 @@ def main(argv=None) -> int:
             name, value = item.split("=", 1)
             evaporation[name] = float(value)
     gas = {"model": args.gas} if args.gas != "fractions" else None
-    last_sim = {}
-    per_rev = budget_run(args.cycles, args.load, check=lambda sim: last_sim.update(sim=sim), numerics=numerics,
+    check = StoreCheck()
+    per_rev = budget_run(args.cycles, args.load, check=check, numerics=numerics,
                          extra=args.per_revolution, evaporation=evaporation, gas=gas, split=True)
     if evaporation is not None or gas is not None:
         _print_split(per_rev, args.per_revolution, evaporation, args.gas)
@@ -229,12 +248,16 @@ def main(argv=None) -> int:
             print(f"{i:4d}-{i + 1:<4d} {p[:, 0].sum() * 1e9:9.2f} {p[:, 1].sum() * 1e9:9.3f}"
                   f" {p[:, 2].sum() * 1e9:9.2f} {change * 1e9:10.2f}")
     if gas is not None:
-        g = last_sim["sim"].gas_outputs()
+        g = check.sim.gas_outputs()
         print(f"gas network at the end: blow-by of the last revolution {g['m_blowby_cycle'] * 1e3:.4f} g, "
               f"cumulative {g['m_blowby'] * 1e3:.3f} g, reverse through the top gap {g['m_reverse_top'] * 1e3:.3f} g,"
               f" mass_error {g['mass_error']:.2e}")
     if not args.per_revolution:
         _print_periodic(per_rev)
+    w = check.worst
+    print(f"checked at every {check.every}th of {w['step']} steps: the store under the rings at most "
+          f"{1.0 + w['over']:.4f} times the films' full-film capacity, the smallest store of a ring "
+          f"{w['under_min']:.2e} m3/m; the budget error at most {w['budget']:.2e} m3 (every step)")
     return 0
 
 
