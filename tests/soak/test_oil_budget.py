@@ -120,11 +120,13 @@ class StoreCheck:
     """Called after every communication step (``budget_run``'s ``check``): the worst budget error over the run,
     and at every ``every``-th step the store under the rings against their films' full-film capacity at the
     current films (``over``: the largest (store − capacity)/capacity) and the smallest store of any ring
-    (``under_min``) [m³/m]. ``sim`` the last simulator seen."""
+    (``under_min``) [m³/m], and the most the films' solutions held beyond the store, summed over the rings
+    (``short``, ``PackState.v_short`` times the circumference [m³]; the quasi-steady film does not carry its
+    content, docs/physics.md "The oil under the rings"). ``sim`` the last simulator seen."""
 
     def __init__(self, every: int = 4):
         self.every = every
-        self.worst = {"over": -np.inf, "budget": 0.0, "step": 0, "under_min": 0.0}
+        self.worst = {"over": -np.inf, "budget": 0.0, "step": 0, "under_min": 0.0, "short": 0.0}
         self.sim = None
 
     def __call__(self, sim) -> None:
@@ -140,6 +142,7 @@ class StoreCheck:
         capacity = sum(film_volume(k, h) for k, h in zip(sim._kernels, state.h0)) * circ
         worst["over"] = max(worst["over"], (out.V_under_rings - capacity) / capacity)
         worst["under_min"] = min(worst["under_min"], float(state.v_under.min()))
+        worst["short"] = max(worst["short"], state.v_short * circ)
 
 
 @pytest.fixture(scope="module", params=[("reynolds", CYCLES, None, None), ("mass_conserving", 50, None, None),
@@ -257,7 +260,8 @@ def main(argv=None) -> int:
     w = check.worst
     print(f"checked at every {check.every}th of {w['step']} steps: the store under the rings at most "
           f"{1.0 + w['over']:.4f} times the films' full-film capacity, the smallest store of a ring "
-          f"{w['under_min']:.2e} m3/m; the budget error at most {w['budget']:.2e} m3 (every step)")
+          f"{w['under_min']:.2e} m3/m; the budget error at most {w['budget']:.2e} m3 (every step); the films' "
+          f"solutions held at most {w['short'] * 1e9:.2f} mm3 beyond the store (all rings)")
     return 0
 
 
