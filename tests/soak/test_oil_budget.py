@@ -22,6 +22,7 @@ at every step):
     .venv/bin/python tests/soak/test_oil_budget.py --cycles 6 --per-revolution --film mass_conserving [--max-step 0.125]
     .venv/bin/python tests/soak/test_oil_budget.py --cycles 100 --load 0.75 --evaporation [--evaporation-set boiling_point=823.15]
     .venv/bin/python tests/soak/test_oil_budget.py --cycles 100 --load 0.75 --gas network [--evaporation]
+    .venv/bin/python tests/soak/test_oil_budget.py --cycles 80 --jumps [--gas network]
 
 ``--evaporation`` switches the liner film's evaporation on (``[evaporation] model = "lumped"``, the pack
 file's parameters or ``--evaporation-set`` ones, SI) and adds the evaporated oil to the split of the feed,
@@ -46,7 +47,7 @@ from enginemodel.engine import EngineSimulator
 from enginemodel.parameters import load_engine_params
 from fmi_support.substep import substep_count
 from ringpack import PackSimulator, load_model
-from ringpack.ring import film_volume
+from ringpack.ring import REGIME_COLLAPSED, film_volume
 from test_step_convergence import COMM_DEG, MODELS, _engine_inputs
 
 CYCLES = 80
@@ -145,6 +146,54 @@ class StoreCheck:
         worst["short"] = max(worst["short"], state.v_short * circ)
 
 
+class JumpLog:
+    """The films that jump: after every communication step (``budget_run``'s ``check``), each ring whose
+    expected gap h_gap more than doubled in the step (the rings 3 and 4 of ``make demo``'s films.png), with
+    the crank angle [deg], the gaps before and after [m], the oil booked under the ring in the step [m³/m],
+    its full-film capacity's growth [m³/m] (``ringpack.ring.film_volume``) and its starved flag before and
+    after (``rows``). A starved ring that meets oil may jump; a film that rose with nothing booked under it
+    would be a film without its oil (docs/physics.md, "The films that jump")."""
+
+    def __init__(self):
+        self.rows = []
+        self._last = None
+
+    def __call__(self, sim) -> None:
+        out = sim.outputs()
+        state = sim.get_state()
+        now = ([r.h_gap for r in out.rings], state.h0.copy(), state.v_under.copy(), [r.starved for r in out.rings],
+               [r.regime for r in out.rings])
+        last, self._last = self._last, now
+        if last is None:
+            return
+        for k, kernel in enumerate(sim._kernels):
+            if now[0][k] > 2.0 * last[0][k]:
+                self.rows.append((math.degrees(out.crank_angle), k + 1, last[0][k], now[0][k],
+                                  now[2][k] - last[2][k], film_volume(kernel, now[1][k]) - film_volume(kernel, last[1][k]),
+                                  last[3][k], now[3][k], now[4][k]))
+
+    def summary(self, circ: float) -> str:
+        """The jumps per ring, where in the revolution, how many started starved, and the oil booked to them."""
+        a = np.array(self.rows).reshape(-1, 9)
+        collapsed = a[:, 8] == REGIME_COLLAPSED
+        a = a[~collapsed]
+        lead = f"{int(collapsed.sum())} rings collapsed to their groove clearance (not films); "
+        if not len(a):
+            return lead + "no film more than doubled within a step"
+        rings = ", ".join(f"ring {k}: {int((a[:, 1] == k).sum())}" for k in sorted(set(a[:, 1].astype(int))))
+        angles = np.sort(np.unique(np.round(a[:, 0] % 360.0)))
+        booked = a[:, 4] * circ * 1e9
+        share = a[:, 4] / a[:, 5]
+        empty = int((share < 1e-3).sum())
+        return (lead + f"{len(a)} films more than doubled within a step ({rings}; at crank angles {angles.min():.0f}-"
+                f"{angles.max():.0f} deg within the revolution: {' '.join(f'{v:.0f}' for v in angles)}); "
+                f"starved before: {int((a[:, 6] > 0.5).sum())}, fed after: {int((a[:, 7] < 0.5).sum())}; "
+                f"h_gap {a[:, 2].min() * 1e6:.2f}-{a[:, 2].max() * 1e6:.2f} -> {a[:, 3].min() * 1e6:.2f}-"
+                f"{a[:, 3].max() * 1e6:.2f} um; booked under the ring in the step {booked.min():.2f}-{booked.max():.2f}"
+                f" mm3 ({share.min():.3f}-{share.max():.3f} of its full-film capacity's growth); with nothing "
+                f"booked (below 1e-3 of that growth): {empty}")
+
+
 @pytest.fixture(scope="module", params=[("reynolds", CYCLES, None, None), ("mass_conserving", 50, None, None),
                                         ("reynolds", 60, {"model": "lumped"}, None),
                                         ("reynolds", 24, None, {"model": "network"})],
@@ -222,6 +271,8 @@ def main(argv=None) -> int:
     ap.add_argument("--gas", choices=("fractions", "network"), default="fractions",
                     help='the land pressures: the pack file\'s pressure drops (default) or its gas network '
                          '([gas] model = "network")')
+    ap.add_argument("--jumps", action="store_true",
+                    help="also the films that more than double within a step, and the oil booked to them")
     args = ap.parse_args(argv)
     numerics = {"film": args.film}
     if args.max_step is not None:
@@ -233,7 +284,13 @@ def main(argv=None) -> int:
             name, value = item.split("=", 1)
             evaporation[name] = float(value)
     gas = {"model": args.gas} if args.gas != "fractions" else None
-    check = StoreCheck()
+    store_check, jumps = StoreCheck(), JumpLog()
+
+    def check(sim):
+        store_check(sim)
+        if args.jumps:
+            jumps(sim)
+
     per_rev = budget_run(args.cycles, args.load, check=check, numerics=numerics,
                          extra=args.per_revolution, evaporation=evaporation, gas=gas, split=True)
     if evaporation is not None or gas is not None:
@@ -251,14 +308,16 @@ def main(argv=None) -> int:
             print(f"{i:4d}-{i + 1:<4d} {p[:, 0].sum() * 1e9:9.2f} {p[:, 1].sum() * 1e9:9.3f}"
                   f" {p[:, 2].sum() * 1e9:9.2f} {change * 1e9:10.2f}")
     if gas is not None:
-        g = check.sim.gas_outputs()
+        g = store_check.sim.gas_outputs()
         print(f"gas network at the end: blow-by of the last revolution {g['m_blowby_cycle'] * 1e3:.4f} g, "
               f"cumulative {g['m_blowby'] * 1e3:.3f} g, reverse through the top gap {g['m_reverse_top'] * 1e3:.3f} g,"
               f" mass_error {g['mass_error']:.2e}")
     if not args.per_revolution:
         _print_periodic(per_rev)
-    w = check.worst
-    print(f"checked at every {check.every}th of {w['step']} steps: the store under the rings at most "
+    w = store_check.worst
+    if args.jumps:
+        print(jumps.summary(math.pi * store_check.sim.model.geometry.bore))
+    print(f"checked at every {store_check.every}th of {w['step']} steps: the store under the rings at most "
           f"{1.0 + w['over']:.4f} times the films' full-film capacity, the smallest store of a ring "
           f"{w['under_min']:.2e} m3/m; the budget error at most {w['budget']:.2e} m3 (every step); the films' "
           f"solutions held at most {w['short'] * 1e9:.2f} mm3 beyond the store (all rings)")
