@@ -14,7 +14,7 @@ revolution 47 at 50 % (``--load 0.5``); with the evaporation on from revolution 
 network (``--gas network``) from revolution 7, with it and the evaporation from 23 (re-measured on the graded
 liner grid with the rings' collapse valves; 43, still drifting, before them). The fixture's fourth run is the
 gas network's (24 revolutions), so the store's bound is checked under the network's land pressures too. Not
-marked soak (about 90 s for the four runs). The script prints the budget per period, and at the end the
+marked soak (about 100 s for the four runs). The script prints the budget per period, and at the end the
 worst of the same checks over its run (the store against the films' capacity at every 4th step, the budget
 at every step):
 
