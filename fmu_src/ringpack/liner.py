@@ -219,6 +219,33 @@ def inject_triangle(h, edges, y_center, width, vol):
     h[cc] += (vol - placed) / (edges[cc + 1] - edges[cc])
 
 
+@njit
+def divert_triangle(h, edges, y_center, width, vol, y_a, y_b):
+    """Take back the part over [y_a, y_b] of a triangle :func:`inject_triangle` has just added; return it [m³/m].
+
+    The oil the quill puts onto a ring's running face (its footprint [y_a, y_b] on the liner) is that
+    ring's: the pack gives it to the oil in front of the ring (physics.md §10, "The quill under a
+    ring"). Per cell the triangle's exact integral over the overlap, never more than the cell holds,
+    so the volume returned is the volume removed.
+    """
+    lo_b, hi_b = max(y_a, y_center - 0.5 * width), min(y_b, y_center + 0.5 * width)
+    if vol == 0.0 or hi_b <= lo_b:
+        return 0.0
+    c0, c1 = _cell_range(lo_b, hi_b, edges)
+    got = 0.0
+    for c in range(c0, c1 + 1):
+        lo = max(lo_b, edges[c])
+        hi = min(hi_b, edges[c + 1])
+        if hi <= lo:
+            continue
+        size = edges[c + 1] - edges[c]
+        dv = min(vol * (_triangle_cdf(hi, y_center, width) - _triangle_cdf(lo, y_center, width)), h[c] * size)
+        if dv > 0.0:
+            h[c] -= dv / size
+            got += dv
+    return got
+
+
 #: Graded cells at a refined height: the finest is ``cell_size / 2**GRADE_LEVELS``, each size doubling
 #: after ``GRADE_CELLS`` cells up to ``cell_size / 2`` (0.5 mm cells: 1.95 µm to 125 µm over 0.74 mm on
 #: either side, 42 cells). [-]

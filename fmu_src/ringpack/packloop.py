@@ -30,7 +30,7 @@ import numpy as np
 from ._jit import njit
 from .evaporation import evaporate_exposed
 from .kinematics import position_of, root_argument, velocity_of
-from .liner import inject_triangle, lay_bank
+from .liner import divert_triangle, inject_triangle, lay_bank
 from .reynolds import film_shape
 from .packstep import (LinerFilm, Loads, RingState, Solver, Travel, ring_loop, ring_loop_mc,
                        squeeze_coefficients)
@@ -267,6 +267,12 @@ def _advance_part(buf, n, theta0, omega, dt, row, rings, geo, visc, numerics, wo
     q_inj = row[C_QINJ]
     v_inj = q_inj * dt / circ
     inject_triangle(liner, edges, geo[G_QUILL_Y], geo[G_QUILL_W], v_inj)
+    if not thesis and v_inj > 0.0:
+        # what the quill puts onto a ring's face is that ring's oil, in front of it (not left on the liner
+        # under the ring, where no edge sweeps it and it would pass the ring: physics.md §10)
+        for k in range(n):
+            v_acc[k] += divert_triangle(liner, edges, geo[G_QUILL_Y], geo[G_QUILL_W], v_inj, y_top_old[k],
+                                        y_top_old[k] + widths[k])
     if reversal:
         deposit[:] = 0.0
         # the inlet positions were measured from the former leading edges: start afresh
