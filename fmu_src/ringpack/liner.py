@@ -37,6 +37,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import math
+
 import numpy as np
 
 from ._jit import njit
@@ -220,13 +222,50 @@ def inject_triangle(h, edges, y_center, width, vol):
 
 
 @njit
-def divert_triangle(h, edges, y_center, width, vol, y_a, y_b):
-    """Take back the part over [y_a, y_b] of a triangle :func:`inject_triangle` has just added; return it [m³/m].
+def _triangle_share(lo, hi, yc, w, a, b):
+    """∫ f(y) s(y) dy over [lo, hi]: f the unit-area triangle of base ``w`` centred at ``yc`` [1/m], ``s`` the
+    share ``(y - a)/(b - a)`` clipped to [0, 1] (1 everywhere when ``a == b``) [-]. [-]
 
-    The oil the quill puts onto a ring's running face (its footprint [y_a, y_b] on the liner) is that
-    ring's: the pack gives it to the oil in front of the ring (physics.md §10, "The quill under a
-    ring"). Per cell the triangle's exact integral over the overlap, never more than the cell holds,
-    so the volume returned is the volume removed.
+    Exact: between the kinks (the triangle's ends and apex, ``a``, ``b``) ``f s`` is a quadratic, which the
+    two-point Gauss–Legendre rule integrates exactly; where the share is 1 the triangle's own cell integral
+    (:func:`_triangle_cdf`), so that a footprint a ring covers all step takes back what was injected there
+    to the last bit.
+    """
+    lo = max(lo, yc - 0.5 * w)
+    hi = min(hi, yc + 0.5 * w)
+    if hi <= lo:
+        return 0.0
+    if a == b:
+        return _triangle_cdf(hi, yc, w) - _triangle_cdf(lo, yc, w)
+    knots = np.array([lo, hi, min(max(yc, lo), hi), min(max(a, lo), hi), min(max(b, lo), hi)])
+    knots.sort()
+    r = 0.5 / math.sqrt(3.0)
+    total = 0.0
+    for i in range(4):
+        p, q = knots[i], knots[i + 1]
+        if q <= p:
+            continue
+        ramp = (0.5 * (p + q) - a) / (b - a)
+        if ramp >= 1.0:   # the share is 1 on the whole piece: the triangle's own integral, as injected
+            total += _triangle_cdf(q, yc, w) - _triangle_cdf(p, yc, w)
+        elif ramp > 0.0:
+            for x in (0.5 * (p + q) - r * (q - p), 0.5 * (p + q) + r * (q - p)):
+                f = 4.0 / (w * w) * max(0.5 * w - abs(x - yc), 0.0)
+                total += 0.5 * (q - p) * f * min(max((x - a) / (b - a), 0.0), 1.0)
+    return total
+
+
+@njit
+def divert_triangle(h, edges, y_center, width, vol, y_a, y_b, a, b, out):
+    """Take back the share over [y_a, y_b] of a triangle :func:`inject_triangle` has just added; return it [m³/m].
+
+    The share at height y is ``(y - a)/(b - a)`` clipped to [0, 1] (all of it when ``a == b``) [-]: the
+    fraction of the step's injection that lands at y while a ring still covers it, with ``a`` and ``b``
+    where its trailing edge starts and ends the step (the rest lands behind the edge), or the fraction
+    that lands behind the edge, with ``a`` and ``b`` swapped (physics.md §10, "The quill under a ring").
+    Per cell the exact integral over the overlap (:func:`_triangle_share`), never more than the cell
+    holds, so the volume returned is the volume removed; with ``out`` as long as the grid the removed
+    oil is also added to ``out`` per cell [m³/m].
     """
     lo_b, hi_b = max(y_a, y_center - 0.5 * width), min(y_b, y_center + 0.5 * width)
     if vol == 0.0 or hi_b <= lo_b:
@@ -239,10 +278,12 @@ def divert_triangle(h, edges, y_center, width, vol, y_a, y_b):
         if hi <= lo:
             continue
         size = edges[c + 1] - edges[c]
-        dv = min(vol * (_triangle_cdf(hi, y_center, width) - _triangle_cdf(lo, y_center, width)), h[c] * size)
+        dv = min(vol * _triangle_share(lo, hi, y_center, width, a, b), h[c] * size)
         if dv > 0.0:
             h[c] -= dv / size
             got += dv
+            if out.shape[0] == h.shape[0]:
+                out[c] += dv
     return got
 
 

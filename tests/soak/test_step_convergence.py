@@ -340,6 +340,7 @@ def test_the_long_run_reference_is_converged_in_the_step():
     """Issue 19 item 5's study, its reference: 1/32° against 1/64° (dead centres and changes located at
     1/256°) over revolutions 23-40: friction per revolution within 1 % and summed within 0.5 %, the
     throw-off summed within 1 % and per revolution within 5 %, the drain summed within 0.5 % (measured
+    2026-12-24 with the quill's injection timed within the step: 0.32 %, 0.13 %, 0.18 %, 4.2 %, 0.23 %;
     2026-12-23 with the quill's oil on a ring's face given to that ring: 0.25 %, 0.08 %, 0.18 %, 4.2 %,
     0.14 %; before it 0.59 %, 0.32 %, 0.18 %, 4.2 %, 0.39 %; 1/16° was 1.00 % from 1/64° in friction). Per revolution a located run resolves no better than
     its own path: the start-up film scaled by 1 + 1e-6 or 1 - 1e-7 moves the 1/32° run's friction per
@@ -360,9 +361,10 @@ def test_the_long_run_reference_is_converged_in_the_step():
 def test_long_run_figures_at_an_eighth_of_a_degree_with_the_changes_located():
     """The setting docs/physics.md gives for long runs ("Where the rings meet the oil"): max_step_angle
     0.125° and switch_step 1/128° against the reference over revolutions 23-40: friction per revolution
-    within 1 %, the drain summed within 1 %, the throw-off summed within 3 % (measured 2026-12-23 with the
-    quill's oil on a ring's face given to that ring: 0.65 %, 0.28 %, 1.97 %; against 1/64°: 0.75 %, 0.41 %,
-    2.15 %; before it 0.74 %, 0.07 %, 1.59 %; on the uniform liner grid of before, against its own
+    within 1 %, the drain summed within 1 %, the throw-off summed within 3 % (measured 2026-12-24 with the
+    quill's injection timed within the step: 0.70 %, 0.01 %, 2.60 %; against 1/64°: 0.86 %, 0.23 %, 2.77 %;
+    2026-12-23 with the quill's oil on a ring's face given to that ring: 0.65 %, 0.28 %, 1.97 %; against
+    1/64°: 0.75 %, 0.41 %, 2.15 %; before it 0.74 %, 0.07 %, 1.59 %; on the uniform liner grid of before, against its own
     reference: 1.79 %, 0.43 %, 1.49 %)."""
     ref = _long_run_reference()
     run = _long_run(0.125, switch_step=1.0 / 128.0)
@@ -373,7 +375,7 @@ def test_long_run_figures_at_an_eighth_of_a_degree_with_the_changes_located():
 
 @pytest.mark.soak
 @pytest.mark.xfail(strict=True, reason="known limitation (issue 19 item 5; docs/physics.md, 'The liner cells at the "
-                                       "dead centres'): at the default 0.5 deg the long-run friction drifts 8.5 % "
+                                       "dead centres'): at the default 0.5 deg the long-run friction drifts 8.4 % "
                                        "from the step-converged run over revolutions 23-40")
 def test_long_run_friction_at_the_default_step_is_within_one_percent():
     assert _apart(_long_run(0.5), _long_run_reference(), "E_fric", "each") <= 0.01
