@@ -41,7 +41,7 @@ demo-solver: $(STAMP)
 test: $(STAMP)
 	$(PY) -m pytest -q
 
-# long runs (2,000 cycles of the default scenario, 300 at 0.25 deg sub-steps): about an hour
+# long runs (2,000 cycles of the default scenario at its 0.125 deg sub-steps, 300 at 0.5 deg) and the step study: about 40 minutes
 soak: $(STAMP)
 	$(PY) -m pytest -q -m soak tests/soak
 

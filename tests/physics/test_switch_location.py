@@ -1,8 +1,8 @@
 """A ring's change between starved and fed located in time (``[numerics] switch_step_deg``; ringpack.packloop
 .advance_located; docs/physics.md, "Where the long-run friction gap comes from").
 
-Off by default (the default run is the one of before, bit for bit: the oil-budget hashes in the
-convergence notes). On: the oil budget closes to rounding at every step under the engine with the
+Off by default in ``NumericsSpec`` (a model file without the key runs as before, bit for bit: the
+oil-budget hashes in the convergence notes); the 4T50ME-X pack file sets 1/128° (issue 19 item 5). On: the oil budget closes to rounding at every step under the engine with the
 parts that changed a ring's flag stepped again, those parts cost internal steps (the state's step count
 grows), and the pack file carries the setting (degrees in the file, radians inside; a bad value is refused
 with its key).
@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -24,7 +25,8 @@ from ringpack.model_io import model_from_toml_string
 from engine_drive import drive
 
 MODELS = Path(__file__).resolve().parents[2] / "models"
-BASE = (MODELS / "4t50mex_pack4.toml").read_text()
+#: the 4T50ME-X pack file without its own ``switch_step_deg`` line (the tests below add theirs)
+BASE = re.sub(r"(?m)^switch_step_deg = .*\n", "", (MODELS / "4t50mex_pack4.toml").read_text())
 
 
 def _engine_run(switch_deg: float, revolutions: float = 2.0):
@@ -44,9 +46,11 @@ def _engine_run(switch_deg: float, revolutions: float = 2.0):
     return np.array(budget), flags, sim
 
 
-def test_off_by_default():
+def test_off_in_the_spec_and_on_in_the_4t50mex_pack():
     assert NumericsSpec().switch_step == 0.0
-    assert load_model(MODELS / "4t50mex_pack4.toml").numerics.switch_step == 0.0
+    assert model_from_toml_string(BASE, "x.toml", str(MODELS)).numerics.switch_step == 0.0
+    assert load_model(MODELS / "4t50mex_pack4.toml").numerics.switch_step == pytest.approx(
+        math.radians(1.0 / 128.0), rel=1e-15)
 
 
 def test_the_pack_file_carries_the_setting_in_degrees():

@@ -1,7 +1,8 @@
 """Soak tests (``make soak``, not in the quick suite): a digital twin runs for hours, and a
 physical input must never end a run (issue 8 §8). They run the default scenario through the
-real FMUs (built once into a temporary folder) for 2,000 cycles at the shipped 0.5 deg internal
-step, and for 300 cycles at 0.25 deg, and require: completed (no step given up: every force
+real FMUs (built once into a temporary folder) for 2,000 cycles at the shipped 0.125 deg internal
+step (the changes between starved and fed located to 1/128 deg, as the pack file sets), and for 300
+cycles at 0.5 deg, and require: completed (no step given up: every force
 balance closed, if need be by the solver's or the master's retries), every cycle booked, the
 oil budget closed, a positive film gap in every cycle."""
 from __future__ import annotations
@@ -27,7 +28,7 @@ def fmu_dir(tmp_path_factory):
     return out
 
 
-@pytest.mark.parametrize("cycles, step_deg", [(2000, 0.5), (300, 0.25)])
+@pytest.mark.parametrize("cycles, step_deg", [(2000, 0.125), (300, 0.5)])
 def test_default_scenario_runs_for_hours(tmp_path, fmu_dir, cycles, step_deg):
     from twin.runner import run_scenario
     from twin.scenario import load_scenario, with_overrides

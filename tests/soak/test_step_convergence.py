@@ -12,8 +12,12 @@ the engine" and "The liner cells at the dead centres"), with the unwetted face b
 (issue 19) and the liner's cell edges at the rings' dead-centre positions: the friction per cycle at
 0.125° and 0.5° within 0.17 % and 0.65 % of 0.0625°, the top ring no longer lifting after firing TDC
 (0.016-0.042 mm³ thrown off per revolution at every step instead of 0.14 or 4.1), the smallest film
-within 0.5 %, the drain of cycles 2-6 within 0.07 % and 3.7 %. The tests take about 15 s and run in ``make test``, except those of
-revolutions 23-40 (marked soak, ``make soak``). The
+within 0.5 %, the drain of cycles 2-6 within 0.07 % and 3.7 %. The pack file sets 0.125° with the
+changes between starved and fed located to 1/128° (2026-12-24, issue 19 item 5: docs/physics.md, "The
+4T50ME-X pack's numerics"); the tests of cycles 1-6 and of the first graded step run without location
+(``switch_step=0``), the scheme's own convergence in the step, and the long-run tests name theirs. The
+tests take about 15 s and run in ``make test``, except those of revolutions 23-40 (marked soak, ``make
+soak``). The
 script prints the whole table, or the figures per cycle against the numerics:
 
     .venv/bin/python tests/soak/test_step_convergence.py --cycles 6 --steps 0.0625 0.125 0.25 0.5 1
@@ -150,8 +154,9 @@ def per_cycle(max_step_deg: float, cycles: int = CYCLES, load: float = 0.75, sta
 
 @pytest.fixture(scope="module")
 def runs():
-    """Cycles 1-6 at 0.0625° (the reference), 0.125° and the default 0.5°."""
-    return {deg: per_cycle(deg, cycles=6) for deg in (0.0625, 0.125, 0.5)}
+    """Cycles 1-6 at 0.0625° (the reference), 0.125° and 0.5°, the changes not located (the scheme's own
+    convergence in the step; the pack file locates them, which adds a noise of its own)."""
+    return {deg: per_cycle(deg, cycles=6, switch_step=0.0) for deg in (0.0625, 0.125, 0.5)}
 
 
 def _per_cycle_error(runs, deg, name):
@@ -199,7 +204,7 @@ def test_the_top_ring_does_not_lift_after_firing_tdc(runs):
 def test_the_friction_does_not_depend_on_where_the_communication_steps_fall(runs):
     """With the engine started 0.3° after TDC no communication step ends on a dead centre: the friction of
     revolutions 3-6 within 0.5 % of the aligned run, the throw-off still below 1 mm³ per revolution."""
-    shifted = per_cycle(0.5, cycles=6, start_deg=0.3)
+    shifted = per_cycle(0.5, cycles=6, start_deg=0.3, switch_step=0.0)
     ref = runs[0.5]["E_fric"][2:]
     rel = np.abs(shifted["E_fric"][2:] - ref) / ref
     assert np.all(rel <= 0.005), rel
@@ -208,10 +213,11 @@ def test_the_friction_does_not_depend_on_where_the_communication_steps_fall(runs
 
 @functools.lru_cache(maxsize=None)
 def _first_graded_step(reversal_step_deg: float | None) -> dict[str, np.ndarray]:
-    """14 revolutions at 50 % load with the default first graded step after the dead centres, or this one."""
+    """14 revolutions at 50 % load with the default first graded step after the dead centres, or this one;
+    0.5° steps without the changes located (the grading's own effect, not the location's noise)."""
     if reversal_step_deg is None:
-        return per_cycle(0.5, cycles=14, load=0.5)
-    return per_cycle(0.5, cycles=14, load=0.5, reversal_step=reversal_step_deg)
+        return per_cycle(0.5, cycles=14, load=0.5, switch_step=0.0)
+    return per_cycle(0.5, cycles=14, load=0.5, reversal_step=reversal_step_deg, switch_step=0.0)
 
 
 def test_a_finer_first_step_after_the_dead_centres_runs_through_and_agrees():
@@ -302,18 +308,22 @@ def _long_run(max_step_deg: float, cell_size: float | None = None, dead_centre_c
 
 
 def test_a_tiny_change_of_the_input_makes_a_tiny_change_of_the_long_run_at_the_default():
-    """Well-posed at the default numerics: 12 revolutions at the scenario's load (part load from
-    revolution 5) with the start-up liner film scaled by 1 + 1e-6 against the unscaled run: friction,
-    throw-off and smallest film per revolution within 1e-5 relative, the drain per revolution within
-    1e-4 of the oil fed per revolution (measured 2026-12-23: the throw-off within 5e-7, over 44
-    revolutions the friction within 1e-5). A result that jumped under such a change (a step path chosen by a
-    discrete test, a knife-edge regime change) would make every sweep noisy; the located runs show such
-    a floor (0.42 % per revolution at 1/32°: docs/physics.md, "A located run's own noise")."""
-    base = per_cycle(0.5, cycles=12, part_load_from=1440)
-    tilted = per_cycle(0.5, cycles=12, part_load_from=1440, h_initial_scale=1.0 + 1e-6)
-    for name in ("E_fric", "V_consumed", "h_gap_min"):   # from revolution 2 (the first throws off nothing)
-        assert np.all(np.abs(tilted[name][1:] / base[name][1:] - 1.0) <= 1e-5), name
-    assert np.all(np.abs(tilted["V_drained"] - base["V_drained"]) <= 1e-4 * 175e-9)
+    """Well-posed: 12 revolutions at the scenario's load (part load from revolution 5) with the start-up
+    liner film scaled by 1 + 1e-6 against the unscaled run. At the pack file's setting (0.125°, changes
+    located) the throw-off and smallest film per revolution within 1e-5 relative and the drain per
+    revolution within 1e-4 of the oil fed per revolution, the friction per revolution within 0.5 %: a
+    located run carries a noise of its own, where a change's location moves by a bisection step
+    (measured 2026-12-24: 0.17 %, the throw-off 5e-7, the film 2e-10, the drain 1e-6 of the feed;
+    docs/physics.md, "A located run's own noise"). The 0.5° scheme without location is smooth: all
+    within 1e-5 (measured 1.5e-7 in friction). A result that jumped under such a change (a step path
+    chosen by a discrete test, a knife-edge regime change) would make every sweep noisy."""
+    for max_step, numerics, friction in ((0.125, {}, 5e-3), (0.5, {"switch_step": 0.0}, 1e-5)):
+        base = per_cycle(max_step, cycles=12, part_load_from=1440, **numerics)
+        tilted = per_cycle(max_step, cycles=12, part_load_from=1440, h_initial_scale=1.0 + 1e-6, **numerics)
+        for name, tol in (("E_fric", friction), ("V_consumed", 1e-5), ("h_gap_min", 1e-5)):
+            # from revolution 2 (the first throws off nothing)
+            assert np.all(np.abs(tilted[name][1:] / base[name][1:] - 1.0) <= tol), (max_step, name)
+        assert np.all(np.abs(tilted["V_drained"] - base["V_drained"]) <= 1e-4 * 175e-9), max_step
 
 
 def _revolutions_23_to_40(run: dict[str, np.ndarray], name: str) -> np.ndarray:
@@ -374,11 +384,12 @@ def test_long_run_figures_at_an_eighth_of_a_degree_with_the_changes_located():
 
 
 @pytest.mark.soak
-@pytest.mark.xfail(strict=True, reason="known limitation (issue 19 item 5; docs/physics.md, 'The liner cells at the "
-                                       "dead centres'): at the default 0.5 deg the long-run friction drifts 8.4 % "
-                                       "from the step-converged run over revolutions 23-40")
-def test_long_run_friction_at_the_default_step_is_within_one_percent():
-    assert _apart(_long_run(0.5), _long_run_reference(), "E_fric", "each") <= 0.01
+@pytest.mark.xfail(strict=True, reason="known limitation (issue 19 item 5; docs/physics.md, 'The 4T50ME-X pack's "
+                                       "numerics'): at 0.5 deg without the changes located (the default before "
+                                       "2026-12-24, still NumericsSpec's) the long-run friction drifts 8.4 % from "
+                                       "the step-converged run over revolutions 23-40")
+def test_long_run_friction_at_half_a_degree_unlocated_is_within_one_percent():
+    assert _apart(_long_run(0.5, switch_step=0.0), _long_run_reference(), "E_fric", "each") <= 0.01
 
 
 @pytest.mark.soak
