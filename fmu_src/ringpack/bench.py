@@ -1,7 +1,9 @@
 """Benchmark: ring-steps per second of the pack simulator (``python -m ringpack.bench``).
 
 Not a test: prints medians of repeated runs on this machine. One ring and the
-4-ring 4T50ME-X pack, nx = 200, 0.5° steps, one cycle of a firing cycle per
+4-ring 4T50ME-X pack, nx = 200, 0.5° steps (each one internal step, as
+:func:`ringpack.simulate` takes them; the pack file's own ``switch_step``, the
+changes between starved and fed located), one cycle of a firing cycle per
 run (the synthetic pressure of :func:`firing_pressure`), after a warm-up run
 that also fills the numba cache. Ring-steps count the steps of the run (720
 per cycle at 0.5°); the steps refined near and just after the dead centres
@@ -80,7 +82,8 @@ def main(argv=None) -> int:
           f"(refined to {math.degrees(pack.numerics.dead_centre_step):g} deg within "
           f"{math.degrees(pack.numerics.dead_centre_window):g} deg of a dead centre, to "
           f"{math.degrees(pack.numerics.reversal_step):g} deg within {math.degrees(pack.numerics.reversal_window):g} "
-          f"deg after it), "
+          f"deg after it; changes between starved and fed located to "
+          f"{math.degrees(pack.numerics.switch_step):g} deg, 0: off), "
           f"{args.rpm} RPM, {args.cycles} cycle(s) per run, median of {args.runs} runs, gas {pack.gas.model}")
     print(f"{'case':<10}{'ring-steps/s':>14}{'s/cycle':>10}{'median s':>10}{'min s':>8}{'max s':>8}{'iter/step':>11}")
     for name, model in (("1 ring", single), (f"{pack.n_rings} rings", pack)):

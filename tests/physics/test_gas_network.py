@@ -205,14 +205,13 @@ def test_the_collapse_converges_with_the_step(pack4):
     collapsed (in one spell), the gas back through its gap and the blow-by agree between 0.5° and 0.25°
     steps (measured 2026-12-23: 43.0 / 42.75°, 0.09546 / 0.09509 g, 0.1312 / 0.1307 g; at 2° and 1°: 44
     and 43°). Before the valve, with the path opened in the step after the ring collapsed, the collapse
-    chattered step by step and lasted 42, 30, 20 and 12° at 2, 1, 0.5 and 0.25° under the engine. The
-    steps are the scheme's own (one internal step per step, no change located); with the pack file's
-    setting (0.125°, changes located) the spell lasts 42.5 / 43.25° and the blow-by is the same, but at
+    chattered step by step and lasted 42, 30, 20 and 12° at 2, 1, 0.5 and 0.25° under the engine. No
+    change between starved and fed is located here (the scheme's own convergence); with them located
+    to 1/128°, as the pack file sets, the spell lasts 42.5 / 43.25° and the blow-by is the same, but at
     0.25° the ring's flag flickers back for one step (72-72.25°) where the located re-seat falls
     (docs/physics.md, "The 4T50ME-X pack's numerics")."""
     got = {}
-    plain = dataclasses.replace(pack4, numerics=dataclasses.replace(pack4.numerics, max_step_angle=math.radians(0.5),
-                                                                    switch_step=0.0))
+    plain = dataclasses.replace(pack4, numerics=dataclasses.replace(pack4.numerics, switch_step=0.0))
     for deg in (0.5, 0.25):
         r = simulate(_network(plain), 3, 96.7, pressure=_firing, step_deg=deg)
         per = round(360 / deg)

@@ -14,15 +14,13 @@ falls continuously), and the empty film is kept for where no film can balance.
 
 Case: ``models/4t50mex_pack4.toml``, 96.7 RPM, ``ringpack.bench.firing_pressure``, no
 injection, two revolutions from TDC; the second revolution is compared (the first starts from
-the flat initial film). The pack is stepped at the crank steps themselves (``max_step_angle``
-0.5°, so that each step is one internal step) and without the changes between starved and fed
-located: the scheme's own convergence. The pack file's setting (0.125°, changes located to
-1/128°) sub-steps all three alike; located runs carry a noise of their own (951.3 J unlocated,
-952.3, 954.0, 953.8 J located at 0.5, 0.25, 0.125° communication steps: docs/physics.md, "A
-located run's own noise").
+the flat initial film). ``simulate`` takes each crank step as one internal step; the changes
+between starved and fed are not located here (``switch_step`` 0): the scheme's own convergence.
+With them located, as the pack file sets (1/128°), a located run's own noise shows: 952.3, 954.0,
+953.8 J at 0.5, 0.25, 0.125° against 951.34, 951.30, 951.08 J (docs/physics.md, "The 4T50ME-X
+pack's numerics").
 """
 import dataclasses
-import math
 from pathlib import Path
 
 import numpy as np
@@ -75,8 +73,7 @@ def test_a_starved_ring_at_its_innermost_inlet_thins_at_a_rate_not_set_by_the_st
 @pytest.fixture(scope="module")
 def runs():
     model = load_model(MODELS / "4t50mex_pack4.toml")
-    model = dataclasses.replace(model, numerics=dataclasses.replace(
-        model.numerics, max_step_angle=math.radians(max(STEPS)), switch_step=0.0))
+    model = dataclasses.replace(model, numerics=dataclasses.replace(model.numerics, switch_step=0.0))
     return [second_cycle(model, s) for s in STEPS]
 
 
