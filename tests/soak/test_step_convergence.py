@@ -393,6 +393,21 @@ def test_long_run_friction_at_half_a_degree_unlocated_is_within_one_percent():
 
 
 @pytest.mark.soak
+@pytest.mark.xfail(strict=True, reason="known limitation (issue 19; docs/physics.md, \"The 4T50ME-X pack's numerics\"): "
+                                       "at constant 75 % load the pack file's located steps let the top ring's "
+                                       "throw-off drop to 0-0.03 mm3 in revolutions 34-37 (0.05 mm3 at 1/32 deg, and "
+                                       "at 0.5 deg unlocated), recovering over about 10 revolutions, the smallest "
+                                       "film up to 19 % lower there")
+def test_the_throw_off_does_not_drop_at_constant_load_at_the_default():
+    """100 revolutions at 75 % load at the pack file's numerics: from revolution 10 on no revolution throws off
+    less than half the median of the five before it (a knife edge of a located change, not a trend: the
+    1/32° and the unlocated 0.5° runs have none)."""
+    cons = per_cycle(0.125, 100, load=0.75)["V_consumed"]
+    for i in range(9, cons.size):
+        assert cons[i] >= 0.5 * np.median(cons[i - 5:i]), (i + 1, cons[i - 5:i + 1])
+
+
+@pytest.mark.soak
 def test_the_throw_off_does_not_depend_on_the_liner_cell():
     """With cell edges at the rings' dead-centre positions (the default grid) the throw-off summed over
     revolutions 23-40 is within 10 % between 0.5 and 0.125 mm cells, the friction per revolution within 1 %
