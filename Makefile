@@ -41,7 +41,7 @@ demo-solver: $(STAMP)
 test: $(STAMP)
 	$(PY) -m pytest -q
 
-# long runs (2,000 cycles of the default scenario at its 0.125 deg sub-steps, 300 at 0.5 deg) and the step study: about 40 minutes
+# long runs (2,000 cycles of the default scenario at its 0.125 deg sub-steps, 300 at 0.5 deg) and the step study: about 25 minutes (17 + 7 measured 2026-12-24 beside other jobs)
 soak: $(STAMP)
 	$(PY) -m pytest -q -m soak tests/soak
 
