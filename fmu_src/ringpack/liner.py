@@ -287,6 +287,46 @@ def divert_triangle(h, edges, y_center, width, vol, y_a, y_b, a, b, out):
     return got
 
 
+@njit
+def ring_edges(top, width, direction):
+    """A ring's ``(leading, trailing)`` edges [m] with its top edge at ``top`` [m] and its running face ``width``
+    [m] long: the top edge leads while ``direction`` > 0 (sliding toward the liner top), else the bottom."""
+    if direction > 0:
+        return top, top + width
+    return top + width, top
+
+
+@njit
+def land_injection(h, edges, y_center, width, vol, tops_old, tops_new, widths, direction, v_acc):
+    """The step's triangle of ``vol`` [m³/m], just added by :func:`inject_triangle`, as it lands while the rings
+    move from ``tops_old`` to ``tops_new`` (their top edges [m]); returns per cell the oil to put back behind
+    them once they have swept [m³/m] (:func:`put_back`).
+
+    The quill injects at an even rate over the step, so at height y the share that lands before ring k's
+    trailing edge has passed y is ring k's: on its footprint at the step's start it goes to the oil in front
+    of it (``v_acc[k]``, in place), ahead of it its leading edge sweeps it; the rest, over the band the
+    trailing edge sweeps, lands behind the ring and is taken off the liner until the rings have swept, so
+    that no edge takes it (physics.md §10, "The quill under a ring"). Exact while a step moves a ring less
+    than the land behind it.
+    """
+    behind = np.zeros(h.shape[0])
+    none = np.zeros(0)
+    for k in range(tops_old.shape[0]):
+        t0 = ring_edges(tops_old[k], widths[k], direction)[1]
+        t1 = ring_edges(tops_new[k], widths[k], direction)[1]
+        v_acc[k] += divert_triangle(h, edges, y_center, width, vol, tops_old[k], tops_old[k] + widths[k], t0, t1,
+                                    none)
+        divert_triangle(h, edges, y_center, width, vol, min(t0, t1), max(t0, t1), t1, t0, behind)
+    return behind
+
+
+@njit
+def put_back(h, edges, behind):
+    """Add per cell the oil ``behind`` [m³/m] (:func:`land_injection`; empty: nothing) to the film ``h`` [m]."""
+    for c in range(behind.shape[0]):
+        h[c] += behind[c] / (edges[c + 1] - edges[c])
+
+
 #: Graded cells at a refined height: the finest is ``cell_size / 2**GRADE_LEVELS``, each size doubling
 #: after ``GRADE_CELLS`` cells up to ``cell_size / 2`` (0.5 mm cells: 1.95 µm to 125 µm over 0.74 mm on
 #: either side, 42 cells). [-]

@@ -30,7 +30,7 @@ import numpy as np
 from ._jit import njit
 from .evaporation import evaporate_exposed
 from .kinematics import position_of, root_argument, velocity_of
-from .liner import divert_triangle, inject_triangle, lay_bank
+from .liner import inject_triangle, land_injection, lay_bank, put_back
 from .reynolds import film_shape
 from .packstep import (LinerFilm, Loads, RingState, Solver, Travel, ring_loop, ring_loop_mc,
                        squeeze_coefficients)
@@ -269,19 +269,10 @@ def _advance_part(buf, n, theta0, omega, dt, row, rings, geo, visc, numerics, wo
     inject_triangle(liner, edges, geo[G_QUILL_Y], geo[G_QUILL_W], v_inj)
     behind = np.zeros(0)
     if not thesis and v_inj > 0.0:
-        # the step's injection lands at an even rate over the step: what lands on a ring's face is that
-        # ring's oil, in front of it (not left on the liner under the ring, where no edge sweeps it), and
-        # what lands behind its trailing edge once the edge has passed stays on the liner (set aside
-        # until the rings have swept, so that no edge takes it): physics.md §10, "The quill under a ring"
-        behind = np.zeros(liner.shape[0])
-        none = np.zeros(0)
-        for k in range(n):
-            t0 = y_top_old[k] + widths[k] if direction > 0 else y_top_old[k]
-            t1 = y_top_new[k] + widths[k] if direction > 0 else y_top_new[k]
-            v_acc[k] += divert_triangle(liner, edges, geo[G_QUILL_Y], geo[G_QUILL_W], v_inj, y_top_old[k],
-                                        y_top_old[k] + widths[k], t0, t1, none)
-            divert_triangle(liner, edges, geo[G_QUILL_Y], geo[G_QUILL_W], v_inj, min(t0, t1), max(t0, t1),
-                            t1, t0, behind)
+        # the oil lands at an even rate while the rings move: on a ring's face it is that ring's, behind its
+        # trailing edge it stays on the liner, put back once the rings have swept (physics.md §10)
+        behind = land_injection(liner, edges, geo[G_QUILL_Y], geo[G_QUILL_W], v_inj, y_top_old, y_top_new,
+                                widths, direction, v_acc)
     if reversal:
         deposit[:] = 0.0
         # the inlet positions were measured from the former leading edges: start afresh
@@ -311,8 +302,7 @@ def _advance_part(buf, n, theta0, omega, dt, row, rings, geo, visc, numerics, wo
         info[I_RESIDUAL] = outs[failed, O_REL]
         info[I_ITER] = outs[failed, O_IT]
         return failed
-    for c in range(behind.shape[0]):
-        liner[c] += behind[c] / (edges[c + 1] - edges[c])
+    put_back(liner, edges, behind)
     if geo[G_EVAP] > 0.5:   # the film above the top ring sees the cylinder gas (opt-in: ringpack.evaporation)
         buf[S_EVAP] += evaporate_exposed(liner, edges, y_top_new[0], dt, offsets[0], geo[G_STROKE], t_top,
                                          row[C_TBOT] - t_top, geo[G_KG], geo[G_MOLAR], geo[G_TB], geo[G_DH],

@@ -20,7 +20,7 @@ from .forcebalance import CONVERGED
 from .content import film_content
 from .film import R_A, R_B
 from .reynolds import H_CEIL
-from .liner import liner_temperature, put, take
+from .liner import liner_temperature, put, ring_edges, take
 from .masscons import solve_ring_mc
 from .ring import (O_AFRAC, O_COLLAPSED, O_H0, O_HFLOOD, O_QA, O_QB, O_REGIME, O_STARVED, REGIME_ACCUMULATING,
                    REGIME_ASPERITY, REGIME_COLLAPSED, REGIME_CONSUMING, REGIME_FLOODED, REGIME_STARVED,
@@ -140,14 +140,8 @@ def _sweep(k, travel, rings, loads, liner, v_acc):
     there is for it (accumulated + swept) [m³/m], the viscosity at the ring's
     midpoint position (fixed, or Walther at the liner temperature) [Pa s].
     """
-    top0 = travel.y_top_old[k]
-    top1 = travel.y_top_new[k]
-    bot0 = top0 + rings.widths[k]
-    bot1 = top1 + rings.widths[k]
-    if travel.direction > 0:
-        lead0, lead1, trail0, trail1 = top0, top1, bot0, bot1
-    else:
-        lead0, lead1, trail0, trail1 = bot0, bot1, top0, top1
+    lead0, trail0 = ring_edges(travel.y_top_old[k], rings.widths[k], travel.direction)
+    lead1, trail1 = ring_edges(travel.y_top_new[k], rings.widths[k], travel.direction)
     v_acc_before = v_acc[k]
     v_avail = v_acc[k] + take(liner.h, liner.edges, lead0, lead1)
     visc = loads.visc

@@ -17,7 +17,8 @@ import pytest
 
 from engine_drive import MODELS, drive
 from ringpack import load_model
-from ringpack.liner import _triangle_cdf, _triangle_share, divert_triangle, inject_triangle, liner_grid, take
+from ringpack.liner import (_triangle_cdf, _triangle_share, divert_triangle, inject_triangle, land_injection,
+                            liner_grid, put_back, take)
 
 
 NONE = np.zeros(0)
@@ -78,10 +79,10 @@ def test_the_share_of_the_triangle_is_its_exact_integral(lo, hi, a, b):
 
 def _crossing(steps: int, timed: bool) -> tuple[float, float]:
     """A ring 4 mm wide passing the quill's 20 mm band at constant speed while the quill injects at a
-    constant rate onto a dry liner, in ``steps`` steps, as ``packloop._advance_part`` treats the injection:
-    each step's triangle goes on the liner, the ring's share of it on its footprint goes to the ring, the
-    share that lands behind its trailing edge is set aside until the leading edge has swept (``timed``;
-    else all of the footprint's triangle goes to the ring and nothing is set aside, the rule before).
+    constant rate onto a dry liner, in ``steps`` steps, in ``packloop._advance_part``'s order: each step's
+    triangle goes on the liner, lands (``liner.land_injection``: the ring's share on its footprint to the
+    ring, the share behind its trailing edge set aside; ``timed``, else all of the footprint's triangle to
+    the ring and nothing set aside, the rule before), the leading edge sweeps, the set-aside oil is put back.
     Returns (oil with the ring, oil on the liner) [m³/m]."""
     grid = liner_grid(0.0, 0.1, 0.5e-3, 0.0, [])
     edges = grid.edges
@@ -92,16 +93,17 @@ def _crossing(steps: int, timed: bool) -> tuple[float, float]:
     for i in range(steps):
         top0 = top_start + (top_end - top_start) * i / steps
         top1 = top_start + (top_end - top_start) * (i + 1) / steps
-        t0, t1 = top0 + width, top1 + width
         inject_triangle(h, edges, yc, w, vol / steps)
-        behind = np.zeros(grid.n)
+        behind = NONE
         if timed:
-            ring += divert_triangle(h, edges, yc, w, vol / steps, top0, top0 + width, t0, t1, NONE)
-            divert_triangle(h, edges, yc, w, vol / steps, min(t0, t1), max(t0, t1), t1, t0, behind)
+            bank = np.zeros(1)
+            behind = land_injection(h, edges, yc, w, vol / steps, np.array([top0]), np.array([top1]),
+                                    np.array([width]), 1.0, bank)
+            ring += bank[0]
         else:
             ring += divert_triangle(h, edges, yc, w, vol / steps, top0, top0 + width, 0.0, 0.0, NONE)
         ring += take(h, edges, top0, top1)
-        h += behind / np.diff(edges)
+        put_back(h, edges, behind)
     return ring, float(np.dot(h, np.diff(edges)))
 
 
