@@ -35,10 +35,10 @@ from pathlib import Path
 import numpy as np
 from mcap.records import Attachment, Channel, Chunk, Footer, Header, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
-from mcap.writer import CompressionType, Writer
+from mcap.writer import MCAP0_MAGIC, CompressionType, Writer
 
 from .errors import RecordingError
-from .files import atomic_output
+from .files import atomic_output, open_regular
 from .mcaprecords import Bounded, Budget, ReadLimits, chunk_records
 from .schemas import NONFINITE, decode
 
@@ -180,8 +180,6 @@ class _CallerError(Exception):
 
 def _open_recording(path: Path):
     """The file opened for reading, type checked on the descriptor: (file object, size)."""
-    from .files import open_regular
-
     if path.is_dir():
         raise RecordingError(f"{path}: is a directory, not an MCAP file")
     try:
@@ -191,6 +189,14 @@ def _open_recording(path: Path):
     except ValueError as exc:
         raise RecordingError(f"{path}: {exc}, not an MCAP file") from None
     return fh, os.fstat(fh.fileno()).st_size
+
+
+def _starts_with_magic(path: Path) -> bool:
+    try:
+        with open_regular(path, 1 << 62) as fh:
+            return fh.read(len(MCAP0_MAGIC)) == MCAP0_MAGIC
+    except (OSError, ValueError):
+        return False
 
 
 def scan(path: str | Path, on_message, limits: ReadLimits = ReadLimits(), index: RunIndex | None = None,
@@ -272,6 +278,9 @@ def scan(path: str | Path, on_message, limits: ReadLimits = ReadLimits(), index:
             if on_progress is not None:
                 on_progress(stream.tell(), size)
     if run.header is None:
+        if size == len(MCAP0_MAGIC) and _starts_with_magic(path):   # a writer opened it, no record on disk yet
+            raise RecordingError(f"{path}: holds only the MCAP magic (8 bytes): a run that has not written its "
+                                 "header yet, or was killed before it did; nothing to read")
         raise RecordingError(f"{path}: not an MCAP file, or nothing readable in it ({run.note})")
     if not run.complete and not run.note:
         run.note = "read linearly; the file ends without its footer"

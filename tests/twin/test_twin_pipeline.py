@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from twinscenarios import REPO, assert_failed_file_names, write_scenario
+from twinscenarios import REPO, assert_failed_file_names, polled_run, write_scenario
 from twinfakes import fake_descriptions
 from twin.cycles import CycleObserver
 from twin.errors import FMUError
@@ -141,7 +141,7 @@ def test_killed_run_leaves_no_head_process_behind(tmp_path, fmu_dir):
     proc = subprocess.Popen([sys.executable, "-m", "twin", "run", str(path), "--no-progress"], cwd=tmp_path,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env, start_new_session=True)
     deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and not (out.exists() and len(read_run(out).topic("/cycle")[1]) >= 1):
+    while time.monotonic() < deadline and len(polled_run(out).topic("/cycle")[1]) < 1:
         assert proc.poll() is None, proc.stderr.read()
         time.sleep(0.2)
     children = _children(proc.pid)

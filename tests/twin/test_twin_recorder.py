@@ -190,8 +190,22 @@ def test_writer_process_finishes_the_file_when_the_run_vanishes(tmp_path):
 def test_not_mcap_is_a_recording_error(tmp_path):
     junk = tmp_path / "junk.mcap"
     junk.write_bytes(b"hello world, not mcap at all")
-    with pytest.raises(RecordingError):
+    with pytest.raises(RecordingError, match="not an MCAP file"):
         read_run(junk)
+    junk.write_bytes(b"hello wo")          # 8 bytes, not the magic
+    with pytest.raises(RecordingError, match="not an MCAP file"):
+        read_run(junk)
+
+
+def test_a_file_a_writer_has_just_opened_says_so(tmp_path):
+    """The writer puts the magic on disk at once and its header with the first chunk: a reader polling
+    a starting run sees 8 bytes, and is told it is a run not yet written, not a damaged file."""
+    from mcap.writer import MCAP0_MAGIC
+
+    fresh = tmp_path / "fresh.mcap"
+    fresh.write_bytes(MCAP0_MAGIC)
+    with pytest.raises(RecordingError, match="only the MCAP magic"):
+        read_run(fresh)
 
 
 def test_replay_summary_csv_and_plots(tmp_path):

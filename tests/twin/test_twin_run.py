@@ -20,7 +20,7 @@ import pytest
 from mcap.reader import make_reader
 
 from foxglove_rules import problems
-from twinscenarios import REPO, assert_failed_file_names, assert_replay_equals_memory, write_scenario
+from twinscenarios import REPO, assert_failed_file_names, assert_replay_equals_memory, polled_run, write_scenario
 from twin.cycles import CycleObserver
 from twin.errors import FMUError
 from twin.master import Master
@@ -171,7 +171,7 @@ def _start(tmp_path, fmu_dir, name):
                             start_new_session=True)   # its own process group: the run and its writer
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline:       # wait for the first flushed cycle (a few chunks on disk)
-        if out.exists() and len(read_run(out).topic("/cycle")[1]) >= 2:
+        if len(polled_run(out).topic("/cycle")[1]) >= 2:
             return proc, out
         if proc.poll() is not None:
             pytest.fail(f"run ended early: {proc.stderr.read()}")
@@ -203,7 +203,7 @@ def test_sigkill_of_the_run_alone_lets_the_writer_finish_the_file(tmp_path, fmu_
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=30)
     deadline = time.monotonic() + 30
-    while time.monotonic() < deadline and not read_run(out).complete:
+    while time.monotonic() < deadline and not polled_run(out).complete:
         time.sleep(0.2)
     run = read_run(out)
     assert run.complete and run.metadata["outcome"]["status"] == "lost"

@@ -11,6 +11,21 @@ NETWORK = REPO / "models" / "scenario_network.toml"
 NAMES = ("Engine", "Lubricator", "RingPack")
 
 
+def polled_run(out: Path):
+    """The run file ``out`` of a running ``twin run`` as far as it is on disk now: an empty
+    :class:`twin.mcapio.RunFile` while there is no file yet or it holds only the MCAP magic (the
+    writer process puts its header on disk with the first chunk); any other read error raises."""
+    from twin.errors import RecordingError
+    from twin.mcapio import RunFile, read_run
+
+    try:
+        return read_run(out)
+    except RecordingError as exc:
+        if not Path(out).exists() or "only the MCAP magic" in str(exc):
+            return RunFile(path=Path(out))
+        raise
+
+
 def write_scenario(directory: Path, fmu_dir: Path, name: str = "short", cycles: float = 1.5,
                    step_deg: float = 3.0, change_at: float = 0.75, algorithm: str = "gauss-seidel",
                    extra: str = "", replace: dict[str, str] | None = None, source: Path = DEFAULT) -> Path:
