@@ -261,10 +261,10 @@ def ea_film(h0, content, q_supply, dt, p_lead, p_trail, par, tx, tf, face, cum, 
     the step's start [m³/m]; ``q_supply`` the oil the leading edge can take,
     V_avail/Δt [m²/s]. The complementarity conditions are solved in the
     universal variable u (p = p_c + S u, θ = 1 for u > 0; θ = 1 + u, p = p_c
-    for u ≤ 0; S a pressure scale): a semismooth Newton on the node balances
-    with a backtracking line search on Σ r², one tridiagonal solve per
-    iteration; piecewise linear, so once the full set is right the next step
-    is exact. On return ``ws[W_P]`` holds the node pressures, ``ws[W_TH]``
+    for u ≤ 0; S a pressure scale): a semismooth Newton on the node balances,
+    full steps without a line search, from the fills the content gives at
+    this h0, one tridiagonal solve per iteration; piecewise linear, so once
+    the full set is right the next step is exact. On return ``ws[W_P]`` holds the node pressures, ``ws[W_TH]``
     the fills, ``ws[W_FULL]`` 1 at the full nodes, ``ws[W_DZ]`` the solution u.
 
     Returns ``(ok, W, dW/dh0, W_asp, dW_asp/dh0, q_in, q_out, theta0, iterations)``:
