@@ -83,13 +83,15 @@ from .reynolds import (F_C, F_DC, F_DG, F_E, F_G, F_H, FLOWF, H_CEIL, H_FLOOR, L
 from .ring import O_IT, O_REL, set_flow_frame, write_outputs
 
 #: rows of the work array ``ws`` (nx columns): node volume, its h0-derivative, pressure, fill, and scratch
-W_V, W_DV, W_P, W_TH, W_FULL, W_PC, W_LO, W_DI, W_UP, W_RHS, W_DZ, W_GAP, W_X, W_C, W_TC, W_TD, W_ST = range(17)
-N_WORK = 17
+#: (``W_HIST``: the content a BDF2 step starts from, :func:`ringpack.packstep.ring_loop_mc`)
+W_V, W_DV, W_P, W_TH, W_FULL, W_PC, W_LO, W_DI, W_UP, W_RHS, W_DZ, W_GAP, W_X, W_C, W_TC, W_TD, W_ST, W_HIST = range(18)
+N_WORK = 18
 
 #: status codes of :func:`ea_equilibrium`
 EA_CONVERGED, EA_MAX_ITER, EA_ACTIVE_SET, EA_COLLAPSED = 0, 1, 2, 3
 
 _NEWTON_MAX = 200    # semismooth Newton iterations per film evaluation before it reports failure
+_EDGE_DRY = 1.0 - 1e-15   # the fill of a leading edge that is not a full node though the supply would fill it
 
 
 def work_array(nx: int) -> np.ndarray:
@@ -254,7 +256,7 @@ def _fluxes(u, theta0, nx, ds, scale, face, ws):
 
 
 @njit
-def ea_film(h0, content, q_supply, dt, p_lead, p_trail, par, tx, tf, face, cum, ws):
+def ea_film(h0, content, q_supply, dt, p_lead, p_trail, par, tx, tf, face, cum, ws, edge_dry=False):
     """Solve one step of the mass-conserving film at minimum film ``h0``.
 
     ``content`` (nx, flow frame; entries 0 and nx-1 unused) is the content at
@@ -282,6 +284,8 @@ def ea_film(h0, content, q_supply, dt, p_lead, p_trail, par, tx, tf, face, cum, 
         theta0 = 1.0
     else:
         theta0 = max(q_supply, 0.0) / c0
+    if edge_dry:   # the leading edge is not a full node: the oil in front enters by the Couette flux only
+        theta0 = min(theta0, _EDGE_DRY) if c0 > 0.0 else 0.0
     scale = max(abs(p_lead), abs(p_trail), 1e5)
     u = ws[W_DZ]
     # start from the fills the content gives at this h0 (full where it fills its gap)
@@ -400,7 +404,7 @@ def new_content(nx, ws, out):
 
 @njit
 def ea_equilibrium(h_start, w_applied, w_ref, content, q_supply, dt, rtol, max_iter, par, tx, tf, face, cum,
-                   ws):
+                   ws, edge_dry=False):
     """Force balance of the mass-conserving film: h0 with ``W(h0) + W_asp(h0) = W_applied``.
 
     Safeguarded Newton in h0 with the stiffness of :func:`ea_film`: a bracket
@@ -425,7 +429,7 @@ def ea_equilibrium(h_start, w_applied, w_ref, content, q_supply, dt, rtol, max_i
     film = (False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0)
     while it < max_iter:
         it += 1
-        film = ea_film(h, content, q_supply, dt, par[P_LEAD], par[P_TRAIL], par, tx, tf, face, cum, ws)
+        film = ea_film(h, content, q_supply, dt, par[P_LEAD], par[P_TRAIL], par, tx, tf, face, cum, ws, edge_dry)
         ok, w, dw, w_asp, dw_asp = film[0], film[1], film[2], film[3], film[4]
         if not ok:
             return EA_ACTIVE_SET, h, it, rel, film
@@ -519,6 +523,12 @@ def solve_ring_mc(content_body, sliding_speed, direction, eta, p_above, p_below,
     if not collapsed:
         status, h0, it, rel, film = ea_equilibrium(h_start, w_applied, w_ref, flow, q_supply, dt, rtol, max_iter,
                                                    par, tx, tf, face, cum, ws)
+        if status == EA_CONVERGED and film[5] > q_supply and film[7] >= 1.0:
+            # the film draws more than arrives (its pressure pulls oil in besides the Couette flux): the bank
+            # runs dry at the edge, which then passes the Couette share of what there is, at most
+            status, h0, it2, rel, film = ea_equilibrium(h0, w_applied, w_ref, flow, q_supply, dt, rtol, max_iter,
+                                                        par, tx, tf, face, cum, ws, True)
+            it += it2
         if status == EA_COLLAPSED:
             collapsed = True
             h0 = par[H_CEIL]
@@ -529,6 +539,9 @@ def solve_ring_mc(content_body, sliding_speed, direction, eta, p_above, p_below,
     if collapsed:  # the content passes under the ring at the groove clearance
         film = ea_film(h0, flow, q_supply, dt, p_lead, p_trail, par, tx, tf, face, cum, ws)
         it += 1
+        if film[0] and film[5] > q_supply and film[7] >= 1.0:
+            film = ea_film(h0, flow, q_supply, dt, p_lead, p_trail, par, tx, tf, face, cum, ws, True)
+            it += 1
     ok, w_asp, q_in, q_out, theta0 = film[0], film[3], film[5], film[6], film[7]
     out[O_IT] = it
     out[O_REL] = 0.0 if collapsed else rel

@@ -494,7 +494,9 @@ class NumericsSpec:
         One of :data:`FILM_MODELS`: ``"reynolds"`` (the thesis's quasi-steady
         film, the store under a ring a number) or ``"mass_conserving"`` (the
         film carries its content node by node, JFO in the Elrod–Adams form,
-        :mod:`ringpack.masscons`; Reynolds cavitation, not with ``thesis_mode``).
+        :mod:`ringpack.masscons`, stepped by BDF2; Reynolds cavitation, not with
+        ``thesis_mode``) or ``"mass_conserving_euler"`` (the same film by backward
+        Euler at the step's midpoint speed: first order, as before 2026-12-24).
     """
 
     nx: int = 100
@@ -527,13 +529,13 @@ class NumericsSpec:
         _set(self, "thesis_mode", bool(self.thesis_mode))
         if self.film not in FILM_MODELS:
             raise ModelFileError(f"numerics.film = {self.film!r} is not one of {FILM_MODELS}")
-        if self.film == "mass_conserving":
+        if self.film != "reynolds":
             if self.cavitation != "reynolds":
-                raise ModelFileError(f"numerics.film = 'mass_conserving' takes the Reynolds cavitation condition "
+                raise ModelFileError(f"numerics.film = {self.film!r} takes the Reynolds cavitation condition "
                                      f"(JFO: the film ruptures at the lower gas pressure), not "
                                      f"numerics.cavitation = {self.cavitation!r}")
             if self.thesis_mode:
-                raise ModelFileError("numerics.film = 'mass_conserving' is not the thesis's film: "
+                raise ModelFileError(f"numerics.film = {self.film!r} is not the thesis's film: "
                                      "numerics.thesis_mode must be false")
 
 

@@ -26,7 +26,7 @@ File layout (units in the key suffix; SI after loading)::
                 dead_centre_step_deg  reversal_window_deg  reversal_step_deg  reversal_step_ratio
                 switch_step_deg
                 thesis_mode  h0_tol_m  force_rtol  max_iterations
-                film ("reynolds" | "mass_conserving", default "reynolds")  (optional)
+                film ("reynolds" | "mass_conserving" | "mass_conserving_euler", default "reynolds")  (optional)
     [evaporation] model ("off" | "lumped", default "off")  mass_transfer_m_s  molar_mass_kg_mol
                 boiling_point_C|boiling_point_K  enthalpy_kJ_mol                       (optional)
 

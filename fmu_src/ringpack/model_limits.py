@@ -19,7 +19,7 @@ __all__ = ["CAVITATION_MODELS", "SUPPLY_MODES", "GAS_MODELS", "EVAPORATION_MODEL
 #: Legal trailing-edge conditions (physics.md §4); the FMU parameter ``cavitation`` is the index.
 CAVITATION_MODELS = ("half-sommerfeld", "reynolds", "open-end")
 #: the ring films (``[numerics] film``): the thesis's quasi-steady film, or the one that carries its content
-FILM_MODELS = ("reynolds", "mass_conserving")
+FILM_MODELS = ("reynolds", "mass_conserving", "mass_conserving_euler")
 #: Legal oil supplies of the leading edge (physics.md §6); the FMU parameter ``liner.supply`` is the index.
 SUPPLY_MODES = ("film", "flooded")
 #: Legal models of the gas between the rings (physics.md §11); the FMU parameter ``gas.model`` is the index.

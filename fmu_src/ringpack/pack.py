@@ -42,7 +42,7 @@ from .liner import liner_grid, remove_band
 from .masscons import N_WORK as _MC_WORK, full_content
 from .outputs import GAS_OUTPUTS, OIL_OUTPUTS, PACK_OUTPUTS, PackInputs, PackOutputs, RingOutputs
 from .packloop import advance_rows, oil_outputs, output_vector, pack_outputs, split_fraction
-from .packstep import RingSet, Work
+from .packstep import N_HIST, RingSet, Work
 from .reynolds import JUMP_OK
 from .ring import REGIME_COLLAPSED, RingKernel, film_volume
 from .flowfactors import expected_gap
@@ -92,7 +92,10 @@ class PackState:
     "The oil under the rings"). ``content`` (n rings × nx face nodes, ring
     frame) the oil under each ring node by node with the mass-conserving film
     (``[numerics] film = "mass_conserving"``, :mod:`ringpack.masscons`; its rows
-    sum to ``v_under``), else empty (n × 0). ``v_evaporated`` the oil the
+    sum to ``v_under``), else empty (n × 0); ``content_history`` (n × (nx + 4))
+    what its BDF2 step needs: the content one step before and the last step's
+    oil in and out, length and direction (:func:`ringpack.packstep.ring_loop_mc`).
+    ``v_evaporated`` the oil the
     liner film has lost to the cylinder gas (``[evaporation] model``,
     :mod:`ringpack.evaporation`; 0 when off).
     """
@@ -129,6 +132,7 @@ class PackState:
     v_evaporated: float = 0.0
     gas: np.ndarray = field(default_factory=lambda: np.zeros(0))
     content: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    content_history: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
 
     def copy(self) -> "PackState":
         """Deep copy (arrays copied)."""
@@ -187,9 +191,12 @@ class PackSimulator:
         self._geo[pl.G_EDGES:] = self.grid.edges
         self._geo[pl.G_THESIS] = 1.0 if model.numerics.thesis_mode else 0.0
         self._geo[pl.G_FLOODED] = 1.0 if self._flooded else 0.0
-        self._mass_conserving = model.numerics.film == "mass_conserving"
-        self._content_nodes = model.numerics.nx if self._mass_conserving else 0
-        self._geo[pl.G_MASSCONS] = 1.0 if self._mass_conserving else 0.0
+        self._mass_conserving = model.numerics.film != "reynolds"
+        # per ring: the content (nx), the content a step before (nx) and the step's history: packstep.H_*
+        self._content_nodes = 2 * model.numerics.nx + N_HIST if self._mass_conserving else 0
+        # 0: the quasi-steady film; 1: the film that carries its content, backward Euler; 2: the same, BDF2
+        self._geo[pl.G_MASSCONS] = ({"mass_conserving": 2.0, "mass_conserving_euler": 1.0}
+                                    .get(model.numerics.film, 0.0))
         ev = model.evaporation
         self._geo[[pl.G_EVAP, pl.G_KG, pl.G_MOLAR, pl.G_TB, pl.G_DH]] = (
             1.0 if ev.on else 0.0, ev.mass_transfer_coefficient, ev.molar_mass, ev.boiling_point, ev.enthalpy)
@@ -256,8 +263,10 @@ class PackSimulator:
             # every ring's content a full film: the store is the sum of its nodes
             content = np.array([full_content(k, h) for k, h in zip(self._kernels, h0)])
             v_under = content.sum(axis=1)
+            history = np.hstack([content, np.zeros((self.n_rings, N_HIST))])   # no step yet: the first is Euler's
         else:
             content = np.zeros((self.n_rings, 0))
+            history = np.zeros((self.n_rings, 0))
             v_under = np.array([film_volume(k, h) for k, h in zip(self._kernels, h0)])
         liner = np.full(self.grid.n, h_init)
         if mdl.evaporation.on:
@@ -275,7 +284,7 @@ class PackSimulator:
                              np.zeros(n), np.zeros(n), np.zeros(n), np.zeros((2, n)), np.zeros((2, n)), y_top,
                              np.zeros(n), np.zeros(n),
                              liner, 0.0, 0.0, 0.0, 0.0, v0, 0.0, 0, (), v_short=0.0, v_evaporated=0.0,
-                             gas=gn.fresh_state(n, mdl.gas.p_scav), content=content))
+                             gas=gn.fresh_state(n, mdl.gas.p_scav), content=content, content_history=history))
 
     def _load(self, state: PackState) -> None:
         """Write ``state`` into the committed buffer (copied)."""
@@ -295,7 +304,13 @@ class PackSimulator:
             buf[pl.S_HASOUT] = 0.0
         liner, content = self._liner_content(buf)
         liner[:] = state.liner_h
-        content[:] = state.content
+        if self._content_nodes:
+            nx = state.content.shape[1]
+            content[:, :nx] = state.content
+            hist = state.content_history
+            # a state without the history (forged, or from before it was kept): the next step is Euler's
+            content[:, nx:] = (hist if np.shape(hist) == (n, self._content_nodes - nx)
+                               else np.hstack([state.content, np.zeros((n, N_HIST))]))
         size = gn.state_size(n)
         self._gas = (np.array(state.gas, dtype=float) if np.size(state.gas) == size   # (a forged state may lack it)
                      else gn.fresh_state(n, self.model.gas.p_scav))
@@ -335,7 +350,9 @@ class PackSimulator:
                                        if buf[pl.S_HASOUT] > 0.5 else ())
         liner, content = self._liner_content(buf)
         values["liner_h"] = liner.copy()
-        values["content"] = content.copy()
+        nx = self._content_nodes and (self._content_nodes - N_HIST) // 2
+        values["content"] = content[:, :nx].copy()
+        values["content_history"] = content[:, nx:].copy()
         values["gas"] = self._gas.copy()
         return PackState(**values)
 
@@ -351,7 +368,8 @@ class PackSimulator:
     def set_state(self, state: PackState) -> None:
         """Restore a state obtained from :meth:`get_state` (copied)."""
         if (state.h0.shape != (self.n_rings,) or state.liner_h.shape != (self.grid.n,)
-                or state.content.shape != (self.n_rings, self._content_nodes)
+                or state.content.shape != (self.n_rings, self._content_nodes and (self._content_nodes - N_HIST) // 2)
+                or np.shape(state.content_history) != (self.n_rings, self._content_nodes - state.content.shape[1])
                 or np.shape(state.gas) != (gn.state_size(self.n_rings),)):
             raise InputError("state does not belong to this model (ring count, liner grid, film model or gas state "
                              "differs)")

@@ -287,14 +287,15 @@ def _advance_part(buf, n, theta0, omega, dt, row, rings, geo, visc, numerics, wo
     p_below = row[N_ROW_FIXED + n:N_ROW_FIXED + 2 * n]
     t_top = row[C_TTOP]
     bounded = not thesis   # the store under each ring bounded by its film's content (physics.md §6)
-    travel = Travel(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new)
+    travel = Travel(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, -_velocity(theta1, omega, R, L))
     loads = Loads(p_above, p_below, t_top, row[C_TBOT] - t_top, offsets[0], geo[G_STROKE], visc,
                   geo[G_FLOODED] > 0.5)
     film = LinerFilm(liner, edges)
     state = RingState(v_acc, v_under, v_passed, h0, h0_old, h0_older, a_frac, a_prev, a_older, h_flood, deposit)
     solver = Solver(numerics[0], numerics[1], int(numerics[2]), bounded)
     if geo[G_MASSCONS] > 0.5:   # the film that carries its content (ringpack.masscons)
-        failed = ring_loop_mc(travel, rings, loads, film, state, solver, books, work, _content(buf, n))
+        failed = ring_loop_mc(travel, rings, loads, film, state, solver, books, work, _content(buf, n),
+                              geo[G_MASSCONS] > 1.5)
     else:
         failed = ring_loop(travel, rings, loads, film, state, solver, books, work)
     if failed >= 0:
@@ -307,8 +308,17 @@ def _advance_part(buf, n, theta0, omega, dt, row, rings, geo, visc, numerics, wo
         buf[S_EVAP] += evaporate_exposed(liner, edges, y_top_new[0], dt, offsets[0], geo[G_STROKE], t_top,
                                          row[C_TBOT] - t_top, geo[G_KG], geo[G_MOLAR], geo[G_TB], geo[G_DH],
                                          visc[3])
-    # ring outputs at the step's midpoint (RING_OUTPUTS order); the midpoint power gives E_fric
+    # ring outputs at the step's midpoint (RING_OUTPUTS order; its end for the film that carries its content);
+    # the midpoint power gives E_fric
     ring_out = _ring_out(buf, n)
+    # the film that carries its content by BDF2 is solved at the step's end: its power there, and E_fric
+    # by the trapezoid from the last step's (second order, as the midpoint power of the other films)
+    mc = geo[G_MASSCONS] > 1.5
+    v_pow = _velocity(theta1, omega, R, L) if mc else v
+    p_before = 0.0
+    if mc and buf[S_HASOUT] > 0.5:
+        for k in range(n):
+            p_before += ring_out[k, RO_P]
     p_total = 0.0
     for k in range(n):
         out = outs[k]
@@ -329,7 +339,7 @@ def _advance_part(buf, n, theta0, omega, dt, row, rings, geo, visc, numerics, wo
         r[RO_FOIL] = f_oil
         r[RO_FASP] = f_asp
         r[RO_F] = f
-        r[RO_P] = abs(f * v)
+        r[RO_P] = abs(f * v_pow)
         r[RO_VACC] = v_acc[k] * circ
         r[RO_VPASSED] = v_passed[k] * circ
         r[RO_STARVED] = out[O_STARVED]
@@ -349,7 +359,10 @@ def _advance_part(buf, n, theta0, omega, dt, row, rings, geo, visc, numerics, wo
     buf[S_INJ] = buf[S_INJ] + v_inj
     buf[S_SUPP] = books[0]
     buf[S_SHORT] = books[1]
-    buf[S_EFRIC] = buf[S_EFRIC] + p_total * dt
+    if mc and buf[S_HASOUT] > 0.5:
+        buf[S_EFRIC] = buf[S_EFRIC] + 0.5 * (p_before + p_total) * dt
+    else:
+        buf[S_EFRIC] = buf[S_EFRIC] + p_total * dt
     buf[S_HASOUT] = 1.0
     return -1
 

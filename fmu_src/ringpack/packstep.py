@@ -21,7 +21,7 @@ from .content import film_content
 from .film import R_A, R_B
 from .reynolds import H_CEIL
 from .liner import liner_temperature, put, ring_edges, take
-from .masscons import solve_ring_mc
+from .masscons import W_HIST, solve_ring_mc
 from .ring import (O_AFRAC, O_COLLAPSED, O_H0, O_HFLOOD, O_QA, O_QB, O_REGIME, O_STARVED, REGIME_ACCUMULATING,
                    REGIME_ASPERITY, REGIME_COLLAPSED, REGIME_CONSUMING, REGIME_FLOODED, REGIME_STARVED,
                    solve_ring_kernel)
@@ -34,8 +34,9 @@ from .viscosity import walther_dynamic
 #: One step of the pack: ``direction`` the sliding direction (+1: the rings' top edges lead, upstroke toward
 #: TDC) [-], ``u`` the sliding speed at the step's midpoint [m/s], ``dt`` [s], ``squeeze`` the coefficients
 #: (c0, c1, c2) of :func:`squeeze_coefficients` [1/s], ``y_top_old``, ``y_top_mid``, ``y_top_new`` the rings'
-#: top edges at its start, midpoint and end (liner coordinate from TDC, downward) [m].
-Travel = namedtuple("Travel", "direction u dt squeeze y_top_old y_top_mid y_top_new")
+#: top edges at its start, midpoint and end (liner coordinate from TDC, downward) [m], ``u_end`` the sliding
+#: speed at its end [m/s] (the film that carries its content, solved there by BDF2).
+Travel = namedtuple("Travel", "direction u dt squeeze y_top_old y_top_mid y_top_new u_end")
 
 #: The pack's rings, one row each: ``offsets`` top edge below the piston's reference [m], ``widths`` [m],
 #: ``xh0s`` where the film is taken as h0 [m], ``p_spring`` the ring's own pressure on the liner [Pa], and the
@@ -133,12 +134,13 @@ def squeeze_coefficients(spacing, spacing_prev):
 
 
 @njit(inline="always")
-def _sweep(k, travel, rings, loads, liner, v_acc):
+def _sweep(k, travel, rings, loads, liner, v_acc, at_end):
     """Ring k's leading edge takes the liner oil it sweeps: ``(trail0, trail1, v_acc before, V_avail, η)``.
 
     The trailing edge's band [m], the oil in front before the step and all
     there is for it (accumulated + swept) [m³/m], the viscosity at the ring's
-    midpoint position (fixed, or Walther at the liner temperature) [Pa s].
+    midpoint position, or with ``at_end`` at its position at the step's end
+    (fixed, or Walther at the liner temperature) [Pa s].
     """
     lead0, trail0 = ring_edges(travel.y_top_old[k], rings.widths[k], travel.direction)
     lead1, trail1 = ring_edges(travel.y_top_new[k], rings.widths[k], travel.direction)
@@ -148,46 +150,111 @@ def _sweep(k, travel, rings, loads, liner, v_acc):
     if visc[0] > 0.0:
         eta = visc[0]
     else:
-        eta = walther_dynamic(liner_temperature(travel.y_top_mid[k], loads.z1, loads.stroke, loads.t_top,
+        y = travel.y_top_new[k] if at_end else travel.y_top_mid[k]
+        eta = walther_dynamic(liner_temperature(y, loads.z1, loads.stroke, loads.t_top,
                                                 loads.dt_liner), visc[1], visc[2], visc[3])
     return trail0, trail1, v_acc_before, v_avail, eta
 
 
+#: Largest ratio of a step to the one before for which the content is stepped by BDF2 (variable-step
+#: BDF2 is zero-stable below 1 + √2); a longer step, the first step, the first after a reversal, and a
+#: step whose history would ask more oil than is in front of the ring or make a node's start negative
+#: are backward Euler steps.
+BDF2_MAX_RATIO = 2.0
+#: The content block of a ring in the state buffer: its content (nx nodes), the content one step before
+#: (nx), then (``H_*``) the oil that went in and out over the last step [m³/m], that step [s] and the
+#: direction it moved in (0: no step yet).
+H_IN, H_OUT, H_DT, H_DIR = 0, 1, 2, 3
+N_HIST = 4
+
+
 @njit
-def ring_loop_mc(travel, rings, loads, liner, state, solver, books, work, content):
+def ring_loop_mc(travel, rings, loads, liner, state, solver, books, work, content, bdf2):
     """:func:`ring_loop` with the film that carries its content (``[numerics] film = "mass_conserving"``).
 
-    Each ring's film is :func:`ringpack.masscons.solve_ring_mc`: ``content``
-    (n, nx) the oil per face node in the ring frame, updated in place,
-    ``work.wss`` its work arrays. The film takes ``q_in dt`` (never more than
-    arrives), leaves ``q_out dt`` on the band its trailing edge swept, and the
-    store under the ring is the sum of its content, exactly. Returns the index
-    of a ring that failed, or -1.
+    Each ring's film is :func:`ringpack.masscons.solve_ring_mc`; ``content``
+    (n, 2 nx + :data:`N_HIST`) per ring the oil per face node in the ring
+    frame, the same one step before, and the last step's history (``H_*``),
+    updated in place; ``work.wss`` its work arrays. The film takes its oil
+    from the bank in front (never more than arrives), leaves what flows out
+    of its trailing edge on the band that edge swept, and the store under the
+    ring is the sum of its content, exactly. Returns the index of a ring that
+    failed, or -1.
+
+    Time integration (physics.md, "A film that carries its content"): with
+    ``bdf2`` the variable-step BDF2, second order: with ω = Δt/Δt_prev,
+    β = (1 + ω)/(1 + 2ω), γ = ω²/(1 + 2ω) the node balances are backward
+    Euler's over β Δt from Ĉ = (1 + γ) C_n − γ C_{n−1}, so one solver serves
+    both; the film takes X_in = β Δt q_in + γ X_in,prev (the supply the
+    solver sees is (V_avail − γ X_in,prev)/(β Δt)) and leaves X_out =
+    X_in − ΔΣC (= β Δt q_out + γ X_out,prev to rounding). Everything is taken
+    at the step's end: the sliding speed ``travel.u_end``, the start of the
+    force balance extrapolated from the last two films. Where
+    :data:`BDF2_MAX_RATIO` says, and without ``bdf2`` (``film =
+    "mass_conserving_euler"``: the first-order scheme as it was, at the
+    step's midpoint speed), backward Euler.
     """
     n = rings.widths.shape[0]
     dt = travel.dt
     v_acc = state.v_acc
     for i in range(n):
         k = i if travel.direction > 0 else n - 1 - i
-        trail0, trail1, v_acc_before, v_avail, eta = _sweep(k, travel, rings, loads, liner, v_acc)
+        trail0, trail1, v_acc_before, v_avail, eta = _sweep(k, travel, rings, loads, liner, v_acc, bdf2)
         out = work.outs[k]
         m = rings.ntab[k]
-        status = solve_ring_mc(content[k], travel.u, travel.direction, eta, loads.p_above[k], loads.p_below[k],
-                               rings.p_spring[k], v_avail, dt if dt > 0.0 else 1e-12, loads.flooded_supply,
-                               state.h0[k], rings.widths[k], rings.xh0s[k], solver.rtol, solver.max_iter,
-                               rings.pars[k], rings.tx2d[k, :m], rings.tf2d[k, :m], rings.faces[k], rings.cums[k],
-                               work.wss[k], out)
+        row = content[k]
+        nx = (row.shape[0] - N_HIST) // 2
+        cur = row[:nx]
+        hist = row[2 * nx:]
+        body = work.wss[k][W_HIST]
+        beta, gamma = 1.0, 0.0
+        h_start = state.h0[k]
+        if bdf2 and dt > 0.0 and hist[H_DT] > 0.0 and hist[H_DIR] == travel.direction:
+            omega = dt / hist[H_DT]
+            if omega <= BDF2_MAX_RATIO:
+                beta = (1.0 + omega) / (1.0 + 2.0 * omega)
+                gamma = omega * omega / (1.0 + 2.0 * omega)
+                if state.h0_old[k] > 0.0:
+                    h_start = state.h0[k] + omega * (state.h0[k] - state.h0_old[k])
+        total_old = 0.0
+        for j in range(nx):
+            total_old += cur[j]
+            body[j] = cur[j]
+        if gamma > 0.0:
+            ok = loads.flooded_supply or v_avail >= gamma * hist[H_IN]
+            for j in range(nx):
+                body[j] = (1.0 + gamma) * cur[j] - gamma * row[nx + j]
+                ok = ok and body[j] >= 0.0
+            if not ok:
+                beta, gamma = 1.0, 0.0
+                for j in range(nx):
+                    body[j] = cur[j]
+        dt_eff = beta * dt if dt > 0.0 else 1e-12
+        status = solve_ring_mc(body, travel.u_end if bdf2 else travel.u, travel.direction, eta,
+                               loads.p_above[k], loads.p_below[k], rings.p_spring[k], v_avail - gamma * hist[H_IN],
+                               dt_eff, loads.flooded_supply, h_start, rings.widths[k], rings.xh0s[k], solver.rtol,
+                               solver.max_iter, rings.pars[k], rings.tx2d[k, :m], rings.tf2d[k, :m], rings.faces[k],
+                               rings.cums[k], work.wss[k], out)
         if status != 0 or not (math.isfinite(out[O_H0]) and math.isfinite(out[O_QA]) and math.isfinite(out[O_QB])):
             return k
-        v_taken = out[O_QA] * dt
+        v_taken = out[O_QA] * (beta * dt) + gamma * hist[H_IN]
         if loads.flooded_supply:
             books[0] += v_taken - v_avail
             v_avail = v_taken
         v_acc[k] = v_avail - v_taken
-        v_dep = max(out[O_QB], 0.0) * dt
         total = 0.0
-        for j in range(content.shape[1]):
-            total += content[k, j]
+        for j in range(nx):
+            row[nx + j] = cur[j]
+            cur[j] = body[j]
+            total += body[j]
+        if bdf2:   # what left at the trailing edge: the rest of the change (the budget closes to rounding)
+            v_dep = max(v_taken - (total - total_old), 0.0)
+        else:
+            v_dep = max(out[O_QB], 0.0) * dt
+        hist[H_IN] = v_taken
+        hist[H_OUT] = v_dep
+        hist[H_DT] = dt
+        hist[H_DIR] = travel.direction
         state.v_under[k] = total
         _book_ring(k, out, state, liner, v_acc_before, trail0, trail1, v_dep)
     return -1
@@ -229,7 +296,7 @@ def ring_loop(travel, rings, loads, liner, state, solver, books, work):
     h0, h0_old, a_frac, a_prev, a_older = state.h0, state.h0_old, state.a_frac, state.a_prev, state.a_older
     for i in range(n):
         k = i if travel.direction > 0 else n - 1 - i
-        trail0, trail1, v_acc_before, v_avail, eta = _sweep(k, travel, rings, loads, liner, v_acc)
+        trail0, trail1, v_acc_before, v_avail, eta = _sweep(k, travel, rings, loads, liner, v_acc, False)
         out = work.outs[k]
         m = rings.ntab[k]
         # the starved Newton starts extrapolated from the last steps while they were starved:

@@ -1,5 +1,6 @@
 """The 4-ring pack with the film that carries its content (``[numerics] film = "mass_conserving"``).
 
+Stepped by BDF2 (``"mass_conserving_euler"``, backward Euler, in test_mass_conserving_time_order.py).
 Under the 4T50ME-X engine model at 75 % load (1° communication steps, sub-stepped as RingPack.fmu
 does, the quill feeding), from the flat start-up film: the store under each ring is the sum of its
 film's content and never more than a full film holds, the budget closes to rounding at every step,
@@ -56,7 +57,7 @@ def _drive(sim, model, revolutions, check=None, load=0.75):
 def engine_run():
     model = _model()
     sim = PackSimulator(model)
-    worst = {"budget": 0.0, "sum": 0.0, "fill": -np.inf, "negative": 0.0, "short": 0.0, "steps": 0}
+    worst = {"budget": 0.0, "sum": 0.0, "fill": -np.inf, "negative": 0.0, "short": 0.0, "steps": 0, "bank": 0.0}
 
     def check(s):
         out = s.outputs()
@@ -67,6 +68,7 @@ def engine_run():
         worst["sum"] = max(worst["sum"], float(np.max(np.abs(sums - state.v_under) / np.maximum(sums, 1e-300))))
         worst["negative"] = min(worst["negative"], float(state.content.min()))
         worst["short"] = max(worst["short"], abs(state.v_short))
+        worst["bank"] = min(worst["bank"], float(state.v_acc.min()))   # a film never takes more than arrives
         if worst["steps"] % 8 == 0:   # the fill against a full film at the current h0, every 8th step
             for k, kern in enumerate(s._kernels):
                 full = full_content(kern, float(state.h0[k]))
@@ -86,6 +88,7 @@ def test_the_oil_under_each_ring_is_what_its_film_holds_and_the_budget_closes(en
     assert worst["negative"] >= -1e-18, worst
     assert worst["fill"] <= 1.0 + 1e-6, worst
     assert worst["short"] == 0.0, worst   # no film holds oil it did not receive
+    assert worst["bank"] >= -1e-18, worst   # the oil in front of a ring (the BDF2 step retried where it was not)
     assert last.retries == 0 or last.retries < 5
 
 
@@ -108,6 +111,7 @@ def test_a_saved_state_continues_bit_for_bit(engine_run):
     c = other.output_vector().copy()
     assert np.array_equal(a, b) and np.array_equal(a, c)
     assert np.array_equal(sim.get_state().content, other.get_state().content)
+    assert np.array_equal(sim.get_state().content_history, other.get_state().content_history)
 
 
 def test_a_state_of_the_other_film_is_refused():

@@ -177,9 +177,10 @@ def test_h0_at_or_below_zero_is_accepted(stepped):
     (lambda h, b: ({**h, "type": "EngineState"}, b), ("type",)),
     (lambda h, b: ({**h, "format": "npz"}, b), ("format",)),
     (lambda h, b: ({**h, "fields": h["fields"][::-1]}, b), ("fields",)),
-    # a field left out (the last, `content`, has no bytes with the Reynolds film: the names differ)
+    # a field left out (the last, `content_history`, has no bytes with the Reynolds film: the names differ)
     (lambda h, b: ({**h, "fields": h["fields"][:-1]}, b), ("fields", "do not match")),
-    (lambda h, b: ({**h, "fields": h["fields"][:-2] + h["fields"][-1:]}, b), ("declare",)),
+    # a field with bytes left out (`gas`): the header declares fewer bytes than the body holds
+    (lambda h, b: ({**h, "fields": [f for f in h["fields"] if f["name"] != "gas"]}, b), ("declare",)),
     (lambda h, b: (_set(h, "liner_h", dtype="<f4"), b), ("declare",)),
     (lambda h, b: (_set(h, "liner_h", dtype="|O"), b), ("liner_h", "dtype")),
     (lambda h, b: (_set(h, "step", dtype="<f8"), b), ("step",)),

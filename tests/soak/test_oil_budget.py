@@ -3,7 +3,8 @@
 The 4T50ME-X engine model at 75 % load drives the 4-ring pack every 1° (sub-stepped as
 RingPack.fmu does), the quill injecting 350 mm³ every second cycle, from the flat 5 µm
 start-up film (the pack file's), for 80 revolutions (and 50 with the film that carries its content,
-``[numerics] film = "mass_conserving"``: periodic from revolution 41, measured 2026-12-23). Asserted at every 4th communication step: the oil the
+``[numerics] film = "mass_conserving"``: periodic from revolution 41, measured 2026-12-23, and again
+with its BDF2 step 2026-12-24). Asserted at every 4th communication step: the oil the
 pack books under the rings is at most what their films hold (their full-film capacity at the
 current films, ``ringpack.ring.film_volume``; before issue 19 the store grew to 8-31 times
 that); at every step: the budget closes to rounding. Over the
@@ -259,7 +260,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description="per feed period: injected, consumed, drained, change in the model")
     ap.add_argument("--cycles", type=int, default=CYCLES)
     ap.add_argument("--load", type=float, default=0.75)
-    ap.add_argument("--film", choices=("reynolds", "mass_conserving"), default="reynolds")
+    ap.add_argument("--film", choices=("reynolds", "mass_conserving", "mass_conserving_euler"), default="reynolds")
     ap.add_argument("--max-step", type=float, default=None, help="largest internal step [deg] (default: the pack's)")
     ap.add_argument("--per-revolution", action="store_true",
                     help="per revolution: consumed, drained, friction energy, oil under the rings")
