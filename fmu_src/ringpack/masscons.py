@@ -269,6 +269,11 @@ def ea_film(h0, content, q_supply, dt, p_lead, p_trail, par, tx, tf, face, cum, 
     the full set is right the next step is exact. On return ``ws[W_P]`` holds the node pressures, ``ws[W_TH]``
     the fills, ``ws[W_FULL]`` 1 at the full nodes, ``ws[W_DZ]`` the solution u.
 
+    ``edge_dry``: the leading edge is not a full node even where the supply would
+    fill it (its fill just below 1, 0 without a Couette flux), so the film takes
+    the oil in front by the Couette flux only, not also by its pressure gradient
+    (:func:`solve_ring_mc` where the film would draw more than arrives).
+
     Returns ``(ok, W, dW/dh0, W_asp, dW_asp/dh0, q_in, q_out, theta0, iterations)``:
     ``W`` the face pressure integral ∫_0^l0 p ds [N/m] (asperities apart) and
     its derivative at the solution [N/m²].
