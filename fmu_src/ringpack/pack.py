@@ -140,6 +140,12 @@ class PackState:
                                 if isinstance(getattr(self, f.name), np.ndarray)})
 
 
+def _history_misfits(history, n_rings: int, columns: int) -> bool:
+    """Whether a state's ``content_history`` cannot be this simulator's: absent or empty is accepted (the
+    next step of the film that carries its content is then backward Euler's), any other shape is not."""
+    return history is not None and np.size(history) > 0 and np.shape(history) != (n_rings, columns)
+
+
 class PackSimulator:
     """Time-stepping ring-pack simulator; see the module docstring for one step.
 
@@ -307,7 +313,7 @@ class PackSimulator:
         if self._content_nodes:
             nx = state.content.shape[1]
             content[:, :nx] = state.content
-            hist = state.content_history
+            hist = getattr(state, "content_history", None)   # (a state pickled before it was kept: None)
             # a state without the history (forged, or from before it was kept): the next step is Euler's
             content[:, nx:] = (hist if np.shape(hist) == (n, self._content_nodes - nx)
                                else np.hstack([state.content, np.zeros((n, N_HIST))]))
@@ -369,7 +375,8 @@ class PackSimulator:
         """Restore a state obtained from :meth:`get_state` (copied)."""
         if (state.h0.shape != (self.n_rings,) or state.liner_h.shape != (self.grid.n,)
                 or state.content.shape != (self.n_rings, self._content_nodes and (self._content_nodes - N_HIST) // 2)
-                or np.shape(state.content_history) != (self.n_rings, self._content_nodes - state.content.shape[1])
+                or _history_misfits(getattr(state, "content_history", None), self.n_rings,
+                                    self._content_nodes - state.content.shape[1])
                 or np.shape(state.gas) != (gn.state_size(self.n_rings),)):
             raise InputError("state does not belong to this model (ring count, liner grid, film model or gas state "
                              "differs)")

@@ -114,6 +114,21 @@ def test_a_saved_state_continues_bit_for_bit(engine_run):
     assert np.array_equal(sim.get_state().content_history, other.get_state().content_history)
 
 
+def test_a_state_without_the_bdf2_history_is_taken_and_steps_by_backward_euler_first(engine_run):
+    """A state saved before the history was kept (``content_history`` empty): accepted; the next step starts
+    the history afresh (backward Euler), the budget still closes; a history of the wrong shape is refused."""
+    sim, _, _ = engine_run
+    state = sim.get_state()
+    other = PackSimulator(sim.model)
+    other.set_state(dataclasses.replace(state, content_history=np.zeros((0, 0))))
+    inputs = PackInputs(state.crank_angle, 2.0 * math.pi * 1.5, 8e6, 3e5, 493.0, 393.0, 0.0)
+    other.advance_substeps(inputs, math.radians(1.0) / (2.0 * math.pi * 1.5), 4)
+    assert abs(other.outputs().budget_error) <= 1e-12
+    assert np.allclose(other.get_state().content.sum(axis=1), other.get_state().v_under, rtol=1e-12, atol=0.0)
+    with pytest.raises(InputError, match="does not belong"):
+        other.set_state(dataclasses.replace(state, content_history=np.zeros((4, 3))))
+
+
 def test_a_state_of_the_other_film_is_refused():
     """A Reynolds-film state has no content: the mass-conserving simulator refuses it, naming why."""
     reynolds = PackSimulator(_model("reynolds"))
