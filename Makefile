@@ -38,8 +38,11 @@ demo: $(STAMP)
 demo-solver: $(STAMP)
 	$(PY) -m ringpack.demo
 
+# the suite in TEST_WORKERS pytest-xdist workers, each test file in one worker (tests/conftest.py:
+# the expensive session fixtures are built once for all of them); TEST_WORKERS=0 runs it in one process
+TEST_WORKERS ?= 2
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 
 # long runs (2,000 cycles of the default scenario at its 0.125 deg sub-steps, 300 at 0.5 deg) and the step study: about 25 minutes (17 + 7 measured 2026-12-24 beside other jobs)
 soak: $(STAMP)

@@ -42,7 +42,7 @@ from .files import atomic_output, open_regular
 from .mcaprecords import Bounded, Budget, ReadLimits, chunk_records
 from .schemas import NONFINITE, decode
 
-__all__ = ["RunIndex", "RunFile", "ReadLimits", "scan", "read_run", "recover"]
+__all__ = ["RunIndex", "RunFile", "ReadLimits", "scan", "read_run", "recover", "recording_problem"]
 
 def _json_object(text) -> dict:
     """A JSON object from a file's metadata or schema; {} if it is not one (a foreign or damaged file)."""
@@ -191,12 +191,17 @@ def _open_recording(path: Path):
     return fh, os.fstat(fh.fileno()).st_size
 
 
-def _starts_with_magic(path: Path) -> bool:
+def recording_problem(path: Path) -> str:
+    """Why the existing file ``path`` is not an MCAP recording ("" if it is one: it starts with the MCAP magic,
+    as does one a killed run left unfinished)."""
     try:
         with open_regular(path, 1 << 62) as fh:
-            return fh.read(len(MCAP0_MAGIC)) == MCAP0_MAGIC
-    except (OSError, ValueError):
-        return False
+            head = fh.read(len(MCAP0_MAGIC))
+    except OSError as exc:
+        return f"cannot read it ({exc.strerror or exc})"
+    except ValueError as exc:
+        return str(exc)
+    return "" if head == MCAP0_MAGIC else "it does not start like an MCAP file"
 
 
 def scan(path: str | Path, on_message, limits: ReadLimits = ReadLimits(), index: RunIndex | None = None,
@@ -278,7 +283,7 @@ def scan(path: str | Path, on_message, limits: ReadLimits = ReadLimits(), index:
             if on_progress is not None:
                 on_progress(stream.tell(), size)
     if run.header is None:
-        if size == len(MCAP0_MAGIC) and _starts_with_magic(path):   # a writer opened it, no record on disk yet
+        if size == len(MCAP0_MAGIC) and not recording_problem(path):   # a writer opened it, no record on disk yet
             raise RecordingError(f"{path}: holds only the MCAP magic (8 bytes): a run that has not written its "
                                  "header yet, or was killed before it did; nothing to read")
         raise RecordingError(f"{path}: not an MCAP file, or nothing readable in it ({run.note})")

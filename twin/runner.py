@@ -13,12 +13,13 @@ from typing import Sequence
 from .cycles import CycleObserver
 from .errors import RecordingError, ScenarioError
 from .master import Master, RunResult
+from .mcapio import recording_problem
 from .observers import Observer, ProgressObserver
 from .recorder import McapRecorder
 from .scenario import Scenario
 from .system import System, resolve
 
-__all__ = ["RunReport", "TwinRun", "run_scenario", "check_output", "recording_problem", "MCAP_MAGIC", "StepLimit",
+__all__ = ["RunReport", "TwinRun", "run_scenario", "check_output", "recording_problem", "StepLimit",
            "MAX_STEPS",
            "DEFAULT_SCENARIO", "REPO"]
 
@@ -37,24 +38,6 @@ class RunReport:
     path: Path | None
     bytes_written: int
     writer_cpu_s: float | None = None   # CPU time of the MCAP writer process [s] (None: none ran)
-
-
-#: The first bytes of every MCAP file (also of one a killed run left unfinished).
-MCAP_MAGIC = b"\x89MCAP0\r\n"
-
-
-def recording_problem(path: Path) -> str:
-    """Why the existing file ``path`` is not an MCAP recording ("" if it is one: it starts with the MCAP magic)."""
-    from .files import open_regular
-
-    try:
-        with open_regular(path, 1 << 62) as fh:
-            head = fh.read(len(MCAP_MAGIC))
-    except OSError as exc:
-        return f"cannot read it ({exc.strerror or exc})"
-    except ValueError as exc:
-        return str(exc)
-    return "" if head == MCAP_MAGIC else "it does not start like an MCAP file"
 
 
 def check_output(path: Path, overwrite: bool) -> None:

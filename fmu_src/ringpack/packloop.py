@@ -287,7 +287,10 @@ def _advance_part(buf, n, theta0, omega, dt, row, rings, geo, visc, numerics, wo
     p_below = row[N_ROW_FIXED + n:N_ROW_FIXED + 2 * n]
     t_top = row[C_TTOP]
     bounded = not thesis   # the store under each ring bounded by its film's content (physics.md §6)
-    travel = Travel(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, -_velocity(theta1, omega, R, L))
+    # the film that carries its content by BDF2 is solved at the step's end: the speed there (physics.md)
+    mc = geo[G_MASSCONS] > 1.5
+    v_end = _velocity(theta1, omega, R, L) if mc else v
+    travel = Travel(direction, u, dt, squeeze, y_top_old, y_top_mid, y_top_new, -v_end)
     loads = Loads(p_above, p_below, t_top, row[C_TBOT] - t_top, offsets[0], geo[G_STROKE], visc,
                   geo[G_FLOODED] > 0.5)
     film = LinerFilm(liner, edges)
@@ -311,10 +314,8 @@ def _advance_part(buf, n, theta0, omega, dt, row, rings, geo, visc, numerics, wo
     # ring outputs at the step's midpoint (RING_OUTPUTS order; its end for the film that carries its content);
     # the midpoint power gives E_fric
     ring_out = _ring_out(buf, n)
-    # the film that carries its content by BDF2 is solved at the step's end: its power there, and E_fric
-    # by the trapezoid from the last step's (second order, as the midpoint power of the other films)
-    mc = geo[G_MASSCONS] > 1.5
-    v_pow = _velocity(theta1, omega, R, L) if mc else v
+    # the film that carries its content by BDF2: its power at the step's end, and E_fric by the trapezoid
+    # from the last step's (second order, as the midpoint power of the other films)
     p_before = 0.0
     if mc and buf[S_HASOUT] > 0.5:
         for k in range(n):
@@ -339,7 +340,7 @@ def _advance_part(buf, n, theta0, omega, dt, row, rings, geo, visc, numerics, wo
         r[RO_FOIL] = f_oil
         r[RO_FASP] = f_asp
         r[RO_F] = f
-        r[RO_P] = abs(f * v_pow)
+        r[RO_P] = abs(f * v_end)
         r[RO_VACC] = v_acc[k] * circ
         r[RO_VPASSED] = v_passed[k] * circ
         r[RO_STARVED] = out[O_STARVED]

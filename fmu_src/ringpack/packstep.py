@@ -35,7 +35,8 @@ from .viscosity import walther_dynamic
 #: TDC) [-], ``u`` the sliding speed at the step's midpoint [m/s], ``dt`` [s], ``squeeze`` the coefficients
 #: (c0, c1, c2) of :func:`squeeze_coefficients` [1/s], ``y_top_old``, ``y_top_mid``, ``y_top_new`` the rings'
 #: top edges at its start, midpoint and end (liner coordinate from TDC, downward) [m], ``u_end`` the sliding
-#: speed at its end [m/s] (the film that carries its content, solved there by BDF2).
+#: speed at its end [m/s] (read only by the film that carries its content by BDF2, solved there; the
+#: midpoint's speed for the other films).
 Travel = namedtuple("Travel", "direction u dt squeeze y_top_old y_top_mid y_top_new u_end")
 
 #: The pack's rings, one row each: ``offsets`` top edge below the piston's reference [m], ``widths`` [m],

@@ -7,9 +7,9 @@ from twin.build import build_fmus
 
 
 @pytest.fixture(scope="session")
-def fmus(tmp_path_factory):
+def fmus(once):
     """``{"RingPack": path, "Engine": path, "Lubricator": path}`` built into a temporary directory."""
-    return build_fmus(tmp_path_factory.mktemp("fmus"), smoke=False)
+    return once("fmus_lean", lambda folder: build_fmus(folder, smoke=False))
 
 
 @pytest.fixture(scope="session")
@@ -18,6 +18,6 @@ def ringpack_fmu(fmus):
 
 
 @pytest.fixture(scope="session")
-def standalone_fmus(tmp_path_factory):
+def standalone_fmus(once):
     """The three standalone FMUs (their own CPython and packages; about a minute each)."""
-    return build_fmus(tmp_path_factory.mktemp("fmus_standalone"), smoke=False, standalone=True)
+    return once("fmus_standalone", lambda folder: build_fmus(folder, smoke=False, standalone=True))

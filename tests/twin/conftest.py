@@ -18,7 +18,7 @@ from twinscenarios import NAMES  # noqa: E402
 
 
 @pytest.fixture(scope="session")
-def fmu_dir(tmp_path_factory) -> Path:
+def fmu_dir(once) -> Path:
     given = os.environ.get("TWIN_FMU_DIR")
     if given:
         path = Path(given)
@@ -33,6 +33,9 @@ def fmu_dir(tmp_path_factory) -> Path:
     absent = [spec.script for spec in FMUS if not (FMU_SRC / spec.script).is_file()]
     if absent:
         pytest.skip(f"FMU slave scripts not written yet: {absent}")
-    out = tmp_path_factory.mktemp("fmus")
-    build_fmus(out)
-    return out
+
+    def build(folder: Path) -> Path:
+        build_fmus(folder)
+        return folder
+
+    return once("fmus_twin", build)

@@ -18,10 +18,13 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 
 @pytest.fixture(scope="session")
-def quick_studies(tmp_path_factory) -> dict:
+def quick_studies(once) -> dict:
     from twin.study import run_studies
     from twin.studies.spec import study_names
 
-    out = Path(os.environ.get("TWIN_STUDY_DIR") or tmp_path_factory.mktemp("studies"))
-    summaries = run_studies(study_names(), quick=True, out=out, workers=2, progress=False)
-    return {s["name"]: s for s in summaries}
+    def run(out: Path) -> dict:
+        summaries = run_studies(study_names(), quick=True, out=out, workers=2, progress=False)
+        return {s["name"]: s for s in summaries}
+
+    given = os.environ.get("TWIN_STUDY_DIR")
+    return run(Path(given)) if given else once("studies", run)
