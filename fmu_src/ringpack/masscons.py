@@ -80,7 +80,7 @@ from .flowfactors import expected_gap
 from .friction import asperity_friction, cell_shear
 from .reynolds import (F_C, F_DC, F_DG, F_E, F_G, F_H, FLOWF, H_CEIL, H_FLOOR, L0, NX, P_LEAD, P_TRAIL, REV, SIGMA,
                        SV0, SV1, film_gap)
-from .ring import O_IT, O_REL, set_flow_frame, write_outputs
+from .ring import O_IT, O_REL, Solution, set_flow_frame, write_outputs
 
 #: rows of the work array ``ws`` (nx columns): node volume, its h0-derivative, pressure, fill, and scratch
 #: (``W_HIST``: the content a BDF2 step starts from, :func:`ringpack.packstep.ring_loop_mc`)
@@ -492,25 +492,31 @@ def _ring_friction(nx, ds, u, theta0, scale, par, face, ws):
 
 
 @njit
-def solve_ring_mc(content_body, sliding_speed, direction, eta, p_above, p_below, p_spring, v_avail, dt,
-                  flooded_supply, h_start, l0, xh0, rtol, max_iter, par, tx, tf, face, cum, ws, out):
+def solve_ring_mc(content_body, load, h_start, shape, tol, kern, out):
     """Force balance of one ring with the mass-conserving film over one step; fills ``out`` (rows ``ring.O_*``).
 
     ``content_body`` (nx, ring frame: node j at x = j l0/(nx-1) from the top
     edge) is the ring's content at the step's start and is replaced by the
-    content at its end. The rest as :func:`ringpack.ring.solve_ring_kernel`:
-    ``sliding_speed`` U at the step's midpoint [m/s], ``direction`` +1 when
-    oil enters at the top edge, ``eta`` [Pa s], the gas pressures, spring
-    pressure [Pa], ``v_avail`` the oil in front for the step [m³/m], ``dt`` [s]
-    (> 0), ``flooded_supply`` the leading edge never starved. Collapse
-    (physics.md §5) as there: the ring lifts to the groove clearance when the
-    gas on the bare face outweighs the back pressure and spring, or the film
-    still carries more at the clearance; the content then passes under it
-    with the liner (the film is solved at the clearance).
+    content at its end. ``h_start`` [m] starts the force balance. The rest as
+    :func:`ringpack.ring.solve_ring_kernel`: ``load``
+    (:class:`~ringpack.ring.RingLoad`: the speed where the film is solved, the
+    direction, η, the gas pressures, the oil in front, ``dt`` > 0, the flooded
+    supply), ``shape`` (:class:`~ringpack.ring.RingShape`), ``tol``
+    (:class:`~ringpack.ring.Tolerances`: ``rtol`` and ``max_iter``), ``kern``
+    (:class:`~ringpack.ring.KernelArrays`, its ``work`` the rows of
+    :func:`work_array`). Collapse (physics.md §5) as there: the ring lifts to
+    the groove clearance when the gas on the bare face outweighs the back
+    pressure and spring, or the film still carries more at the clearance; the
+    content then passes under it with the liner (the film is solved at the
+    clearance).
 
     Returns the status: ``EA_CONVERGED`` or the failure (``out[O_REL]``,
     ``out[O_IT]`` the residual and iterations).
     """
+    sliding_speed, direction, eta, p_above, p_below, v_avail, dt, flooded_supply = load
+    p_spring, l0, xh0 = shape
+    rtol, max_iter = tol.rtol, tol.max_iter
+    par, tx, tf, face, cum, ws = kern
     nx = int(par[NX])
     rev, p_lead, p_trail = set_flow_frame(par, direction, sliding_speed, eta, p_above, p_below)
     flow = np.empty(nx)
@@ -572,8 +578,8 @@ def solve_ring_mc(content_body, sliding_speed, direction, eta, p_above, p_below,
     b = last * ds if last >= 0 else a_max
     f_oil_s = _ring_friction(nx, ds, u, theta0, scale, par, face, ws) if sliding_speed != 0.0 else 0.0
     f_asp_s = asperity_friction(face, w_asp, par)[0] if sliding_speed != 0.0 else 0.0
-    write_outputs(out, h0, a, b, q_in, q_out, p_max, w_film, w_asp, f_oil_s, f_asp_s, theta0 < 1.0, collapsed,
-                  w_applied, 0.0, 0.0, sliding_speed, rev, l0, par, tx, tf)
+    write_outputs(out, Solution(h0, a, b, q_in, q_out, p_max, w_film, w_asp, f_oil_s, f_asp_s, theta0 < 1.0,
+                                collapsed, 0.0, 0.0), w_applied, rev, load, shape, kern)
     return EA_CONVERGED
 
 

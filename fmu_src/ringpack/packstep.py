@@ -24,7 +24,7 @@ from .liner import liner_temperature, put, ring_edges, take
 from .masscons import W_HIST, solve_ring_mc
 from .ring import (O_AFRAC, O_COLLAPSED, O_H0, O_HFLOOD, O_QA, O_QB, O_REGIME, O_STARVED, REGIME_ACCUMULATING,
                    REGIME_ASPERITY, REGIME_COLLAPSED, REGIME_CONSUMING, REGIME_FLOODED, REGIME_STARVED,
-                   solve_ring_kernel)
+                   FilmStart, KernelArrays, RingLoad, RingShape, Tolerances, solve_ring_kernel)
 from .viscosity import walther_dynamic
 
 
@@ -51,8 +51,8 @@ RingSet = namedtuple("RingSet", "offsets widths xh0s p_spring pars tx2d tf2d nta
 #: the supply is flooded (the inlet at the leading edge, the supply books the difference).
 Loads = namedtuple("Loads", "p_above p_below t_top dt_liner z1 stroke visc flooded_supply")
 
-#: The liner oil film (:mod:`ringpack.liner`): ``h`` its thickness per cell [m], the first cell's upper edge
-#: ``y0`` [m], the cell size ``dy`` [m].
+#: The liner oil film (:mod:`ringpack.liner`): ``h`` its thickness per cell [m], ``edges`` the cells' edges
+#: (liner coordinate from TDC, downward) [m].
 LinerFilm = namedtuple("LinerFilm", "h edges")
 
 #: What persists per ring between steps (n values each; updated in place): the oil in front ``v_acc``, under
@@ -135,6 +135,19 @@ def squeeze_coefficients(spacing, spacing_prev):
 
 
 @njit(inline="always")
+def _shape(rings, k):
+    """Ring ``k`` as the ring kernels take it (:class:`ringpack.ring.RingShape`)."""
+    return RingShape(rings.p_spring[k], rings.widths[k], rings.xh0s[k])
+
+
+@njit(inline="always")
+def _arrays(rings, k, work_k):
+    """Ring ``k``'s kernel arrays with its work array ``work_k`` (:class:`ringpack.ring.KernelArrays`)."""
+    m = rings.ntab[k]
+    return KernelArrays(rings.pars[k], rings.tx2d[k, :m], rings.tf2d[k, :m], rings.faces[k], rings.cums[k], work_k)
+
+
+@njit(inline="always")
 def _sweep(k, travel, rings, loads, liner, v_acc, at_end):
     """Ring k's leading edge takes the liner oil it sweeps: ``(trail0, trail1, v_acc before, V_avail, η)``.
 
@@ -198,11 +211,11 @@ def ring_loop_mc(travel, rings, loads, liner, state, solver, books, work, conten
     n = rings.widths.shape[0]
     dt = travel.dt
     v_acc = state.v_acc
+    tol = Tolerances(solver.h0_tol, solver.rtol, solver.max_iter)
     for i in range(n):
         k = i if travel.direction > 0 else n - 1 - i
         trail0, trail1, v_acc_before, v_avail, eta = _sweep(k, travel, rings, loads, liner, v_acc, bdf2)
         out = work.outs[k]
-        m = rings.ntab[k]
         row = content[k]
         nx = (row.shape[0] - N_HIST) // 2
         cur = row[:nx]
@@ -231,11 +244,9 @@ def ring_loop_mc(travel, rings, loads, liner, state, solver, books, work, conten
                 for j in range(nx):
                     body[j] = cur[j]
         dt_eff = beta * dt if dt > 0.0 else 1e-12
-        status = solve_ring_mc(body, travel.u_end if bdf2 else travel.u, travel.direction, eta,
-                               loads.p_above[k], loads.p_below[k], rings.p_spring[k], v_avail - gamma * hist[H_IN],
-                               dt_eff, loads.flooded_supply, h_start, rings.widths[k], rings.xh0s[k], solver.rtol,
-                               solver.max_iter, rings.pars[k], rings.tx2d[k, :m], rings.tf2d[k, :m], rings.faces[k],
-                               rings.cums[k], work.wss[k], out)
+        load = RingLoad(travel.u_end if bdf2 else travel.u, travel.direction, eta, loads.p_above[k],
+                        loads.p_below[k], v_avail - gamma * hist[H_IN], dt_eff, loads.flooded_supply)
+        status = solve_ring_mc(body, load, h_start, _shape(rings, k), tol, _arrays(rings, k, work.wss[k]), out)
         if status != 0 or not (math.isfinite(out[O_H0]) and math.isfinite(out[O_QA]) and math.isfinite(out[O_QB])):
             return k
         v_taken = out[O_QA] * (beta * dt) + gamma * hist[H_IN]
@@ -293,13 +304,13 @@ def ring_loop(travel, rings, loads, liner, state, solver, books, work):
     c0, c1, c2 = travel.squeeze[0], travel.squeeze[1], travel.squeeze[2]
     n = rings.widths.shape[0]
     dt = travel.dt
+    tol = Tolerances(solver.h0_tol, solver.rtol, solver.max_iter)
     v_acc, v_under = state.v_acc, state.v_under
     h0, h0_old, a_frac, a_prev, a_older = state.h0, state.h0_old, state.a_frac, state.a_prev, state.a_older
     for i in range(n):
         k = i if travel.direction > 0 else n - 1 - i
         trail0, trail1, v_acc_before, v_avail, eta = _sweep(k, travel, rings, loads, liner, v_acc, False)
         out = work.outs[k]
-        m = rings.ntab[k]
         # the starved Newton starts extrapolated from the last steps while they were starved:
         # quadratic from three, linear from two
         a_start = a_frac[k]
@@ -318,13 +329,12 @@ def ring_loop(travel, rings, loads, liner, state, solver, books, work):
         # it off, and its history restarts from the film it returns to (below)
         returning = h0[k] >= rings.pars[k][H_CEIL]
         sv0, sv1 = (0.0, 0.0) if returning else (c1 * h0[k] + c2 * h0_old[k], c0)
-        status = solve_ring_kernel(h0[k], sv0, sv1, travel.u, travel.direction, eta,
-                                   loads.p_above[k], loads.p_below[k], rings.p_spring[k], v_avail, dt,
-                                   loads.flooded_supply, a_start,
-                                   extrapolate(state.h_flood[0, k], state.h_flood[1, k]), h_starved,
-                                   rings.widths[k], rings.xh0s[k], solver.h0_tol, solver.rtol, solver.max_iter,
-                                   rings.pars[k], rings.tx2d[k, :m], rings.tf2d[k, :m], rings.faces[k],
-                                   rings.cums[k], work.ress[k], out)
+        load = RingLoad(travel.u, travel.direction, eta, loads.p_above[k], loads.p_below[k], v_avail, dt,
+                        loads.flooded_supply)
+        start = FilmStart(h0[k], sv0, sv1, a_start, extrapolate(state.h_flood[0, k], state.h_flood[1, k]),
+                          h_starved)
+        kern = _arrays(rings, k, work.ress[k])
+        status = solve_ring_kernel(load, start, _shape(rings, k), tol, kern, out)
         if status != CONVERGED or not (math.isfinite(out[O_H0]) and math.isfinite(out[O_QA])
                                        and math.isfinite(out[O_QB])):
             return k
@@ -349,9 +359,9 @@ def ring_loop(travel, rings, loads, liner, state, solver, books, work):
         if solver.bounded:
             # the store under the ring is oil the film holds: what the film cannot hold (ringpack.content)
             # leaves it at the trailing edge with the outflow; books[1]: what the films lack
-            res = work.ress[k]
-            v_film = film_content(res[R_A], res[R_B], out[O_H0], rings.pars[k], rings.tx2d[k, :m],
-                                  rings.tf2d[k, :m], rings.faces[k]) if out[O_COLLAPSED] < 0.5 else 0.0
+            res = kern.work
+            v_film = film_content(res[R_A], res[R_B], out[O_H0], kern.par, kern.tx, kern.tf,
+                                  kern.face) if out[O_COLLAPSED] < 0.5 else 0.0
             if v_under[k] > v_film:
                 v_dep += v_under[k] - v_film
                 v_under[k] = v_film

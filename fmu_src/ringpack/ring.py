@@ -42,6 +42,8 @@ the ring does not pass.
 """
 from __future__ import annotations
 
+from collections import namedtuple
+
 import numpy as np
 
 from ._jit import njit
@@ -54,6 +56,43 @@ from .flowfactors import expected_gap, expected_gaps
 from .friction import ring_friction
 from .reynolds import (ETA, FLOWF, H_CEIL, H_CONT, H_FLOOR, H_LIN, P_CAV, P_LEAD, P_TRAIL, REV, SIGMA, SV0, SV1,
                        USPEED, film_shape)
+
+
+#: What the pack gives one ring for one step (per unit circumference, SI): ``sliding_speed`` U = -v where the
+#: film is solved (the step's midpoint; its end for the film that carries its content by BDF2) [m/s];
+#: ``direction`` +1 if oil enters at the top edge, -1 at the bottom edge (used when U = 0) [-]; ``eta`` [Pa s];
+#: ``p_above``, ``p_below`` the gas pressures, the groove behind the ring seeing ``p_above`` [Pa]; ``v_avail``
+#: the oil in front of the ring for the step (accumulated + swept) [m³/m]; ``dt`` [s]; ``flooded_supply`` the
+#: inlet stays at the leading edge whatever arrives (``[liner] supply = "flooded"``).
+RingLoad = namedtuple("RingLoad", "sliding_speed direction eta p_above p_below v_avail dt flooded_supply")
+
+#: Where the ring's film comes from: ``h_prev`` the film of the previous step (the Newton's default start)
+#: [m]; the squeeze rate of the step as ``dh0/dt = sv0 + sv1 h0`` (the time discretisation,
+#: :func:`ringpack.packstep.squeeze_coefficients`) ``sv0`` [m/s], ``sv1`` [1/s]; ``a_guess`` the last starved
+#: inlet as a fraction of the distance to the minimum film (0: none, 1: at the minimum film) [-];
+#: ``h_flooded``, ``h_starved`` the starts of the flooded and the starved Newton (0: ``h_prev``) [m].
+FilmStart = namedtuple("FilmStart", "h_prev sv0 sv1 a_guess h_flooded h_starved")
+
+#: The ring itself: ``p_spring`` its own pressure on the liner [Pa], ``l0`` its width [m], ``xh0`` the
+#: position of its minimum film as a fraction of the width [-].
+RingShape = namedtuple("RingShape", "p_spring l0 xh0")
+
+#: The force balance's numerics: ``h0_tol`` [m] and ``rtol`` [-] (load residual over the applied load), at
+#: most ``max_iter`` film evaluations.
+Tolerances = namedtuple("Tolerances", "h0_tol rtol max_iter")
+
+#: One ring's kernel arrays (:class:`RingKernel`): ``par`` (the film bounds in it, :func:`film_bounds`), the
+#: tabulated face ``tx``/``tf``, the face grid ``face``, ``cum``, and the solver's work array ``work``
+#: (:func:`ringpack.film.evaluate`'s results ``res``; the mass-conserving film's rows ``ws``,
+#: :func:`ringpack.masscons.work_array`).
+KernelArrays = namedtuple("KernelArrays", "par tx tf face cum work")
+
+#: One ring's solution of a step in the flow frame (s from the leading edge), per unit circumference:
+#: ``h0`` [m]; the wetted interval ``a``, ``b`` [m] and the fluxes there ``q_a``, ``q_b`` [m²/s]; ``p_max``
+#: [Pa]; the loads the film and the asperities carry ``w_oil``, ``w_asp`` [N/m]; the friction in +s
+#: ``f_oil``, ``f_asp`` [N/m]; ``starved``, ``collapsed``; the flooded solution's film ``h_flooded`` (0: none)
+#: [m] and the starved inlet ``a_frac`` as a fraction of the distance to the minimum film [-].
+Solution = namedtuple("Solution", "h0 a b q_a q_b p_max w_oil w_asp f_oil f_asp starved collapsed h_flooded a_frac")
 
 
 def film_bounds(sigma: float, contact: bool, clearance: float) -> tuple[float, float, float]:
@@ -98,6 +137,14 @@ class RingKernel:
         self.face, self.cum, self.res = work_arrays(numerics.nx, self.par, self.tx, self.tf)
         self.out = np.empty(N_OUT)
 
+    def arrays(self, work=None) -> KernelArrays:
+        """The arrays the compiled kernels take (``work``: the mass-conserving film's, else ``res``)."""
+        return KernelArrays(self.par, self.tx, self.tf, self.face, self.cum, self.res if work is None else work)
+
+    def shape(self, p_spring: float) -> RingShape:
+        """The ring as the kernels take it, with its spring pressure ``p_spring`` [Pa]."""
+        return RingShape(p_spring, self.width, self.xh0)
+
 
 (O_H0, O_XIN, O_XEND, O_HA, O_HB, O_HOUT, O_QA, O_QB, O_PMAX, O_WOIL, O_WASP, O_FOIL, O_FASP, O_STARVED,
  O_REGIME, O_IT, O_REL, O_HFLOOD, O_AFRAC, O_HGAP, O_COLLAPSED) = range(21)
@@ -139,58 +186,53 @@ def set_flow_frame(par, direction, sliding_speed, eta, p_above, p_below):
 
 
 @njit(inline="always")
-def write_outputs(out, h0, a, b, q_a, q_b, p_max, w_oil, w_asp, f_oil_s, f_asp_s, starved, collapsed, w_applied,
-                  h_flooded, a_frac, sliding_speed, rev, l0, par, tx, tf):
-    """Fill the rows ``O_*`` of one ring's solution (flow-frame ``a``, ``b`` [m], forces in +s [N/m]).
+def write_outputs(out, sol, w_applied, rev, load, shape, kern):
+    """Fill the rows ``O_*`` of one ring's solution ``sol`` (:class:`Solution`) under ``load`` (:class:`RingLoad`).
 
     The ring frame's inlet and film end, the films there, the outlet film
     ``q_b/u``, the friction turned into the axial sense (forces in +s act
     toward BDC when oil enters at the top edge: s = x, x downward), the
-    regime (asperity-dominated or flooded; the caller refines it).
+    regime (asperity-dominated or flooded against the applied load
+    ``w_applied`` [N/m]; the caller refines it).
     """
     sign = 1.0 if rev else -1.0
-    u = abs(sliding_speed)
+    u = abs(load.sliding_speed)
+    l0 = shape.l0
+    par, tx, tf = kern.par, kern.tx, kern.tf
     sigma = par[SIGMA]
+    h0, a, b = sol.h0, sol.a, sol.b
     out[O_H0] = h0
     out[O_HGAP] = sigma * expected_gap(h0 / sigma) if sigma > 0.0 else h0
     out[O_XIN] = l0 - a if rev else a
     out[O_XEND] = l0 - b if rev else b
     out[O_HA] = h0 + film_shape(a, par, tx, tf)
     out[O_HB] = h0 + film_shape(b, par, tx, tf)
-    out[O_HOUT] = max(q_b, 0.0) / u if u > 0.0 else 0.0
-    out[O_QA] = q_a
-    out[O_QB] = q_b
-    out[O_PMAX] = p_max
-    out[O_WOIL] = w_oil
-    out[O_WASP] = w_asp
-    out[O_FOIL] = sign * f_oil_s
-    out[O_FASP] = sign * f_asp_s
-    out[O_STARVED] = 1.0 if starved else 0.0
-    out[O_COLLAPSED] = 1.0 if collapsed else 0.0
-    out[O_REGIME] = REGIME_ASPERITY if w_asp > 0.5 * w_applied else REGIME_FLOODED
-    out[O_HFLOOD] = h_flooded
-    out[O_AFRAC] = a_frac
+    out[O_HOUT] = max(sol.q_b, 0.0) / u if u > 0.0 else 0.0
+    out[O_QA] = sol.q_a
+    out[O_QB] = sol.q_b
+    out[O_PMAX] = sol.p_max
+    out[O_WOIL] = sol.w_oil
+    out[O_WASP] = sol.w_asp
+    out[O_FOIL] = sign * sol.f_oil
+    out[O_FASP] = sign * sol.f_asp
+    out[O_STARVED] = 1.0 if sol.starved else 0.0
+    out[O_COLLAPSED] = 1.0 if sol.collapsed else 0.0
+    out[O_REGIME] = REGIME_ASPERITY if sol.w_asp > 0.5 * w_applied else REGIME_FLOODED
+    out[O_HFLOOD] = sol.h_flooded
+    out[O_AFRAC] = sol.a_frac
 
 
 @njit
-def solve_ring_kernel(h_prev, sv0, sv1, sliding_speed, direction, eta, p_above, p_below, p_spring, v_avail, dt,
-                      flooded_supply, a_guess, h_flooded_guess, h_starved_guess, l0, xh0, h0_tol, rtol, max_iter,
-                      par, tx, tf, face, cum, res, out):
+def solve_ring_kernel(load, start, shape, tol, kern, out):
     """Force balance and mass conservation of one ring over one step; fills ``out`` (rows O_*).
 
-    Parameters (SI): ``h_prev`` film of the previous step (the Newton's default start) [m];
-    ``sv0``, ``sv1`` the squeeze rate of the step as ``dh0/dt = sv0 + sv1 h0``
-    (the time discretisation, :func:`ringpack.packstep.squeeze_coefficients`) [m/s], [1/s];
-    ``sliding_speed`` U = -v at the step's evaluation point (its midpoint) [m/s]; ``direction`` +1 if oil
-    enters at the top edge, -1 at the bottom edge (used when U = 0); ``eta`` [Pa s];
-    ``p_above``, ``p_below`` gas pressures, the groove behind the ring sees
-    p_above [Pa]; ``p_spring`` [Pa]; ``v_avail`` oil in front of the ring for this
-    step (accumulated + swept) [m³/m]; ``dt`` [s]; ``flooded_supply`` the inlet stays at
-    the leading edge whatever arrives (``[liner] supply = "flooded"``); ``a_guess`` last starved inlet
-    as a fraction of the distance to the minimum film (0: none); ``h_flooded_guess``
-    and ``h_starved_guess`` starts of the flooded and starved Newton (0: ``h_prev``) [m]; ``l0``, ``xh0`` ring width [m]
-    and minimum position [-]; then the numerics and the ring's kernel arrays
-    (:class:`RingKernel`; the film bounds are in ``par``, :func:`film_bounds`).
+    ``load`` (:class:`RingLoad`) what the pack gives the ring for the step:
+    speed, direction, viscosity, gas pressures, the oil in front, the step,
+    the flooded supply; ``start`` (:class:`FilmStart`) the film it comes
+    from: the last film, the squeeze rate, the Newton's starts; ``shape``
+    (:class:`RingShape`) spring pressure, width, minimum position; ``tol``
+    (:class:`Tolerances`); ``kern`` (:class:`KernelArrays`) the ring's kernel
+    arrays (the film bounds in ``par``, :func:`film_bounds`).
 
     Collapse (physics.md §5): when the gas on the face alone outweighs the back
     pressure and the spring, or the film still carries more at the groove
@@ -203,6 +245,11 @@ def solve_ring_kernel(h_prev, sv0, sv1, sliding_speed, direction, eta, p_above, 
     raises as :class:`~ringpack.errors.ConvergenceError` (``out[O_REL]``,
     ``out[O_IT]`` hold the residual and iterations).
     """
+    sliding_speed, direction, eta, p_above, p_below, v_avail, dt, flooded_supply = load
+    h_prev, sv0, sv1, a_guess, h_flooded_guess, h_starved_guess = start
+    p_spring, l0, xh0 = shape
+    h0_tol, rtol, max_iter = tol
+    par, tx, tf, face, cum, res = kern
     rev, p_lead, p_trail = set_flow_frame(par, direction, sliding_speed, eta, p_above, p_below)
     par[SV0] = sv0
     par[SV1] = sv1
@@ -308,9 +355,9 @@ def solve_ring_kernel(h_prev, sv0, sv1, sliding_speed, direction, eta, p_above, 
     regime = int(res[R_REGIME])
     f_oil_s, f_asp_s = ring_friction(h0, a, b if regime != REGIME_EMPTY else a, q_a, p_lead, res[R_WASP],
                                      sliding_speed != 0.0, par, tx, tf, face)
-    write_outputs(out, h0, a, b, q_a, q_b, res[R_PMAX], res[R_WOIL], res[R_WASP], f_oil_s, f_asp_s, starved,
-                  collapsed, w_applied, h_flooded, a / a_max if (starved and not collapsed and a_max > 0.0) else 0.0,
-                  sliding_speed, rev, l0, par, tx, tf)
+    a_frac = a / a_max if (starved and not collapsed and a_max > 0.0) else 0.0
+    write_outputs(out, Solution(h0, a, b, q_a, q_b, res[R_PMAX], res[R_WOIL], res[R_WASP], f_oil_s, f_asp_s,
+                                starved, collapsed, h_flooded, a_frac), w_applied, rev, load, shape, kern)
     return status
 
 

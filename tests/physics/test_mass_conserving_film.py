@@ -13,7 +13,8 @@ from ringpack import masscons as mc
 from ringpack.content import film_content
 from ringpack.model_io import load_model
 from ringpack.reynolds import ETA, NX, P_CAV, P_LEAD, P_TRAIL, REV, USPEED
-from ringpack.ring import O_H0, O_QA, O_XEND, RingKernel, solve_ring_kernel
+from ringpack.ring import (O_H0, O_QA, O_XEND, FilmStart, RingKernel, RingLoad, Tolerances,
+                           solve_ring_kernel)
 from ringpack.film import R_A, R_B
 
 P_ABOVE, P_BELOW = 10e6, 5e6   # Pa: the top ring's gas under compression
@@ -72,9 +73,9 @@ def test_a_flooded_ring_at_its_steady_state_is_the_reynolds_film(top_ring):
     speed = 5.0
     _set_direction(par, speed, True)
     out = np.empty(21)
-    status = solve_ring_kernel(5e-6, 0.0, 0.0, speed, 1.0, ETA_OIL, P_ABOVE, P_BELOW, ring.p_spring, 1.0, 1e-4,
-                               True, 0.0, 0.0, 0.0, kern.width, kern.xh0, 1e-12, 1e-10, 100, par, kern.tx, kern.tf,
-                               kern.face, kern.cum, kern.res, out)
+    status = solve_ring_kernel(RingLoad(speed, 1.0, ETA_OIL, P_ABOVE, P_BELOW, 1.0, 1e-4, True),
+                               FilmStart(5e-6, 0.0, 0.0, 0.0, 0.0, 0.0), kern.shape(ring.p_spring),
+                               Tolerances(1e-12, 1e-10, 100), kern.arrays(), out)
     assert status == 0
     _set_direction(par, speed, True)
     w_applied = (P_ABOVE + ring.p_spring) * kern.width
@@ -166,9 +167,9 @@ def test_no_film_appears_without_the_oil_it_holds(top_ring):
     assert heights[-1] > heights[0]  # the ring did rise
     # the Reynolds film at that h0 would hold oil: a flooded film over its wetted interval
     out = np.empty(21)
-    solve_ring_kernel(heights[-1], 0.0, 0.0, 2.0, 1.0, ETA_OIL, P_ABOVE, P_BELOW, ring.p_spring, 1.0, 1e-4, True,
-                      0.0, 0.0, 0.0, kern.width, kern.xh0, 1e-12, 1e-10, 100, par, kern.tx, kern.tf, kern.face,
-                      kern.cum, kern.res, out)
+    solve_ring_kernel(RingLoad(2.0, 1.0, ETA_OIL, P_ABOVE, P_BELOW, 1.0, 1e-4, True),
+                      FilmStart(heights[-1], 0.0, 0.0, 0.0, 0.0, 0.0), kern.shape(ring.p_spring),
+                      Tolerances(1e-12, 1e-10, 100), kern.arrays(), out)
     held = film_content(kern.res[R_A], kern.res[R_B], out[O_H0], par, kern.tx, kern.tf, kern.face)
     assert held > 1e-9  # m³/m: ≈ 1.5 cm³ around the 500 mm bore
 

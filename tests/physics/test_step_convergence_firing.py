@@ -28,7 +28,7 @@ import pytest
 
 from ringpack import load_model, simulate
 from ringpack.bench import firing_pressure
-from ringpack.ring import N_OUT, O_AFRAC, O_H0, RingKernel, solve_ring_kernel
+from ringpack.ring import N_OUT, O_AFRAC, O_H0, FilmStart, RingKernel, RingLoad, Tolerances, solve_ring_kernel
 
 MODELS = Path(__file__).resolve().parents[2] / "models"
 RPM = 96.7
@@ -57,9 +57,9 @@ def test_a_starved_ring_at_its_innermost_inlet_thins_at_a_rate_not_set_by_the_st
     rates = []
     for dt in (1e-4, 5e-5, 2.5e-5, 1.25e-5):
         out = np.empty(N_OUT)
-        status = solve_ring_kernel(h_prev, -h_prev / dt, 1.0 / dt, u, 1.0, eta, p, p, ring.p_spring, 1e-6 * u * dt,
-                                   dt, False, 0.5, 0.0, 0.0, kern.width, kern.xh0, 1e-12, 1e-9, 60, kern.par,
-                                   kern.tx, kern.tf, kern.face, kern.cum, kern.res, out)
+        status = solve_ring_kernel(RingLoad(u, 1.0, eta, p, p, 1e-6 * u * dt, dt, False),
+                                   FilmStart(h_prev, -h_prev / dt, 1.0 / dt, 0.5, 0.0, 0.0),
+                                   kern.shape(ring.p_spring), Tolerances(1e-12, 1e-9, 60), kern.arrays(), out)
         assert status == 0 and out[O_AFRAC] == 1.0          # converged, inlet at the minimum film
         rates.append((h_prev - out[O_H0]) / dt)
     rates = np.array(rates)
