@@ -10,7 +10,13 @@ load varies roughly as a power of h0, so this converges in fewer steps from far
 away than ``h0 ← h0 - R/Kz`` and can never step to h0 <= 0) (see :mod:`ringpack.film`), thesis §1.4.1,
 eqs. [1.4.3]-[1.4.6], stopping when ``|R| < rtol·(p_back + p_sp) l0``. (The thesis stops at
 ``|Δz| < 1e-9 m``; with quadratic convergence the residual test is the
-stricter one, and |Δh0| is then far below ``h0_tol``.)
+stricter one, and |Δh0| is then far below 1e-9 m.)
+
+Every balance takes the ring's kernel arrays as one
+:class:`~ringpack.ring.KernelArrays` ``kern`` (``kern.work`` is the film
+solution ``res`` of :func:`ringpack.film.evaluate`, holding the solution at
+the returned film) and the tolerances as :class:`~ringpack.ring.Tolerances`
+``tol`` (``rtol``, ``max_iter``).
 
 Safeguards (the thesis's plain iteration can fail at starvation switching and
 in contact):
@@ -78,8 +84,7 @@ def _stalled(rel, jump_ok, bracketed):
 
 
 @njit
-def equilibrium(h_guess, w_applied, w_ref, mode, q_target, a_max, h0_tol, rtol, max_iter,
-                par, tx, tf, face, cum, res):
+def equilibrium(h_guess, w_applied, w_ref, mode, q_target, a_max, tol, kern):
     """Film ``h0`` [m] at which the ring's load equals ``w_applied`` [N/m].
 
     Newton with the perturbation stiffness in the coordinate ξ of
@@ -101,6 +106,8 @@ def equilibrium(h_guess, w_applied, w_ref, mode, q_target, a_max, h0_tol, rtol, 
         switches branch), or that is still closed when the iterations run
         out, is CONVERGED at its last point, with its residual.
     """
+    rtol, max_iter = tol.rtol, tol.max_iter
+    par, tx, tf, face, cum, res = kern
     h_floor, h_ceil, h_lin = par[H_FLOOR], par[H_CEIL], par[H_LIN]
     h = min(max(h_guess, h_floor), h_ceil)
     have_lo = False
@@ -171,8 +178,7 @@ _CONTINUITY = math.log(1.5)   # a root farther than this from the last film (in 
 
 
 @njit
-def continued_equilibrium(h_start, h_prev, w_applied, w_ref, mode, a_max, h0_tol, rtol, max_iter,
-                          par, tx, tf, face, cum, res):
+def continued_equilibrium(h_start, h_prev, w_applied, w_ref, mode, a_max, tol, kern):
     """:func:`equilibrium` with the inlet fixed by ``mode`` (q_target 0), from ``h_start``, keeping
     the root that continues the last film ``h_prev`` [m].
 
@@ -183,8 +189,8 @@ def continued_equilibrium(h_start, h_prev, w_applied, w_ref, mode, a_max, h0_tol
     is solved again from ``h_prev`` and the root nearer to it is kept. ``res`` holds the
     solution at the returned h0. Returns (h0, iterations, relative residual, status).
     """
-    h, it, rel, st = equilibrium(h_start, w_applied, w_ref, mode, 0.0, a_max, h0_tol, rtol, max_iter,
-                                 par, tx, tf, face, cum, res)
+    par, tx, tf, face, cum, res = kern
+    h, it, rel, st = equilibrium(h_start, w_applied, w_ref, mode, 0.0, a_max, tol, kern)
     h_lin = par[H_LIN]
     if st != CONVERGED or h_start == h_prev or (h_prev <= 0.0 and h_lin <= 0.0):
         return h, it, rel, st
@@ -192,8 +198,7 @@ def continued_equilibrium(h_start, h_prev, w_applied, w_ref, mode, a_max, h0_tol
     d = abs(film_coordinate(h, h_lin) - x_prev)
     if d <= _CONTINUITY:
         return h, it, rel, st
-    h2, it2, rel2, st2 = equilibrium(h_prev, w_applied, w_ref, mode, 0.0, a_max, h0_tol, rtol, max_iter,
-                                     par, tx, tf, face, cum, res)
+    h2, it2, rel2, st2 = equilibrium(h_prev, w_applied, w_ref, mode, 0.0, a_max, tol, kern)
     it += it2
     if st2 == CONVERGED and abs(film_coordinate(h2, h_lin) - x_prev) < d - 1e-9:
         return h2, it, rel2, st2
@@ -202,8 +207,7 @@ def continued_equilibrium(h_start, h_prev, w_applied, w_ref, mode, a_max, h0_tol
 
 
 @njit
-def empty_film_equilibrium(h_guess, w_applied, w_ref, q_target, a_max, h0_tol, rtol, max_iter,
-                           par, tx, tf, face, cum, res):
+def empty_film_equilibrium(h_guess, w_applied, w_ref, q_target, a_max, tol, kern):
     """Ring whose innermost inlet (at the minimum film) still takes more oil than arrives.
 
     The film from the innermost inlet carries the ring (MODE_INLET at
@@ -222,18 +226,15 @@ def empty_film_equilibrium(h_guess, w_applied, w_ref, q_target, a_max, h0_tol, r
     the friction per cycle did not converge (physics.md, Convergence).
     Returns (h0, iterations, residual, status).
     """
-    h, it, rel, st = equilibrium(h_guess, w_applied, w_ref, MODE_INLET, 0.0, a_max,
-                                 h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
+    h, it, rel, st = equilibrium(h_guess, w_applied, w_ref, MODE_INLET, 0.0, a_max, tol, kern)
     if st == CONVERGED:
         return h, it, rel, st
-    h, it2, rel, st = equilibrium(h_guess, w_applied, w_ref, MODE_EMPTY, q_target, a_max,
-                                  h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
+    h, it2, rel, st = equilibrium(h_guess, w_applied, w_ref, MODE_EMPTY, q_target, a_max, tol, kern)
     return h, it + it2, rel, st
 
 
 @njit
-def starved_equilibrium(h_flooded, q_flooded, a_guess, h_guess, w_applied, w_ref, q_target, a_max,
-                        h0_tol, rtol, max_iter, par, tx, tf, face, cum, res):
+def starved_equilibrium(h_flooded, q_flooded, a_guess, h_guess, w_applied, w_ref, q_target, a_max, tol, kern):
     """Starved ring: inlet position and film at which the ring takes exactly ``q_target``.
 
     Thesis Fig. 1.11: for a trial inlet ``a`` the force balance is solved with
@@ -259,6 +260,7 @@ def starved_equilibrium(h_flooded, q_flooded, a_guess, h_guess, w_applied, w_ref
 
     Returns (h0, iterations, relative residual, status, a).
     """
+    res = kern.work
     n_total = 0
     lo, f_lo, h_lo = 0.0, q_flooded - q_target, h_flooded
     hi, f_hi, h_hi = a_max, math.nan, math.nan
@@ -270,8 +272,7 @@ def starved_equilibrium(h_flooded, q_flooded, a_guess, h_guess, w_applied, w_ref
     st = CONVERGED
     side = 0
     for trial in range(200):
-        h, it, rel, st = equilibrium(h, w_applied, w_ref, MODE_INLET, 0.0, a,
-                                     h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
+        h, it, rel, st = equilibrium(h, w_applied, w_ref, MODE_INLET, 0.0, a, tol, kern)
         n_total += it
         if st != CONVERGED:
             return h, n_total, rel, st, a
@@ -279,8 +280,7 @@ def starved_equilibrium(h_flooded, q_flooded, a_guess, h_guess, w_applied, w_ref
         if abs(f) <= tol_q:
             return h, n_total, rel, st, a
         if f > 0.0 and a >= a_max:  # even the innermost inlet takes too much: empty film
-            h, it, rel, st = empty_film_equilibrium(h, w_applied, w_ref, q_target, a_max, h0_tol,
-                                                    rtol, max_iter, par, tx, tf, face, cum, res)
+            h, it, rel, st = empty_film_equilibrium(h, w_applied, w_ref, q_target, a_max, tol, kern)
             return h, n_total + it, rel, st, a_max
         if f > 0.0:
             h_lo = h
@@ -307,8 +307,7 @@ def starved_equilibrium(h_flooded, q_flooded, a_guess, h_guess, w_applied, w_ref
 
 
 @njit
-def starved_newton(h_guess, a_guess, w_applied, w_ref, q_target, a_max, rtol, max_iter,
-                   par, tx, tf, face, cum, res):
+def starved_newton(h_guess, a_guess, w_applied, w_ref, q_target, a_max, rtol, max_iter, kern):
     """Starved ring by Newton on (ln h0, a) together: load and inlet flux both balanced.
 
     Residuals ``R1 = W - W_applied`` and ``R2 = q_a - q_target``. Jacobian:
@@ -326,6 +325,7 @@ def starved_newton(h_guess, a_guess, w_applied, w_ref, q_target, a_max, rtol, ma
     film is empty) — the caller decides; otherwise MAX_ITER, and the caller falls
     back to the bracketed :func:`starved_equilibrium`.
     """
+    par, tx, tf, face, cum, res = kern
     h_floor, h_ceil, h_lin = par[H_FLOOR], par[H_CEIL], par[H_LIN]
     h = min(max(h_guess, h_floor), h_ceil)
     a = min(max(a_guess, 0.0), a_max)

@@ -485,7 +485,9 @@ class NumericsSpec:
     thesis_mode : bool
         Reproduce the thesis: oil accumulated at inner faces is lost at reversal.
     h0_tol : float
-        Newton step tolerance on h0. [m]
+        Not used: accepted so that model files which set it (``h0_tol_m``) still load. The force
+        balance stops on its residual (``force_rtol``), the stricter test (the thesis's |Δh0| < 1e-9 m
+        is met far below it: :mod:`ringpack.forcebalance`). [m]
     force_rtol : float
         Relative force-residual tolerance. [-]
     max_iterations : int

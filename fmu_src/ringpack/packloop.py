@@ -35,7 +35,7 @@ from .reynolds import film_shape
 from .packstep import (LinerFilm, Loads, RingState, Solver, Travel, ring_loop, ring_loop_mc,
                        squeeze_coefficients)
 from .ring import (O_FASP, O_FOIL, O_HA, O_HB, O_HGAP, O_HOUT, O_H0, O_IT, O_PMAX, O_REGIME, O_REL, O_STARVED,
-                   O_WASP, O_WOIL, O_XEND, O_XIN)
+                   O_WASP, O_WOIL, O_XEND, O_XIN, Tolerances)
 
 # ---- layout of a state buffer ----------------------------------------------------------------
 #: scalars, in this order at the start of the buffer
@@ -295,7 +295,7 @@ def _advance_part(buf, n, theta0, omega, dt, row, rings, geo, visc, numerics, wo
                   geo[G_FLOODED] > 0.5)
     film = LinerFilm(liner, edges)
     state = RingState(v_acc, v_under, v_passed, h0, h0_old, h0_older, a_frac, a_prev, a_older, h_flood, deposit)
-    solver = Solver(numerics[0], numerics[1], int(numerics[2]), bounded)
+    solver = Solver(Tolerances(numerics[0], int(numerics[1])), bounded)
     if geo[G_MASSCONS] > 0.5:   # the film that carries its content (ringpack.masscons)
         failed = ring_loop_mc(travel, rings, loads, film, state, solver, books, work, _content(buf, n),
                               geo[G_MASSCONS] > 1.5)
@@ -373,22 +373,22 @@ def _advance_after(buf, n, theta0, omega, dt, row, rings, geo, visc, numerics, w
     """:func:`_advance_part` over [θ0, θ0 + ω dt], cut at the graded breakpoints after a dead centre; the failed
     ring or -1.
 
-    ``numerics[5:8]`` = (window after a dead centre [rad], first step [rad], growth ratio [-]). The
+    ``numerics[4:7]`` = (window after a dead centre [rad], first step [rad], growth ratio [-]). The
     breakpoints are offsets past the dead centre, the same for every step: g₀ = 0,
     g_{i+1} = g_i + :func:`reversal_step` (g_i), up to the window. A part that starts in the window
     (:func:`reversal_offset`) is cut at those inside it, except those closer than 1 % of the local
     step to its ends, so that the internal steps do not depend on where the importer's steps fall.
     """
-    pos = reversal_offset(theta0, omega * dt, numerics[5])
+    pos = reversal_offset(theta0, omega * dt, numerics[4])
     start = pos
     if pos >= 0.0:
         end = pos + abs(omega * dt)
         speed = abs(omega)
         g = 0.0
         while g < end:
-            step = reversal_step(g, numerics[6], numerics[7])
+            step = reversal_step(g, numerics[5], numerics[6])
             g += step
-            if g >= numerics[5]:
+            if g >= numerics[4]:
                 break
             if start + 0.01 * step < g < end - 0.01 * step:
                 failed = _advance_part(buf, n, theta0 + math.copysign(start - pos, omega), omega,
@@ -444,15 +444,15 @@ def advance_located(buf, n, start, omega, dt, row, rings, geo, visc, numerics, w
     at its end books it early or late by up to the whole step, an error of
     the first order in the step that adds up over the revolutions (physics.md,
     "Where the long-run friction gap comes from"). So when the part changes
-    any ring's starved flag and is longer than ``numerics[8]`` [rad] (0: off),
+    any ring's starved flag and is longer than ``numerics[7]`` [rad] (0: off),
     it is stepped again from the state before it: bisection finds the
-    interval of at most ``numerics[8]`` that holds the change (a trial half
+    interval of at most ``numerics[7]`` that holds the change (a trial half
     that changes no flag is kept, one that does is undone), that interval is
     one step, and steps doubling from it run to the part's end, so the film
     after the change is resolved as after a dead centre (:func:`reversal_step`).
     A part that changes no flag costs one copy of the state.
     """
-    fine = numerics[8]
+    fine = numerics[7]
     span = abs(omega * dt)
     if fine <= 0.0 or span <= fine * (1.0 + 1e-9) or buf[S_HASOUT] < 0.5:
         return _advance_piece(buf, n, start, omega, dt, row, rings, geo, visc, numerics, work)
@@ -498,7 +498,7 @@ def advance_rows(bufs, src, rows, parts, rings, geo, visc, numerics, work, recor
     (:func:`advance_located`). A failure stops
     the call: it returns -1 with ``info`` = (row, ring, crank angle, residual,
     iterations, buffer holding the state after the last row that succeeded).
-    ``numerics`` = (h0_tol, force rtol, iteration cap, dead-centre window [rad], largest step in it
+    ``numerics`` = (force rtol, iteration cap, dead-centre window [rad], largest step in it
     [rad], window after a dead centre [rad], its first step [rad], growth ratio: :func:`reversal_step`,
     the step to which a change between starved and fed is located [rad]: :func:`advance_located`);
     ``rings`` the pack's rings (:class:`ringpack.packstep.RingSet`), ``work`` its work arrays
@@ -520,7 +520,7 @@ def advance_rows(bufs, src, rows, parts, rings, geo, visc, numerics, work, recor
         failed = -1
         for p in range(parts):
             start_p = theta0 + p * omega * h
-            m = dead_centre_parts(start_p, omega * h, numerics[3], numerics[4])
+            m = dead_centre_parts(start_p, omega * h, numerics[2], numerics[3])
             hm = h / m
             for q in range(m):
                 failed = advance_located(buf, n, start_p + q * omega * hm, omega, hm, row, rings, geo, visc,

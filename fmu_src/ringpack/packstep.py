@@ -24,7 +24,7 @@ from .liner import liner_temperature, put, ring_edges, take
 from .masscons import W_HIST, solve_ring_mc
 from .ring import (O_AFRAC, O_COLLAPSED, O_H0, O_HFLOOD, O_QA, O_QB, O_REGIME, O_STARVED, REGIME_ACCUMULATING,
                    REGIME_ASPERITY, REGIME_COLLAPSED, REGIME_CONSUMING, REGIME_FLOODED, REGIME_STARVED,
-                   FilmStart, KernelArrays, RingLoad, RingShape, Tolerances, solve_ring_kernel)
+                   FilmStart, KernelArrays, RingLoad, RingShape, solve_ring_kernel)
 from .viscosity import walther_dynamic
 
 
@@ -62,9 +62,9 @@ LinerFilm = namedtuple("LinerFilm", "h edges")
 RingState = namedtuple("RingState", "v_acc v_under v_passed h0 h0_old h0_older a_frac a_prev a_older h_flood "
                                     "deposit")
 
-#: The force balance's numerics: film tolerance ``h0_tol`` [m], relative force tolerance ``rtol`` [-], the
-#: iteration cap ``max_iter``, and ``bounded``: the store under a ring kept within its film's content.
-Solver = namedtuple("Solver", "h0_tol rtol max_iter bounded")
+#: How the rings are solved: ``tol`` the force balance's :class:`ringpack.ring.Tolerances`, and ``bounded``:
+#: the store under a ring kept within its film's content.
+Solver = namedtuple("Solver", "tol bounded")
 
 #: Work arrays, one row per ring: the film solutions ``ress``, the ring outputs ``outs`` (``ring.O_*``), the
 #: mass-conserving film's ``wss``, and ``info``, the failure report of :func:`ringpack.packloop.advance_rows`;
@@ -211,7 +211,7 @@ def ring_loop_mc(travel, rings, loads, liner, state, solver, books, work, conten
     n = rings.widths.shape[0]
     dt = travel.dt
     v_acc = state.v_acc
-    tol = Tolerances(solver.h0_tol, solver.rtol, solver.max_iter)
+    tol = solver.tol
     for i in range(n):
         k = i if travel.direction > 0 else n - 1 - i
         trail0, trail1, v_acc_before, v_avail, eta = _sweep(k, travel, rings, loads, liner, v_acc, bdf2)
@@ -304,7 +304,7 @@ def ring_loop(travel, rings, loads, liner, state, solver, books, work):
     c0, c1, c2 = travel.squeeze[0], travel.squeeze[1], travel.squeeze[2]
     n = rings.widths.shape[0]
     dt = travel.dt
-    tol = Tolerances(solver.h0_tol, solver.rtol, solver.max_iter)
+    tol = solver.tol
     v_acc, v_under = state.v_acc, state.v_under
     h0, h0_old, a_frac, a_prev, a_older = state.h0, state.h0_old, state.a_frac, state.a_prev, state.a_older
     for i in range(n):

@@ -77,9 +77,9 @@ FilmStart = namedtuple("FilmStart", "h_prev sv0 sv1 a_guess h_flooded h_starved"
 #: position of its minimum film as a fraction of the width [-].
 RingShape = namedtuple("RingShape", "p_spring l0 xh0")
 
-#: The force balance's numerics: ``h0_tol`` [m] and ``rtol`` [-] (load residual over the applied load), at
-#: most ``max_iter`` film evaluations.
-Tolerances = namedtuple("Tolerances", "h0_tol rtol max_iter")
+#: The force balance's numerics: it stops when the load residual is at most ``rtol`` [-] of the applied load,
+#: after at most ``max_iter`` film evaluations (:func:`ringpack.forcebalance.equilibrium`).
+Tolerances = namedtuple("Tolerances", "rtol max_iter")
 
 #: One ring's kernel arrays (:class:`RingKernel`): ``par`` (the film bounds in it, :func:`film_bounds`), the
 #: tabulated face ``tx``/``tf``, the face grid ``face``, ``cum``, and the solver's work array ``work``
@@ -248,7 +248,6 @@ def solve_ring_kernel(load, start, shape, tol, kern, out):
     sliding_speed, direction, eta, p_above, p_below, v_avail, dt, flooded_supply = load
     h_prev, sv0, sv1, a_guess, h_flooded_guess, h_starved_guess = start
     p_spring, l0, xh0 = shape
-    h0_tol, rtol, max_iter = tol
     par, tx, tf, face, cum, res = kern
     rev, p_lead, p_trail = set_flow_frame(par, direction, sliding_speed, eta, p_above, p_below)
     par[SV0] = sv0
@@ -265,19 +264,16 @@ def solve_ring_kernel(load, start, shape, tol, kern, out):
         collapsed = True  # the gas on the bare face alone pushes the ring off the liner
     elif flooded_supply:
         h_start = h_flooded_guess if h_flooded_guess != 0.0 else h_prev
-        h0, it, rel, status = continued_equilibrium(h_start, h_prev, w_applied, w_ref, MODE_FLOODED, a_max,
-                                                    h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
+        h0, it, rel, status = continued_equilibrium(h_start, h_prev, w_applied, w_ref, MODE_FLOODED, a_max, tol, kern)
     elif dt > 0.0 and v_avail <= 0.0:
         # no oil in front of the ring at all: the innermost inlet's squeeze film, else the empty film
-        h0, it, rel, status = empty_film_equilibrium(h_prev, w_applied, w_ref, 0.0, a_max,
-                                                     h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
+        h0, it, rel, status = empty_film_equilibrium(h_prev, w_applied, w_ref, 0.0, a_max, tol, kern)
         starved = True
     elif a_guess >= 1.0 and dt > 0.0:
         # inlet at the minimum film last step (its squeeze film or the empty film): most likely still so. Solve it
         # directly and confirm that the innermost inlet still takes more than arrives.
         q_target = v_avail / dt
-        h0, it, rel, status = empty_film_equilibrium(h_prev, w_applied, w_ref, q_target, a_max,
-                                                     h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
+        h0, it, rel, status = empty_film_equilibrium(h_prev, w_applied, w_ref, q_target, a_max, tol, kern)
         if status == CONVERGED or status == NO_BRACKET:
             empty_mode = MODE_EMPTY if int(res[R_REGIME]) == REGIME_EMPTY else MODE_INLET
             evaluate(h0, MODE_INLET, 0.0, a_max, par, tx, tf, face, cum, res)
@@ -298,12 +294,11 @@ def solve_ring_kernel(load, start, shape, tol, kern, out):
         q_target = v_avail / dt
         h_start = h_starved_guess if h_starved_guess != 0.0 else h_prev
         h0, a_new, it, rel, status = starved_newton(h_start, a_guess * a_max, w_applied, w_ref, q_target,
-                                                     a_max, rtol, _NEWTON2_MAX, par, tx, tf, face, cum, res)
+                                                     a_max, tol.rtol, _NEWTON2_MAX, kern)
         if status == CONVERGED and 0.0 < a_new < a_max:
             starved = True
         elif status == PINNED_INNER:
-            h0, it2, rel, status = empty_film_equilibrium(h0, w_applied, w_ref, q_target, a_max,
-                                                          h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
+            h0, it2, rel, status = empty_film_equilibrium(h0, w_applied, w_ref, q_target, a_max, tol, kern)
             it += it2
             # starved only where the balanced innermost inlet takes at least what arrives (the Newton
             # can stop pinned at unbalanced iterates): else the flooded solve and the bracketed search
@@ -317,8 +312,7 @@ def solve_ring_kernel(load, start, shape, tol, kern, out):
     h_flooded = 0.0
     if not collapsed and not flooded_supply and not starved and status != COLLAPSED:
         h_start = h_flooded_guess if h_flooded_guess != 0.0 else h_prev
-        h0, it2, rel, status = continued_equilibrium(h_start, h_prev, w_applied, w_ref, MODE_FLOODED, a_max,
-                                                     h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
+        h0, it2, rel, status = continued_equilibrium(h_start, h_prev, w_applied, w_ref, MODE_FLOODED, a_max, tol, kern)
         it += it2
         h_flooded = h0
         if status == CONVERGED and dt > 0.0 and res[R_QA] * dt > v_avail:
@@ -327,17 +321,14 @@ def solve_ring_kernel(load, start, shape, tol, kern, out):
             a_new = 0.0
             if not tried_newton:  # (the same attempt already failed above)
                 h0, a_new, it2, rel, status = starved_newton(h_prev, 0.5 * a_max, w_applied, w_ref, q_target,
-                                                              a_max, rtol, _NEWTON2_MAX, par, tx, tf,
-                                                              face, cum, res)
+                                                              a_max, tol.rtol, _NEWTON2_MAX, kern)
                 it += it2
             if status == PINNED_INNER and not tried_newton:
-                h0, it2, rel, status = empty_film_equilibrium(h0, w_applied, w_ref, q_target, a_max,
-                                                              h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
+                h0, it2, rel, status = empty_film_equilibrium(h0, w_applied, w_ref, q_target, a_max, tol, kern)
                 it += it2
             elif tried_newton or not (status == CONVERGED and 0.0 < a_new < a_max):
                 h0, it2, rel, status, _ = starved_equilibrium(h_flooded, q_flooded, a_guess * a_max, h_prev,
-                                                              w_applied, w_ref, q_target, a_max,
-                                                              h0_tol, rtol, max_iter, par, tx, tf, face, cum, res)
+                                                              w_applied, w_ref, q_target, a_max, tol, kern)
                 it += it2
             starved = True
     elif flooded_supply and status == CONVERGED:

@@ -75,7 +75,7 @@ def test_a_flooded_ring_at_its_steady_state_is_the_reynolds_film(top_ring):
     out = np.empty(21)
     status = solve_ring_kernel(RingLoad(speed, 1.0, ETA_OIL, P_ABOVE, P_BELOW, 1.0, 1e-4, True),
                                FilmStart(5e-6, 0.0, 0.0, 0.0, 0.0, 0.0), kern.shape(ring.p_spring),
-                               Tolerances(1e-12, 1e-10, 100), kern.arrays(), out)
+                               Tolerances(1e-10, 100), kern.arrays(), out)
     assert status == 0
     _set_direction(par, speed, True)
     w_applied = (P_ABOVE + ring.p_spring) * kern.width
@@ -169,7 +169,7 @@ def test_no_film_appears_without_the_oil_it_holds(top_ring):
     out = np.empty(21)
     solve_ring_kernel(RingLoad(2.0, 1.0, ETA_OIL, P_ABOVE, P_BELOW, 1.0, 1e-4, True),
                       FilmStart(heights[-1], 0.0, 0.0, 0.0, 0.0, 0.0), kern.shape(ring.p_spring),
-                      Tolerances(1e-12, 1e-10, 100), kern.arrays(), out)
+                      Tolerances(1e-10, 100), kern.arrays(), out)
     held = film_content(kern.res[R_A], kern.res[R_B], out[O_H0], par, kern.tx, kern.tf, kern.face)
     assert held > 1e-9  # m³/m: ≈ 1.5 cm³ around the 500 mm bore
 

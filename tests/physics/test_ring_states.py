@@ -14,7 +14,7 @@ from ringpack.forcebalance import COLLAPSED, CONVERGED, equilibrium
 from ringpack.film import MODE_FLOODED, R_DW, R_W, evaluate
 from ringpack.packloop import C_DT, C_THETA
 from ringpack.reynolds import ETA, H_CEIL, P_CAV, P_LEAD, P_TRAIL, REV, SV0, SV1, USPEED
-from ringpack.ring import REGIME_COLLAPSED, RingKernel
+from ringpack.ring import REGIME_COLLAPSED, RingKernel, Tolerances
 
 MODELS = Path(__file__).resolve().parents[2] / "models"
 
@@ -83,8 +83,8 @@ def test_equilibrium_reports_collapse_at_the_groove_clearance(pack4):
     kern, par = _kernel(pack4)
     par[P_LEAD], par[P_TRAIL], par[P_CAV] = 3e5, 8e5, 8e5   # face pressures far above the back pressure
     w_applied = (3e5 + 1e4) * kern.width
-    h, _, _, status = equilibrium(2e-6, w_applied, w_applied, MODE_FLOODED, 0.0, 0.0, 1e-12, 1e-9, 60, par,
-                                  kern.tx, kern.tf, kern.face, kern.cum, kern.res)
+    h, _, _, status = equilibrium(2e-6, w_applied, w_applied, MODE_FLOODED, 0.0, 0.0, Tolerances(1e-9, 60),
+                                  kern.arrays())
     assert status == COLLAPSED and h == par[H_CEIL]
 
 
@@ -103,13 +103,11 @@ def test_flooded_newton_converges_quadratically(pack4):
         assert k == pytest.approx((w_hi - kern.res[R_W]) / 4e-12, rel=2e-3)
         rel = []
         for n in (1, 2, 3):
-            _, _, r, _ = equilibrium(2.002e-6, w, w, MODE_FLOODED, 0.0, 0.0, 1e-12, 0.0, n, par, kern.tx,
-                                     kern.tf, kern.face, kern.cum, kern.res)
+            _, _, r, _ = equilibrium(2.002e-6, w, w, MODE_FLOODED, 0.0, 0.0, Tolerances(0.0, n), kern.arrays())
             rel.append(r)
         # Newton: each residual below a constant times the square of the one before
         assert rel[0] < 5e-3 and rel[1] < 10.0 * rel[0] ** 2 + 1e-13 and rel[2] < 1e-9, rel
-        _, it, r, status = equilibrium(2.002e-6, w, w, MODE_FLOODED, 0.0, 0.0, 1e-12, 1e-9, 60, par, kern.tx,
-                                       kern.tf, kern.face, kern.cum, kern.res)
+        _, it, r, status = equilibrium(2.002e-6, w, w, MODE_FLOODED, 0.0, 0.0, Tolerances(1e-9, 60), kern.arrays())
         assert status == CONVERGED and it <= 3, (p_lead, p_trail, it)
 
 
@@ -121,7 +119,7 @@ class _FailUntil:
 
     def __call__(self, sim, src, rows, parts, numerics, record):
         dt = rows[0, C_DT] / parts
-        self.calls.append((dt, numerics[1]))
+        self.calls.append((dt, numerics[0]))   # the force rtol
         if self.fails(dt, numerics):
             sim._info[:] = (0, 0, rows[0, C_THETA], 1.0, 60, src)   # row 0, ring 1 failed; state: src
             return -1
@@ -149,7 +147,7 @@ def test_a_failed_step_is_retried_with_smaller_sub_steps(pack4, monkeypatch, sub
 
 def test_the_last_retry_relaxes_the_tolerance_and_then_gives_up_cleanly(pack4, monkeypatch):
     relaxed = pack_module._RELAXED_RTOL
-    patched = _FailUntil(PackSimulator._call, lambda dt, num: num[1] != relaxed)
+    patched = _FailUntil(PackSimulator._call, lambda dt, num: num[0] != relaxed)
     monkeypatch.setattr(PackSimulator, "_call", lambda self, *a: patched(self, *a))
     sim = PackSimulator(pack4)
     out = sim.step(STEP, DT)

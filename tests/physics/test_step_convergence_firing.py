@@ -59,7 +59,7 @@ def test_a_starved_ring_at_its_innermost_inlet_thins_at_a_rate_not_set_by_the_st
         out = np.empty(N_OUT)
         status = solve_ring_kernel(RingLoad(u, 1.0, eta, p, p, 1e-6 * u * dt, dt, False),
                                    FilmStart(h_prev, -h_prev / dt, 1.0 / dt, 0.5, 0.0, 0.0),
-                                   kern.shape(ring.p_spring), Tolerances(1e-12, 1e-9, 60), kern.arrays(), out)
+                                   kern.shape(ring.p_spring), Tolerances(1e-9, 60), kern.arrays(), out)
         assert status == 0 and out[O_AFRAC] == 1.0          # converged, inlet at the minimum film
         rates.append((h_prev - out[O_H0]) / dt)
     rates = np.array(rates)
