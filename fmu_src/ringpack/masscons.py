@@ -256,12 +256,13 @@ def _fluxes(u, theta0, nx, ds, scale, face, ws):
 
 
 @njit
-def ea_film(h0, content, q_supply, dt, p_lead, p_trail, par, tx, tf, face, cum, ws, edge_dry=False):
+def ea_film(h0, content, q_supply, dt, p_lead, p_trail, kern, edge_dry=False):
     """Solve one step of the mass-conserving film at minimum film ``h0``.
 
     ``content`` (nx, flow frame; entries 0 and nx-1 unused) is the content at
     the step's start [m³/m]; ``q_supply`` the oil the leading edge can take,
-    V_avail/Δt [m²/s]. The complementarity conditions are solved in the
+    V_avail/Δt [m²/s]; ``kern`` the ring's :class:`~ringpack.ring.KernelArrays`
+    (its ``work`` the rows of :func:`work_array`). The complementarity conditions are solved in the
     universal variable u (p = p_c + S u, θ = 1 for u > 0; θ = 1 + u, p = p_c
     for u ≤ 0; S a pressure scale): a semismooth Newton on the node balances,
     full steps without a line search, from the fills the content gives at
@@ -278,6 +279,7 @@ def ea_film(h0, content, q_supply, dt, p_lead, p_trail, par, tx, tf, face, cum, 
     ``W`` the face pressure integral ∫_0^l0 p ds [N/m] (asperities apart) and
     its derivative at the solution [N/m²].
     """
+    par, tx, tf, face, cum, ws = kern
     nx = int(par[NX])
     par[SV0] = 1.0
     par[SV1] = 0.0
@@ -408,20 +410,22 @@ def new_content(nx, ws, out):
 
 
 @njit
-def ea_equilibrium(h_start, w_applied, w_ref, content, q_supply, dt, rtol, max_iter, par, tx, tf, face, cum,
-                   ws, edge_dry=False):
+def ea_equilibrium(h_start, w_applied, w_ref, content, q_supply, dt, tol, kern, edge_dry=False):
     """Force balance of the mass-conserving film: h0 with ``W(h0) + W_asp(h0) = W_applied``.
 
     Safeguarded Newton in h0 with the stiffness of :func:`ea_film`: a bracket
     ``lo < h0 < hi`` with ``R(lo) > 0 > R(hi)`` from every iterate, bisection
     where the Newton step leaves it or the stiffness is not negative, between
     the film bounds ``par[H_FLOOR]`` and ``par[H_CEIL]``. Stops at
-    ``|R| < rtol·w_ref``. Returns ``(status, h0, iterations, |R|/w_ref, film)``;
+    ``|R| < tol.rtol·w_ref`` within ``tol.max_iter`` film solves (``tol``
+    :class:`~ringpack.ring.Tolerances`, ``kern`` as :func:`ea_film`). Returns ``(status, h0, iterations, |R|/w_ref, film)``;
     ``EA_COLLAPSED`` when the film still carries more than the load at the
     groove clearance (the ring lifts off the liner, physics.md §5).
     On return the work arrays hold the solution at the returned h0, and
     ``film`` is :func:`ea_film`'s result there (when converged).
     """
+    rtol, max_iter = tol.rtol, tol.max_iter
+    par = kern.par
     h_floor = par[H_FLOOR]
     h_ceil = par[H_CEIL]
     lo = h_floor
@@ -434,7 +438,7 @@ def ea_equilibrium(h_start, w_applied, w_ref, content, q_supply, dt, rtol, max_i
     film = (False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0)
     while it < max_iter:
         it += 1
-        film = ea_film(h, content, q_supply, dt, par[P_LEAD], par[P_TRAIL], par, tx, tf, face, cum, ws, edge_dry)
+        film = ea_film(h, content, q_supply, dt, par[P_LEAD], par[P_TRAIL], kern, edge_dry)
         ok, w, dw, w_asp, dw_asp = film[0], film[1], film[2], film[3], film[4]
         if not ok:
             return EA_ACTIVE_SET, h, it, rel, film
@@ -515,8 +519,7 @@ def solve_ring_mc(content_body, load, h_start, shape, tol, kern, out):
     """
     sliding_speed, direction, eta, p_above, p_below, v_avail, dt, flooded_supply = load
     p_spring, l0, xh0 = shape
-    rtol, max_iter = tol.rtol, tol.max_iter
-    par, tx, tf, face, cum, ws = kern
+    par, face, ws = kern.par, kern.face, kern.work
     nx = int(par[NX])
     rev, p_lead, p_trail = set_flow_frame(par, direction, sliding_speed, eta, p_above, p_below)
     flow = np.empty(nx)
@@ -532,13 +535,11 @@ def solve_ring_mc(content_body, load, h_start, shape, tol, kern, out):
     h0 = par[H_CEIL]
     film = (False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0)
     if not collapsed:
-        status, h0, it, rel, film = ea_equilibrium(h_start, w_applied, w_ref, flow, q_supply, dt, rtol, max_iter,
-                                                   par, tx, tf, face, cum, ws)
+        status, h0, it, rel, film = ea_equilibrium(h_start, w_applied, w_ref, flow, q_supply, dt, tol, kern)
         if status == EA_CONVERGED and film[5] > q_supply and film[7] >= 1.0:
             # the film draws more than arrives (its pressure pulls oil in besides the Couette flux): the bank
             # runs dry at the edge, which then passes the Couette share of what there is, at most
-            status, h0, it2, rel, film = ea_equilibrium(h0, w_applied, w_ref, flow, q_supply, dt, rtol, max_iter,
-                                                        par, tx, tf, face, cum, ws, True)
+            status, h0, it2, rel, film = ea_equilibrium(h0, w_applied, w_ref, flow, q_supply, dt, tol, kern, True)
             it += it2
         if status == EA_COLLAPSED:
             collapsed = True
@@ -548,10 +549,10 @@ def solve_ring_mc(content_body, load, h_start, shape, tol, kern, out):
             out[O_REL] = rel
             return status
     if collapsed:  # the content passes under the ring at the groove clearance
-        film = ea_film(h0, flow, q_supply, dt, p_lead, p_trail, par, tx, tf, face, cum, ws)
+        film = ea_film(h0, flow, q_supply, dt, p_lead, p_trail, kern)
         it += 1
         if film[0] and film[5] > q_supply and film[7] >= 1.0:
-            film = ea_film(h0, flow, q_supply, dt, p_lead, p_trail, par, tx, tf, face, cum, ws, True)
+            film = ea_film(h0, flow, q_supply, dt, p_lead, p_trail, kern, True)
             it += 1
     ok, w_asp, q_in, q_out, theta0 = film[0], film[3], film[5], film[6], film[7]
     out[O_IT] = it

@@ -41,8 +41,7 @@ def _set_direction(par, speed, forward):
 def _full_content(kern, h0, ws):
     """The content of a full film of minimum h0 (every node filled)."""
     nx = int(kern.par[NX])
-    mc.ea_film(h0, np.zeros(nx), 0.0, 1.0, kern.par[P_LEAD], kern.par[P_TRAIL], kern.par, kern.tx, kern.tf,
-               kern.face, kern.cum, ws)
+    mc.ea_film(h0, np.zeros(nx), 0.0, 1.0, kern.par[P_LEAD], kern.par[P_TRAIL], kern.arrays(ws))
     c = ws[mc.W_V].copy()
     c[0] = c[-1] = 0.0
     return c
@@ -51,10 +50,9 @@ def _full_content(kern, h0, ws):
 def _step(kern, h_start, w_applied, content, q_supply, dt, ws):
     """One equilibrium step: (status, h0, film result tuple, new content)."""
     par = kern.par
-    status, h0, _, _, _ = mc.ea_equilibrium(h_start, w_applied, w_applied, content, q_supply, dt, 1e-10, 80, par,
-                                         kern.tx, kern.tf, kern.face, kern.cum, ws)
-    res = mc.ea_film(h0, content, q_supply, dt, par[P_LEAD], par[P_TRAIL], par, kern.tx, kern.tf, kern.face,
-                     kern.cum, ws)
+    status, h0, _, _, _ = mc.ea_equilibrium(h_start, w_applied, w_applied, content, q_supply, dt,
+                                            Tolerances(1e-10, 80), kern.arrays(ws))
+    res = mc.ea_film(h0, content, q_supply, dt, par[P_LEAD], par[P_TRAIL], kern.arrays(ws))
     new = np.empty_like(content)
     mc.new_content(int(par[NX]), ws, new)
     return status, h0, res, new
@@ -189,14 +187,13 @@ def test_the_stiffness_is_the_derivative_of_the_face_load(top_ring):
         status, h, _, content = _step(kern, h, w_applied, content, q_s, dt, ws)
         assert status == mc.EA_CONVERGED
     h0 = h
-    ok, w, dw, _, dw_asp, *_ = mc.ea_film(h0, content, q_s, dt, p_lead, p_trail, par, kern.tx, kern.tf, kern.face,
-                                         kern.cum, ws)
+    ok, w, dw, _, dw_asp, *_ = mc.ea_film(h0, content, q_s, dt, p_lead, p_trail, kern.arrays(ws))
     assert ok
     full = ws[mc.W_FULL, 1:-1] > 0.5
     assert 0 < full.sum() < nx - 2  # a mixed state
     d = 1e-5 * h0
-    wp = mc.ea_film(h0 + d, content, q_s, dt, p_lead, p_trail, par, kern.tx, kern.tf, kern.face, kern.cum, ws)
-    wm = mc.ea_film(h0 - d, content, q_s, dt, p_lead, p_trail, par, kern.tx, kern.tf, kern.face, kern.cum, ws)
+    wp = mc.ea_film(h0 + d, content, q_s, dt, p_lead, p_trail, kern.arrays(ws))
+    wm = mc.ea_film(h0 - d, content, q_s, dt, p_lead, p_trail, kern.arrays(ws))
     fd = (wp[1] - wm[1]) / (2 * d)
     assert dw == pytest.approx(fd, rel=1e-4)
     assert dw < 0.0
@@ -209,10 +206,8 @@ def test_bad_input_is_a_failed_solve_not_a_crash(top_ring):
     nx = int(par[NX])
     ws = mc.work_array(nx)
     p_lead, p_trail = _set_direction(par, 4.0, True)
-    ok = mc.ea_film(math.nan, np.zeros(nx), 0.0, 1e-4, p_lead, p_trail, par, kern.tx, kern.tf, kern.face,
-                    kern.cum, ws)[0]
+    ok = mc.ea_film(math.nan, np.zeros(nx), 0.0, 1e-4, p_lead, p_trail, kern.arrays(ws))[0]
     assert not ok
     bad = np.full(nx, math.nan)
-    status = mc.ea_equilibrium(1e-6, 3e4, 3e4, bad, 1.0, 1e-4, 1e-10, 20, par, kern.tx, kern.tf, kern.face,
-                               kern.cum, ws)[0]
+    status = mc.ea_equilibrium(1e-6, 3e4, 3e4, bad, 1.0, 1e-4, Tolerances(1e-10, 20), kern.arrays(ws))[0]
     assert status != mc.EA_CONVERGED
