@@ -418,7 +418,8 @@ def ea_equilibrium(h_start, w_applied, w_ref, content, q_supply, dt, tol, kern, 
     where the Newton step leaves it or the stiffness is not negative, between
     the film bounds ``par[H_FLOOR]`` and ``par[H_CEIL]``. Stops at
     ``|R| < tol.rtol·w_ref`` within ``tol.max_iter`` film solves (``tol``
-    :class:`~ringpack.ring.Tolerances`, ``kern`` as :func:`ea_film`). Returns ``(status, h0, iterations, |R|/w_ref, film)``;
+    :class:`~ringpack.ring.Tolerances`, ``kern`` as :func:`ea_film`). Returns
+    ``(status, h0, iterations, |R|/w_ref, film)``;
     ``EA_COLLAPSED`` when the film still carries more than the load at the
     groove clearance (the ring lifts off the liner, physics.md §5).
     On return the work arrays hold the solution at the returned h0, and

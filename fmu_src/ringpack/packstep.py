@@ -40,9 +40,9 @@ from .viscosity import walther_dynamic
 Travel = namedtuple("Travel", "direction u dt squeeze y_top_old y_top_mid y_top_new u_end")
 
 #: The pack's rings, one row each: ``offsets`` top edge below the piston's reference [m], ``widths`` [m],
-#: ``xh0s`` where the film is taken as h0 [m], ``p_spring`` the ring's own pressure on the liner [Pa], and the
-#: film kernels' tables (:class:`ringpack.ring.RingKernel`): ``pars``, ``tx2d``/``tf2d`` (``ntab`` points
-#: each: the tabulated face), ``faces`` (the face grid), ``cums``.
+#: ``xh0s`` where the film is taken as h0, a fraction of the width [-], ``p_spring`` the ring's own pressure
+#: on the liner [Pa], and the film kernels' tables (:class:`ringpack.ring.RingKernel`): ``pars``,
+#: ``tx2d``/``tf2d`` (``ntab`` points each: the tabulated face), ``faces`` (the face grid), ``cums``.
 RingSet = namedtuple("RingSet", "offsets widths xh0s p_spring pars tx2d tf2d ntab faces cums")
 
 #: What loads the rings over a step: the gas above and below each ring [Pa], the liner temperature at the
