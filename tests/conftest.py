@@ -17,6 +17,12 @@ from typing import Callable
 
 import pytest
 
+# The installed pythonfmu, imported before any test runs: an FMU instantiated in a test process puts its
+# own copy (resources/pythonfmu, without the build binaries) first on sys.path, so a first import after
+# that would take the FMU's copy and twin.build would pack FMUs without their binary. Which tests a worker
+# runs first depends on the scheduling; this makes it not matter.
+import pythonfmu.builder  # noqa: E402,F401
+
 
 def _once(tmp_path_factory, name: str, make: Callable[[Path], object]):
     if not os.environ.get("PYTEST_XDIST_WORKER"):        # one process: nothing to share

@@ -266,6 +266,15 @@ def _finish(fmu: Path, identifier: str, extra: dict[str, bytes]) -> None:
     with zipfile.ZipFile(fmu) as zf:
         entries = [(info, zf.read(info)) for info in zf.infolist()]
     binary = f"binaries/linux64/{identifier}.so"
+    if not any(info.filename == binary for info, _ in entries):
+        import pythonfmu
+
+        fmu.unlink()   # no FMU that cannot load is left behind
+        raise RuntimeError(
+            f"pythonfmu packed no {binary} into {fmu.name}: the pythonfmu this process imported "
+            f"({Path(pythonfmu.__file__).parent}) has no Linux binary. An FMU instantiated in this process "
+            "puts its own copy of pythonfmu (without the build binaries) first on sys.path; build the FMUs "
+            "in a process that has not run one, e.g. `python -m twin build`")
     with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as zf:
         for info, data in entries:
             if info.filename.startswith("binaries/") and not info.filename.startswith("binaries/linux64/"):

@@ -82,3 +82,31 @@ def test_binary_patch_is_checked(ringpack_fmu):
         pass
     else:
         raise AssertionError("an unknown binary must be refused")
+
+
+_BUILD_AFTER_AN_FMU = """
+import sys
+sys.path.insert(0, sys.argv[3])
+from fmuhelp import Slave
+Slave(sys.argv[1])            # an FMU in this process: its own pythonfmu goes first on sys.path
+from twin import build
+try:
+    build.build_fmu(build.FMUS[2], sys.argv[2])
+except RuntimeError as exc:
+    print("REFUSED", exc)
+"""
+
+
+def test_a_build_after_an_fmu_ran_in_the_process_is_refused_clearly(fmus, tmp_path):
+    """An FMU instantiated in-process puts its pythonfmu (no build binaries) first on sys.path: a build in
+    that process would pack an FMU without its binary. It must say so and name the way out, not pack it."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    proc = subprocess.run([sys.executable, "-c", _BUILD_AFTER_AN_FMU, str(fmus["Lubricator"]), str(tmp_path),
+                           str(Path(__file__).parent)], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "REFUSED pythonfmu packed no binaries/linux64/Lubricator.so" in proc.stdout, proc.stdout[-2000:]
+    assert "python -m twin build" in proc.stdout
+    assert not (tmp_path / "Lubricator.fmu").exists()    # no FMU that cannot load is left behind
