@@ -99,7 +99,7 @@ def _numerics_value(name: str, value: float):
 
 def per_cycle(max_step_deg: float, cycles: int = CYCLES, load: float = 0.75, start_deg: float = 0.0,
               part_load_from: int | None = None, cell_size: float | None = None,
-              dead_centre_cells: bool = True, h_initial_scale: float = 1.0,
+              dead_centre_cells: bool = True, h_initial_scale: float = 1.0, film: str | None = None,
               **numerics_deg) -> dict[str, np.ndarray]:
     """Per-cycle figures of the engine-driven pack with sub-steps of at most ``max_step_deg``.
 
@@ -113,7 +113,8 @@ def per_cycle(max_step_deg: float, cycles: int = CYCLES, load: float = 0.75, sta
     50 % (the default scenario: 1440, after 4 revolutions at 75 %); ``cell_size``:
     the liner cell [m] instead of the model's (0.5 mm); ``dead_centre_cells`` false:
     the uniform liner grid (docs/physics.md, "The liner cells at the dead centres"); ``h_initial_scale``:
-    the start-up liner film times this (a perturbation of the input). Revolutions
+    the start-up liner film times this (a perturbation of the input); ``film``: ``[numerics] film``
+    (default the model's, the quasi-steady Reynolds film). Revolutions
     the run does not reach (the engine slows at part load) are left out.
     """
     model = load_model(MODELS / "4t50mex_pack4.toml")
@@ -124,6 +125,8 @@ def per_cycle(max_step_deg: float, cycles: int = CYCLES, load: float = 0.75, sta
     if numerics_deg:
         model = dataclasses.replace(model, numerics=dataclasses.replace(
             model.numerics, **{k: _numerics_value(k, v) for k, v in numerics_deg.items()}))
+    if film is not None:
+        model = dataclasses.replace(model, numerics=dataclasses.replace(model.numerics, film=film))
     params = dataclasses.replace(load_engine_params(MODELS / "engine_4t50mex.toml"),
                                  initial_crank_angle=math.radians(start_deg))
     eng = EngineSimulator(params)
@@ -443,6 +446,8 @@ def main(argv=None) -> int:
                          "nx=200 max_step=0.0625,dead_centre_step=0.0078125")
     ap.add_argument("--scenario-load", action="store_true",
                     help="the default scenario's load: 75 %% for 4 revolutions, then 50 %% (with --variants)")
+    ap.add_argument("--film", default=None, choices=["reynolds", "mass_conserving", "mass_conserving_euler"],
+                    help="[numerics] film (with --variants; default the pack file's: reynolds)")
     ap.add_argument("--trace", type=float, default=None, metavar="DEG",
                     help="instead: ring 1 step by step in the 2 deg before this crank angle, at each of "
                          "--dead-centre-steps (within 6 deg of the dead centres)")
@@ -454,14 +459,14 @@ def main(argv=None) -> int:
         return 0
     if args.dead_centre_steps or args.variants:
         print(f"4T50ME-X, {'75 % then 50 %' if args.scenario_load else '75 %'} load, 1 deg communication steps, "
-              "max_step_angle 0.5 deg unless given: per cycle from cycle 2")
+              f"max_step_angle 0.5 deg unless given, film {args.film or 'of the pack file'}: per cycle from cycle 2")
         variants = [(f"dead_centre_step {dc:g} deg", {"dead_centre_step": dc}) for dc in args.dead_centre_steps or []]
         for v in args.variants or []:
             variants.append((v or "default", {k: float(x) for k, x in (kv.split("=", 1) for kv in v.split(",") if kv)}))
         for label, kw in variants:
             r = per_cycle(kw.pop("max_step", 0.5), args.cycles, part_load_from=1440 if args.scenario_load else None,
-                          **kw)
-            print(f"{label}: consumed " + " ".join(f"{v * 1e9:.3f}" for v in r["V_consumed"][1:])
+                          film=args.film, **kw)
+            print(f"{label}: consumed " + " ".join(f"{v * 1e9:.4f}" for v in r["V_consumed"][1:])
                   + " mm3; drained " + " ".join(f"{v * 1e9:.3f}" for v in r["V_drained"][1:])
                   + " mm3; friction " + " ".join(f"{v:.1f}" for v in r["E_fric"][1:]) + " J")
         return 0
