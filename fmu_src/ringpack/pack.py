@@ -92,9 +92,9 @@ class PackState:
     "The oil under the rings"). ``content`` (n rings × nx face nodes, ring
     frame) the oil under each ring node by node with the mass-conserving film
     (``[numerics] film = "mass_conserving"``, :mod:`ringpack.masscons`; its rows
-    sum to ``v_under``), else empty (n × 0); ``content_history`` (n × (nx + 4))
+    sum to ``v_under``), else empty (n × 0); ``content_history`` (n × (nx + 3))
     what its BDF2 step needs: the content one step before and the last step's
-    oil in and out, length and direction (:func:`ringpack.packstep.ring_loop_mc`).
+    oil in, length and direction (:func:`ringpack.packstep.ring_loop_mc`).
     ``v_evaporated`` the oil the
     liner film has lost to the cylinder gas (``[evaporation] model``,
     :mod:`ringpack.evaporation`; 0 when off).
@@ -199,7 +199,8 @@ class PackSimulator:
         self._geo[pl.G_FLOODED] = 1.0 if self._flooded else 0.0
         self._mass_conserving = model.numerics.film != "reynolds"
         # per ring: the content (nx), the content a step before (nx) and the step's history: packstep.H_*
-        self._content_nodes = 2 * model.numerics.nx + N_HIST if self._mass_conserving else 0
+        self._content_nx = model.numerics.nx if self._mass_conserving else 0
+        self._content_nodes = 2 * self._content_nx + N_HIST if self._mass_conserving else 0
         # 0: the quasi-steady film; 1: the film that carries its content, backward Euler; 2: the same, BDF2
         self._geo[pl.G_MASSCONS] = ({"mass_conserving": 2.0, "mass_conserving_euler": 1.0}
                                     .get(model.numerics.film, 0.0))
@@ -356,7 +357,7 @@ class PackSimulator:
                                        if buf[pl.S_HASOUT] > 0.5 else ())
         liner, content = self._liner_content(buf)
         values["liner_h"] = liner.copy()
-        nx = self._content_nodes and (self._content_nodes - N_HIST) // 2
+        nx = self._content_nx
         values["content"] = content[:, :nx].copy()
         values["content_history"] = content[:, nx:].copy()
         values["gas"] = self._gas.copy()
@@ -374,7 +375,7 @@ class PackSimulator:
     def set_state(self, state: PackState) -> None:
         """Restore a state obtained from :meth:`get_state` (copied)."""
         if (state.h0.shape != (self.n_rings,) or state.liner_h.shape != (self.grid.n,)
-                or state.content.shape != (self.n_rings, self._content_nodes and (self._content_nodes - N_HIST) // 2)
+                or state.content.shape != (self.n_rings, self._content_nx)
                 or _history_misfits(getattr(state, "content_history", None), self.n_rings,
                                     self._content_nodes - state.content.shape[1])
                 or np.shape(state.gas) != (gn.state_size(self.n_rings),)):

@@ -297,8 +297,7 @@ def _advance_part(buf, n, theta0, omega, dt, row, rings, geo, visc, numerics, wo
     state = RingState(v_acc, v_under, v_passed, h0, h0_old, h0_older, a_frac, a_prev, a_older, h_flood, deposit)
     solver = Solver(Tolerances(numerics[0], int(numerics[1])), bounded)
     if geo[G_MASSCONS] > 0.5:   # the film that carries its content (ringpack.masscons)
-        failed = ring_loop_mc(travel, rings, loads, film, state, solver, books, work, _content(buf, n),
-                              geo[G_MASSCONS] > 1.5)
+        failed = ring_loop_mc(travel, rings, loads, film, state, solver, books, work, _content(buf, n), mc)
     else:
         failed = ring_loop(travel, rings, loads, film, state, solver, books, work)
     if failed >= 0:
@@ -316,8 +315,9 @@ def _advance_part(buf, n, theta0, omega, dt, row, rings, geo, visc, numerics, wo
     ring_out = _ring_out(buf, n)
     # the film that carries its content by BDF2: its power at the step's end, and E_fric by the trapezoid
     # from the last step's (second order, as the midpoint power of the other films)
+    trapezoid = mc and buf[S_HASOUT] > 0.5
     p_before = 0.0
-    if mc and buf[S_HASOUT] > 0.5:
+    if trapezoid:
         for k in range(n):
             p_before += ring_out[k, RO_P]
     p_total = 0.0
@@ -360,7 +360,7 @@ def _advance_part(buf, n, theta0, omega, dt, row, rings, geo, visc, numerics, wo
     buf[S_INJ] = buf[S_INJ] + v_inj
     buf[S_SUPP] = books[0]
     buf[S_SHORT] = books[1]
-    if mc and buf[S_HASOUT] > 0.5:
+    if trapezoid:
         buf[S_EFRIC] = buf[S_EFRIC] + 0.5 * (p_before + p_total) * dt
     else:
         buf[S_EFRIC] = buf[S_EFRIC] + p_total * dt

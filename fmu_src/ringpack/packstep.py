@@ -176,10 +176,10 @@ def _sweep(k, travel, rings, loads, liner, v_acc, at_end):
 #: are backward Euler steps.
 BDF2_MAX_RATIO = 2.0
 #: The content block of a ring in the state buffer: its content (nx nodes), the content one step before
-#: (nx), then (``H_*``) the oil that went in and out over the last step [m³/m], that step [s] and the
-#: direction it moved in (0: no step yet).
-H_IN, H_OUT, H_DT, H_DIR = 0, 1, 2, 3
-N_HIST = 4
+#: (nx), then (``H_*``) the oil that went in over the last step [m³/m], that step [s] and the direction
+#: it moved in (0: no step yet).
+H_IN, H_DT, H_DIR = 0, 1, 2
+N_HIST = 3
 
 
 @njit
@@ -264,7 +264,6 @@ def ring_loop_mc(travel, rings, loads, liner, state, solver, books, work, conten
         else:
             v_dep = max(out[O_QB], 0.0) * dt
         hist[H_IN] = v_taken
-        hist[H_OUT] = v_dep
         hist[H_DT] = dt
         hist[H_DIR] = travel.direction
         state.v_under[k] = total
