@@ -24,16 +24,19 @@ its gap as striations that the liner drags along (the Couette term). The
 pressure flux of a cell counts only where one of its nodes is full: no liquid
 continuum carries pressure between two cavitated nodes.
 
-Gas in the cavities: one cavitation pressure, the trailing gas ``p_trail``
-(as the Reynolds condition of :mod:`ringpack.film`, where the film ruptures at
-it). The leading edge holds ``p_lead``. What this does not represent: a ring
+Gas in the cavities: one cavitation pressure, ``min(p_lead, p_trail)``
+(:func:`cavity_pressures`; the Reynolds condition's rupture pressure
+``min(p_cav, p_lead)`` of :mod:`ringpack.film`, with ``p_cav`` the trailing
+gas). The leading edge holds ``p_lead``. What this does not represent: a ring
 whose two faces see different gas pressures has gas at ``p_lead`` in a starved
 inlet's cavity and at ``p_trail`` behind the rupture; with a cavity pressure
 split between the two (tried: ``p_lead`` up to the minimum-film point,
 ``p_trail`` behind it) the node balances are discontinuous where a full node
 next to the split opens (the gas step drives no striations but does drive the
 full film), and the semismooth Newton cycles through four active sets at the
-split (4T50ME-X top ring, 10 / 5 MPa, the first step from a 10 µm film). So
+split (4T50ME-X top ring, 10 / 5 MPa, the first step from a 10 µm film); a
+leak through the unfilled gap, continuous in the fills, lagged one iteration,
+cycles there too (docs/physics.md, "The gas in the cavities"). So
 the module is exact where the gas step across the ring is small against the
 film pressures (the rigs, the lower rings, no load) and is not yet the pack's
 film (docs/physics.md, "A film that carries its content").
@@ -172,7 +175,6 @@ def cavity_pressures(nx, p_lead, p_trail, ws):
     p_c = min(p_lead, p_trail)
     for j in range(nx):
         ws[W_PC, j] = p_c
-    ws[W_PC, nx - 1] = p_trail
     ws[W_PC, 0] = p_lead
     ws[W_PC, nx - 1] = p_trail
 

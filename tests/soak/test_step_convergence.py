@@ -239,7 +239,9 @@ def test_a_finer_first_step_after_the_dead_centres_runs_through_and_agrees():
                                        "with cell edges at the dead centres the part-load drain, a trickle of "
                                        "0.01-0.65 mm3 per revolution while the model fills, depends on the first "
                                        "graded step: up to 30 % apart between 1/1024 and 1/4096 deg (1/4096 and "
-                                       "1/16384 within 2 %)")
+                                       "1/16384 within 2 %), at the 0.5 deg unlocated steps it was written for; "
+                                       "at the pack file's 0.125 deg located steps there is no trickle (below "
+                                       "2e-7 mm3 per revolution in revolutions 3-13 at 1/1024, 1/4096, 1/16384)")
 def test_the_part_load_drain_does_not_depend_on_the_first_graded_step():
     ref, fine = _first_graded_step(None), _first_graded_step(1.0 / 4096.0)
     rel = np.abs(fine["V_drained"][1:-1] - ref["V_drained"][1:-1]) / np.abs(ref["V_drained"][1:-1])
