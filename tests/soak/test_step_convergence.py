@@ -158,8 +158,14 @@ def per_cycle(max_step_deg: float, cycles: int = CYCLES, load: float = 0.75, sta
 @pytest.fixture(scope="module")
 def runs():
     """Cycles 1-6 at 0.0625° (the reference), 0.125° and 0.5°, the changes not located (the scheme's own
-    convergence in the step; the pack file locates them, which adds a noise of its own)."""
-    return {deg: per_cycle(deg, cycles=6, switch_step=0.0) for deg in (0.0625, 0.125, 0.5)}
+    convergence in the step; the pack file locates them, which adds a noise of its own), with the first graded
+    step after the dead centres named (1/1024°, as the pack file's), since here it matters. Unlocated, the
+    smallest film from cycle 3 on is two-valued in the first graded step: at 0.125° 0.227 µm with 1/1024° and
+    1/8192°, 0.267 µm with 1/2048°, 1/4096° and 1/16384° (measured 2026-12-24; a change between starved and fed
+    that falls in one step or the next); located, as the pack file steps, it is single-valued (the test after
+    these)."""
+    return {deg: per_cycle(deg, cycles=6, switch_step=0.0, reversal_step=1.0 / 1024.0)
+            for deg in (0.0625, 0.125, 0.5)}
 
 
 def _per_cycle_error(runs, deg, name):
@@ -181,6 +187,22 @@ def test_films_per_cycle_at_an_eighth_of_a_degree(runs):
         err = _per_cycle_error(runs, deg, "h_gap_min")
         assert np.all(err[3:] <= 0.005) and np.all(err[:3] <= 0.05), (deg, err)
     assert np.all(runs[0.0625]["E_fric"] > 0.0)
+
+
+def test_the_smallest_film_does_not_depend_on_the_first_graded_step_at_the_pack_files_numerics():
+    """At the pack file's steps (0.125°, the changes located to 1/128°) the first graded step after the dead
+    centres of 1/1024° (the pack file's), 1/4096° and 1/16384° gives the same smallest film in cycles 3-6
+    within 1 % and the same friction in cycles 2-6 within 0.1 % (measured 2026-12-24: 0.68 % in cycle 3,
+    at most 0.44 % after; friction within 0.01 %). Without the location the smallest film jumps between 0.227 and 0.267 µm with the
+    first graded step (the fixture above), a discontinuity the location removes."""
+    films, fric = [], []
+    for first in (1.0 / 1024.0, 1.0 / 4096.0, 1.0 / 16384.0):
+        r = per_cycle(0.125, cycles=6, reversal_step=first)
+        films.append(r["h_gap_min"][2:])
+        fric.append(r["E_fric"][1:])
+    films, fric = np.array(films), np.array(fric)
+    assert np.all(films.max(axis=0) / films.min(axis=0) - 1.0 <= 0.01), films
+    assert np.all(fric.max(axis=0) / fric.min(axis=0) - 1.0 <= 1e-3), fric
 
 
 def test_friction_per_cycle_is_converged_to_one_percent_at_the_default_step(runs):
@@ -216,11 +238,10 @@ def test_the_friction_does_not_depend_on_where_the_communication_steps_fall(runs
 
 @functools.lru_cache(maxsize=None)
 def _first_graded_step(reversal_step_deg: float | None) -> dict[str, np.ndarray]:
-    """14 revolutions at 50 % load with the default first graded step after the dead centres, or this one;
-    0.5° steps without the changes located (the grading's own effect, not the location's noise)."""
-    if reversal_step_deg is None:
-        return per_cycle(0.5, cycles=14, load=0.5, switch_step=0.0)
-    return per_cycle(0.5, cycles=14, load=0.5, reversal_step=reversal_step_deg, switch_step=0.0)
+    """14 revolutions at 50 % load with the first graded step after the dead centres these tests were
+    written for (1/1024°, NumericsSpec's default and the pack file's), or this one; 0.5° steps without
+    the changes located (the grading's own effect, not the location's noise)."""
+    return per_cycle(0.5, cycles=14, load=0.5, reversal_step=reversal_step_deg or 1.0 / 1024.0, switch_step=0.0)
 
 
 def test_a_finer_first_step_after_the_dead_centres_runs_through_and_agrees():
