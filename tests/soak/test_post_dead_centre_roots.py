@@ -4,8 +4,8 @@ The engine model drives the 4-ring pack (as ``test_step_convergence.py``) at 75 
 at the dead centres of revolutions 3-5 the state is taken and, for every ring, the residual
 R(h0) = W(h0) - (p_back + p_spring) l0 of the first graded step after the dead centre (the pack
 file's ``reversal_step``, its squeeze, speed, viscosity and gas pressures as the pack computes them) is
-swept over the whole film range, flooded and with the innermost inlet. Asserted: at most one sign change each —
-one equilibrium; and after every firing TDC the top ring's flooded equilibrium next to its last
+swept over the whole film range, flooded and with the innermost inlet. Asserted: at most one sign
+change each — one equilibrium; and after every firing TDC the top ring's flooded equilibrium next to its last
 film (with the thesis's unwetted face it is at h0 ≈ 1.17 µm from a film of -0.06 µm at 75 % load,
 where the asperities alone carry the spring: the spurious lift). The flooded and innermost-inlet
 sweeps are the two ends of the starved search; the ring's actual mode is not re-derived here,

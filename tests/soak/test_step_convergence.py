@@ -193,8 +193,8 @@ def test_the_smallest_film_does_not_depend_on_the_first_graded_step_at_the_pack_
     """At the pack file's steps (0.125°, the changes located to 1/128°) the first graded step after the dead
     centres of 1/1024° (the pack file's), 1/4096° and 1/16384° gives the same smallest film in cycles 3-6
     within 1 % and the same friction in cycles 2-6 within 0.1 % (measured 2026-12-24: 0.68 % in cycle 3,
-    at most 0.44 % after; friction within 0.01 %). Without the location the smallest film jumps between 0.227 and 0.267 µm with the
-    first graded step (the fixture above), a discontinuity the location removes."""
+    at most 0.44 % after; friction within 0.01 %). Without the location the smallest film jumps between
+    0.227 and 0.267 µm with the first graded step (the fixture above), a discontinuity the location removes."""
     films, fric = [], []
     for first in (1.0 / 1024.0, 1.0 / 4096.0, 1.0 / 16384.0):
         r = per_cycle(0.125, cycles=6, reversal_step=first)
