@@ -121,14 +121,14 @@ def periodic_from(per_rev: np.ndarray, tolerance: float = 0.01) -> int | None:
 class StoreCheck:
     """Called after every communication step (``budget_run``'s ``check``): the worst budget error over the run,
     and at every ``every``-th step the store under the rings against their films' full-film capacity at the
-    current films (``over``: the largest (store − capacity)/capacity) and the smallest store of any ring
-    (``under_min``) [m³/m], and the most the films' solutions held beyond the store, summed over the rings
+    current films (``over``: the largest (store − capacity)/capacity), the smallest store of any ring
+    (``under_min``) and the smallest bank in front of any ring (``bank_min``) [m³/m], and the most the films' solutions held beyond the store, summed over the rings
     (``short``, ``PackState.v_short`` times the circumference [m³]; the quasi-steady film does not carry its
     content, docs/physics.md "The oil under the rings"). ``sim`` the last simulator seen."""
 
     def __init__(self, every: int = 4):
         self.every = every
-        self.worst = {"over": -np.inf, "budget": 0.0, "step": 0, "under_min": 0.0, "short": 0.0}
+        self.worst = {"over": -np.inf, "budget": 0.0, "step": 0, "under_min": 0.0, "bank_min": 0.0, "short": 0.0}
         self.sim = None
 
     def __call__(self, sim) -> None:
@@ -144,6 +144,7 @@ class StoreCheck:
         capacity = sum(film_volume(k, h) for k, h in zip(sim._kernels, state.h0)) * circ
         worst["over"] = max(worst["over"], (out.V_under_rings - capacity) / capacity)
         worst["under_min"] = min(worst["under_min"], float(state.v_under.min()))
+        worst["bank_min"] = min(worst["bank_min"], float(state.v_acc.min()))
         worst["short"] = max(worst["short"], state.v_short * circ)
 
 
@@ -216,6 +217,16 @@ def test_the_oil_under_the_rings_is_at_most_what_their_films_hold(run):
     assert worst["over"] <= 1e-3, worst
     # and never below empty (a film flowing back out of its inlet gives at most what it holds)
     assert worst["under_min"] >= -1e-18, worst
+
+
+def test_no_ring_takes_more_oil_than_arrived(run):
+    """Issue 19 item 3 from outside: no film takes more than arrived in front of it (the starved film books
+    min(q_a dt, V_avail); the mass-conserving film's edge runs dry where its pressure would draw more), so the
+    bank left in front of every ring is never negative (rounding apart; the film that carries its content took
+    up to 0.9e-9 m³/m too much at a dead centre before its dry edge). That it never books what the film did
+    not take is the store's bound above."""
+    _, worst = run
+    assert worst["bank_min"] >= -1e-18, worst
 
 
 def test_the_budget_closes_at_every_step(run):
