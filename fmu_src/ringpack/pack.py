@@ -243,6 +243,7 @@ class PackSimulator:
         self._wss = np.zeros((len(ks), _MC_WORK, self.model.numerics.nx))
         self._xh0s = np.array([k.xh0 for k in ks])
         num = self.model.numerics
+        # in the order of the indices packloop.U_*
         self._numerics = np.array([num.force_rtol, num.max_iterations, num.dead_centre_window,
                                    num.dead_centre_step, num.reversal_window, num.reversal_step,
                                    num.reversal_step_ratio, num.switch_step], dtype=float)
@@ -692,8 +693,8 @@ class PackSimulator:
         iteration cap (physics.md: a physical input never ends a run).
         """
         relaxed = self._numerics.copy()
-        relaxed[0] = _RELAXED_RTOL      # (force rtol, iteration cap, ...: ringpack.packloop.advance_rows)
-        relaxed[1] *= 4
+        relaxed[pl.U_RTOL] = _RELAXED_RTOL
+        relaxed[pl.U_MAX_IT] *= 4
         for parts, numerics in [(n, self._numerics) for n in _RETRY_SUBSTEPS] + [(_RETRY_SUBSTEPS[-1], relaxed)]:
             done = self._call(src, row, parts, numerics, self._no_record)
             if done >= 0:

@@ -69,6 +69,10 @@ N_ROW_FIXED = 6
  G_MOLAR, G_TB, G_DH) = range(14)
 N_GEO = 14
 G_EDGES = N_GEO
+# numerics vector ``numerics`` of :func:`advance_rows`: force rtol, iteration cap, dead-centre window [rad], the
+# largest step in it [rad], window after a dead centre [rad], its first step [rad], growth ratio, the step to
+# which a change between starved and fed is located [rad]
+U_RTOL, U_MAX_IT, U_DC_WINDOW, U_DC_STEP, U_REV_WINDOW, U_REV_STEP, U_REV_RATIO, U_SWITCH = range(8)
 # failure report ``info``: step row, ring (0-based), crank angle, residual, iterations, buffer after the last success
 I_ROW, I_RING, I_ANGLE, I_RESIDUAL, I_ITER, I_BUFFER = range(6)
 N_INFO = 6
@@ -295,7 +299,7 @@ def _advance_part(buf, n, theta0, omega, dt, row, rings, geo, visc, numerics, wo
                   geo[G_FLOODED] > 0.5)
     film = LinerFilm(liner, edges)
     state = RingState(v_acc, v_under, v_passed, h0, h0_old, h0_older, a_frac, a_prev, a_older, h_flood, deposit)
-    solver = Solver(Tolerances(numerics[0], int(numerics[1])), bounded)
+    solver = Solver(Tolerances(numerics[U_RTOL], int(numerics[U_MAX_IT])), bounded)
     if geo[G_MASSCONS] > 0.5:   # the film that carries its content (ringpack.masscons)
         failed = ring_loop_mc(travel, rings, loads, film, state, solver, books, work, _content(buf, n), mc)
     else:
@@ -373,22 +377,23 @@ def _advance_after(buf, n, theta0, omega, dt, row, rings, geo, visc, numerics, w
     """:func:`_advance_part` over [θ0, θ0 + ω dt], cut at the graded breakpoints after a dead centre; the failed
     ring or -1.
 
-    ``numerics[4:7]`` = (window after a dead centre [rad], first step [rad], growth ratio [-]). The
+    ``numerics[U_REV_WINDOW:U_REV_RATIO + 1]`` = (window after a dead centre [rad], first step [rad],
+    growth ratio [-]). The
     breakpoints are offsets past the dead centre, the same for every step: g₀ = 0,
     g_{i+1} = g_i + :func:`reversal_step` (g_i), up to the window. A part that starts in the window
     (:func:`reversal_offset`) is cut at those inside it, except those closer than 1 % of the local
     step to its ends, so that the internal steps do not depend on where the importer's steps fall.
     """
-    pos = reversal_offset(theta0, omega * dt, numerics[4])
+    pos = reversal_offset(theta0, omega * dt, numerics[U_REV_WINDOW])
     start = pos
     if pos >= 0.0:
         end = pos + abs(omega * dt)
         speed = abs(omega)
         g = 0.0
         while g < end:
-            step = reversal_step(g, numerics[5], numerics[6])
+            step = reversal_step(g, numerics[U_REV_STEP], numerics[U_REV_RATIO])
             g += step
-            if g >= numerics[4]:
+            if g >= numerics[U_REV_WINDOW]:
                 break
             if start + 0.01 * step < g < end - 0.01 * step:
                 failed = _advance_part(buf, n, theta0 + math.copysign(start - pos, omega), omega,
@@ -444,15 +449,15 @@ def advance_located(buf, n, start, omega, dt, row, rings, geo, visc, numerics, w
     at its end books it early or late by up to the whole step, an error of
     the first order in the step that adds up over the revolutions (physics.md,
     "Where the long-run friction gap comes from"). So when the part changes
-    any ring's starved flag and is longer than ``numerics[7]`` [rad] (0: off),
+    any ring's starved flag and is longer than ``numerics[U_SWITCH]`` [rad] (0: off),
     it is stepped again from the state before it: bisection finds the
-    interval of at most ``numerics[7]`` that holds the change (a trial half
+    interval of at most ``numerics[U_SWITCH]`` that holds the change (a trial half
     that changes no flag is kept, one that does is undone), that interval is
     one step, and steps doubling from it run to the part's end, so the film
     after the change is resolved as after a dead centre (:func:`reversal_step`).
     A part that changes no flag costs one copy of the state.
     """
-    fine = numerics[7]
+    fine = numerics[U_SWITCH]
     span = abs(omega * dt)
     if fine <= 0.0 or span <= fine * (1.0 + 1e-9) or buf[S_HASOUT] < 0.5:
         return _advance_piece(buf, n, start, omega, dt, row, rings, geo, visc, numerics, work)
@@ -520,7 +525,7 @@ def advance_rows(bufs, src, rows, parts, rings, geo, visc, numerics, work, recor
         failed = -1
         for p in range(parts):
             start_p = theta0 + p * omega * h
-            m = dead_centre_parts(start_p, omega * h, numerics[2], numerics[3])
+            m = dead_centre_parts(start_p, omega * h, numerics[U_DC_WINDOW], numerics[U_DC_STEP])
             hm = h / m
             for q in range(m):
                 failed = advance_located(buf, n, start_p + q * omega * hm, omega, hm, row, rings, geo, visc,
