@@ -24,22 +24,25 @@ its gap as striations that the liner drags along (the Couette term). The
 pressure flux of a cell counts only where one of its nodes is full: no liquid
 continuum carries pressure between two cavitated nodes.
 
-Gas in the cavities: one cavitation pressure, ``min(p_lead, p_trail)``
-(:func:`cavity_pressures`; the Reynolds condition's rupture pressure
-``min(p_cav, p_lead)`` of :mod:`ringpack.film`, with ``p_cav`` the trailing
-gas). The leading edge holds ``p_lead``. What this does not represent: a ring
-whose two faces see different gas pressures has gas at ``p_lead`` in a starved
-inlet's cavity and at ``p_trail`` behind the rupture; with a cavity pressure
-split between the two (tried: ``p_lead`` up to the minimum-film point,
-``p_trail`` behind it) the node balances are discontinuous where a full node
-next to the split opens (the gas step drives no striations but does drive the
-full film), and the semismooth Newton cycles through four active sets at the
-split (4T50ME-X top ring, 10 / 5 MPa, the first step from a 10 µm film); a
-leak through the unfilled gap, continuous in the fills, lagged one iteration,
-cycles there too (docs/physics.md, "The gas in the cavities"). So
-the module is exact where the gas step across the ring is small against the
-film pressures (the rigs, the lower rings, no load) and is not yet the pack's
-film (docs/physics.md, "A film that carries its content").
+Gas in the cavities (:func:`cavity_pressures`): a cavity holds the gas of the
+edge it is open to, as the Reynolds film's unwetted faces do. The node
+balances' cavity pressure ``p_c,j`` is ``p_lead`` in a starved inlet's cavity
+(before the first node the content fills) and the rupture pressure
+``min(p_lead, p_trail)`` from there on (:func:`ringpack.cavitation.rupture_pressure`);
+the gas of a cavity at higher pressure pushes its striations into a
+neighbour of lower pressure (the pressure flux carries the fill of its
+higher-pressure node, :func:`_cell_flux`), so the fluxes stay continuous in u
+where a node next to the split fills. The face load of a cavity's unwetted
+part, ``(1 - θ_j)``, is the gas leaking through the gap the oil leaves free,
+from ``p_lead`` to ``p_trail`` (``W_PG``): behind the rupture the trailing
+gas, where the Reynolds film puts the leak of :mod:`ringpack.gasface`. Both
+are taken from the content (extrapolated to the step's end,
+:func:`ringpack.packstep.ring_loop_mc`) at the start of a force balance and
+kept for all its h0, so W(h0) is continuous; the leak enters only the load,
+never the node balances (where, node-wise, it made the Newton cycle:
+docs/physics.md, "The gas in the cavities"). A starved ring's steady state is
+then the Reynolds film's to 0.04 % where the gas falls across the ring and to
+1.3 % where it rises (tests/physics/test_mass_conserving_film.py).
 
 Edges: node 0 (leading edge) holds ``p_lead`` and feeds the first cell with
 the fill ``θ_0 = min(1, q_s / c_0)``, ``q_s = V_avail/Δt`` the oil in front of
@@ -86,9 +89,12 @@ from .reynolds import (F_C, F_DC, F_DG, F_E, F_G, F_H, FLOWF, H_CEIL, H_FLOOR, L
 from .ring import O_IT, O_REL, Solution, set_flow_frame, write_outputs
 
 #: rows of the work array ``ws`` (nx columns): node volume, its h0-derivative, pressure, fill, and scratch
-#: (``W_HIST``: the content a BDF2 step starts from, :func:`ringpack.packstep.ring_loop_mc`)
-W_V, W_DV, W_P, W_TH, W_FULL, W_PC, W_LO, W_DI, W_UP, W_RHS, W_DZ, W_GAP, W_X, W_C, W_TC, W_TD, W_ST, W_HIST = range(18)
-N_WORK = 18
+#: (``W_HIST``: the content a BDF2 step starts from, :func:`ringpack.packstep.ring_loop_mc`; ``W_PC`` the
+#: pressure a cavitated node holds, ``W_PG`` the gas pressure on its unwetted part, :func:`cavity_pressures`;
+#: ``W_GC`` the content they are taken from, predicted at the step's end)
+W_V, W_DV, W_P, W_TH, W_FULL, W_PC, W_LO, W_DI, W_UP, W_RHS, W_DZ, W_GAP, W_X, W_C, W_TC, W_TD, W_ST, W_HIST, W_PG, \
+    W_GC = range(20)
+N_WORK = 20
 
 #: status codes of :func:`ea_equilibrium`
 EA_CONVERGED, EA_MAX_ITER, EA_ACTIVE_SET, EA_COLLAPSED = 0, 1, 2, 3
@@ -170,13 +176,71 @@ def _thomas(n, ws, rhs_row, out_row):
 
 
 @njit
-def cavity_pressures(nx, p_lead, p_trail, ws):
-    """``ws[W_PC]``: the pressure a cavitated node holds, ``min(p_lead, p_trail)``; the edges their gas. [Pa]"""
-    p_c = min(p_lead, p_trail)
+def cavity_pressures(nx, p_lead, p_trail, content, face, ws):
+    """``ws[W_PC]``, ``ws[W_PG]``: the pressure a cavitated node holds, and the gas on its unwetted part. [Pa]
+
+    ``W_PC`` (the node balances' cavity pressure, the bound of a full node):
+    ``p_lead`` in the inlet cavity, before the first node the content fills
+    (at most up to the narrowest cell's downstream node: on a face the content
+    fills nowhere the gas drops its pressure where the gap is narrowest);
+    from there on the rupture pressure ``min(p_lead, p_trail)``
+    (:func:`ringpack.cavitation.rupture_pressure`). Its gas pushes the
+    striations of its cavity where the neighbour's pressure is lower
+    (:func:`_cell_flux`).
+
+    ``W_PG`` (the face load of a cavity's unwetted part, :func:`ea_film`): the
+    gas leaking through the gap the oil leaves free, from ``p_lead`` at the
+    leading edge to ``p_trail`` at the trailing edge, quasi-steady and
+    isothermal as the Reynolds film's unwetted face (:mod:`ringpack.gasface`):
+    ``p² = p_lead² + (p_trail² - p_lead²) R(s)/R(l0)``, each cell's resistance
+    ``1/(G κ)`` with ``κ = (1 - f)³ + 1e-9`` of its mean fill f (a full cell
+    seals). So a starved inlet's cavity holds the leading gas, the face behind
+    the rupture the trailing gas, continuous in the content.
+
+    Both from the content and ``ws[W_V]`` at the h0 of the call (:func:`node_volumes`);
+    :func:`ea_equilibrium` keeps them for every h0 of one force balance, so
+    that W(h0) is continuous. Returns the first node of the rupture pressure.
+    """
+    narrow = 0
+    for m in range(1, nx - 1):
+        if face[F_H, m] < face[F_H, narrow]:
+            narrow = m
+    split = narrow + 1
+    for j in range(1, narrow + 1):
+        if content[j] >= ws[W_V, j]:
+            split = j
+            break
+    p_r = min(p_lead, p_trail)
     for j in range(nx):
-        ws[W_PC, j] = p_c
+        ws[W_PC, j] = p_lead if j < split else p_r
     ws[W_PC, 0] = p_lead
     ws[W_PC, nx - 1] = p_trail
+    # the leak: cumulative resistance into W_PG (then the pressures from it)
+    r = 0.0
+    ws[W_PG, 0] = 0.0
+    for m in range(nx - 1):
+        f_l = _fill(max(m, 1), content, ws, nx)
+        f_r = _fill(min(m + 1, nx - 2), content, ws, nx)
+        f = 0.5 * (f_l + f_r)
+        kappa = (1.0 - f) ** 3 + 1e-9
+        g = face[F_G, m]
+        r += 1.0 / (g * kappa) if g > 0.0 else 1e300
+        ws[W_PG, m + 1] = r
+    r_tot = ws[W_PG, nx - 1]
+    span2 = p_trail * p_trail - p_lead * p_lead
+    for j in range(nx):
+        phi = ws[W_PG, j] / r_tot if r_tot > 0.0 and math.isfinite(r_tot) else 0.0
+        ws[W_PG, j] = math.sqrt(max(p_lead * p_lead + span2 * phi, 0.0))
+    return split
+
+
+@njit(inline="always")
+def _fill(j, content, ws, nx):
+    """The fill of interior node j from its content, within [0, 1]."""
+    v = ws[W_V, j]
+    if v <= 0.0:
+        return 1.0
+    return min(max(content[j] / v, 0.0), 1.0)
 
 
 @njit(inline="always")
@@ -195,9 +259,15 @@ def _node(j, u, nx, theta0, scale, ws):
 def _cell_flux(m, ul, ur, nx, theta0, scale, ds, face, ws):
     """Flux of cell m (nodes m, m+1) and its derivatives: (q, dq/du_m, dq/du_{m+1}, q_pressure). [m²/s]
 
-    Couette from the upstream node's fill; the pressure flux only where liquid
-    is on the side it comes from: both nodes full, or from a full node into a
-    cavity of lower pressure (a cavity's gas never drives its striations).
+    Couette from the upstream node's fill. The pressure flux ``G/Δ θ_up (p_m -
+    p_{m+1})`` carries the fill ``θ_up`` of the node of higher pressure: both
+    nodes full, a full node into a cavity of lower pressure (θ_up = 1), or the
+    gas of a cavity at higher pressure pushing its liquid into the lower node
+    (the inlet cavity's gas on the film behind the meniscus). Continuous in u
+    where a node fills (θ → 1, p → p_c) and where the pressures cross; with one
+    cavity pressure a cavity's gas never drives anything. The leading edge cell
+    of a starved edge (θ0 < 1) takes no gas push: the bank in front gives what
+    arrives, its Couette share, no more.
     """
     lf, pl, tl, dpl, dtl = _node(m, ul, nx, theta0, scale, ws)
     rf, pr, tr, dpr, dtr = _node(m + 1, ur, nx, theta0, scale, ws)
@@ -206,20 +276,19 @@ def _cell_flux(m, ul, ur, nx, theta0, scale, ds, face, ws):
     q_p = 0.0
     dq_l = c * dtl
     dq_r = 0.0
-    if lf and rf:
-        q_p = -g * (pr - pl)
-        dq_l += g * dpl
-        dq_r -= g * dpr
-    elif lf:
-        if pl > pr:
-            q_p = g * (pl - pr)
-            dq_l += g * dpl
-            dq_r -= g * dpr
-    elif rf:
-        if pr > pl:
+    if m == 0 and not lf:
+        if rf and pr > pl:
             q_p = -g * (pr - pl)
             dq_l += g * dpl
             dq_r -= g * dpr
+    elif pl >= pr:
+        q_p = g * tl * (pl - pr)
+        dq_l += g * (dtl * (pl - pr) + tl * dpl)
+        dq_r -= g * tl * dpr
+    else:
+        q_p = g * tr * (pl - pr)
+        dq_l += g * tr * dpl
+        dq_r += g * (dtr * (pl - pr) - tr * dpr)
     return tl * c + q_p, dq_l, dq_r, q_p
 
 
@@ -258,7 +327,7 @@ def _fluxes(u, theta0, nx, ds, scale, face, ws):
 
 
 @njit
-def ea_film(h0, content, q_supply, dt, p_lead, p_trail, kern, edge_dry=False):
+def ea_film(h0, content, q_supply, dt, p_lead, p_trail, kern, edge_dry=False, keep_gas=False, gas_content=None):
     """Solve one step of the mass-conserving film at minimum film ``h0``.
 
     ``content`` (nx, flow frame; entries 0 and nx-1 unused) is the content at
@@ -272,14 +341,18 @@ def ea_film(h0, content, q_supply, dt, p_lead, p_trail, kern, edge_dry=False):
     the full set is right the next step is exact. On return ``ws[W_P]`` holds the node pressures, ``ws[W_TH]``
     the fills, ``ws[W_FULL]`` 1 at the full nodes, ``ws[W_DZ]`` the solution u.
 
+    ``keep_gas``: the cavities' gas (``ws[W_PC]``, ``ws[W_PG]``) of the last call
+    at another h0 of the same step, else from ``gas_content`` (default: ``content``)
+    at this h0 (:func:`cavity_pressures`). The Newton iterates are kept at θ >= 0.
+
     ``edge_dry``: the leading edge is not a full node even where the supply would
     fill it (its fill just below 1, 0 without a Couette flux), so the film takes
     the oil in front by the Couette flux only, not also by its pressure gradient
     (:func:`solve_ring_mc` where the film would draw more than arrives).
 
     Returns ``(ok, W, dW/dh0, W_asp, dW_asp/dh0, q_in, q_out, theta0, iterations)``:
-    ``W`` the face pressure integral ∫_0^l0 p ds [N/m] (asperities apart) and
-    its derivative at the solution [N/m²].
+    ``W`` the face pressure integral ∫_0^l0 p ds [N/m] (asperities apart; a cavity's
+    face pressure θ p_c + (1 - θ) p_gas) and its derivative at the solution [N/m²].
     """
     par, tx, tf, face, cum, ws = kern
     nx = int(par[NX])
@@ -287,7 +360,11 @@ def ea_film(h0, content, q_supply, dt, p_lead, p_trail, kern, edge_dry=False):
     par[SV1] = 0.0
     w_asp, dw_asp = face_precompute(h0, par, tx, tf, face, cum)
     ds = node_volumes(h0, par, face, ws)
-    cavity_pressures(nx, p_lead, p_trail, ws)
+    if not keep_gas:
+        if gas_content is None:
+            cavity_pressures(nx, p_lead, p_trail, content, face, ws)
+        else:
+            cavity_pressures(nx, p_lead, p_trail, gas_content, face, ws)
     c0 = face[F_C, 0]
     if c0 <= q_supply or c0 <= 0.0:
         theta0 = 1.0
@@ -335,11 +412,14 @@ def ea_film(h0, content, q_supply, dt, p_lead, p_trail, kern, edge_dry=False):
         for j in range(1, nx - 1):
             step[j] = ws[W_X, j - 1]
         for j in range(1, nx - 1):
-            u[j] += step[j]
+            # projected on θ >= 0: a negative fill would reverse the gas push on the striations
+            u[j] = max(u[j] + step[j], -1.0)
         ss = _residual(u, content, theta0, dt, nx, ds, scale, face, ws, True)
     w = 0.5 * ds * (p_lead + p_trail)
     for j in range(1, nx - 1):
         full, p, th, _, _ = _node(j, u[j], nx, theta0, scale, ws)
+        if not full:   # the striations at the cavity pressure, the gas on the unwetted rest
+            p = th * p + (1.0 - th) * ws[W_PG, j]
         ws[W_P, j] = p
         ws[W_TH, j] = th
         ws[W_FULL, j] = 1.0 if full else 0.0
@@ -394,6 +474,8 @@ def _stiffness(u, theta0, dt, nx, ds, scale, face, ws):
     for j in range(1, nx - 1):
         if u[j] > 0.0:
             dw += ds * scale * ws[W_X, j - 1]
+        else:          # θ = 1 + u: the face load's share of the striations
+            dw += ds * (ws[W_PC, j] - ws[W_PG, j]) * ws[W_X, j - 1]
     return dw
 
 
@@ -412,12 +494,14 @@ def new_content(nx, ws, out):
 
 
 @njit
-def ea_equilibrium(h_start, w_applied, w_ref, content, q_supply, dt, tol, kern, edge_dry=False):
+def ea_equilibrium(h_start, w_applied, w_ref, content, q_supply, dt, tol, kern, edge_dry=False, keep_gas=False,
+                   gas_content=None):
     """Force balance of the mass-conserving film: h0 with ``W(h0) + W_asp(h0) = W_applied``.
 
     Safeguarded Newton in h0 with the stiffness of :func:`ea_film`: a bracket
     ``lo < h0 < hi`` with ``R(lo) > 0 > R(hi)`` from every iterate, bisection
-    where the Newton step leaves it or the stiffness is not negative, between
+    where the Newton step leaves it, the stiffness is not negative or the last
+    step did not halve the residual (W(h0) steep between flat ends), between
     the film bounds ``par[H_FLOOR]`` and ``par[H_CEIL]``. Stops at
     ``|R| < tol.rtol·w_ref`` within ``tol.max_iter`` film solves (``tol``
     :class:`~ringpack.ring.Tolerances`, ``kern`` as :func:`ea_film`). Returns
@@ -425,7 +509,9 @@ def ea_equilibrium(h_start, w_applied, w_ref, content, q_supply, dt, tol, kern, 
     ``EA_COLLAPSED`` when the film still carries more than the load at the
     groove clearance (the ring lifts off the liner, physics.md §5).
     On return the work arrays hold the solution at the returned h0, and
-    ``film`` is :func:`ea_film`'s result there (when converged).
+    ``film`` is :func:`ea_film`'s result there (when converged). The cavities'
+    gas comes from the first evaluation (at ``h_start``, from ``gas_content``)
+    and holds for all (``keep_gas``: from the call before, as :func:`ea_film`).
     """
     rtol, max_iter = tol.rtol, tol.max_iter
     par = kern.par
@@ -438,10 +524,12 @@ def ea_equilibrium(h_start, w_applied, w_ref, content, q_supply, dt, tol, kern, 
     h = min(max(h_start, h_floor), h_ceil)
     it = 0
     rel = math.inf
+    r_last = math.inf
     film = (False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0)
     while it < max_iter:
         it += 1
-        film = ea_film(h, content, q_supply, dt, par[P_LEAD], par[P_TRAIL], kern, edge_dry)
+        film = ea_film(h, content, q_supply, dt, par[P_LEAD], par[P_TRAIL], kern, edge_dry, keep_gas, gas_content)
+        keep_gas = True   # the cavities' gas of the first evaluation (h_start) for all: W(h0) continuous
         ok, w, dw, w_asp, dw_asp = film[0], film[1], film[2], film[3], film[4]
         if not ok:
             return EA_ACTIVE_SET, h, it, rel, film
@@ -458,7 +546,11 @@ def ea_equilibrium(h_start, w_applied, w_ref, content, q_supply, dt, tol, kern, 
             hi, have_hi = h, True
         h_new = h - r / dw if dw < 0.0 else math.nan
         inside = math.isfinite(h_new) and h_new > lo and h_new < hi
-        if not inside:
+        # a Newton step that did not halve the residual (W(h0) steep between flat ends: the steps
+        # alternate across the root) gives way to bisection
+        slow = have_lo and have_hi and abs(r) > 0.5 * r_last
+        r_last = abs(r)
+        if slow or not inside:
             if have_lo and have_hi:
                 h_new = 0.5 * (lo + hi)
             elif have_lo:  # load too high everywhere tried: open the film
@@ -499,12 +591,14 @@ def _ring_friction(nx, ds, u, theta0, scale, par, face, ws):
 
 
 @njit
-def solve_ring_mc(content_body, load, h_start, shape, tol, kern, out):
+def solve_ring_mc(content_body, gas_body, load, h_start, shape, tol, kern, out):
     """Force balance of one ring with the mass-conserving film over one step; fills ``out`` (rows ``ring.O_*``).
 
     ``content_body`` (nx, ring frame: node j at x = j l0/(nx-1) from the top
     edge) is the ring's content at the step's start and is replaced by the
-    content at its end. ``h_start`` [m] starts the force balance. The rest as
+    content at its end; ``gas_body`` (same frame) the content the cavities' gas
+    is taken from (:func:`cavity_pressures`; the pack passes it extrapolated to
+    the step's end). ``h_start`` [m] starts the force balance. The rest as
     :func:`ringpack.ring.solve_ring_kernel`: ``load``
     (:class:`~ringpack.ring.RingLoad`: the speed where the film is solved, the
     direction, η, the gas pressures, the oil in front, ``dt`` > 0, the flooded
@@ -526,8 +620,10 @@ def solve_ring_mc(content_body, load, h_start, shape, tol, kern, out):
     nx = int(par[NX])
     rev, p_lead, p_trail = set_flow_frame(par, direction, sliding_speed, eta, p_above, p_below)
     flow = np.empty(nx)
+    gas = np.empty(nx)
     for j in range(nx):
         flow[j] = content_body[nx - 1 - j] if rev else content_body[j]
+        gas[j] = gas_body[nx - 1 - j] if rev else gas_body[j]
     w_applied = (p_above + p_spring) * l0
     w_ref = max(w_applied, p_spring * l0, 1e-12)
     q_supply = 1e300 if flooded_supply else max(v_avail, 0.0) / dt
@@ -538,11 +634,13 @@ def solve_ring_mc(content_body, load, h_start, shape, tol, kern, out):
     h0 = par[H_CEIL]
     film = (False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0)
     if not collapsed:
-        status, h0, it, rel, film = ea_equilibrium(h_start, w_applied, w_ref, flow, q_supply, dt, tol, kern)
+        status, h0, it, rel, film = ea_equilibrium(h_start, w_applied, w_ref, flow, q_supply, dt, tol, kern, False,
+                                                   False, gas)
         if status == EA_CONVERGED and film[5] > q_supply and film[7] >= 1.0:
             # the film draws more than arrives (its pressure pulls oil in besides the Couette flux): the bank
             # runs dry at the edge, which then passes the Couette share of what there is, at most
-            status, h0, it2, rel, film = ea_equilibrium(h0, w_applied, w_ref, flow, q_supply, dt, tol, kern, True)
+            status, h0, it2, rel, film = ea_equilibrium(h0, w_applied, w_ref, flow, q_supply, dt, tol, kern, True,
+                                                        True)
             it += it2
         if status == EA_COLLAPSED:
             collapsed = True
@@ -552,10 +650,10 @@ def solve_ring_mc(content_body, load, h_start, shape, tol, kern, out):
             out[O_REL] = rel
             return status
     if collapsed:  # the content passes under the ring at the groove clearance
-        film = ea_film(h0, flow, q_supply, dt, p_lead, p_trail, kern)
+        film = ea_film(h0, flow, q_supply, dt, p_lead, p_trail, kern, False, False, gas)
         it += 1
         if film[0] and film[5] > q_supply and film[7] >= 1.0:
-            film = ea_film(h0, flow, q_supply, dt, p_lead, p_trail, kern, True)
+            film = ea_film(h0, flow, q_supply, dt, p_lead, p_trail, kern, True, True)
             it += 1
     ok, w_asp, q_in, q_out, theta0 = film[0], film[3], film[5], film[6], film[7]
     out[O_IT] = it

@@ -21,7 +21,7 @@ from .content import film_content
 from .film import R_A, R_B
 from .reynolds import H_CEIL
 from .liner import liner_temperature, put, ring_edges, take
-from .masscons import W_HIST, solve_ring_mc
+from .masscons import W_GC, W_HIST, solve_ring_mc
 from .ring import (O_AFRAC, O_COLLAPSED, O_H0, O_HFLOOD, O_QA, O_QB, O_REGIME, O_STARVED, REGIME_ACCUMULATING,
                    REGIME_ASPERITY, REGIME_COLLAPSED, REGIME_CONSUMING, REGIME_FLOODED, REGIME_STARVED,
                    FilmStart, KernelArrays, RingLoad, RingShape, solve_ring_kernel)
@@ -203,7 +203,9 @@ def ring_loop_mc(travel, rings, loads, liner, state, solver, books, work, conten
     solver sees is (V_avail − γ X_in,prev)/(β Δt)) and leaves X_out =
     X_in − ΔΣC (= β Δt q_out + γ X_out,prev to rounding). Everything is taken
     at the step's end: the sliding speed ``travel.u_end``, the start of the
-    force balance extrapolated from the last two films. Where
+    force balance extrapolated from the last two films, the content the
+    cavities' gas is taken from likewise, C_n + ω (C_n − C_{n−1})
+    (:func:`ringpack.masscons.cavity_pressures`). Where
     :data:`BDF2_MAX_RATIO` says, and without ``bdf2`` (``film =
     "mass_conserving_euler"``: the first-order scheme as it was, at the
     step's midpoint speed), backward Euler.
@@ -221,7 +223,7 @@ def ring_loop_mc(travel, rings, loads, liner, state, solver, books, work, conten
         cur = row[:nx]
         hist = row[2 * nx:]
         body = work.wss[k][W_HIST]
-        beta, gamma = 1.0, 0.0
+        beta, gamma, omega = 1.0, 0.0, 0.0
         h_start = state.h0[k]
         if bdf2 and dt > 0.0 and hist[H_DT] > 0.0 and hist[H_DIR] == travel.direction:
             omega = dt / hist[H_DT]
@@ -243,10 +245,14 @@ def ring_loop_mc(travel, rings, loads, liner, state, solver, books, work, conten
                 beta, gamma = 1.0, 0.0
                 for j in range(nx):
                     body[j] = cur[j]
+        # the cavities' gas from the content extrapolated to the step's end (as h_start): second order
+        gas = work.wss[k][W_GC]
+        for j in range(nx):
+            gas[j] = max(cur[j] + omega * (cur[j] - row[nx + j]), 0.0) if gamma > 0.0 else cur[j]
         dt_eff = beta * dt if dt > 0.0 else 1e-12
         load = RingLoad(travel.u_end if bdf2 else travel.u, travel.direction, eta, loads.p_above[k],
                         loads.p_below[k], v_avail - gamma * hist[H_IN], dt_eff, loads.flooded_supply)
-        status = solve_ring_mc(body, load, h_start, _shape(rings, k), tol, _arrays(rings, k, work.wss[k]), out)
+        status = solve_ring_mc(body, gas, load, h_start, _shape(rings, k), tol, _arrays(rings, k, work.wss[k]), out)
         if status != 0 or not (math.isfinite(out[O_H0]) and math.isfinite(out[O_QA]) and math.isfinite(out[O_QB])):
             return k
         v_taken = out[O_QA] * (beta * dt) + gamma * hist[H_IN]

@@ -50,9 +50,9 @@ def _full_content(kern, h0, ws):
 def _step(kern, h_start, w_applied, content, q_supply, dt, ws):
     """One equilibrium step: (status, h0, film result tuple, new content)."""
     par = kern.par
-    status, h0, _, _, _ = mc.ea_equilibrium(h_start, w_applied, w_applied, content, q_supply, dt,
-                                            Tolerances(1e-10, 80), kern.arrays(ws))
-    res = mc.ea_film(h0, content, q_supply, dt, par[P_LEAD], par[P_TRAIL], kern.arrays(ws))
+    status, h0, _, _, film = mc.ea_equilibrium(h_start, w_applied, w_applied, content, q_supply, dt,
+                                               Tolerances(1e-10, 80), kern.arrays(ws))
+    res = mc.ea_film(h0, content, q_supply, dt, par[P_LEAD], par[P_TRAIL], kern.arrays(ws), False, True)
     new = np.empty_like(content)
     mc.new_content(int(par[NX]), ws, new)
     return status, h0, res, new
@@ -91,6 +91,52 @@ def test_a_flooded_ring_at_its_steady_state_is_the_reynolds_film(top_ring):
     ds = kern.width / (nx - 1)
     assert full[0] == 1
     assert abs(full[-1] * ds - out[O_XEND]) <= 2 * ds
+
+
+@pytest.mark.parametrize("forward, tol", [(True, 1e-3), (False, 1.5e-2)], ids=["gas-falling", "gas-adverse"])
+def test_a_starved_ring_at_its_steady_state_is_the_reynolds_film(top_ring, forward, tol):
+    """Starved at 80, 50 and 30 % of the flooded flux: the steady state is the Reynolds film's starved one.
+
+    The cavities' gas decides it (:func:`ringpack.masscons.cavity_pressures`): the inlet cavity holds
+    the leading gas and the face behind the rupture the gas leaking in from the trailing edge, as the
+    Reynolds film puts p_lead before its inlet and the leak of :mod:`ringpack.gasface` behind its
+    rupture. Top ring at 5 m/s, 10 / 5 MPa, the groove at 10 MPa; 3,000 steps of 20 µs from a 2 µm film.
+    Measured 2026-12-24, h0 against the Reynolds film's: oil entering on the 10 MPa side (the gas
+    falls across the ring) -0.02 / +0.01 / +0.04 %; on the 5 MPa side (adverse: the downstroke after
+    firing TDC) -0.79 / -0.88 / -1.29 %, the striations behind the rupture holding the rupture
+    pressure over their share of the gap. With one cavity pressure min(p_lead, p_trail) (before
+    2026-12-24): -0.33 / -2.13 / -3.04 % and -11.3 / -2.7 / -3.7 %. Tolerances 0.1 % and 1.5 %; the
+    film takes what arrives and passes it on (q_in = q_out = the supply to 1e-4).
+    """
+    ring, kern = top_ring
+    par = kern.par
+    nx = int(par[NX])
+    ws = mc.work_array(nx)
+    speed = 5.0
+    direction = 1.0 if forward else -1.0
+    out = np.empty(21)
+    tol_r = Tolerances(1e-10, 100)
+    shape = kern.shape(ring.p_spring)
+    assert solve_ring_kernel(RingLoad(speed, direction, ETA_OIL, P_ABOVE, P_BELOW, 1.0, 1e-4, True),
+                             FilmStart(5e-6, 0.0, 0.0, 0.0, 0.0, 0.0), shape, tol_r, kern.arrays(), out) == 0
+    q_flooded = out[O_QA]
+    w_applied = (P_ABOVE + ring.p_spring) * kern.width
+    for share in (0.8, 0.5, 0.3):
+        q_s = share * q_flooded
+        dt = 1e-4
+        assert solve_ring_kernel(RingLoad(speed, direction, ETA_OIL, P_ABOVE, P_BELOW, q_s * dt, dt, False),
+                                 FilmStart(1e-6, 0.0, 0.0, 0.5, 0.0, 0.0), shape, tol_r, kern.arrays(), out) == 0
+        h_reynolds = out[O_H0]
+        assert out[O_QA] == pytest.approx(q_s, rel=1e-9)   # starved: it takes all that arrives
+        _set_direction(par, speed, forward)
+        h = 2e-6
+        content = _full_content(kern, h, ws)
+        for n in range(3000):
+            status, h, res, content = _step(kern, h, w_applied, content, q_s, 2e-5, ws)
+            assert status == mc.EA_CONVERGED, (share, n)
+        _, _, _, _, _, q_in, q_out, theta0, _ = res
+        assert theta0 < 1.0 and q_in == pytest.approx(q_s, rel=1e-4) and q_out == pytest.approx(q_s, rel=1e-4)
+        assert h == pytest.approx(h_reynolds, rel=tol), share
 
 
 def test_the_content_is_conserved_at_every_step_through_reversals_and_starvation(top_ring):
