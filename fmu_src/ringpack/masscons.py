@@ -9,7 +9,7 @@ one implicit (backward Euler) step of the mass-conserving average Reynolds
 equation (Elrod & Adams 1974; Jakobsson–Floberg–Olsson conditions) moves it:
 
     (θ_j V_j(h0) - C_j) / Δt + q_{j+½} - q_{j-½} = 0,
-    q_{m} = θ_up c_m - G_m (p_{m+1} - p_m)/Δ,
+    q_{m} = θ_up c_m - θ_hp G_m (p_{m+1} - p_m)/Δ,
 
     p_j ≥ p_c,j,  θ_j ≤ 1,  (p_j - p_c,j)(1 - θ_j) = 0
 
@@ -18,11 +18,12 @@ face-grid nodes ``s_j = j Δ``; ``G``, ``c`` the Poiseuille coefficient and
 Couette flux of the cell between nodes m and m+1 at its midpoint film, Patir–
 Cheng factors included; ``V_j`` the expected gap h̄T integrated over the node's
 control volume, the two edge half-cells lumped into the first and last
-interior nodes; ``θ_up`` the fill of the cell's upstream node). A full node
+interior nodes; ``θ_up`` the fill of the cell's upstream node, ``θ_hp`` that of
+its node of higher pressure). A full node
 (θ = 1) carries pressure; a cavitated node (p = p_c) carries the fraction θ of
 its gap as striations that the liner drags along (the Couette term). The
-pressure flux of a cell counts only where one of its nodes is full: no liquid
-continuum carries pressure between two cavitated nodes.
+pressure flux of a cell carries the fill of its node of higher pressure
+(:func:`_cell_flux`): between two cavities of one gas pressure nothing.
 
 Gas in the cavities (:func:`cavity_pressures`): a cavity holds the gas of the
 edge it is open to, as the Reynolds film's unwetted faces do. The node
