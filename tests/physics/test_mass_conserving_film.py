@@ -93,7 +93,7 @@ def test_a_flooded_ring_at_its_steady_state_is_the_reynolds_film(top_ring):
     assert abs(full[-1] * ds - out[O_XEND]) <= 2 * ds
 
 
-@pytest.mark.parametrize("forward, tol", [(True, 1e-3), (False, 1.5e-2)], ids=["gas-falling", "gas-adverse"])
+@pytest.mark.parametrize("forward, tol", [(True, 1e-3), (False, 3e-3)], ids=["gas-falling", "gas-adverse"])
 def test_a_starved_ring_at_its_steady_state_is_the_reynolds_film(top_ring, forward, tol):
     """Starved at 80, 50 and 30 % of the flooded flux: the steady state is the Reynolds film's starved one.
 
@@ -103,10 +103,10 @@ def test_a_starved_ring_at_its_steady_state_is_the_reynolds_film(top_ring, forwa
     rupture. Top ring at 5 m/s, 10 / 5 MPa, the groove at 10 MPa; 3,000 steps of 20 µs from a 2 µm film.
     Measured 2026-12-24, h0 against the Reynolds film's: oil entering on the 10 MPa side (the gas
     falls across the ring) -0.02 / +0.01 / +0.04 %; on the 5 MPa side (adverse: the downstroke after
-    firing TDC) -0.79 / -0.88 / -1.29 %, the striations behind the rupture holding the rupture
-    pressure over their share of the gap. With one cavity pressure min(p_lead, p_trail) (before
-    2026-12-24): -0.33 / -2.13 / -3.04 % and -11.3 / -2.7 / -3.7 %. Tolerances 0.1 % and 1.5 %; the
-    film takes what arrives and passes it on (q_in = q_out = the supply to 1e-4).
+    firing TDC) +0.14 / +0.08 / -0.09 % (with the striations' share of a cavity's load θ instead of θ^8:
+    -0.79 / -0.88 / -1.29 %). With one cavity pressure min(p_lead, p_trail) (before 2026-12-24):
+    -0.33 / -2.13 / -3.04 % and -11.3 / -2.7 / -3.7 %. Tolerances 0.1 % and 0.3 %; the film takes
+    what arrives and passes it on (q_in = q_out = the supply to 1e-4).
     """
     ring, kern = top_ring
     par = kern.par

@@ -4,7 +4,8 @@ The 4T50ME-X engine model at 75 % load drives the 4-ring pack every 1° (sub-ste
 RingPack.fmu does), the quill injecting 350 mm³ every second cycle, from the flat 5 µm
 start-up film (the pack file's), for 80 revolutions (and 50 with the film that carries its content,
 ``[numerics] film = "mass_conserving"``: periodic from revolution 41, measured 2026-12-23, and again
-with its BDF2 step 2026-12-24 and with its cavities' gas of their edges later that day). Asserted at every 4th communication step: the oil the
+with its BDF2 step 2026-12-24; from revolution 43 since its cavities hold the gas of their edges, later
+that day). Asserted at every 4th communication step: the oil the
 pack books under the rings is at most what their films hold (their full-film capacity at the
 current films, ``ringpack.ring.film_volume``; before issue 19 the store grew to 8-31 times
 that); at every step: the budget closes to rounding. Over the
@@ -202,7 +203,7 @@ class JumpLog:
                 ids=lambda p: p[0] + ("+evaporation" if p[2] else "") + ("+gas-network" if p[3] else ""))
 def run(request):
     """(per revolution, worst values) of a run with each film: the quasi-steady one over 80 revolutions, the
-    mass-conserving one (``ringpack.masscons``, periodic from revolution 41) over 50, the quasi-steady one
+    mass-conserving one (``ringpack.masscons``, periodic from revolution 43) over 50, the quasi-steady one
     with the liner film evaporating (``[evaporation] model = "lumped"``, periodic from revolution 45) over 60,
     and the quasi-steady one with the gas network's land pressures (``[gas] model = "network"``, periodic
     from revolution 7) over 24."""
