@@ -204,7 +204,7 @@ def cavity_pressures(nx, p_lead, p_trail, content, face, ws):
 
     Both from the content and ``ws[W_V]`` at the h0 of the call (:func:`node_volumes`);
     :func:`ea_equilibrium` keeps them for every h0 of one force balance, so
-    that W(h0) is continuous. Returns the first node of the rupture pressure.
+    that W(h0) is continuous.
     """
     narrow = 0
     for m in range(1, nx - 1):
@@ -223,9 +223,10 @@ def cavity_pressures(nx, p_lead, p_trail, content, face, ws):
     # the leak: cumulative resistance into W_PG (then the pressures from it)
     r = 0.0
     ws[W_PG, 0] = 0.0
+    f_r = _fill(1, content, ws)   # the edges take the fill of their interior neighbour
     for m in range(nx - 1):
-        f_l = _fill(max(m, 1), content, ws, nx)
-        f_r = _fill(min(m + 1, nx - 2), content, ws, nx)
+        f_l = f_r
+        f_r = _fill(min(m + 1, nx - 2), content, ws)
         f = 0.5 * (f_l + f_r)
         kappa = (1.0 - f) ** 3 + 1e-9
         g = face[F_G, m]
@@ -236,16 +237,23 @@ def cavity_pressures(nx, p_lead, p_trail, content, face, ws):
     for j in range(nx):
         phi = ws[W_PG, j] / r_tot if r_tot > 0.0 and math.isfinite(r_tot) else 0.0
         ws[W_PG, j] = math.sqrt(max(p_lead * p_lead + span2 * phi, 0.0))
-    return split
 
 
 @njit(inline="always")
-def _fill(j, content, ws, nx):
+def _fill(j, content, ws):
     """The fill of interior node j from its content, within [0, 1]."""
     v = ws[W_V, j]
     if v <= 0.0:
         return 1.0
     return min(max(content[j] / v, 0.0), 1.0)
+
+
+@njit(inline="always")
+def _striation_share(th):
+    """(θ^k, d(θ^k)/dθ): the share of a cavitated node's face at its cavity pressure (``_NEAR_FULL_POWER``)."""
+    if th <= 0.0:
+        return 0.0, 0.0
+    return th ** _NEAR_FULL_POWER, _NEAR_FULL_POWER * th ** (_NEAR_FULL_POWER - 1.0)
 
 
 @njit(inline="always")
@@ -425,7 +433,7 @@ def ea_film(h0, content, q_supply, dt, p_lead, p_trail, kern, edge_dry=False, ke
     for j in range(1, nx - 1):
         full, p, th, _, _ = _node(j, u[j], nx, theta0, scale, ws)
         if not full:   # the cavity's gas, but for the striations of a node near full (continuous at θ = 1)
-            wk = th ** _NEAR_FULL_POWER if th > 0.0 else 0.0
+            wk = _striation_share(th)[0]
             p = wk * p + (1.0 - wk) * ws[W_PG, j]
         ws[W_P, j] = p
         ws[W_TH, j] = th
@@ -482,9 +490,7 @@ def _stiffness(u, theta0, dt, nx, ds, scale, face, ws):
         if u[j] > 0.0:
             dw += ds * scale * ws[W_X, j - 1]
         else:          # θ = 1 + u: the striations' share θ^k of the face load
-            th = 1.0 + u[j]
-            dwk = _NEAR_FULL_POWER * th ** (_NEAR_FULL_POWER - 1.0) if th > 0.0 else 0.0
-            dw += ds * (ws[W_PC, j] - ws[W_PG, j]) * dwk * ws[W_X, j - 1]
+            dw += ds * (ws[W_PC, j] - ws[W_PG, j]) * _striation_share(1.0 + u[j])[1] * ws[W_X, j - 1]
     return dw
 
 

@@ -21,23 +21,19 @@ REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
 from ringpack import load_model, simulate  # noqa: E402
-from twin.studies.points import periodic_pressure  # noqa: E402
+from twin.studies.points import _gas  # noqa: E402
 from twin.studies.spec import load_study  # noqa: E402
 
 FILMS = (("quasi-steady, thesis_mode (the studies')", {}),
          ("quasi-steady, thesis_mode off", {"thesis_mode": False}),
          ("carries its content", {"thesis_mode": False, "film": "mass_conserving"}))
-BELOW = 0.6667   # the study's pressure_below: p2 = 2/3 p1
 
 
 def oil_lost(model, rpm: float, load: str) -> float:
     """Oil consumed and drained over 3 revolutions, % of the oil in the model at the start."""
-    gas = {}
-    if load == "combustion":
-        p_cyl = periodic_pressure(*load_study("p3-transport").pressures["p3-combustion"])
-        floor = model.gas.p_scav
-        gas = dict(pressure=p_cyl, pressure_below=lambda th: max(floor, BELOW * p_cyl(th)))
-    r = simulate(model, 3.0, rpm, step_deg=0.5, inject=False, **gas)
+    study = load_study("p3-transport")
+    p_cyl, _, p_below = _gas(study.cases["load"][load], study.pressures, model)   # as the study builds them
+    r = simulate(model, 3.0, rpm, step_deg=0.5, inject=False, pressure=p_cyl, pressure_below=p_below)
     pk = r.pack
     start = pk["V_liner"][0] + pk["V_under_rings"][0] + pk["V_consumed"][0] + pk["V_drained"][0]
     return 100.0 * (pk["V_consumed"][-1] + pk["V_drained"][-1]) / start
