@@ -101,6 +101,7 @@ N_WORK = 20
 EA_CONVERGED, EA_MAX_ITER, EA_ACTIVE_SET, EA_COLLAPSED = 0, 1, 2, 3
 
 _NEWTON_MAX = 200    # semismooth Newton iterations per film evaluation before it reports failure
+_WARM_MAX = 12       # the same from the last h0's solution, before it starts again from the content's fills
 _EDGE_DRY = 1.0 - 1e-15   # the fill of a leading edge that is not a full node though the supply would fill it
 #: a cavitated node's face load: θ^k of it at the cavity pressure p_c, the rest at the gas W_PG (the striations
 #: are at the gas pressure; only near full must the load go over to the full node's, continuously). k = 8: a
@@ -340,7 +341,8 @@ def _fluxes(u, theta0, nx, ds, scale, face, ws):
 
 
 @njit
-def ea_film(h0, content, q_supply, dt, p_lead, p_trail, kern, edge_dry=False, keep_gas=False, gas_content=None):
+def ea_film(h0, content, q_supply, dt, p_lead, p_trail, kern, edge_dry=False, keep_gas=False, gas_content=None,
+            warm=False, complete=True):
     """Solve one step of the mass-conserving film at minimum film ``h0``.
 
     ``content`` (nx, flow frame; entries 0 and nx-1 unused) is the content at
@@ -357,6 +359,12 @@ def ea_film(h0, content, q_supply, dt, p_lead, p_trail, kern, edge_dry=False, ke
     ``keep_gas``: the cavities' gas (``ws[W_PC]``, ``ws[W_PG]``) of the last call
     at another h0 of the same step, else from ``gas_content`` (default: ``content``)
     at this h0 (:func:`cavity_pressures`). The Newton iterates are kept at θ >= 0.
+
+    ``warm``: the Newton starts from the solution of the last call (``ws[W_DZ]``, at
+    another h0 of the same step: its full set is nearly this one's) and, should it
+    fail from there, again from the content's fills. ``complete`` false: the
+    fluxes, the new content and the stiffness are left out (zeros returned; the
+    force balance asks for what it needs, :func:`_complete`, :func:`_stiffness`).
 
     ``edge_dry``: the leading edge is not a full node even where the supply would
     fill it (its fill just below 1, 0 without a Couette flux), so the film takes
@@ -388,47 +396,13 @@ def ea_film(h0, content, q_supply, dt, p_lead, p_trail, kern, edge_dry=False, ke
         theta0 = min(theta0, _EDGE_DRY) if c0 > 0.0 else 0.0
     scale = max(abs(p_lead), abs(p_trail), 1e5)
     u = ws[W_DZ]
-    # start from the fills the content gives at this h0 (full where it fills its gap)
-    f_scale = 0.0
-    g_scale = 0.0
-    for j in range(1, nx - 1):
-        v = ws[W_V, j]
-        fill = content[j] / v if v > 0.0 else 1.0
-        u[j] = 1e-3 if fill >= 1.0 else fill - 1.0
-        f_scale = max(f_scale, v / dt, abs(face[F_C, j]))
-        g_scale = max(g_scale, face[F_G, j] / ds)
-    u[0] = 0.0
-    u[nx - 1] = 0.0
-    # converged: the balances below 1e-11 of the largest flux, or at the rounding of the pressure fluxes
-    # (a thick film: G/Δ p ≫ the net flux, the differences cancel)
-    tol = max(1e-11 * f_scale, 1e-13 * g_scale * scale, 1e-30)
-    n = nx - 2
-    ss = _residual(u, content, theta0, dt, nx, ds, scale, face, ws, True)
-    ok = False
-    it = 0
-    step = ws[W_ST]
-    while it < _NEWTON_MAX:
-        r_max = 0.0
-        for k in range(n):
-            r_max = max(r_max, abs(ws[W_RHS, k]))
-        if not math.isfinite(ss):
-            break
-        if r_max <= tol:
-            ok = True
-            break
-        it += 1
-        for k in range(n):
-            ws[W_RHS, k] = -ws[W_RHS, k]
-        if not _thomas(n, ws, W_RHS, W_X):
-            break
-        step[0] = 0.0
-        step[nx - 1] = 0.0
-        for j in range(1, nx - 1):
-            step[j] = ws[W_X, j - 1]
-        for j in range(1, nx - 1):
-            # projected on θ >= 0: a negative fill would reverse the gas push on the striations
-            u[j] = max(u[j] + step[j], -1.0)
-        ss = _residual(u, content, theta0, dt, nx, ds, scale, face, ws, True)
+    ok, it = False, 0
+    if warm:
+        ok, it = _newton(u, content, theta0, dt, nx, ds, scale, face, ws, 1, _WARM_MAX)
+    if not ok:
+        _start_from_content(u, content, nx, ws)
+        ok, it2 = _newton(u, content, theta0, dt, nx, ds, scale, face, ws, 0, _NEWTON_MAX)
+        it += it2
     w = 0.5 * ds * (p_lead + p_trail)
     for j in range(1, nx - 1):
         full, p, th, _, _ = _node(j, u[j], nx, theta0, scale, ws)
@@ -441,11 +415,77 @@ def ea_film(h0, content, q_supply, dt, p_lead, p_trail, kern, edge_dry=False, ke
         w += ds * p
     ws[W_P, 0], ws[W_P, nx - 1] = p_lead, p_trail
     ws[W_TH, 0], ws[W_TH, nx - 1] = theta0, 0.0
-    if not ok:
-        return False, w, 0.0, w_asp, dw_asp, 0.0, 0.0, theta0, it
+    if not ok or not complete:
+        return ok, w, 0.0, w_asp, dw_asp, 0.0, 0.0, theta0, it
+    q_in, q_out = _complete(u, content, theta0, dt, nx, ds, scale, face, ws)
+    dw = _stiffness(u, theta0, dt, nx, ds, scale, face, ws)
+    return True, w, dw, w_asp, dw_asp, q_in, q_out, theta0, it
+
+
+@njit
+def _start_from_content(u, content, nx, ws):
+    """The Newton's start: the fills the content gives at this h0 (full where it fills its gap, ``ws[W_V]``)."""
+    for j in range(1, nx - 1):
+        v = ws[W_V, j]
+        fill = content[j] / v if v > 0.0 else 1.0
+        u[j] = 1e-3 if fill >= 1.0 else fill - 1.0
+    u[0] = 0.0
+    u[nx - 1] = 0.0
+
+
+@njit
+def _newton(u, content, theta0, dt, nx, ds, scale, face, ws, min_it, max_it):
+    """The node balances solved for u from its present value: ``(converged, iterations)``.
+
+    Semismooth Newton, full steps, one tridiagonal solve per iteration, the
+    iterates projected on θ >= 0; converged where the balances are below 1e-11
+    of the largest flux or at the rounding of the pressure fluxes (a thick film:
+    G/Δ p ≫ the net flux, the differences cancel). On return the Jacobian rows
+    are those at u (:func:`_stiffness` reads them).
+    """
+    f_scale = 0.0
+    g_scale = 0.0
+    for j in range(1, nx - 1):
+        f_scale = max(f_scale, ws[W_V, j] / dt, abs(face[F_C, j]))
+        g_scale = max(g_scale, face[F_G, j] / ds)
+    tol = max(1e-11 * f_scale, 1e-13 * g_scale * scale, 1e-30)
+    n = nx - 2
+    ss = _residual(u, content, theta0, dt, nx, ds, scale, face, ws, True)
+    it = 0
+    step = ws[W_ST]
+    while it < max_it:
+        r_max = 0.0
+        for k in range(n):
+            r_max = max(r_max, abs(ws[W_RHS, k]))
+        if not math.isfinite(ss):
+            return False, it
+        if r_max <= tol and it >= min_it:
+            return True, it
+        it += 1
+        for k in range(n):
+            ws[W_RHS, k] = -ws[W_RHS, k]
+        if not _thomas(n, ws, W_RHS, W_X):
+            return False, it
+        step[0] = 0.0
+        step[nx - 1] = 0.0
+        for j in range(1, nx - 1):
+            step[j] = ws[W_X, j - 1]
+        for j in range(1, nx - 1):
+            # projected on θ >= 0: a negative fill would reverse the gas push on the striations
+            u[j] = max(u[j] + step[j], -1.0)
+        ss = _residual(u, content, theta0, dt, nx, ds, scale, face, ws, True)
+    return False, it
+
+
+@njit
+def _complete(u, content, theta0, dt, nx, ds, scale, face, ws):
+    """(q_in, q_out) of the solution u, and the new content into ``ws[W_C]``. [m²/s]
+
+    The new content from the fluxes, so that it telescopes: Σ changes by
+    (q_in - q_out) Δt to rounding whatever the solve's tolerance (it differs
+    from θ_j V_j by the node residual × Δt).
+    """
     q_in, q_out = _fluxes(u, theta0, nx, ds, scale, face, ws)
-    # the new content from the fluxes, so that it telescopes: Σ changes by (q_in - q_out) Δt to rounding
-    # whatever the solve's tolerance (it differs from θ_j V_j by the node residual × Δt)
     ws[W_C, 0] = 0.0
     ws[W_C, nx - 1] = 0.0
     q_prev = q_in
@@ -453,8 +493,7 @@ def ea_film(h0, content, q_supply, dt, p_lead, p_trail, kern, edge_dry=False, ke
         q_next = _cell_flux(j, u[j], u[j + 1] if j + 1 <= nx - 2 else 0.0, nx, theta0, scale, ds, face, ws)[0]
         ws[W_C, j] = content[j] + dt * (q_prev - q_next)
         q_prev = q_next
-    dw = _stiffness(u, theta0, dt, nx, ds, scale, face, ws)
-    return True, w, dw, w_asp, dw_asp, q_in, q_out, theta0, it
+    return q_in, q_out
 
 
 @njit
@@ -524,12 +563,22 @@ def ea_equilibrium(h_start, w_applied, w_ref, content, q_supply, dt, tol, kern, 
     ``EA_COLLAPSED`` when the film still carries more than the load at the
     groove clearance (the ring lifts off the liner, physics.md §5).
     On return the work arrays hold the solution at the returned h0, and
-    ``film`` is :func:`ea_film`'s result there (when converged). The cavities'
+    ``film`` is :func:`ea_film`'s result there (when converged; its stiffness,
+    not wanted there, 0). Each film solve after the first starts its Newton from
+    the last one's solution (``warm``), and only a balance that goes on asks for
+    the stiffness, only the converged one for the fluxes and the new content:
+    2.3 Newton iterations per film solve instead of 4 under the engine
+    (docs/physics.md, "The cost of the film that carries its content"). The cavities'
     gas comes from the first evaluation (at ``h_start``, from ``gas_content``)
     and holds for all (``keep_gas``: from the call before, as :func:`ea_film`).
     """
     rtol, max_iter = tol.rtol, tol.max_iter
     par = kern.par
+    ws = kern.work
+    u = ws[W_DZ]
+    nx = int(par[NX])
+    ds = par[L0] / (nx - 1)
+    scale = max(abs(par[P_LEAD]), abs(par[P_TRAIL]), 1e5)
     h_floor = par[H_FLOOR]
     h_ceil = par[H_CEIL]
     lo = h_floor
@@ -543,16 +592,19 @@ def ea_equilibrium(h_start, w_applied, w_ref, content, q_supply, dt, tol, kern, 
     film = (False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0)
     while it < max_iter:
         it += 1
-        film = ea_film(h, content, q_supply, dt, par[P_LEAD], par[P_TRAIL], kern, edge_dry, keep_gas, gas_content)
+        film = ea_film(h, content, q_supply, dt, par[P_LEAD], par[P_TRAIL], kern, edge_dry, keep_gas, gas_content,
+                       it > 1, False)
         keep_gas = True   # the cavities' gas of the first evaluation (h_start) for all: W(h0) continuous
-        ok, w, dw, w_asp, dw_asp = film[0], film[1], film[2], film[3], film[4]
+        ok, w, w_asp, dw_asp, theta0 = film[0], film[1], film[3], film[4], film[7]
         if not ok:
             return EA_ACTIVE_SET, h, it, rel, film
-        dw += dw_asp
         r = w + w_asp - w_applied
         rel = abs(r) / w_ref
-        if rel < rtol:
+        if rel < rtol:   # the fluxes and the new content at the solution (the stiffness is not wanted)
+            q_in, q_out = _complete(u, content, theta0, dt, nx, ds, scale, kern.face, ws)
+            film = (True, w, 0.0, w_asp, dw_asp, q_in, q_out, theta0, film[8])
             return EA_CONVERGED, h, it, rel, film
+        dw = _stiffness(u, theta0, dt, nx, ds, scale, kern.face, ws) + dw_asp
         if r > 0.0:
             lo, have_lo = h, True
             if h >= h_ceil:
