@@ -83,10 +83,9 @@ import numpy as np
 
 from ._jit import njit
 from .facegrid import face_precompute
-from .flowfactors import expected_gap
 from .friction import asperity_friction, cell_shear
-from .reynolds import (F_C, F_DC, F_DG, F_E, F_G, F_H, FLOWF, H_CEIL, H_FLOOR, L0, NX, P_LEAD, P_TRAIL, REV, SIGMA,
-                       SV0, SV1, film_gap)
+from .reynolds import (_H_GAP_EXACT, _INV_SQRT_2PI, F_C, F_DC, F_DG, F_E, F_G, F_H, FLOWF, H_CEIL, H_FLOOR, L0, NX,
+                       P_LEAD, P_TRAIL, REV, SIGMA, SV0, SV1, film_gap)
 from .ring import O_IT, O_REL, Solution, set_flow_frame, write_outputs
 
 #: rows of the work array ``ws`` (nx columns): node volume, its h0-derivative, pressure, fill, and scratch
@@ -106,7 +105,7 @@ _EDGE_DRY = 1.0 - 1e-15   # the fill of a leading edge that is not a full node t
 #: a cavitated node's face load: θ^k of it at the cavity pressure p_c, the rest at the gas W_PG (the striations
 #: are at the gas pressure; only near full must the load go over to the full node's, continuously). k = 8: a
 #: starved ring's steady state within 0.14 % of the Reynolds film's (k = 1: 1.3 %, 4: 0.31 %, 16: 0.24 %)
-_NEAR_FULL_POWER = 8.0
+_NEAR_FULL_POWER = 8
 
 
 def work_array(nx: int) -> np.ndarray:
@@ -115,10 +114,18 @@ def work_array(nx: int) -> np.ndarray:
 
 
 @njit(inline="always")
-def _gap(h, sigma, rough):
-    """Expected gap h̄T of a cell [m]: the content of a full cell per unit length."""
+def _gap(h, dgap, sigma, rough):
+    """Expected gap h̄T of a cell [m]: the content of a full cell per unit length.
+
+    Rough: ``σ (H Φ(H) + φ(H))`` (:func:`ringpack.flowfactors.expected_gap`) with
+    ``Φ(H) = dh̄T/dh`` the cell's ``dgap`` (``face[F_E]`` at unit squeeze rate,
+    :func:`ringpack.reynolds.cell_coefficients`), so that only φ is evaluated here.
+    """
     if rough:
-        return sigma * expected_gap(h / sigma)
+        H = h / sigma
+        if H > _H_GAP_EXACT:
+            return h
+        return sigma * (H * dgap + _INV_SQRT_2PI * math.exp(-0.5 * H * H))
     return film_gap(h, sigma)[0]
 
 
@@ -134,7 +141,7 @@ def node_volumes(h0, par, face, ws):
     sigma = par[SIGMA]
     rough = par[FLOWF] > 0.5 and sigma > 0.0
     for m in range(nx - 1):
-        ws[W_GAP, m] = _gap(face[F_H, m], sigma, rough)
+        ws[W_GAP, m] = _gap(face[F_H, m], face[F_E, m], sigma, rough)
     for j in range(nx):
         ws[W_V, j] = 0.0
         ws[W_DV, j] = 0.0
@@ -254,7 +261,10 @@ def _striation_share(th):
     """(θ^k, d(θ^k)/dθ): the share of a cavitated node's face at its cavity pressure (``_NEAR_FULL_POWER``)."""
     if th <= 0.0:
         return 0.0, 0.0
-    return th ** _NEAR_FULL_POWER, _NEAR_FULL_POWER * th ** (_NEAR_FULL_POWER - 1.0)
+    t = 1.0
+    for _ in range(_NEAR_FULL_POWER - 1):   # θ^(k-1) by products (a power call costs a tenth of a film solve)
+        t *= th
+    return t * th, _NEAR_FULL_POWER * t
 
 
 @njit(inline="always")
