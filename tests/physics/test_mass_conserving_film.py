@@ -245,6 +245,47 @@ def test_the_stiffness_is_the_derivative_of_the_face_load(top_ring):
     assert dw < 0.0
 
 
+def test_a_film_solve_started_from_another_h0s_solution_is_the_cold_one(top_ring):
+    """``warm``: the Newton started from the solution at another h0 (as each force balance's later solves are)
+    lands on the film solved from the content's fills, and ``complete`` false leaves out only the fluxes.
+
+    In the mixed state of the stiffness test, at steps of 5e-5 s and 1e-8 s (the graded dead centres':
+    the balances' tolerance, a fraction of V/Δt, is widest there), the film at h0 from the solution at
+    h0 (1 ± 1e-3), (1 + 1e-9) and (1 ± 1e-12): from the last the old solution meets the Newton's
+    tolerance, and without its one step at least the load stayed up to 7.8e-9 off (measured with it
+    left out). Measured: the load the same to 2.5e-16, the fills to 2.2e-16. Tolerances: 1e-12 of the
+    load, 1e-12 on the fills.
+    """
+    ring, kern = top_ring
+    par = kern.par
+    nx = int(par[NX])
+    ws = mc.work_array(nx)
+    p_lead, p_trail = _set_direction(par, 4.0, True)
+    w_applied = (P_ABOVE + ring.p_spring) * kern.width
+    h, dt, q_s = 3e-6, 5e-5, 4.0 * 1e-6
+    content = _full_content(kern, h, ws)
+    for _ in range(20):
+        status, h, _, content = _step(kern, h, w_applied, content, q_s, dt, ws)
+        assert status == mc.EA_CONVERGED
+    worst_w, worst_fill = 0.0, 0.0
+    for dt in (5e-5, 1e-8):
+        cold = mc.ea_film(h, content, q_s, dt, p_lead, p_trail, kern.arrays(ws))
+        assert cold[0]
+        fills = ws[mc.W_TH].copy()
+        assert 0 < (ws[mc.W_FULL, 1:-1] > 0.5).sum() < nx - 2  # a mixed state: the start matters
+        for rel in (1e-3, -1e-3, 1e-9, 1e-12, -1e-12):
+            mc.ea_film(h * (1.0 + rel), content, q_s, dt, p_lead, p_trail, kern.arrays(ws), False, True)
+            warm = mc.ea_film(h, content, q_s, dt, p_lead, p_trail, kern.arrays(ws), False, True, None, True,
+                              False)
+            assert warm[0] and warm[8] >= 1
+            worst_w = max(worst_w, abs(warm[1] - cold[1]) / abs(cold[1]))
+            worst_fill = max(worst_fill, float(np.max(np.abs(ws[mc.W_TH] - fills))))
+            assert warm[5] == warm[6] == warm[2] == 0.0   # not completed: no fluxes, no stiffness
+    print(f"warm against cold: load {worst_w:.1e}, fills {worst_fill:.1e}")
+    assert worst_w < 1e-12
+    assert worst_fill < 1e-12
+
+
 def test_bad_input_is_a_failed_solve_not_a_crash(top_ring):
     """NaN film or content: the solve reports failure (ok False / not converged), no exception."""
     ring, kern = top_ring
