@@ -218,21 +218,27 @@ def test_no_film_appears_without_the_oil_it_holds(top_ring):
     assert held > 1e-9  # m³/m: ≈ 1.5 cm³ around the 500 mm bore
 
 
-def test_the_stiffness_is_the_derivative_of_the_face_load(top_ring):
-    """dW/dh0 at a mixed full/cavitated state against a central difference (1e-4 relative)."""
-    ring, kern = top_ring
-    par = kern.par
-    nx = int(par[NX])
-    ws = mc.work_array(nx)
-    p_lead, p_trail = _set_direction(par, 4.0, True)
-    # a state the film reached: 20 steps from a 3 µm film with a starved supply
+def _mixed_state(ring, kern, ws):
+    """A state the film reached, full and cavitated nodes: 20 steps from a 3 µm film with a starved supply.
+
+    Returns ``(h0, content, q_supply, dt, p_lead, p_trail)`` (the ring sliding at 4 m/s, oil entering at the top).
+    """
+    p_lead, p_trail = _set_direction(kern.par, 4.0, True)
     w_applied = (P_ABOVE + ring.p_spring) * kern.width
     h, dt, q_s = 3e-6, 5e-5, 4.0 * 1e-6
     content = _full_content(kern, h, ws)
     for _ in range(20):
         status, h, _, content = _step(kern, h, w_applied, content, q_s, dt, ws)
         assert status == mc.EA_CONVERGED
-    h0 = h
+    return h, content, q_s, dt, p_lead, p_trail
+
+
+def test_the_stiffness_is_the_derivative_of_the_face_load(top_ring):
+    """dW/dh0 at a mixed full/cavitated state against a central difference (1e-4 relative)."""
+    ring, kern = top_ring
+    nx = int(kern.par[NX])
+    ws = mc.work_array(nx)
+    h0, content, q_s, dt, p_lead, p_trail = _mixed_state(ring, kern, ws)
     ok, w, dw, _, dw_asp, *_ = mc.ea_film(h0, content, q_s, dt, p_lead, p_trail, kern.arrays(ws))
     assert ok
     full = ws[mc.W_FULL, 1:-1] > 0.5
@@ -257,16 +263,9 @@ def test_a_film_solve_started_from_another_h0s_solution_is_the_cold_one(top_ring
     load, 1e-12 on the fills.
     """
     ring, kern = top_ring
-    par = kern.par
-    nx = int(par[NX])
+    nx = int(kern.par[NX])
     ws = mc.work_array(nx)
-    p_lead, p_trail = _set_direction(par, 4.0, True)
-    w_applied = (P_ABOVE + ring.p_spring) * kern.width
-    h, dt, q_s = 3e-6, 5e-5, 4.0 * 1e-6
-    content = _full_content(kern, h, ws)
-    for _ in range(20):
-        status, h, _, content = _step(kern, h, w_applied, content, q_s, dt, ws)
-        assert status == mc.EA_CONVERGED
+    h, content, q_s, _, p_lead, p_trail = _mixed_state(ring, kern, ws)
     worst_w, worst_fill = 0.0, 0.0
     for dt in (5e-5, 1e-8):
         cold = mc.ea_film(h, content, q_s, dt, p_lead, p_trail, kern.arrays(ws))
