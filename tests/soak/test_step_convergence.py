@@ -434,6 +434,25 @@ def test_the_throw_off_does_not_drop_at_constant_load_at_the_default():
 
 
 @pytest.mark.soak
+@pytest.mark.xfail(strict=True, reason="known limitation (issue 19; docs/physics.md, 'The cost of the film that "
+                                       "carries its content, and where its throw-off comes from'): the film that "
+                                       "carries its content floods its top ring's leading edge in the last tenths of "
+                                       "a degree before TDC, on liner oil its own top edge left there (5.3 um "
+                                       "against the about 5.2 um it can take back): its throw-off, summed over "
+                                       "revolutions 4-8, is 0.223 / 0.157 mm3 at nx 100 / 200 (the quasi-steady "
+                                       "film's the same at every nx)")
+def test_the_throw_off_of_the_film_that_carries_its_content_is_resolved_in_nx():
+    """The film that carries its content (``film = "mass_conserving"``, 1/16° within 5° of the dead centres,
+    as it wants), 8 revolutions at 75 %: the throw-off summed over revolutions 4-8 within 5 % between nx 100
+    and 200, the friction per revolution within 0.5 % (about 1 minute)."""
+    runs = {nx: per_cycle(0.125, 8, film="mass_conserving", dead_centre_step=0.0625, nx=nx) for nx in (100, 200)}
+    a, b = (runs[nx]["V_consumed"][3:8].sum() for nx in (100, 200))
+    assert abs(a - b) <= 0.05 * b, (a, b)
+    for x, y in zip(runs[100]["E_fric"][1:], runs[200]["E_fric"][1:]):
+        assert abs(x - y) <= 5e-3 * y
+
+
+@pytest.mark.soak
 def test_the_throw_off_does_not_depend_on_the_liner_cell():
     """With cell edges at the rings' dead-centre positions (the default grid) the throw-off summed over
     revolutions 23-40 is within 10 % between 0.5 and 0.125 mm cells, the friction per revolution within 1 %
