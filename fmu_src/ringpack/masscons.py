@@ -268,6 +268,12 @@ def _striation_share(th):
 
 
 @njit(inline="always")
+def _pressure_scale(p_lead, p_trail):
+    """S of the universal variable, p = p_c + S u at a full node [Pa]: every reader of u must take the same."""
+    return max(abs(p_lead), abs(p_trail), 1e5)
+
+
+@njit(inline="always")
 def _node(j, u, nx, theta0, scale, ws):
     """(full, p, θ, dp/du, dθ/du) of node j at the universal variable ``u`` (edges: fixed)."""
     if j == 0:
@@ -404,7 +410,7 @@ def ea_film(h0, content, q_supply, dt, p_lead, p_trail, kern, edge_dry=False, ke
         theta0 = max(q_supply, 0.0) / c0
     if edge_dry:   # the leading edge is not a full node: the oil in front enters by the Couette flux only
         theta0 = min(theta0, _EDGE_DRY) if c0 > 0.0 else 0.0
-    scale = max(abs(p_lead), abs(p_trail), 1e5)
+    scale = _pressure_scale(p_lead, p_trail)
     u = ws[W_DZ]
     ok, it = False, 0
     if warm:
@@ -588,7 +594,7 @@ def ea_equilibrium(h_start, w_applied, w_ref, content, q_supply, dt, tol, kern, 
     u = ws[W_DZ]
     nx = int(par[NX])
     ds = par[L0] / (nx - 1)
-    scale = max(abs(par[P_LEAD]), abs(par[P_TRAIL]), 1e5)
+    scale = _pressure_scale(par[P_LEAD], par[P_TRAIL])
     h_floor = par[H_FLOOR]
     h_ceil = par[H_CEIL]
     lo = h_floor
@@ -741,7 +747,7 @@ def solve_ring_mc(content_body, gas_body, load, h_start, shape, tol, kern, out):
         content_body[j] = ws[W_C, nx - 1 - j] if rev else ws[W_C, j]
     u = ws[W_DZ]
     ds = l0 / (nx - 1)
-    scale = max(abs(p_lead), abs(p_trail), 1e5)
+    scale = _pressure_scale(p_lead, p_trail)
     first = -1
     last = -1
     p_max = max(p_lead, p_trail)

@@ -444,7 +444,7 @@ def test_the_throw_off_does_not_drop_at_constant_load_at_the_default():
 def test_the_throw_off_of_the_film_that_carries_its_content_is_resolved_in_nx():
     """The film that carries its content (``film = "mass_conserving"``, 1/16° within 5° of the dead centres,
     as it wants), 8 revolutions at 75 %: the throw-off summed over revolutions 4-8 within 5 % between nx 100
-    and 200, the friction per revolution within 0.5 % (about 1 minute)."""
+    and 200, the friction per revolution within 0.5 % (about 30 s)."""
     runs = {nx: per_cycle(0.125, 8, film="mass_conserving", dead_centre_step=0.0625, nx=nx) for nx in (100, 200)}
     a, b = (runs[nx]["V_consumed"][3:8].sum() for nx in (100, 200))
     assert abs(a - b) <= 0.05 * b, (a, b)
